@@ -1,0 +1,43 @@
+# Two commands on a fresh machine: `make demo` and `make test`. Both build .venv when it is missing or
+# pyproject.toml changed.
+PYTHON ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+TEST_ARGS ?=
+
+.PHONY: demo test bench lint typecheck clean browser
+
+$(STAMP): pyproject.toml
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (MARS needs Python >= 3.11); run 'make PYTHON=python3.X ...'" >&2; exit 1; }
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	# MAVProxy's declared dependencies pull in a GUI stack of >1 GB; its console works without them.
+	$(BIN)/python -m pip install --quiet --no-deps mavproxy
+	@touch $(STAMP)
+
+browser:
+	@test -x /usr/bin/chromium || { command -v apt-get >/dev/null && \
+	  (apt-get install -y --no-install-recommends chromium >/dev/null 2>&1 || \
+	   (apt-get update >/dev/null 2>&1 && apt-get install -y --no-install-recommends chromium >/dev/null 2>&1)) || \
+	  echo "warning: could not install chromium; browser tests will be skipped" >&2; }
+
+demo: $(STAMP)
+	$(BIN)/mars demo
+
+test: $(STAMP) browser
+	@$(BIN)/python -m pytest $(TEST_ARGS); rc=$$?; \
+	  if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+bench: $(STAMP)
+	$(BIN)/mars bench all --report docs/benchmarks.md
+
+lint: $(STAMP)
+	$(BIN)/ruff check mission planner mavlink_io api sim_vehicle mars bench tests
+
+typecheck: $(STAMP)
+	$(BIN)/mypy
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

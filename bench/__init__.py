@@ -1,0 +1,1 @@
+"""Benchmarks run by ``mars bench NAME``: one module per benchmark, each with ``run(args) -> dict``."""

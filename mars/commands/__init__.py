@@ -1,0 +1,1 @@
+"""One module per ``mars`` subcommand, each with ``register(subparsers)``."""

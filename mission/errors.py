@@ -1,0 +1,36 @@
+"""Errors of the mission core.
+
+Hierarchy::
+
+    MissionError
+     +-- SpecError          an invalid grid, sensor or mission spec; ``field`` names the culprit
+     +-- OutsideGridError   a position or cell that is not on the grid
+     +-- EventError         an event that cannot be applied to the state (``expected``/``got``)
+     +-- StoreError         the event store is unusable (wrong schema, closed, corrupt row)
+"""
+
+from __future__ import annotations
+
+
+class MissionError(Exception):
+    """Base of every error raised by :mod:`mission`."""
+
+
+class SpecError(MissionError, ValueError):
+    """An invalid specification; ``field`` is the name of the offending field."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field
+
+
+class OutsideGridError(MissionError, ValueError):
+    """A cell or position outside the grid."""
+
+
+class EventError(MissionError, ValueError):
+    """An event that does not fit the state it is applied to."""
+
+
+class StoreError(MissionError):
+    """The event store cannot be used."""
