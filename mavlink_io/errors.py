@@ -1,0 +1,170 @@
+"""Errors of :mod:`mavlink_io`, and the MAVLink result codes they carry.
+
+Hierarchy::
+
+    MavlinkIoError
+     +-- UrlError                 a connection URL that cannot be used (``url``, ``reason``)
+     +-- LinkError                the UDP transport failed or is closed
+     +-- TimeoutError_            (also a builtin ``TimeoutError``) nothing came back in time
+     |    +-- VehicleNotFoundError  no heartbeat from the asked-for vehicle (``system_id``)
+     |    +-- MissionTimeoutError   a mission transfer step ran out of retries (``stage``, ``seq``)
+     |    +-- CommandTimeoutError   no COMMAND_ACK after all retries (``command``)
+     +-- MissionTransferError     a mission upload/download/clear failed
+     |    +-- MissionRejectedError  the vehicle answered with a MAV_MISSION_RESULT error (``result``)
+     |    +-- MissionVerifyError    the downloaded mission differs from the uploaded one (``seq``)
+     |    +-- MissionTimeoutError   (also above)
+     +-- CommandError             a command failed
+     |    +-- CommandRejectedError  COMMAND_ACK with a MAV_RESULT other than ACCEPTED (``command``, ``result``)
+     |    +-- CommandTimeoutError   (also above)
+     +-- BackendError             the MAVSDK backend reported a failure (``result`` is MAVSDK's result name)
+
+Every error carries structured fields; ``str()`` is one line that names them.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class MissionResult(IntEnum):
+    """``MAV_MISSION_RESULT``."""
+
+    ACCEPTED = 0
+    ERROR = 1
+    UNSUPPORTED_FRAME = 2
+    UNSUPPORTED = 3
+    NO_SPACE = 4
+    INVALID = 5
+    INVALID_PARAM1 = 6
+    INVALID_PARAM2 = 7
+    INVALID_PARAM3 = 8
+    INVALID_PARAM4 = 9
+    INVALID_PARAM5_X = 10
+    INVALID_PARAM6_Y = 11
+    INVALID_PARAM7 = 12
+    INVALID_SEQUENCE = 13
+    DENIED = 14
+    OPERATION_CANCELLED = 15
+
+    @classmethod
+    def of(cls, value: int) -> MissionResult | int:
+        try:
+            return cls(value)
+        except ValueError:
+            return value
+
+
+class CommandResult(IntEnum):
+    """``MAV_RESULT``."""
+
+    ACCEPTED = 0
+    TEMPORARILY_REJECTED = 1
+    DENIED = 2
+    UNSUPPORTED = 3
+    FAILED = 4
+    IN_PROGRESS = 5
+    CANCELLED = 6
+    COMMAND_LONG_ONLY = 7
+    COMMAND_INT_ONLY = 8
+    COMMAND_UNSUPPORTED_MAV_FRAME = 9
+
+    @classmethod
+    def of(cls, value: int) -> CommandResult | int:
+        try:
+            return cls(value)
+        except ValueError:
+            return value
+
+
+def _name(code: int) -> str:
+    return code.name if isinstance(code, IntEnum) else str(code)
+
+
+class MavlinkIoError(Exception):
+    """Base of every error raised by :mod:`mavlink_io`."""
+
+
+class UrlError(MavlinkIoError, ValueError):
+    def __init__(self, url: str, reason: str) -> None:
+        super().__init__(f"invalid connection URL {url!r}: {reason}")
+        self.url = url
+        self.reason = reason
+
+
+class LinkError(MavlinkIoError):
+    """The transport cannot be used (bind failed, closed, no peer address to send to)."""
+
+
+class TimeoutError_(MavlinkIoError, TimeoutError):
+    """Nothing came back in time (a builtin :class:`TimeoutError` too)."""
+
+
+class VehicleNotFoundError(TimeoutError_):
+    def __init__(self, system_id: int | None, timeout_s: float) -> None:
+        who = "any vehicle" if system_id is None else f"vehicle {system_id}"
+        super().__init__(f"no heartbeat from {who} within {timeout_s:.1f} s")
+        self.system_id = system_id
+        self.timeout_s = timeout_s
+
+
+class MissionTransferError(MavlinkIoError):
+    """A mission upload, download or clear failed."""
+
+    def __init__(self, message: str, *, mission_type: int = 0, seq: int | None = None) -> None:
+        super().__init__(message)
+        self.mission_type = mission_type
+        self.seq = seq
+
+
+class MissionRejectedError(MissionTransferError):
+    def __init__(self, result: MissionResult | int, *, operation: str, mission_type: int = 0,
+                 seq: int | None = None) -> None:
+        where = "" if seq is None else f" at item {seq}"
+        super().__init__(f"{operation} rejected by the vehicle{where}: MAV_MISSION_{_name(result)}",
+                         mission_type=mission_type, seq=seq)
+        self.result = result
+        self.operation = operation
+
+
+class MissionVerifyError(MissionTransferError):
+    def __init__(self, message: str, *, mission_type: int = 0, seq: int | None = None) -> None:
+        super().__init__(message, mission_type=mission_type, seq=seq)
+
+
+class MissionTimeoutError(MissionTransferError, TimeoutError_):
+    def __init__(self, *, operation: str, stage: str, attempts: int, mission_type: int = 0,
+                 seq: int | None = None) -> None:
+        where = "" if seq is None else f" (item {seq})"
+        MissionTransferError.__init__(
+            self, f"{operation} timed out waiting for {stage}{where} after {attempts} attempts",
+            mission_type=mission_type, seq=seq)
+        self.operation = operation
+        self.stage = stage
+        self.attempts = attempts
+
+
+class CommandError(MavlinkIoError):
+    def __init__(self, message: str, *, command: int) -> None:
+        super().__init__(message)
+        self.command = command
+
+
+class CommandRejectedError(CommandError):
+    def __init__(self, command: int, result: CommandResult | int) -> None:
+        super().__init__(f"command {command} rejected: MAV_RESULT_{_name(result)}", command=command)
+        self.result = result
+
+
+class CommandTimeoutError(CommandError, TimeoutError_):
+    def __init__(self, command: int, attempts: int) -> None:
+        CommandError.__init__(self, f"no COMMAND_ACK for command {command} after {attempts} attempts",
+                              command=command)
+        self.attempts = attempts
+
+
+class BackendError(MavlinkIoError):
+    def __init__(self, operation: str, result: str, detail: str = "") -> None:
+        text = f"{operation} failed: {result}" + (f" ({detail})" if detail else "")
+        super().__init__(text)
+        self.operation = operation
+        self.result = result
