@@ -1,0 +1,42 @@
+"""The mission core: grid and geo-referencing, sensor model, belief (PMF), events, state, store, metrics.
+
+Pure and synchronous: no sockets, no asyncio, no web framework, no MAVLink.
+"""
+
+from mission.belief import Belief, binary_entropy_bits, posterior
+from mission.config import CONDITIONS, PACINGS, PLANNERS, MissionConfig
+from mission.errors import EventError, MissionError, OutsideGridError, SpecError, StoreError
+from mission.events import (
+    DIRECTIONS,
+    BatteryStatus,
+    Detonation,
+    DroneMoved,
+    Event,
+    ItemReached,
+    LegAssigned,
+    LinkStateChanged,
+    MissionCreated,
+    MissionEnded,
+    OperatorCommand,
+    PersonActed,
+    PersonMoved,
+    Reading,
+    event_from_dict,
+    event_to_dict,
+)
+from mission.grid import Grid, GridSpec, geodesic_distance_m
+from mission.metrics import Metrics, compute_metrics
+from mission.scenario import STUDY_GRID, Cell, Scenario
+from mission.sensor import SensorModel
+from mission.state import MissionState, VehicleStatus, apply, initial_state, replay
+from mission.store import EventStore
+
+__all__ = [
+    "CONDITIONS", "DIRECTIONS", "PACINGS", "PLANNERS", "STUDY_GRID",
+    "BatteryStatus", "Belief", "Cell", "Detonation", "DroneMoved", "Event", "EventError", "EventStore", "Grid",
+    "GridSpec", "ItemReached", "LegAssigned", "LinkStateChanged", "Metrics", "MissionConfig", "MissionCreated",
+    "MissionEnded", "MissionError", "MissionState", "OperatorCommand", "OutsideGridError", "PersonActed",
+    "PersonMoved", "Reading", "Scenario", "SensorModel", "SpecError", "StoreError", "VehicleStatus", "apply",
+    "binary_entropy_bits", "compute_metrics", "event_from_dict", "event_to_dict", "geodesic_distance_m",
+    "initial_state", "posterior", "replay",
+]

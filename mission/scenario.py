@@ -1,0 +1,144 @@
+"""A simulated search area's ground truth: where the targets really are, and where the team starts.
+
+The truth is what the simulated vehicle's sensor and the simulated person consult; it reaches anything else
+only through an explicit export (``Scenario.save``) used for evaluation.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mission.errors import SpecError
+from mission.grid import GridSpec
+from mission.sensor import SensorModel
+
+Cell = tuple[int, int]
+
+#: The study's grid (paper 5.3): 9 columns x 5 rows of 4 m boxes, placed at a neutral default origin.
+STUDY_GRID = GridSpec(rows=5, cols=9, cell_size_m=4.0, origin_lat_deg=47.397742, origin_lon_deg=8.545594,
+                      origin_alt_m=488.0)
+
+
+def _cell(name: str, value: Any, grid: GridSpec) -> Cell:
+    try:
+        r, c = (int(v) for v in value)
+    except (TypeError, ValueError):
+        raise SpecError(name, f"must be a [row, col] pair, got {value!r}") from None
+    if not (0 <= r < grid.rows and 0 <= c < grid.cols):
+        raise SpecError(name, f"cell ({r}, {c}) is outside the {grid.rows}x{grid.cols} grid")
+    return (r, c)
+
+
+def default_starts(grid: GridSpec, n_drones: int) -> tuple[Cell, tuple[Cell, ...]]:
+    """The person in the north-west corner, drones from the opposite corner on (then the other corners)."""
+    last_r, last_c = grid.rows - 1, grid.cols - 1
+    corners = [(last_r, last_c), (0, last_c), (last_r, 0), (0, 0)]
+    drones = tuple(corners[i % len(corners)] for i in range(n_drones))
+    return (0, 0), drones
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """Ground truth of one simulated search.
+
+    ``targets`` are distinct ``(row, col)`` cells; ``person_start`` and ``drone_starts`` (one per drone, system
+    ids 1..N in order) are cells; ``survey_alt_m`` is the height above home the drones read cells from.
+    """
+
+    grid: GridSpec
+    targets: tuple[Cell, ...]
+    sensor: SensorModel = field(default_factory=SensorModel)
+    person_start: Cell = (0, 0)
+    drone_starts: tuple[Cell, ...] = ((4, 8),)
+    survey_alt_m: float = 10.0
+
+    def __post_init__(self) -> None:
+        targets = tuple(_cell("targets", t, self.grid) for t in self.targets)
+        if len(set(targets)) != len(targets):
+            raise SpecError("targets", "cells must be distinct")
+        object.__setattr__(self, "targets", tuple(sorted(targets)))
+        object.__setattr__(self, "person_start", _cell("person_start", self.person_start, self.grid))
+        starts = tuple(_cell("drone_starts", d, self.grid) for d in self.drone_starts)
+        if not starts:
+            raise SpecError("drone_starts", "at least one drone start is needed")
+        object.__setattr__(self, "drone_starts", starts)
+        alt = float(self.survey_alt_m)
+        if not np.isfinite(alt) or not 1.0 <= alt <= 500.0:
+            raise SpecError("survey_alt_m", f"must be in [1, 500] m, got {self.survey_alt_m!r}")
+        object.__setattr__(self, "survey_alt_m", alt)
+
+    @classmethod
+    def random(cls, grid: GridSpec, n_targets: int, rng: np.random.Generator | int | None = None, *,
+               sensor: SensorModel | None = None, n_drones: int = 1, survey_alt_m: float = 10.0) -> Scenario:
+        """Targets placed uniformly at random (without replacement); default corner starts."""
+        gen = np.random.default_rng(rng)
+        if not 0 < n_targets < grid.n_cells:
+            raise SpecError("n_targets", f"must be in [1, {grid.n_cells - 1}], got {n_targets}")
+        flat = gen.choice(grid.n_cells, size=n_targets, replace=False)
+        targets = tuple((int(i) // grid.cols, int(i) % grid.cols) for i in flat)
+        person, drones = default_starts(grid, n_drones)
+        return cls(grid=grid, targets=targets, sensor=sensor or SensorModel(), person_start=person,
+                   drone_starts=drones, survey_alt_m=survey_alt_m)
+
+    def truth(self) -> np.ndarray:  # type: ignore[type-arg]
+        """``(rows, cols)`` bool array, True where a target is."""
+        t = np.zeros(self.grid.shape, dtype=bool)
+        for r, c in self.targets:
+            t[r, c] = True
+        return t
+
+    def has_target(self, row: int, col: int) -> bool:
+        return (row, col) in self.targets
+
+    def read(self, row: int, col: int, rng: np.random.Generator) -> bool:
+        """One noisy sensor reading of a cell: True means "present"."""
+        if self.has_target(row, col):
+            return bool(rng.random() >= self.sensor.fn_rate)
+        return bool(rng.random() < self.sensor.fp_rate)
+
+    # -- files -----------------------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "grid": self.grid.to_dict(),
+            "targets": [list(t) for t in self.targets],
+            "fp_rate": self.sensor.fp_rate,
+            "fn_rate": self.sensor.fn_rate,
+            "person_start": list(self.person_start),
+            "drone_starts": [list(d) for d in self.drone_starts],
+            "survey_alt_m": self.survey_alt_m,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Scenario:
+        if not isinstance(data, dict):
+            raise SpecError("scenario", "must be a JSON object")
+        if "grid" not in data or not isinstance(data["grid"], dict):
+            raise SpecError("grid", "is required (an object with rows, cols, cell_size_m, origin_lat_deg, origin_lon_deg)")
+        grid = GridSpec.from_dict(data["grid"])
+        person, drones = default_starts(grid, 1)
+        return cls(
+            grid=grid,
+            targets=tuple(tuple(t) for t in data.get("targets", ())),  # type: ignore[misc]
+            sensor=SensorModel(float(data.get("fp_rate", 0.10)), float(data.get("fn_rate", 0.01))),
+            person_start=tuple(data.get("person_start", person)),  # type: ignore[arg-type]
+            drone_starts=tuple(tuple(d) for d in data.get("drone_starts", drones)),  # type: ignore[misc]
+            survey_alt_m=float(data.get("survey_alt_m", 10.0)),
+        )
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: str | Path) -> Scenario:
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise SpecError("scenario", f"file not found: {path}") from None
+        except json.JSONDecodeError as exc:
+            raise SpecError("scenario", f"{path} is not valid JSON: line {exc.lineno}: {exc.msg}") from None
+        return cls.from_dict(data)
