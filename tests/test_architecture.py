@@ -20,7 +20,7 @@ ALLOWED_FIRST_PARTY = {
 }
 # Pure packages must not touch the network, asyncio, web frameworks or MAVLink.
 FORBIDDEN_IN_PURE = {"asyncio", "socket", "selectors", "fastapi", "starlette", "uvicorn", "pymavlink", "mavsdk",
-                     "httpx", "websockets", "anyio", "threading", "subprocess"}
+                     "httpx", "websockets", "anyio", "subprocess", "multiprocessing"}
 PURE = {"mission", "planner"}
 
 
