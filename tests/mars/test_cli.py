@@ -27,3 +27,21 @@ def test_unknown_command_is_an_error() -> None:
 
 def test_no_command_prints_help() -> None:
     assert main([]) == 0
+
+
+def test_replay_prints_state_and_metrics(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json as _json
+
+    from mission import STUDY_GRID, EventStore, MissionConfig, MissionCreated, PersonMoved, Reading, Scenario
+
+    db = tmp_path / "m.db"
+    cfg = MissionConfig.for_scenario("demo-1", Scenario(grid=STUDY_GRID, targets=((1, 1),)))
+    with EventStore(db) as store:
+        store.create_mission(MissionCreated(10.0, cfg))
+        store.append("demo-1", Reading(11.0, 1, 1, True, system_id=1, seq=0))
+        store.append("demo-1", PersonMoved(12.0, "S", 1, 0, recommended="S"))
+    assert main(["replay", str(db), "--json"]) == 0
+    [summary] = _json.loads(capsys.readouterr().out)
+    assert summary["most_likely_cell"] == [1, 1] and summary["metrics"]["total_moves"] == 1
+    assert main(["replay", str(tmp_path / "missing.db")]) == 2
+    assert main(["replay", str(db), "--mission", "nope"]) == 2

@@ -1,0 +1,96 @@
+"""The benchmark report: one markdown table from the results of every benchmark, with the machine."""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+from collections.abc import Sequence
+from datetime import datetime, timezone
+from typing import Any
+
+ROW_KEYS = ("figure", "value", "unit", "baseline", "baseline_value", "ratio", "goal", "met")
+
+
+def machine_description() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    mem = ""
+    try:
+        with open("/proc/meminfo", encoding="utf-8") as f:
+            kb = int(f.readline().split()[1])
+            mem = f", {kb / 2**20:.0f} GiB RAM"
+    except (OSError, ValueError, IndexError):
+        pass
+    return (f"{cpu}, {os.cpu_count()} cores{mem}; {platform.system()} {platform.release()}; "
+            f"Python {sys.version.split()[0]}")
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "**no**"
+    if isinstance(value, float):
+        if value == 0:
+            return "0"
+        if abs(value) >= 1000:
+            return f"{value:,.0f}"
+        if abs(value) >= 10:
+            return f"{value:.1f}"
+        if abs(value) >= 0.01:
+            return f"{value:.3g}"
+        return f"{value:.2e}"
+    return str(value)
+
+
+def validate_result(result: dict[str, Any]) -> None:
+    """A benchmark result is ``{"name": str, "rows": [row, ...]}`` with every row key present."""
+    if not isinstance(result.get("name"), str) or not isinstance(result.get("rows"), list):
+        raise ValueError("a benchmark result needs a 'name' and a list of 'rows'")
+    for row in result["rows"]:
+        missing = [k for k in ("figure", "value", "unit") if k not in row]
+        if missing:
+            raise ValueError(f"benchmark {result['name']}: a row lacks {', '.join(missing)}")
+
+
+def render_table(results: Sequence[dict[str, Any]]) -> str:
+    lines = ["| benchmark | figure | value | unit | baseline / peer (same run) | baseline value | ratio | goal | met |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for result in results:
+        for row in result["rows"]:
+            lines.append("| " + " | ".join([
+                result["name"], str(row["figure"]), _fmt(row.get("value")), str(row.get("unit", "")),
+                str(row.get("baseline") or "-"), _fmt(row.get("baseline_value")), _fmt(row.get("ratio")),
+                str(row.get("goal") or "-"), _fmt(row.get("met")),
+            ]) + " |")
+    return "\n".join(lines)
+
+
+def render_report(results: Sequence[dict[str, Any]], *, command: str, failures: Sequence[str] = ()) -> str:
+    when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    parts = [
+        "# MARS benchmarks",
+        "",
+        f"Measured {when} on: {machine_description()}.",
+        "",
+        f"Regenerate with `{command}`. Every ratio compares against a baseline or peer timed in the same run, "
+        "because the machine is shared and absolute times drift from run to run. A ratio is value / baseline.",
+        "",
+        render_table(results),
+        "",
+    ]
+    for result in results:
+        notes = result.get("notes")
+        if notes:
+            parts += [f"**{result['name']}**: {notes}", ""]
+    if failures:
+        parts += ["## Benchmarks that did not run", ""] + [f"- {f}" for f in failures] + [""]
+    return "\n".join(parts)

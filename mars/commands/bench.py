@@ -1,0 +1,101 @@
+"""``mars bench NAME``: run a benchmark (or ``all``) and print, and optionally save, its table."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import pkgutil
+import sys
+import time
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import bench
+from bench.report import render_report, render_table, validate_result
+from mars.cli import CliError
+
+ORDER = ("core", "planner", "sim", "upload", "api")
+
+
+def available() -> list[str]:
+    names = [m.name for m in pkgutil.iter_modules(bench.__path__) if m.name not in ("report",) and not m.name.startswith("_")]
+    return sorted(names, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
+
+
+def _module(name: str) -> ModuleType:
+    return importlib.import_module(f"bench.{name}")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    names = available()
+    parser = subparsers.add_parser(
+        "bench", help="run benchmarks (" + ", ".join(names) + ", or all)",
+        description="Run a benchmark and print its table. Every figure is beside a baseline or peer measured in "
+                    "the same run; `mars bench all --report docs/benchmarks.md` writes the benchmark report. "
+                    "`mars bench NAME --help` shows a benchmark's own options.",
+    )
+    parser.add_argument("bench_name", metavar="NAME", choices=[*names, "all"], help=" | ".join([*names, "all"]))
+    parser.add_argument("bench_args", nargs=argparse.REMAINDER, help="options of that benchmark")
+    parser.set_defaults(func=run)
+
+
+def _parser_for(name: str) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=f"mars bench {name}")
+    parser.add_argument("--json", type=Path, metavar="PATH", help="write the result as JSON")
+    parser.add_argument("--quick", action="store_true", help="a short run (seconds) for smoke tests")
+    if name == "all":
+        parser.add_argument("--report", type=Path, metavar="PATH", help="write the markdown report")
+    else:
+        module = _module(name)
+        parser.description = (module.__doc__ or name).strip()
+        module.add_arguments(parser)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    sub_args = _parser_for(args.bench_name).parse_args(args.bench_args)
+    if args.bench_name == "all":
+        return run_all(sub_args)
+    return run_single(args.bench_name, sub_args)
+
+
+def _run_one(name: str, args: argparse.Namespace) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    print(f"bench {name}: running...", file=sys.stderr, flush=True)
+    result = _module(name).run(args)
+    validate_result(result)
+    print(f"bench {name}: done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+    return result
+
+
+def run_single(name: str, args: argparse.Namespace) -> int:
+    result = _run_one(name, args)
+    print(render_table([result]))
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+def run_all(args: argparse.Namespace) -> int:
+    results: list[dict[str, Any]] = []
+    failures: list[str] = []
+    for name in available():
+        try:
+            sub_args = _parser_for(name).parse_args(["--quick"] if args.quick else [])
+            results.append(_run_one(name, sub_args))
+        except Exception as exc:  # one benchmark failing must not hide the others
+            failures.append(f"{name}: {type(exc).__name__}: {exc}")
+            print(f"bench {name}: FAILED: {exc}", file=sys.stderr)
+    print(render_table(results))
+    command = "make bench" if not args.quick else "mars bench all --quick --report ..."
+    if args.report:
+        args.report.parent.mkdir(parents=True, exist_ok=True)
+        args.report.write_text(render_report(results, command=command, failures=failures), encoding="utf-8")
+        print(f"wrote {args.report}", file=sys.stderr)
+    if args.json:
+        args.json.write_text(json.dumps({"results": results, "failures": failures}, indent=2) + "\n", encoding="utf-8")
+    if failures and not results:
+        raise CliError("every benchmark failed")
+    return 1 if failures else 0
