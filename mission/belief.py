@@ -50,7 +50,7 @@ def binary_entropy_bits(p: npt.ArrayLike) -> FloatArray:
     return np.asarray(h, dtype=np.float64)
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
+def _readonly(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
 

@@ -170,7 +170,7 @@ class Grid:
         """(forward, inverse, origin_x, origin_y) of an aeqd projection centred on the grid's centre."""
         s = self.spec
         half_u, half_v = s.cols * s.cell_size_m / 2.0, s.rows * s.cell_size_m / 2.0
-        east, north = self._uv_to_en_origin(np.float64(half_u), np.float64(half_v))
+        east, north = self._uv_to_en_origin(np.array(half_u), np.array(half_v))
         dist = math.hypot(float(east), float(north))
         if dist > 0:
             az = math.degrees(math.atan2(float(east), float(north)))

@@ -85,7 +85,7 @@ class Scenario:
         return cls(grid=grid, targets=targets, sensor=sensor or SensorModel(), person_start=person,
                    drone_starts=drones, survey_alt_m=survey_alt_m)
 
-    def truth(self) -> np.ndarray:  # type: ignore[type-arg]
+    def truth(self) -> np.ndarray:
         """``(rows, cols)`` bool array, True where a target is."""
         t = np.zeros(self.grid.shape, dtype=bool)
         for r, c in self.targets:
@@ -123,10 +123,10 @@ class Scenario:
         person, drones = default_starts(grid, 1)
         return cls(
             grid=grid,
-            targets=tuple(tuple(t) for t in data.get("targets", ())),  # type: ignore[misc]
+            targets=tuple(tuple(t) for t in data.get("targets", ())),
             sensor=SensorModel(float(data.get("fp_rate", 0.10)), float(data.get("fn_rate", 0.01))),
-            person_start=tuple(data.get("person_start", person)),  # type: ignore[arg-type]
-            drone_starts=tuple(tuple(d) for d in data.get("drone_starts", drones)),  # type: ignore[misc]
+            person_start=tuple(data.get("person_start", person)),
+            drone_starts=tuple(tuple(d) for d in data.get("drone_starts", drones)),
             survey_alt_m=float(data.get("survey_alt_m", 10.0)),
         )
 

@@ -85,7 +85,7 @@ class MissionState:
     def goals_left(self) -> float:
         return max(0.0, self.config.expected_targets - self.targets_found - self.detonations)
 
-    def pmf(self) -> np.ndarray:  # type: ignore[type-arg]
+    def pmf(self) -> np.ndarray:
         """``(rows, cols)`` float64 target probabilities."""
         return self.belief.pmf()
 
