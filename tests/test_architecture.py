@@ -35,6 +35,29 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
+SIM_MAY_USE = {"dialect", "codec", "items", "urls"}
+
+
+def _mavlink_io_modules(path: Path) -> set[str]:
+    """The mavlink_io submodules a file imports (``""`` for the package itself)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    used: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                parts = alias.name.split(".")
+                if parts[0] == "mavlink_io":
+                    used.add(parts[1] if len(parts) > 1 else "")
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            parts = node.module.split(".")
+            if parts[0] == "mavlink_io":
+                if len(parts) > 1:
+                    used.add(parts[1])
+                else:
+                    used.update(alias.name for alias in node.names)
+    return used
+
+
 def _violations() -> list[str]:
     bad: list[str] = []
     for package in PACKAGES:
@@ -48,14 +71,10 @@ def _violations() -> list[str]:
             if package in PURE:
                 for name in sorted(imported & FORBIDDEN_IN_PURE):
                     bad.append(f"{path.relative_to(ROOT)} (pure package) imports {name}")
-            if package == "sim_vehicle" and "mavlink_io" in first_party:
-                text = path.read_text(encoding="utf-8")
-                for line in text.splitlines():
-                    line = line.strip()
-                    if line.startswith(("from mavlink_io", "import mavlink_io")) and not any(
-                        ok in line for ok in ("mavlink_io.dialect", "mavlink_io.codec", "mavlink_io.items", "mavlink_io.urls")
-                    ):
-                        bad.append(f"{path.relative_to(ROOT)}: sim_vehicle may use only mavlink_io's dialect, codec, items and urls: {line}")
+            if package == "sim_vehicle":
+                for module in sorted(_mavlink_io_modules(path) - SIM_MAY_USE):
+                    bad.append(f"{path.relative_to(ROOT)}: sim_vehicle may use only mavlink_io's "
+                               f"{', '.join(sorted(SIM_MAY_USE))}, not {module}")
     return bad
 
 
@@ -65,5 +84,6 @@ def test_dependency_direction_holds() -> None:
 
 def test_the_checker_catches_a_wrong_arrow(tmp_path: Path) -> None:
     bad = tmp_path / "m.py"
-    bad.write_text("import api\nfrom fastapi import FastAPI\n", encoding="utf-8")
-    assert _imports(bad) == {"api", "fastapi"}
+    bad.write_text("import api\nfrom fastapi import FastAPI\nfrom mavlink_io import link, codec\n", encoding="utf-8")
+    assert _imports(bad) == {"api", "fastapi", "mavlink_io"}
+    assert _mavlink_io_modules(bad) - SIM_MAY_USE == {"link"}
