@@ -26,6 +26,7 @@ from functools import cache
 import numpy as np
 from pyproj import Geod
 
+from mavlink_io.errors import MavlinkIoError
 from mavlink_io.items import Cmd, Frame, MissionItem, MissionType
 from mission.grid import Grid
 
@@ -39,7 +40,7 @@ MAX_ALT_M = 1000.0
 MAX_SPEED_M_S = 50.0
 
 
-class WaypointError(ValueError):
+class WaypointError(MavlinkIoError, ValueError):
     """A path, altitude, speed or home that cannot become a mission; ``field`` names the culprit."""
 
     def __init__(self, field: str, message: str) -> None:
