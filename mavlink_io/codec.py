@@ -34,7 +34,7 @@ def deg_to_e7(deg: float) -> int:
     """Degrees to the wire's degE7 (rounded, clamped to int32; NaN becomes 0)."""
     if not math.isfinite(deg):
         return 0
-    return max(INT32_MIN, min(INT32_MAX, int(round(deg * 1e7))))
+    return max(INT32_MIN, min(INT32_MAX, round(deg * 1e7)))
 
 
 def e7_to_deg(value: int) -> float:
@@ -45,7 +45,7 @@ def m_to_mm(m: float) -> int:
     """Metres to millimetres (rounded, clamped to int32; NaN becomes 0)."""
     if not math.isfinite(m):
         return 0
-    return max(INT32_MIN, min(INT32_MAX, int(round(m * 1000.0))))
+    return max(INT32_MIN, min(INT32_MAX, round(m * 1000.0)))
 
 
 def mm_to_m(value: int) -> float:
@@ -57,7 +57,7 @@ def cdeg_to_deg(value: int) -> float:
 
 
 def deg_to_cdeg(deg: float) -> int:
-    return int(round(deg * 100.0))
+    return round(deg * 100.0)
 
 
 def usec_to_s(value: int) -> float:
@@ -65,7 +65,7 @@ def usec_to_s(value: int) -> float:
 
 
 def s_to_usec(t_s: float) -> int:
-    return max(0, int(round(t_s * 1e6)))
+    return max(0, round(t_s * 1e6))
 
 
 # --- packing and parsing ------------------------------------------------------------------------------------
@@ -164,7 +164,7 @@ class Detection:
 
 def detection_to_wire(mav: mavlink.MAVLink, det: Detection, *, target_system: int = 0,
                       target_component: int = 0) -> mavlink.MAVLink_mars_detection_message:
-    confidence = max(0, min(100, int(round(det.confidence * 100.0))))
+    confidence = max(0, min(100, round(det.confidence * 100.0)))
     result = mavlink.MARS_DETECTION_RESULT_PRESENT if det.present else mavlink.MARS_DETECTION_RESULT_ABSENT
     return mav.mars_detection_encode(
         target_system, target_component, det.seq, s_to_usec(det.time_s), deg_to_e7(det.lat_deg),
@@ -204,9 +204,9 @@ class Position:
 def position_to_wire(mav: mavlink.MAVLink, pos: Position) -> mavlink.MAVLink_global_position_int_message:
     hdg = 65535 if math.isnan(pos.heading_deg) else deg_to_cdeg(pos.heading_deg % 360.0) % 36000
     return mav.global_position_int_encode(
-        int(round(pos.time_s * 1000.0)) & 0xFFFFFFFF, deg_to_e7(pos.lat_deg), deg_to_e7(pos.lon_deg),
-        m_to_mm(pos.alt_m), m_to_mm(pos.relative_alt_m), int(round(pos.vn_m_s * 100)),
-        int(round(pos.ve_m_s * 100)), int(round(pos.vd_m_s * 100)), hdg,
+        round(pos.time_s * 1000.0) & 0xFFFFFFFF, deg_to_e7(pos.lat_deg), deg_to_e7(pos.lon_deg),
+        m_to_mm(pos.alt_m), m_to_mm(pos.relative_alt_m), round(pos.vn_m_s * 100),
+        round(pos.ve_m_s * 100), round(pos.vd_m_s * 100), hdg,
     )
 
 
