@@ -1,0 +1,39 @@
+"""Liveness and the shared colour scale (no token needed)."""
+
+from __future__ import annotations
+
+from importlib import metadata
+from typing import Any
+
+from fastapi import APIRouter
+
+from api.deps import ServiceDep
+from api.heatmap import colormap_spec
+from api.planning import planner_available
+from api.schemas import HealthOut
+
+router = APIRouter(tags=["health"])
+
+
+def _version() -> str:
+    try:
+        return metadata.version("mars-planner")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+@router.get("/health", response_model=HealthOut, summary="Is the service up")
+async def health(service: ServiceDep) -> dict[str, Any]:
+    missions = service.missions()
+    return {
+        "status": "ok",
+        "version": _version(),
+        "missions": len(missions),
+        "stream_clients": sum(m.hub.clients for m in missions),
+        "planner": "mars" if planner_available() else "stand-in",
+    }
+
+
+@router.get("/colormap", summary="The heatmap's log colour scale (the same one the PNG uses)")
+async def colormap() -> dict[str, Any]:
+    return colormap_spec()

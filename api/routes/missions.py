@@ -1,0 +1,99 @@
+"""Missions: create, list, get, end, and operator commands (pause, resume, set the guidance condition)."""
+
+from __future__ import annotations
+
+import dataclasses
+import secrets
+import time
+from typing import Any
+
+from fastapi import APIRouter, status
+
+from api.deps import OperatorDep, ServiceDep, ViewerDep
+from api.errors import InvalidRequest
+from api.routes._common import READ_ERRORS, WRITE_ERRORS
+from api.schemas import CommandIn, EndIn, MissionCreate, MissionList, MissionOut
+from api.service import MissionService
+from mission import STUDY_GRID, GridSpec, MissionConfig, Scenario, SensorModel
+from mission import MissionEnded as MissionEndedEvent
+from mission.scenario import default_starts
+
+router = APIRouter(prefix="/missions", tags=["missions"])
+
+
+def config_from_request(body: MissionCreate, service: MissionService) -> MissionConfig:
+    """The mission's config; a bad combination raises ``SpecError``/``InvalidRequest`` naming the field."""
+    mission_id = body.mission_id or f"m-{secrets.token_hex(4)}"
+    if mission_id in service:
+        raise InvalidRequest("mission_id", f"a mission {mission_id!r} already exists")
+    grid = GridSpec(**body.grid.model_dump()) if body.grid is not None else STUDY_GRID
+    sensor = SensorModel(body.fp_rate, body.fn_rate)
+    person, drones = default_starts(grid, body.drones)
+    person = tuple(body.person_start) if body.person_start is not None else person
+    if body.drone_starts is not None:
+        if len(body.drone_starts) != body.drones:
+            raise InvalidRequest("drone_starts", f"need one start per drone ({body.drones}), got {len(body.drone_starts)}")
+        drones = tuple(tuple(d) for d in body.drone_starts)
+    common: dict[str, Any] = {
+        "expected_targets": body.expected_targets, "targets_known": body.targets_known, "pacing": body.pacing,
+        "condition": body.condition, "guidance": body.guidance, "cells_per_leg": body.cells_per_leg, "name": body.name,
+    }
+    sim = body.simulation
+    if sim is None:
+        return MissionConfig(mission_id=mission_id, grid=grid, sensor=sensor, drone_ids=tuple(range(1, body.drones + 1)),
+                             drone_starts=drones, person_start=person, survey_alt_m=body.survey_alt_m, **common)  # type: ignore[arg-type]
+    given = [name for name in ("seed", "targets", "scenario") if getattr(sim, name) is not None]
+    if len(given) > 1:
+        raise InvalidRequest("simulation", f"give one of seed, targets or scenario, not {' and '.join(given)}")
+    if sim.scenario is not None:
+        scenario = Scenario.from_dict(sim.scenario)
+        if body.grid is not None and scenario.grid != grid:
+            raise InvalidRequest("grid", "differs from the scenario's grid; omit it to use the scenario's")
+    else:
+        if sim.targets is not None:
+            targets = tuple(tuple(t) for t in sim.targets)
+        else:
+            n = sim.n_targets if sim.n_targets is not None else round(body.expected_targets)
+            targets = Scenario.random(grid, n, sim.seed, sensor=sensor).targets
+        scenario = Scenario(grid=grid, targets=targets, sensor=sensor, person_start=person, drone_starts=drones,  # type: ignore[arg-type]
+                            survey_alt_m=body.survey_alt_m)
+    if body.person_start is not None:
+        scenario = dataclasses.replace(scenario, person_start=person)  # type: ignore[arg-type]
+    if body.drone_starts is not None:
+        scenario = dataclasses.replace(scenario, drone_starts=drones)  # type: ignore[arg-type]
+    if "expected_targets" not in body.model_fields_set:
+        common["expected_targets"] = float(len(scenario.targets))
+    return MissionConfig.for_scenario(mission_id, scenario, **common)
+
+
+@router.post("", status_code=status.HTTP_201_CREATED, response_model=MissionOut, responses=WRITE_ERRORS,
+             summary="Create a mission (simulated with `simulation`, else a field mission)")
+async def create_mission(body: MissionCreate, service: ServiceDep, _: OperatorDep) -> dict[str, Any]:
+    config = config_from_request(body, service)
+    runtime = await service.create(config)
+    return runtime.mission_view()
+
+
+@router.get("", response_model=MissionList, responses=READ_ERRORS, summary="All missions, oldest first")
+async def list_missions(service: ServiceDep, _: ViewerDep) -> dict[str, Any]:
+    return {"items": [m.mission_view() for m in service.missions()]}
+
+
+@router.get("/{mission_id}", response_model=MissionOut, responses=READ_ERRORS, summary="One mission")
+async def get_mission(mission_id: str, service: ServiceDep, _: ViewerDep) -> dict[str, Any]:
+    return service.get(mission_id).mission_view()
+
+
+@router.post("/{mission_id}/end", response_model=MissionOut, responses=WRITE_ERRORS, summary="End a mission")
+async def end_mission(mission_id: str, body: EndIn, service: ServiceDep, _: OperatorDep) -> dict[str, Any]:
+    runtime = service.get(mission_id)
+    await runtime.submit([MissionEndedEvent(time.time(), body.reason)], replan=False)
+    return runtime.mission_view()
+
+
+@router.post("/{mission_id}/commands", response_model=MissionOut, responses=WRITE_ERRORS,
+             summary="Pause, resume, or switch the guidance condition (every stream client is resynced)")
+async def command(mission_id: str, body: CommandIn, service: ServiceDep, _: OperatorDep) -> dict[str, Any]:
+    runtime = service.get(mission_id)
+    await runtime.command(body.command, body.value)
+    return runtime.mission_view()

@@ -1,0 +1,43 @@
+"""The PMF (descriptive guidance) as JSON, a log-scaled heatmap PNG with its legend, or GeoJSON cells."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import anyio
+from fastapi import APIRouter, Query
+from fastapi.responses import JSONResponse, Response
+
+from api.deps import ServiceDep, ViewerDep
+from api.heatmap import heatmap_png, pmf_geojson
+from api.routes._common import READ_ERRORS
+from api.schemas import PmfOut
+
+router = APIRouter(prefix="/missions/{mission_id}", tags=["guidance"])
+
+
+@router.get(
+    "/pmf",
+    response_model=PmfOut,
+    responses={**READ_ERRORS, 200: {"content": {"image/png": {}, "application/geo+json": {}},
+                                    "description": "JSON (default), a PNG heatmap, or GeoJSON"}},
+    summary="The PMF: ?format=json (default), png (log colour scale, dark purple to bright yellow, legend) or geojson",
+)
+async def get_pmf(
+    mission_id: str,
+    service: ServiceDep,
+    _: ViewerDep,
+    format: Literal["json", "png", "geojson"] = Query("json", description="json, png or geojson"),
+    cell_px: int | None = Query(None, ge=1, le=128, description="PNG: pixels per cell"),
+    legend: bool = Query(True, description="PNG: draw the colour bar"),
+) -> Any:
+    runtime = service.get(mission_id)
+    if format == "png":
+        pmf = runtime.state.pmf()
+        png = await anyio.to_thread.run_sync(lambda: heatmap_png(pmf, cell_px=cell_px, legend=legend))
+        return Response(png, media_type="image/png", headers={"Cache-Control": "no-store"})
+    if format == "geojson":
+        pmf = runtime.state.pmf()
+        doc = await anyio.to_thread.run_sync(pmf_geojson, runtime.grid, pmf)
+        return JSONResponse(doc, media_type="application/geo+json")
+    return runtime.pmf_view()

@@ -1,0 +1,97 @@
+"""Settings of the guidance service: a frozen dataclass that fails fast, read from the environment on request.
+
+Nothing is read at import time: call :meth:`Settings.from_env` (the CLI does) or build one directly (tests do).
+
+Environment variables (all optional):
+
+=========================  ==========================================================  ===============
+variable                   meaning                                                     default
+=========================  ==========================================================  ===============
+``MARS_OPERATOR_TOKEN``    bearer token for writes (create missions, detections, act)  random per run
+``MARS_VIEWER_TOKEN``      bearer token for reads and the stream                       random per run
+``MARS_DB``                SQLite event store path                                     ``mars.db``
+``MARS_HOST``              bind address                                                ``127.0.0.1``
+``MARS_PORT``              TCP port                                                    ``8000``
+``MARS_MAX_BODY_BYTES``    largest accepted request body                               ``1048576``
+``MARS_WS_QUEUE``          messages buffered per WebSocket client before a resync      ``64``
+``MARS_WS_HISTORY``        messages kept per mission for ``?since=`` resume            ``1024``
+``MARS_WS_PING_S``         seconds between server pings on an idle stream              ``20``
+=========================  ==========================================================  ===============
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from api.errors import SettingsError
+
+_MIN_TOKEN_CHARS = 8
+
+
+def _new_token() -> str:
+    return secrets.token_urlsafe(18)
+
+
+@dataclass(frozen=True, slots=True)
+class Settings:
+    """Validated settings; ``operator_token`` and ``viewer_token`` must differ."""
+
+    operator_token: str = field(default_factory=_new_token, repr=False)
+    viewer_token: str = field(default_factory=_new_token, repr=False)
+    db_path: Path = Path("mars.db")
+    host: str = "127.0.0.1"
+    port: int = 8000
+    max_body_bytes: int = 1 << 20
+    ws_queue_size: int = 64
+    ws_history: int = 1024
+    ws_ping_interval_s: float = 20.0
+
+    def __post_init__(self) -> None:
+        for name in ("operator_token", "viewer_token"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or len(value) < _MIN_TOKEN_CHARS:
+                raise SettingsError(name, f"must be a string of at least {_MIN_TOKEN_CHARS} characters")
+        if self.operator_token == self.viewer_token:
+            raise SettingsError("viewer_token", "must differ from operator_token")
+        object.__setattr__(self, "db_path", Path(self.db_path))
+        if not 0 <= int(self.port) <= 65535:
+            raise SettingsError("port", f"must be in [0, 65535], got {self.port}")
+        for name, low in (("max_body_bytes", 1024), ("ws_queue_size", 4), ("ws_history", 16)):
+            if int(getattr(self, name)) < low:
+                raise SettingsError(name, f"must be at least {low}, got {getattr(self, name)}")
+        if not self.ws_ping_interval_s > 0:
+            raise SettingsError("ws_ping_interval_s", f"must be positive, got {self.ws_ping_interval_s}")
+
+    @classmethod
+    def from_env(cls, environ: Mapping[str, str] | None = None, **overrides: object) -> Settings:
+        """Settings from ``environ`` (default ``os.environ``); keyword ``overrides`` win (``None`` = not given)."""
+        env = os.environ if environ is None else environ
+        values: dict[str, object] = {}
+        table: dict[str, tuple[str, type]] = {
+            "operator_token": ("MARS_OPERATOR_TOKEN", str),
+            "viewer_token": ("MARS_VIEWER_TOKEN", str),
+            "db_path": ("MARS_DB", Path),
+            "host": ("MARS_HOST", str),
+            "port": ("MARS_PORT", int),
+            "max_body_bytes": ("MARS_MAX_BODY_BYTES", int),
+            "ws_queue_size": ("MARS_WS_QUEUE", int),
+            "ws_history": ("MARS_WS_HISTORY", int),
+            "ws_ping_interval_s": ("MARS_WS_PING_S", float),
+        }
+        for name, (var, kind) in table.items():
+            raw = env.get(var)
+            if raw is None or raw == "":
+                continue
+            try:
+                values[name] = kind(raw)
+            except ValueError:
+                raise SettingsError(name, f"{var}={raw!r} is not a valid {kind.__name__}") from None
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**values)  # type: ignore[arg-type]
+
+    def with_(self, **changes: object) -> Settings:
+        return replace(self, **changes)  # type: ignore[arg-type]
