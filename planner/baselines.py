@@ -1,0 +1,106 @@
+"""Baseline drone planners (lawnmower, random walk, greedy nearest-uncertain) and full survey paths.
+
+Each returns the next cells of one drone (its current cell not included), moving one cell N/S/E/W at a time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.mdp import MOVE_DELTAS
+
+Cell = tuple[int, int]
+FloatArray = npt.NDArray[np.floating]
+
+
+def walk_to(start: Cell, goal: Cell) -> list[Cell]:
+    """A Manhattan path from ``start`` to ``goal`` (rows first, then columns), ``start`` excluded."""
+    r, c = start
+    out: list[Cell] = []
+    while r != goal[0]:
+        r += 1 if goal[0] > r else -1
+        out.append((r, c))
+    while c != goal[1]:
+        c += 1 if goal[1] > c else -1
+        out.append((r, c))
+    return out
+
+
+def band(rows: int, index: int, count: int) -> tuple[int, int]:
+    """The rows ``[lo, hi)`` of band ``index`` of ``count`` near-equal horizontal bands."""
+    edges = np.linspace(0, rows, count + 1).round().astype(int)
+    lo, hi = int(edges[index]), int(edges[index + 1])
+    return (lo, max(hi, lo + 1))
+
+
+def lawnmower_path(shape: tuple[int, int], start: Cell, *, rows: tuple[int, int] | None = None) -> list[Cell]:
+    """A boustrophedon sweep along rows of ``rows = [lo, hi)`` (all rows by default) from ``start``.
+
+    The sweep begins at the band's corner nearest ``start`` (walking there first) and covers every cell of the
+    band once; ``start`` itself is not in the list.
+    """
+    n_rows, cols = shape
+    lo, hi = rows if rows is not None else (0, n_rows)
+    corners = [(lo, 0), (lo, cols - 1), (hi - 1, 0), (hi - 1, cols - 1)]
+    corner = min(corners, key=lambda k: (abs(k[0] - start[0]) + abs(k[1] - start[1]), k))
+    order = range(lo, hi) if corner[0] == lo else range(hi - 1, lo - 1, -1)
+    eastward = corner[1] == 0
+    sweep: list[Cell] = []
+    for r in order:
+        cs = range(cols) if eastward else range(cols - 1, -1, -1)
+        sweep.extend((r, c) for c in cs)
+        eastward = not eastward
+    path = walk_to(start, corner)
+    path.extend(sweep[1:] if sweep and sweep[0] == corner else sweep)
+    if path and path[0] == start:
+        path = path[1:]
+    return path
+
+
+def random_leg(shape: tuple[int, int], start: Cell, steps: int, rng: np.random.Generator) -> tuple[Cell, ...]:
+    """A uniformly random walk of ``steps`` cells on the grid."""
+    rows, cols = shape
+    r, c = start
+    out: list[Cell] = []
+    for _ in range(steps):
+        options = [(r + dr, c + dc) for dr, dc in MOVE_DELTAS if 0 <= r + dr < rows and 0 <= c + dc < cols]
+        if not options:
+            break
+        r, c = options[int(rng.integers(len(options)))]
+        out.append((r, c))
+    return tuple(out)
+
+
+def greedy_leg(pmf: FloatArray, start: Cell, steps: int, *, avoid: Sequence[Cell] = ()) -> tuple[Cell, ...]:
+    """Fly toward the nearest most-uncertain cell (``0.5 - |0.5 - p|`` within 0.01 of the grid's maximum).
+
+    Re-targets after each cell (the cell just read is treated as known); ``avoid`` are cells other drones claim.
+    """
+    unc = 0.5 - np.abs(0.5 - np.asarray(pmf, dtype=np.float64))
+    unc = unc.copy()
+    for cell in avoid:
+        unc[cell] = 0.0
+    rows, cols = unc.shape
+    rr, cc = np.indices(unc.shape)
+    r, c = start
+    out: list[Cell] = []
+    unc[r, c] = 0.0
+    for _ in range(steps):
+        if rows * cols == 1:
+            break
+        top = unc.max()
+        cand = unc >= top - 0.01
+        dist = np.abs(rr - r) + np.abs(cc - c)
+        dist = np.where(cand & (dist > 0), dist, np.iinfo(np.int64).max)
+        flat = int(np.argmin(dist))
+        goal = (flat // cols, flat % cols)
+        if goal == (r, c):
+            options = [(r + dr, c + dc) for dr, dc in MOVE_DELTAS if 0 <= r + dr < rows and 0 <= c + dc < cols]
+            goal = options[0]
+        r, c = walk_to((r, c), goal)[0]
+        unc[r, c] = 0.0
+        out.append((r, c))
+    return tuple(out)

@@ -1,0 +1,94 @@
+"""Hyper-parameters of the planner (see docs/planner.md for the measurements that chose the defaults)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Any, Literal
+
+from planner.errors import ConfigError
+
+Variant = Literal["mars", "mars-paper"]
+VARIANTS: tuple[str, ...] = ("mars", "mars-paper")
+#: Drone planners: the two MDP variants and the baselines.
+DRONE_PLANNERS: tuple[str, ...] = ("mars", "mars-paper", "lawnmower", "random", "greedy", "none")
+
+
+@dataclass(frozen=True, slots=True)
+class PlannerConfig:
+    """Everything :func:`planner.plan_step` needs besides the state.
+
+    ``variant``: ``"mars-paper"`` is eqs. 1-5 of the paper as written; ``"mars"`` keeps their structure (a robot
+    MDP over the PMF, a person MDP with a rollout to the first act) with the changes of docs/planner.md.
+    """
+
+    variant: Variant = "mars"
+    #: The drones' planner; ``None`` = the same as ``variant``. Baselines: lawnmower, random, greedy, none.
+    drone_planner: str | None = None
+    #: Seed of the random-walk baseline (``plan_step`` stays a pure function of its inputs).
+    seed: int = 0
+    cells_per_leg: int = 3
+    gamma: float = 0.95
+    human_gamma: float = 0.95
+    tol: float = 1e-6
+    dtype: Literal["float32", "float64"] = "float32"
+    solver: Literal["policy", "value"] = "policy"
+    # -- eq. 1 (robot): alpha (0.5 - |0.5 - pmf(s')|) + beta * sum of distances - 1
+    robot_alpha: float = 5.0
+    robot_beta: float = -0.05
+    # -- eqs. 2-5 (person): penalty = 1 - alpha * goals_left; beta = cost of leaving a goal / reward of acting on one
+    human_alpha: float = 0.0
+    human_beta: float = 10.0
+    # -- "mars" only: the person's MDP with detonation cost and act reward apart, a constant step cost
+    detonation_cost: float = 20.0
+    act_reward: float = 10.0
+    step_cost: float = 1.0
+    explore_weight: float = 0.0
+    # -- "mars" only: the drone's leg search
+    near_person_weight: float = 2.0
+    near_person_scale: float = 3.0
+    route_weight: float = 2.0
+    # -- guidance: hysteresis and alerts
+    hysteresis_margin: float = 0.5
+    likely_target_p: float = 0.8
+    confident_p: float = 0.8
+    drop_to_p: float = 0.5
+    change_threshold: float = 0.05
+    max_explained_changes: int = 5
+    max_rollout: int = 0  # 0: rows * cols
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ConfigError("variant", f"must be one of {', '.join(VARIANTS)}, got {self.variant!r}")
+        if self.drone_planner is not None and self.drone_planner not in DRONE_PLANNERS:
+            raise ConfigError("drone_planner", f"must be one of {', '.join(DRONE_PLANNERS)}, got {self.drone_planner!r}")
+        if self.cells_per_leg < 1:
+            raise ConfigError("cells_per_leg", f"must be >= 1, got {self.cells_per_leg}")
+        for name in ("gamma", "human_gamma"):
+            g = getattr(self, name)
+            if not (math.isfinite(g) and 0.0 <= g < 1.0):
+                raise ConfigError(name, f"must be in [0, 1), got {g}")
+        if not self.tol > 0:
+            raise ConfigError("tol", f"must be positive, got {self.tol}")
+        if self.dtype not in ("float32", "float64"):
+            raise ConfigError("dtype", f"must be float32 or float64, got {self.dtype!r}")
+        if self.solver not in ("policy", "value"):
+            raise ConfigError("solver", f"must be policy or value, got {self.solver!r}")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f.name, f"must be finite, got {v}")
+        if self.hysteresis_margin < 0:
+            raise ConfigError("hysteresis_margin", f"must be >= 0, got {self.hysteresis_margin}")
+
+    @property
+    def drones(self) -> str:
+        """The effective drone planner."""
+        return self.drone_planner or self.variant
+
+    def with_(self, **changes: Any) -> PlannerConfig:
+        """A copy with ``changes`` (validated)."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}

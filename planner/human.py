@@ -1,0 +1,142 @@
+"""The person's MDP (paper eqs. 2-5) and the rollout of its policy up to and including the first act.
+
+States are the cells (row-major); actions ``N, S, E, W, act`` (index 4 = act, terminal). Rewards in expectation over
+``is_goal`` (``p = pmf(s)``, ``p' = pmf(s')``):
+
+- ``"mars-paper"``, eqs. 3 and 5 with ``penalty = 1 - alpha * goals_left``:
+  move ``(1 - p)(p' - penalty) + p (p' - penalty - beta) = p' - penalty - beta p``; act ``beta p - penalty``.
+- ``"mars"``: the same structure with the detonation cost and the act reward apart, and a constant step cost
+  (the paper's penalty changes sign with ``goals_left``; see docs/planner.md):
+  move ``explore * p' - step - detonation * p``; act ``act_reward * p - step``.
+
+In both, acting on a resolved cell (already acted on, detonated, or walked off safely) is not allowed: with a
+positive penalty it would beat moving and loop forever (PLANNER-NOTES 2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.config import PlannerConfig
+from planner.mdp import (
+    ACT,
+    MOVE_DELTAS,
+    MOVES,
+    GridMDP,
+    Solution,
+    move_table,
+    policy_iteration,
+    value_iteration,
+)
+
+Cell = tuple[int, int]
+FloatArray = npt.NDArray[np.floating]
+BoolArray = npt.NDArray[np.bool_]
+ACTIONS: tuple[str, ...] = (*MOVES, ACT)
+ACT_INDEX = 4
+
+
+def paper_penalty(alpha: float, goals_left: float) -> float:
+    """``penalty = 1 - alpha * goals_left`` (eq. 2)."""
+    return 1.0 - alpha * goals_left
+
+
+def human_rewards(pmf: FloatArray, *, config: PlannerConfig, goals_left: float) -> tuple[FloatArray, FloatArray]:
+    """``(move, act)``: ``move`` ``(4, n)`` by move action and state, ``act`` ``(n,)``, for ``config.variant``."""
+    shape = (int(pmf.shape[0]), int(pmf.shape[1]))
+    nxt, _ = move_table(shape)
+    p = np.asarray(pmf, dtype=np.float64).ravel()
+    if config.variant == "mars-paper":
+        pen = paper_penalty(config.human_alpha, goals_left)
+        move = p[nxt] - pen - config.human_beta * p[None, :]
+        act = config.human_beta * p - pen
+    else:
+        move = config.explore_weight * p[nxt] - config.step_cost - config.detonation_cost * p[None, :]
+        act = config.act_reward * p - config.step_cost
+    return move, act
+
+
+def human_mdp(pmf: FloatArray, resolved: BoolArray, *, config: PlannerConfig, goals_left: float) -> GridMDP:
+    """The person's MDP on ``pmf`` ``(rows, cols)``; ``resolved`` ``(rows, cols)`` forbids acting there."""
+    shape = (int(pmf.shape[0]), int(pmf.shape[1]))
+    nxt, ok = move_table(shape)
+    move, act = human_rewards(pmf, config=config, goals_left=goals_left)
+    n = shape[0] * shape[1]
+    dtype = config.dtype
+    next_state = np.concatenate([nxt, np.arange(n, dtype=np.int64)[None, :]])
+    allowed = np.concatenate([ok, ~np.asarray(resolved, dtype=np.bool_).ravel()[None, :]])
+    reward = np.concatenate([move, act[None, :]]).astype(dtype)
+    return GridMDP(next_state=next_state, reward=reward, allowed=allowed, terminal=(False,) * 4 + (True,),
+                   gamma=config.human_gamma, grid_shape=shape)
+
+
+#: Exact ties are broken in this order: act first (a sure act beats an equal walk), then N, S, E, W.
+PREFERENCE = np.array([4, 0, 1, 2, 3], dtype=np.int64)
+
+
+def solve_human(mdp: GridMDP, *, config: PlannerConfig, warm: Solution | None = None) -> Solution:
+    if config.solver == "value":
+        return value_iteration(mdp, values=None if warm is None else warm.values, tol=config.tol,
+                               preference=PREFERENCE)
+    return policy_iteration(mdp, policy=None if warm is None else warm.policy, tol=config.tol, preference=PREFERENCE)
+
+
+@dataclass(frozen=True, slots=True)
+class Route:
+    """A recommended route: ``actions`` from ``start``; ``path`` the cells visited (``start`` first)."""
+
+    start: Cell
+    actions: tuple[str, ...]
+    path: tuple[Cell, ...]
+
+    @property
+    def act_cell(self) -> Cell | None:
+        return self.path[-1] if self.actions and self.actions[-1] == ACT else None
+
+    def after_move(self, cell: Cell) -> Route | None:
+        """The rest of this route once the person has stepped onto ``cell`` along it (None if off the route)."""
+        if len(self.path) >= 2 and self.actions and self.actions[0] != ACT and self.path[1] == cell:
+            return Route(start=cell, actions=self.actions[1:], path=self.path[1:])
+        if cell == self.start:
+            return self
+        return None
+
+
+def rollout_route(mdp: GridMDP, policy: npt.NDArray[np.int64], start: Cell, cols: int, max_steps: int) -> Route:
+    """Follow ``policy`` from ``start`` up to and including the first act (or ``max_steps`` actions)."""
+    r, c = start
+    actions: list[str] = []
+    path: list[Cell] = [start]
+    for _ in range(max_steps):
+        a = int(policy[r * cols + c])
+        actions.append(ACTIONS[a])
+        if a == ACT_INDEX:
+            break
+        r, c = r + MOVE_DELTAS[a][0], c + MOVE_DELTAS[a][1]
+        path.append((r, c))
+    return Route(start=start, actions=tuple(actions), path=tuple(path))
+
+
+def route_value(mdp: GridMDP, route: Route, cols: int, values: FloatArray | None = None) -> float:
+    """Discounted reward of following ``route`` in ``mdp`` (plus ``values`` at its end when it does not act).
+
+    ``-inf`` when the route takes an action the MDP does not allow.
+    """
+    total, g = 0.0, 1.0
+    r, c = route.start
+    for name in route.actions:
+        a = ACTIONS.index(name)
+        s = r * cols + c
+        if not mdp.allowed[a, s]:
+            return float("-inf")
+        total += g * float(mdp.reward[a, s])
+        if a == ACT_INDEX:
+            return total
+        g *= mdp.gamma
+        r, c = r + MOVE_DELTAS[a][0], c + MOVE_DELTAS[a][1]
+    if values is not None:
+        total += g * float(values[r * cols + c])
+    return total

@@ -1,0 +1,211 @@
+"""One MARS turn (Algorithm 1) as a pure function: the drones' next legs and the person's explained guidance."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from mission.events import Event
+from mission.state import MissionState
+from planner.baselines import band, greedy_leg, lawnmower_path, random_leg
+from planner.config import PlannerConfig
+from planner.errors import PlanningError
+from planner.guidance import Guidance, GuidanceMemory, cell_changes, explain, find_alerts
+from planner.human import Route, human_mdp, rollout_route, route_value, solve_human
+from planner.mdp import Solution
+from planner.robot import best_leg, cell_reward_mdp, information_gain, manhattan_sum, paper_legs, solve
+
+Cell = tuple[int, int]
+FloatArray = npt.NDArray[np.floating]
+BoolArray = npt.NDArray[np.bool_]
+OPPOSITE = {"N": "S", "S": "N", "E": "W", "W": "E"}
+_DIRECTION = {(-1, 0): "N", (1, 0): "S", (0, 1): "E", (0, -1): "W"}
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """``robot_legs``: drone system id -> its next cells in order (its current cell not included)."""
+
+    robot_legs: dict[int, tuple[Cell, ...]]
+    guidance: Guidance
+    memory: GuidanceMemory
+
+
+def plan_step(state: MissionState, memory: GuidanceMemory | None, config: PlannerConfig, *,
+              new_events: Sequence[Event] = (), robots: bool = True) -> Plan:
+    """Algorithm 1, one turn, on a :class:`mission.MissionState`.
+
+    ``memory`` is the previous plan's ``memory`` (None on the first turn); ``new_events`` are the events applied
+    since the previous plan, named in the explanation. ``robots=False`` re-plans the person's guidance only
+    (``robot_legs`` is then empty), e.g. after the drones' readings of this turn arrived.
+    """
+    return plan_arrays(
+        state.belief.pmf(), state.belief.resolved, person=state.person, drones=dict(state.drones),
+        goals_left=state.goals_left, fp_rate=state.sensor.fp_rate, fn_rate=state.sensor.fn_rate,
+        memory=memory, config=config, new_events=new_events, robots=robots,
+    )
+
+
+def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, drones: dict[int, Cell],
+                goals_left: float, fp_rate: float, fn_rate: float, memory: GuidanceMemory | None,
+                config: PlannerConfig, new_events: Sequence[Event] = (), robots: bool = True) -> Plan:
+    """:func:`plan_step` on plain arrays: ``pmf`` and ``resolved`` are ``(rows, cols)``."""
+    pmf = np.asarray(pmf, dtype=np.float64)
+    shape = (int(pmf.shape[0]), int(pmf.shape[1]))
+    for cell in [*drones.values(), *([person] if person is not None else [])]:
+        if not (0 <= cell[0] < shape[0] and 0 <= cell[1] < shape[1]):
+            raise PlanningError(f"agent at {cell} is outside the {shape[0]}x{shape[1]} grid")
+    mem = memory or GuidanceMemory()
+    solutions: dict[str, object] = dict(mem.solutions)
+    guidance, route, last_move, switchbacks = _guidance(pmf, resolved, person, goals_left, mem, config,
+                                                         new_events, solutions)
+    legs = _legs(pmf, drones if robots else {}, person, route, fp_rate, fn_rate, mem, config, solutions)
+    new_sweeps = dict(mem.sweeps)
+    for sid, rest in legs.sweeps.items():
+        new_sweeps[sid] = rest
+    memory_out = GuidanceMemory(route=route, pmf=pmf.copy(), person=person, last_move=last_move,
+                                switchbacks=switchbacks, turn=mem.turn + 1, solutions=solutions, sweeps=new_sweeps)
+    return Plan(robot_legs=legs.legs, guidance=guidance, memory=memory_out)
+
+
+# -- the person ----------------------------------------------------------------------------------------------
+def _guidance(pmf: FloatArray, resolved: BoolArray, person: Cell | None, goals_left: float, mem: GuidanceMemory,
+              config: PlannerConfig, events: Sequence[Event],
+              solutions: dict[str, object]) -> tuple[Guidance, Route | None, str | None, int]:
+    if person is None:
+        return Guidance(path=(), actions=(), act_cell=None, explanation=("No person on the grid.",)), None, None, 0
+    rows, cols = pmf.shape
+    last_move = mem.last_move
+    if mem.person is not None and mem.person != person:
+        last_move = _DIRECTION.get((person[0] - mem.person[0], person[1] - mem.person[1]), last_move)
+    mdp = human_mdp(pmf, resolved, config=config, goals_left=goals_left)
+    warm = solutions.get("human")
+    sol = solve_human(mdp, config=config, warm=warm if isinstance(warm, Solution) else None)
+    solutions["human"] = sol
+    max_steps = config.max_rollout or rows * cols
+    new = rollout_route(mdp, sol.policy, person, cols, max_steps)
+    old_full = mem.route if isinstance(mem.route, Route) else None
+    old = old_full.after_move(person) if old_full is not None else None
+    if old is not None and (not old.actions or route_value(mdp, old, cols, sol.values) == float("-inf")):
+        old = None  # finished, or its act cell got resolved
+    kept = False
+    route = new
+    if old is not None and old.actions != new.actions:
+        margin = config.hysteresis_margin if config.variant == "mars" else 0.0
+        gain = route_value(mdp, new, cols, sol.values) - route_value(mdp, old, cols, sol.values)
+        if gain <= margin:
+            route, kept = old, True
+    elif old is not None:
+        route = old
+    changed = old is None or route.actions != old.actions
+    switchbacks = mem.switchbacks
+    if changed and old is not None and route.actions and last_move is not None \
+            and route.actions[0] == OPPOSITE[last_move]:
+        switchbacks += 1
+    changes = cell_changes(mem.pmf, pmf, events, threshold=config.change_threshold, limit=config.max_explained_changes)
+    alerts = find_alerts(mem.pmf, pmf, events, likely_p=config.likely_target_p, confident_p=config.confident_p,
+                         drop_to_p=config.drop_to_p)
+    lines = explain(route_actions=route.actions, path=route.path, act_cell=route.act_cell, pmf=pmf, changed=changed,
+                    kept=kept, old_act_cell=old.act_cell if old is not None else None,
+                    changes=changes if changed or alerts else ())
+    guidance = Guidance(path=route.path, actions=route.actions, act_cell=route.act_cell, explanation=lines,
+                        changes=changes, alerts=alerts, changed=changed, switchbacks=switchbacks)
+    return guidance, route, last_move, switchbacks
+
+
+# -- the drones ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Legs:
+    legs: dict[int, tuple[Cell, ...]]
+    sweeps: dict[int, tuple[Cell, ...]]
+
+
+def _legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: Route | None, fp_rate: float,
+          fn_rate: float, mem: GuidanceMemory, config: PlannerConfig, solutions: dict[str, object]) -> _Legs:
+    shape = (int(pmf.shape[0]), int(pmf.shape[1]))
+    k = config.cells_per_leg
+    kind = config.drones
+    if not drones:
+        return _Legs({}, {})
+    if kind == "none":
+        return _Legs({sid: () for sid in drones}, {})
+    if kind == "mars-paper":
+        warm = {sid: s for sid in drones if isinstance(s := solutions.get(f"robot{sid}"), Solution)}
+        legs, sols = paper_legs(pmf, drones, person, alpha=config.robot_alpha, beta=config.robot_beta,
+                                gamma=config.gamma, steps=k, dtype=config.dtype, solver=config.solver, tol=config.tol,
+                                warm=warm)
+        solutions.update({f"robot{sid}": s for sid, s in sols.items()})
+        return _Legs(legs, {})
+    if kind == "mars":
+        return _Legs(_mars_legs(pmf, drones, person, route, fp_rate, fn_rate, config, solutions), {})
+    if kind == "random":
+        rng = np.random.default_rng([config.seed, mem.turn, len(drones)])
+        return _Legs({sid: random_leg(shape, drones[sid], k, rng) for sid in sorted(drones)}, {})
+    if kind == "greedy":
+        out: dict[int, tuple[Cell, ...]] = {}
+        for sid in sorted(drones):
+            claimed = [c for leg in out.values() for c in leg]
+            out[sid] = greedy_leg(pmf, drones[sid], k, avoid=claimed)
+        return _Legs(out, {})
+    # lawnmower: each drone sweeps its own band of rows, boustrophedon, and starts over when done
+    legs_out: dict[int, tuple[Cell, ...]] = {}
+    sweeps: dict[int, tuple[Cell, ...]] = {}
+    ids = sorted(drones)
+    for i, sid in enumerate(ids):
+        rest = list(mem.sweeps.get(sid, ()))
+        here = drones[sid]
+        if not rest or abs(rest[0][0] - here[0]) + abs(rest[0][1] - here[1]) != 1:
+            rest = lawnmower_path(shape, here, rows=band(shape[0], i, len(ids)))
+        leg = rest[:k]
+        rest = rest[k:]
+        while len(leg) < k:  # the sweep ended inside this leg: start the next one from where it ended
+            rest = lawnmower_path(shape, leg[-1] if leg else here, rows=band(shape[0], i, len(ids)))
+            if not rest:
+                break
+            take = k - len(leg)
+            leg, rest = leg + rest[:take], rest[take:]
+        legs_out[sid] = tuple(leg)
+        sweeps[sid] = tuple(rest)
+    return _Legs(legs_out, sweeps)
+
+
+def mars_value(pmf: FloatArray, person: Cell | None, route: Route | None, fp_rate: float, fn_rate: float,
+               config: PlannerConfig) -> FloatArray:
+    """The ``"mars"`` drones' per-cell value ``(rows, cols)``: the information a reading brings, weighted up near
+    the person and on the person's recommended route (the cells they are about to step on)."""
+    shape = (int(pmf.shape[0]), int(pmf.shape[1]))
+    gain = information_gain(pmf, fp_rate, fn_rate)
+    weight = np.ones(shape)
+    if person is not None and config.near_person_weight:
+        dist = manhattan_sum(shape, [person])
+        weight += config.near_person_weight * np.exp(-dist / max(config.near_person_scale, 1e-9))
+    if route is not None and config.route_weight:
+        for cell in route.path[1:]:
+            weight[cell] += config.route_weight
+    return gain * weight
+
+
+def _mars_legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: Route | None,
+               fp_rate: float, fn_rate: float, config: PlannerConfig,
+               solutions: dict[str, object]) -> dict[int, tuple[Cell, ...]]:
+    value = mars_value(pmf, person, route, fp_rate, fn_rate, config)
+    legs: dict[int, tuple[Cell, ...]] = {}
+    warm = solutions.get("robot")
+    sol = warm if isinstance(warm, Solution) else None
+    for sid in sorted(drones):
+        mdp = cell_reward_mdp(value, gamma=config.gamma, dtype=config.dtype)
+        sol = solve(mdp, solver=config.solver, warm=sol, tol=config.tol)
+        if sid == min(drones):
+            solutions["robot"] = sol
+        tail = sol.values.reshape(value.shape)
+        legs[sid] = best_leg(value, tail, drones[sid], config.cells_per_leg, config.gamma)
+        value = value.copy()
+        for cell in legs[sid]:
+            value[cell] = 0.0  # read by this drone: the next drones look elsewhere
+    return legs
+
+
+__all__ = ["Plan", "plan_arrays", "plan_step"]
