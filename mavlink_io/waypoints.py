@@ -38,6 +38,8 @@ DEFAULT_CLIMB_M_S = 2.0
 DEFAULT_DESCENT_M_S = 1.0
 MAX_ALT_M = 1000.0
 MAX_SPEED_M_S = 50.0
+#: MAVLink sequence numbers are uint16 and a count of 65535 is the most a transfer can announce.
+MAX_ITEMS = 65535
 
 
 class WaypointError(MavlinkIoError, ValueError):
@@ -128,6 +130,8 @@ def _cells(grid: Grid, cells: Iterable[tuple[int, int]]) -> list[tuple[int, int]
         out.append((row, col))
     if not out:
         raise WaypointError("path", "is empty: a mission needs at least one cell")
+    if len(out) > MAX_ITEMS - 5:
+        raise WaypointError("path", f"has {len(out)} cells; a MAVLink mission holds at most {MAX_ITEMS} items")
     return out
 
 

@@ -84,7 +84,8 @@ def plan_to_kml(plan: MissionPlan, path: str | Path = "<kml>") -> bytes:
         _sub(point, "altitudeMode", "relativeToGround")
         _sub(point, "coordinates", _coords([(r.lat_deg, r.lon_deg, r.alt_m)]))
     ET.indent(root)
-    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+    out: bytes = ET.tostring(root, encoding="utf-8", xml_declaration=True)
+    return out
 
 
 def write_kml(path: str | Path, plan: MissionPlan) -> None:

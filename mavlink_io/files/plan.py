@@ -204,7 +204,7 @@ def _read_fence(r: _Reader, doc: dict[str, Any]) -> tuple[MissionItem, ...]:
         if len(vertices) < 3:
             raise r.fail(f"{where}.polygon", f"needs at least 3 vertices, got {len(vertices)}")
         inclusion = poly.get("inclusion", True)
-        cmd = Cmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION if inclusion else Cmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+        cmd: int = Cmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION if inclusion else Cmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION
         for k, vertex in enumerate(vertices):
             lat, lon = r.latlon(vertex, f"{where}.polygon[{k}]")
             items.append(MissionItem(seq=0, command=cmd, frame=Frame.GLOBAL, autocontinue=False,
@@ -215,7 +215,7 @@ def _read_fence(r: _Reader, doc: dict[str, Any]) -> tuple[MissionItem, ...]:
         body = r.get(circle, "circle", where, dict)
         lat, lon = r.latlon(r.get(body, "center", f"{where}.circle", list), f"{where}.circle.center")
         radius = r.number(r.get(body, "radius", f"{where}.circle", (int, float)), f"{where}.circle.radius")
-        cmd = Cmd.NAV_FENCE_CIRCLE_INCLUSION if circle.get("inclusion", True) else 5004
+        cmd = Cmd.NAV_FENCE_CIRCLE_INCLUSION if circle.get("inclusion", True) else 5004  # 5004: exclusion
         items.append(MissionItem(seq=0, command=cmd, frame=Frame.GLOBAL, autocontinue=False, param1=radius,
                                  lat_deg=lat, lon_deg=lon, mission_type=MissionType.FENCE))
     return renumber(items, 0) if items else ()

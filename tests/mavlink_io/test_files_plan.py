@@ -208,3 +208,21 @@ def test_writer_refuses_nan_positions(tmp_path: Path) -> None:
     with pytest.raises(MissionFileError, match="lat_deg is not finite"):
         write_mission(tmp_path / "x.plan", bad)
     assert not (tmp_path / "x.plan").exists()
+
+
+def test_exclusion_polygons_and_circles_survive(tmp_path: Path) -> None:
+    from mavlink_io.files._common import renumber
+
+    base = build_plan(GRID, [(0, 0)], alt_m=12, speed_m_s=5)
+    hole = [MissionItem(seq=0, command=Cmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION, frame=0, autocontinue=False,
+                        param1=3.0, lat_deg=47.3976 + k * 1e-5, lon_deg=8.5457, mission_type=MissionType.FENCE)
+            for k in range(3)]
+    circle = MissionItem(seq=0, command=Cmd.NAV_FENCE_CIRCLE_INCLUSION, frame=0, autocontinue=False, param1=80.0,
+                         lat_deg=47.3976, lon_deg=8.5457, mission_type=MissionType.FENCE)
+    fence = renumber([*base.fence, *hole, circle], 0)
+    plan = MissionPlan(mission=base.mission, fence=fence, rally=base.rally, home=base.home, cruise_speed_m_s=5.0)
+    write_mission(tmp_path / "f.plan", plan)
+    doc = json.loads((tmp_path / "f.plan").read_text())
+    assert [p["inclusion"] for p in doc["geoFence"]["polygons"]] == [True, False]
+    assert doc["geoFence"]["circles"][0]["circle"]["radius"] == 80.0
+    assert items_equal(read_mission(tmp_path / "f.plan").fence, fence)

@@ -19,6 +19,7 @@ from mavlink_io.waypoints import (
     summarize,
 )
 from mission.grid import Grid, GridSpec
+from tests.mavlink_io.waypoint_helpers import snake
 
 
 def _grid(rows: int = 5, cols: int = 9, size: float = 4.0, heading: float = 0.0, lat: float = 47.3977,
@@ -173,3 +174,9 @@ def test_every_waypoint_lands_in_its_cell_and_inside_the_fence(rows: int, cols: 
     assert sum(it.current for it in plan.mission) == 1
     s = summarize(plan)
     assert s.waypoints == len(path) and s.path_length_m >= 0 and s.flight_time_s > 0
+
+
+def test_a_path_longer_than_a_mavlink_mission_is_rejected() -> None:
+    grid = _grid(rows=300, cols=300, size=1.0)
+    with pytest.raises(WaypointError, match="at most 65535 items"):
+        build_plan(grid, snake(300, 300)[:65531], alt_m=12, speed_m_s=5)
