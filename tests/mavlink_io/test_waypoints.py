@@ -180,3 +180,19 @@ def test_a_path_longer_than_a_mavlink_mission_is_rejected() -> None:
     grid = _grid(rows=300, cols=300, size=1.0)
     with pytest.raises(WaypointError, match="at most 65535 items"):
         build_plan(grid, snake(300, 300)[:65531], alt_m=12, speed_m_s=5)
+
+
+@pytest.mark.parametrize("flavour", list(Flavour))
+def test_every_list_survives_the_wire_as_mission_item_int(flavour: Flavour) -> None:
+    from mavlink_io.codec import Codec, item_from_wire, item_to_int
+    from mavlink_io.items import missions_match
+
+    plan = build_plan(_grid(heading=33.0), snake(5, 9), alt_m=12, speed_m_s=5, flavour=flavour)
+    gcs = Codec(245, 190)
+    for items in (plan.mission, plan.fence, plan.rally):
+        back = []
+        for it in items:
+            (msg,) = Codec.parse(gcs.pack(item_to_int(gcs.mav, it, target_system=1, target_component=1)))
+            back.append(item_from_wire(msg))
+        assert missions_match(back, list(items))
+        assert [b.current for b in back] == [it.current for it in items]
