@@ -263,43 +263,86 @@ def _geod() -> Geod:
     return Geod(ellps="WGS84")
 
 
+@dataclass(frozen=True, slots=True)
+class TrackPoint:
+    """A position the vehicle flies through: ``alt_m`` relative to home; ``speed_m_s`` is the cruise speed of
+    the leg that arrives here and ``hold_s`` the time spent here; ``item`` is None for the start at home."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+    speed_m_s: float
+    hold_s: float
+    item: MissionItem | None
+
+
+_ABSOLUTE_FRAMES = (Frame.GLOBAL, Frame.GLOBAL_INT)
+
+
+def has_home_item(plan: MissionPlan) -> bool:
+    """ArduPilot's item 0 is home: it is uploaded but not flown to."""
+    first = plan.mission[0] if plan.mission else None
+    return (plan.flavour is Flavour.ARDUPILOT and first is not None and first.command == Cmd.NAV_WAYPOINT
+            and first.frame in _ABSOLUTE_FRAMES)
+
+
+def relative_alt_m(item: MissionItem, home: Home) -> float:
+    """The item's altitude relative to home (frames 0/5 are above mean sea level, the others relative)."""
+    return item.alt_m - home.alt_m if item.frame in _ABSOLUTE_FRAMES else item.alt_m
+
+
+def flight_track(plan: MissionPlan) -> list[TrackPoint]:
+    """The positions flown, in order: home, the takeoff climb, every waypoint, the end (RTL: back over home,
+    then down; land: down at the land position or where the vehicle is)."""
+    home = plan.home
+    speed = plan.cruise_speed_m_s
+    here = TrackPoint(home.lat_deg, home.lon_deg, 0.0, speed, 0.0, None)
+    out = [here]
+    skip_first = has_home_item(plan)
+    for i, it in enumerate(plan.mission):
+        if i == 0 and skip_first:
+            continue
+        if it.command == Cmd.DO_CHANGE_SPEED and math.isfinite(it.param2) and it.param2 > 0:
+            speed = float(it.param2)
+            continue
+        if it.command == Cmd.NAV_TAKEOFF:
+            nxt = [TrackPoint(here.lat_deg, here.lon_deg, relative_alt_m(it, home), speed, 0.0, it)]
+        elif it.command == Cmd.NAV_WAYPOINT:
+            hold = float(it.param1) if math.isfinite(it.param1) and it.param1 > 0 else 0.0
+            nxt = [TrackPoint(it.lat_deg, it.lon_deg, relative_alt_m(it, home), speed, hold, it)]
+        elif it.command == Cmd.NAV_RETURN_TO_LAUNCH:
+            nxt = [TrackPoint(home.lat_deg, home.lon_deg, here.alt_m, speed, 0.0, it),
+                   TrackPoint(home.lat_deg, home.lon_deg, 0.0, speed, 0.0, it)]
+        elif it.command == Cmd.NAV_LAND:
+            lat, lon = (it.lat_deg, it.lon_deg) if (it.lat_deg, it.lon_deg) != (0.0, 0.0) else \
+                (here.lat_deg, here.lon_deg)
+            nxt = [TrackPoint(lat, lon, here.alt_m, speed, 0.0, it), TrackPoint(lat, lon, 0.0, speed, 0.0, it)]
+        else:
+            continue
+        out.extend(nxt)
+        here = out[-1]
+    return out
+
+
 def summarize(plan: MissionPlan, *, climb_m_s: float = DEFAULT_CLIMB_M_S,
               descent_m_s: float = DEFAULT_DESCENT_M_S) -> PlanSummary:
     """Item count, horizontal path length and estimated flight time, read from the items themselves (so a plan
-    read back from a file gives the same figures). Speed is the last DO_CHANGE_SPEED before each leg, else
-    ``plan.cruise_speed_m_s``; vertical legs (takeoff climb, final descent) use ``climb_m_s``/``descent_m_s``.
+    read back from a file gives the same figures): every leg of :func:`flight_track` at its cruise speed, every
+    hold, and vertical legs (takeoff climb, final descent) at ``climb_m_s``/``descent_m_s``.
     """
-    home = plan.home
-    lat, lon, alt = home.lat_deg, home.lon_deg, 0.0
-    speed = plan.cruise_speed_m_s
-    length_m = time_s = 0.0
-    waypoints = 0
-
-    def fly_to(to_lat: float, to_lon: float, to_alt: float) -> None:
-        nonlocal lat, lon, alt, length_m, time_s
-        d = float(_geod().inv(lon, lat, to_lon, to_lat)[2])
-        climb = to_alt - alt
-        length_m += d
-        time_s += d / speed + (climb / climb_m_s if climb > 0 else -climb / descent_m_s)
-        lat, lon, alt = to_lat, to_lon, to_alt
-
-    for it in plan.mission:
-        if it.command == Cmd.DO_CHANGE_SPEED and math.isfinite(it.param2) and it.param2 > 0:
-            speed = it.param2
-        elif it.command == Cmd.NAV_TAKEOFF:
-            fly_to(lat, lon, it.alt_m)  # a vertical climb from wherever the vehicle stands
-        elif it.command == Cmd.NAV_WAYPOINT and it.frame != Frame.GLOBAL:  # ArduPilot's home is not flown to
-            fly_to(it.lat_deg, it.lon_deg, it.alt_m)
-            waypoints += 1
-            if math.isfinite(it.param1) and it.param1 > 0:
-                time_s += it.param1
-        elif it.command == Cmd.NAV_RETURN_TO_LAUNCH:
-            fly_to(home.lat_deg, home.lon_deg, alt)
-            fly_to(lat, lon, 0.0)
-        elif it.command == Cmd.NAV_LAND:
-            if (it.lat_deg, it.lon_deg) != (0.0, 0.0):
-                fly_to(it.lat_deg, it.lon_deg, alt)
-            fly_to(lat, lon, 0.0)
+    track = flight_track(plan)
+    if len(track) > 1:
+        lats = np.array([p.lat_deg for p in track])
+        lons = np.array([p.lon_deg for p in track])
+        dist = np.asarray(_geod().inv(lons[:-1], lats[:-1], lons[1:], lats[1:])[2], dtype=np.float64)
+    else:
+        dist = np.zeros(0)
+    length_m = float(dist.sum())
+    time_s = 0.0
+    for d, a, b in zip(dist.tolist(), track, track[1:]):
+        climb = b.alt_m - a.alt_m
+        time_s += d / b.speed_m_s + (climb / climb_m_s if climb > 0 else -climb / descent_m_s) + b.hold_s
+    waypoints = sum(1 for p in track if p.item is not None and p.item.command == Cmd.NAV_WAYPOINT)
     return PlanSummary(items=len(plan.mission), waypoints=waypoints, path_length_m=length_m, flight_time_s=time_s)
 
 
@@ -309,11 +352,15 @@ __all__ = [
     "Home",
     "MissionPlan",
     "PlanSummary",
+    "TrackPoint",
     "WaypointError",
     "build_plan",
     "default_home",
     "fence_items",
+    "flight_track",
+    "has_home_item",
     "leg_mission",
     "rally_items",
+    "relative_alt_m",
     "summarize",
 ]

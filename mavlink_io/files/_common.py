@@ -8,7 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from mavlink_io.files.errors import MissionFileError
-from mavlink_io.items import Cmd, Frame, MissionItem
+from mavlink_io.items import Cmd, MissionItem
 from mavlink_io.waypoints import Flavour, MissionPlan
 
 #: Cruise speed assumed for a file that states none (no DO_CHANGE_SPEED, no cruiseSpeed).
@@ -47,25 +47,6 @@ def cruise_speed_of(items: Sequence[MissionItem], fallback: float = DEFAULT_CRUI
         if it.command == Cmd.DO_CHANGE_SPEED and math.isfinite(it.param2) and it.param2 > 0:
             return float(it.param2)
     return fallback
-
-
-def track(plan: MissionPlan) -> list[tuple[float, float, float, MissionItem | None]]:
-    """The positions the vehicle flies through, in order: ``(lat_deg, lon_deg, alt_m relative to home, item)``;
-    home (``item`` None) first, and last again after a return to launch."""
-    home = plan.home
-    out: list[tuple[float, float, float, MissionItem | None]] = [(home.lat_deg, home.lon_deg, 0.0, None)]
-    for it in plan.mission:
-        if it.command == Cmd.NAV_TAKEOFF:
-            out.append((out[-1][0], out[-1][1], it.alt_m, it))
-        elif it.command == Cmd.NAV_WAYPOINT and it.frame != Frame.GLOBAL:
-            out.append((it.lat_deg, it.lon_deg, it.alt_m, it))
-        elif it.command == Cmd.NAV_LAND:
-            lat, lon = (it.lat_deg, it.lon_deg) if (it.lat_deg, it.lon_deg) != (0.0, 0.0) else out[-1][:2]
-            out.append((lat, lon, 0.0, it))
-        elif it.command == Cmd.NAV_RETURN_TO_LAUNCH:
-            out.append((home.lat_deg, home.lon_deg, out[-1][2], it))
-            out.append((home.lat_deg, home.lon_deg, 0.0, it))
-    return out
 
 
 def fence_rings(plan: MissionPlan) -> list[tuple[bool, list[tuple[float, float]]]]:

@@ -22,9 +22,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-from mavlink_io.files._common import check_writable, fence_rings, track
-from mavlink_io.items import Cmd, Frame
-from mavlink_io.waypoints import MissionPlan, summarize
+from mavlink_io.files._common import check_writable, fence_rings
+from mavlink_io.items import Cmd
+from mavlink_io.waypoints import MissionPlan, flight_track, summarize
 
 
 def _feature(geometry: dict[str, Any], **properties: Any) -> dict[str, Any]:
@@ -46,23 +46,22 @@ def _num(value: float) -> float | None:
 def plan_to_geojson(plan: MissionPlan, path: str | Path = "<geojson>") -> dict[str, Any]:
     check_writable(path, plan)
     s = summarize(plan)
-    positions = track(plan)
+    track = flight_track(plan)
     features = [
-        _feature({"type": "LineString", "coordinates": [[lon, lat, alt] for lat, lon, alt, _ in positions]},
+        _feature({"type": "LineString", "coordinates": [[p.lon_deg, p.lat_deg, p.alt_m] for p in track]},
                  kind="path", items=s.items, waypoints=s.waypoints, path_length_m=round(s.path_length_m, 3),
                  flight_time_s=round(s.flight_time_s, 3), cruise_speed_m_s=plan.cruise_speed_m_s,
                  flavour=plan.flavour.value),
         _feature({"type": "Point", "coordinates": [plan.home.lon_deg, plan.home.lat_deg, 0.0]}, kind="home",
                  alt_amsl_m=plan.home.alt_m),
     ]
-    index = 0
-    for it in plan.mission:
-        if it.command != Cmd.NAV_WAYPOINT or it.frame == Frame.GLOBAL:  # not ArduPilot's home item
-            continue
-        features.append(_feature({"type": "Point", "coordinates": [it.lon_deg, it.lat_deg, it.alt_m]},
+    waypoints = [p for p in track if p.item is not None and p.item.command == Cmd.NAV_WAYPOINT]
+    for index, p in enumerate(waypoints):
+        it = p.item
+        assert it is not None
+        features.append(_feature({"type": "Point", "coordinates": [p.lon_deg, p.lat_deg, p.alt_m]},
                                  kind="waypoint", seq=it.seq, command=int(it.command), index=index,
-                                 alt_m=it.alt_m, hold_s=_num(it.param1), acceptance_m=_num(it.param2)))
-        index += 1
+                                 alt_m=p.alt_m, hold_s=_num(it.param1), acceptance_m=_num(it.param2)))
     for inclusion, ring in fence_rings(plan):
         features.append(_feature({"type": "Polygon", "coordinates": [_ccw_ring(ring)]}, kind="fence",
                                  inclusion=inclusion))

@@ -11,9 +11,9 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from mavlink_io.files._common import check_writable, fence_rings, track
-from mavlink_io.items import Cmd, Frame
-from mavlink_io.waypoints import MissionPlan, summarize
+from mavlink_io.files._common import check_writable, fence_rings
+from mavlink_io.items import Cmd
+from mavlink_io.waypoints import MissionPlan, flight_track, summarize
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 
@@ -54,19 +54,21 @@ def plan_to_kml(plan: MissionPlan, path: str | Path = "<kml>") -> bytes:
 
     folder = _sub(doc, "Folder")
     _sub(folder, "name", "Path")
+    track = flight_track(plan)
     line = _sub(_placemark(folder, "Flight path", summary), "LineString")
     _sub(line, "altitudeMode", "relativeToGround")
-    _sub(line, "coordinates", _coords([(lat, lon, alt) for lat, lon, alt, _ in track(plan)]))
+    _sub(line, "coordinates", _coords([(p.lat_deg, p.lon_deg, p.alt_m) for p in track]))
 
     folder = _sub(doc, "Folder")
     _sub(folder, "name", "Waypoints")
-    for it in plan.mission:
-        if it.command != Cmd.NAV_WAYPOINT or it.frame == Frame.GLOBAL:
+    for p in track:
+        it = p.item
+        if it is None or it.command != Cmd.NAV_WAYPOINT:
             continue
         pm = _placemark(folder, f"WP {it.seq}", f"hold {it.param1:g} s, acceptance {it.param2:g} m")
         point = _sub(pm, "Point")
         _sub(point, "altitudeMode", "relativeToGround")
-        _sub(point, "coordinates", _coords([(it.lat_deg, it.lon_deg, it.alt_m)]))
+        _sub(point, "coordinates", _coords([(p.lat_deg, p.lon_deg, p.alt_m)]))
 
     folder = _sub(doc, "Folder")
     _sub(folder, "name", "Fence")

@@ -148,3 +148,29 @@ def test_malformed_wpl_names_line_and_field(tmp_path: Path, text: str, line: int
     assert "bad.waypoints" in str(err.value)
     if line is not None:
         assert f"line {line}" in str(err.value)
+
+
+def test_absolute_altitude_waypoints_count_in_the_summary(tmp_path: Path) -> None:
+    """A Mission Planner style file: home at item 0, waypoints in frame 0 (above sea level)."""
+    from pyproj import Geod
+
+    from mavlink_io.waypoints import summarize
+
+    geod = Geod(ellps="WGS84")
+    home = (-33.85, 151.21)
+    lon1, lat1, _ = geod.fwd(home[1], home[0], 0.0, 60.0)  # 60 m north
+    lon2, lat2, _ = geod.fwd(lon1, lat1, 90.0, 80.0)  # then 80 m east
+    path = tmp_path / "mp.waypoints"
+    path.write_text("QGC WPL 110\n"
+                    f"0\t0\t0\t16\t0\t0\t0\t0\t{home[0]}\t{home[1]}\t20\t1\n"
+                    f"1\t1\t3\t22\t0\t0\t0\t0\t{home[0]}\t{home[1]}\t10\t1\n"
+                    f"2\t0\t0\t16\t0\t0\t0\t0\t{lat1!r}\t{lon1!r}\t30\t1\n"
+                    f"3\t0\t0\t16\t2\t0\t0\t0\t{lat2!r}\t{lon2!r}\t30\t1\n"
+                    "4\t0\t2\t20\t0\t0\t0\t0\t0\t0\t0\t1\n")
+    plan = read_mission(path)
+    s = summarize(plan, climb_m_s=2.0, descent_m_s=1.0)
+    back = float(geod.inv(lon2, lat2, home[1], home[0])[2])
+    assert s.waypoints == 2
+    assert s.path_length_m == pytest.approx(60 + 80 + back, abs=1e-3)
+    # climb 10 m, 5 m/s default cruise (no DO_CHANGE_SPEED), a 2 s hold, then 10 m down (30 m AMSL - 20 m home)
+    assert s.flight_time_s == pytest.approx(10 / 2 + (60 + 80 + back) / 5 + 2 + 10 / 1, abs=1e-3)
