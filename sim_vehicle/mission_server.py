@@ -1,0 +1,294 @@
+"""The vehicle side of the MAVLink mission protocol, as a pure state machine.
+
+:meth:`MissionServer.handle` takes one received message (and who sent it) and returns the replies;
+:meth:`MissionServer.tick` resends item requests whose answer did not come (spec: per-step timeout, a bounded
+number of retries, then the transfer is cancelled). No sockets, no clock: the caller passes ``now_s``.
+
+Behaviour (MAVLink mission microservice):
+
+* Upload: ``MISSION_COUNT`` -> ``MISSION_REQUEST_INT`` per item -> ``MISSION_ACK``. The new list replaces the
+  stored one only once every item has arrived. A duplicate ``MISSION_COUNT`` re-requests the expected item; a
+  duplicate item (seq already received) re-requests the expected one; the duplicate of the last item after the
+  transfer finished is re-acknowledged (the ACK was lost). An item ahead of the expected one ends the transfer
+  with ``MAV_MISSION_INVALID_SEQUENCE``. Too many items: ``NO_SPACE``; unknown frame: ``UNSUPPORTED_FRAME``;
+  a command that does not belong to the list's type: ``UNSUPPORTED``; a non-finite or out-of-range coordinate:
+  ``INVALID_PARAM5_X``/``INVALID_PARAM6_Y``/``INVALID_PARAM7``. ``MISSION_COUNT`` 0 clears.
+* Download: ``MISSION_REQUEST_LIST`` -> ``MISSION_COUNT``; each ``MISSION_REQUEST_INT`` (or the legacy
+  ``MISSION_REQUEST``) is answered with ``MISSION_ITEM_INT`` statelessly, so pipelined or repeated requests are
+  all served; a request past the end gets ``INVALID_SEQUENCE``.
+* ``MISSION_CLEAR_ALL`` clears one type (or all, 255) and acknowledges.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from mavlink_io import codec
+from mavlink_io.dialect import mars as mavlink
+from mavlink_io.items import Cmd, MissionItem, MissionType
+from sim_vehicle.outbox import Out, Peer
+
+SUPPORTED_FRAMES = frozenset({0, 2, 3, 5, 6})
+FENCE_COMMANDS = frozenset({5001, 5002, 5003, 5004})
+RALLY_COMMANDS = frozenset({int(Cmd.NAV_RALLY_POINT)})
+#: Commands whose x/y are a position that must be valid.
+POSITIONAL = frozenset({16, 17, 18, 19, 21, 22, 31, 82, 5001, 5002, 5003, 5004, 5100})
+TYPES = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+
+
+@dataclass(slots=True)
+class _Upload:
+    peer: Peer
+    mission_type: int
+    count: int
+    items: list[MissionItem] = field(default_factory=list)
+    last_send_s: float = 0.0
+    progress_s: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class ServerConfig:
+    """``item_timeout_s``: re-request an item not received after this long (the spec allows 250 ms for item
+    requests); ``give_up_s``: cancel an upload that made no progress for this long; ``ack_repeats``: extra
+    copies of an upload's final ACK, ``item_timeout_s`` apart, so that a GCS that never resends its last item
+    (MAVSDK does not) still completes on a lossy link. The repeats stop as soon as that GCS sends another
+    mission message (it has moved on), so a stale ACK can never end its next transfer."""
+
+    capacity: tuple[tuple[int, int], ...] = ((0, 500), (1, 100), (2, 20))
+    item_timeout_s: float = 0.2
+    give_up_s: float = 5.0
+    ack_repeats: int = 3
+
+
+def _key(peer: Peer) -> tuple[int, int, object]:
+    return (peer.system_id, peer.component_id, peer.address)
+
+
+class MissionServer:
+    """Stores the mission, fence and rally lists of one vehicle and serves them.
+
+    ``on_change(mission_type)`` is called when a list is replaced or cleared. ``home_item`` (ArduPilot
+    flavour) returns the item reported at seq 0 of the mission list on download (the vehicle's home).
+    """
+
+    def __init__(self, mav: mavlink.MAVLink, *, config: ServerConfig = ServerConfig(),
+                 on_change: Callable[[int], None] | None = None,
+                 home_item: Callable[[], MissionItem] | None = None) -> None:
+        self._mav = mav
+        self.config = config
+        self._capacity = dict(config.capacity)
+        self._lists: dict[int, list[MissionItem]] = {int(t): [] for t in TYPES}
+        self._upload: _Upload | None = None
+        self._done: tuple[tuple[int, int, object], int, int] | None = None  # (peer, type, count) of last upload
+        self._ack_repeat: tuple[Peer, int, int, float] | None = None  # (peer, type, copies left, next time)
+        self._on_change = on_change
+        self._home_item = home_item
+        self.current_seq = 0
+
+    # -- state --------------------------------------------------------------------------------------
+    def items(self, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
+        return list(self._lists[int(mission_type)])
+
+    def set_items(self, mission_type: int, items: list[MissionItem]) -> None:
+        self._lists[int(mission_type)] = [it.with_seq(i) for i, it in enumerate(items)]
+        self._changed(int(mission_type))
+
+    @property
+    def uploading(self) -> bool:
+        return self._upload is not None
+
+    def reset(self) -> None:
+        """Forget everything (a reboot without persistent storage)."""
+        self._lists = {int(t): [] for t in TYPES}
+        self._upload = None
+        self._done = None
+        self._ack_repeat = None
+        self.current_seq = 0
+
+    def _changed(self, mission_type: int) -> None:
+        if mission_type == MissionType.MISSION:
+            self.current_seq = 0
+        if self._on_change is not None:
+            self._on_change(mission_type)
+
+    # -- messages -----------------------------------------------------------------------------------
+    def _ack(self, peer: Peer, result: int, mission_type: int) -> Out:
+        msg = self._mav.mission_ack_encode(peer.system_id, peer.component_id, result, mission_type)
+        return Out(msg, peer)
+
+    def _request(self, up: _Upload, now_s: float) -> Out:
+        up.last_send_s = now_s
+        seq = len(up.items)
+        msg = self._mav.mission_request_int_encode(up.peer.system_id, up.peer.component_id, seq, up.mission_type)
+        return Out(msg, up.peer)
+
+    def _count(self, mission_type: int) -> int:
+        count = len(self._lists[mission_type])
+        if mission_type == MissionType.MISSION and self._home_item is not None:
+            count = max(count, 1)  # ArduPilot always reports its home at seq 0
+        return count
+
+    def _item_msg(self, peer: Peer, mission_type: int, seq: int) -> Out:
+        if mission_type == MissionType.MISSION and seq == 0 and self._home_item is not None:
+            item = self._home_item()
+        else:
+            item = self._lists[mission_type][seq]
+        item = MissionItem(**{**_as_dict(item), "current": mission_type == 0 and seq == self.current_seq})
+        msg = codec.item_to_int(self._mav, item, target_system=peer.system_id, target_component=peer.component_id)
+        return Out(msg, peer)
+
+    def handle(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+        """Replies to one mission-protocol message (other messages return ``[]``)."""
+        name = msg.get_type()
+        handler = _HANDLERS.get(name)
+        if handler is None:
+            return []
+        if self._ack_repeat is not None and _key(self._ack_repeat[0]) == _key(peer):
+            self._ack_repeat = None
+        return handler(self, msg, peer, now_s)
+
+    def tick(self, now_s: float) -> list[Out]:
+        """Re-request the pending item after a timeout; cancel an upload that stopped making progress;
+        repeat a final ACK."""
+        out: list[Out] = []
+        rep = self._ack_repeat
+        if rep is not None and now_s >= rep[3]:
+            peer, mtype, left, _ = rep
+            out.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
+            self._ack_repeat = (peer, mtype, left - 1, now_s + self.config.item_timeout_s) if left > 1 else None
+        up = self._upload
+        if up is None or now_s - up.last_send_s < self.config.item_timeout_s:
+            return out
+        if now_s - up.progress_s >= self.config.give_up_s:
+            self._upload = None
+            return out + [self._ack(up.peer, mavlink.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)]
+        return out + [self._request(up, now_s)]
+
+    # -- upload -------------------------------------------------------------------------------------
+    def _on_count(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+        mtype = int(getattr(msg, "mission_type", 0))
+        if mtype not in self._lists:
+            return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
+        count = int(msg.count)
+        up = self._upload
+        if up is not None and _key(up.peer) == _key(peer) and up.mission_type == mtype and up.count == count \
+                and not up.items:
+            return [self._request(up, now_s)]  # our first request was lost
+        if up is not None and _key(up.peer) != _key(peer):
+            return [self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype)]  # someone else is uploading
+        self._upload = None
+        if count > self._capacity[mtype]:
+            return [self._ack(peer, mavlink.MAV_MISSION_NO_SPACE, mtype)]
+        if count == 0:
+            self._lists[mtype] = []
+            self._done = (_key(peer), mtype, 0)
+            self._changed(mtype)
+            return [self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype)]
+        self._done = None
+        self._upload = _Upload(peer, mtype, count, progress_s=now_s)
+        return [self._request(self._upload, now_s)]
+
+    def _on_item(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+        mtype = int(getattr(msg, "mission_type", 0))
+        seq = int(msg.seq)
+        up = self._upload
+        if up is None or _key(up.peer) != _key(peer) or up.mission_type != mtype:
+            if self._done is not None and self._done == (_key(peer), mtype, seq + 1):
+                return [self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype)]  # our ACK was lost
+            return []
+        expected = len(up.items)
+        if seq < expected:
+            return [self._request(up, now_s)]  # a resend of an item we have: ask for the one we need
+        if seq > expected:
+            self._upload = None
+            return [self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype)]
+        item = codec.item_from_wire(msg)
+        result = self._validate(item, mtype)
+        if result != mavlink.MAV_MISSION_ACCEPTED:
+            self._upload = None
+            return [self._ack(peer, result, mtype)]
+        up.items.append(item)
+        up.progress_s = now_s
+        if len(up.items) < up.count:
+            return [self._request(up, now_s)]
+        self._upload = None
+        self._lists[mtype] = [it.with_seq(i) for i, it in enumerate(up.items)]
+        self._done = (_key(peer), mtype, up.count)
+        if self.config.ack_repeats > 0:
+            self._ack_repeat = (peer, mtype, self.config.ack_repeats, now_s + self.config.item_timeout_s)
+        self._changed(mtype)
+        return [self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype)]
+
+    @staticmethod
+    def _validate(item: MissionItem, mtype: int) -> int:
+        if item.frame not in SUPPORTED_FRAMES:
+            return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
+        if mtype == MissionType.FENCE and item.command not in FENCE_COMMANDS:
+            return mavlink.MAV_MISSION_UNSUPPORTED
+        if mtype == MissionType.RALLY and item.command not in RALLY_COMMANDS:
+            return mavlink.MAV_MISSION_UNSUPPORTED
+        if mtype == MissionType.MISSION and (item.command in FENCE_COMMANDS or item.command in RALLY_COMMANDS):
+            return mavlink.MAV_MISSION_UNSUPPORTED
+        if item.command in POSITIONAL and item.frame != 2:
+            if not (math.isfinite(item.lat_deg) and -90.0 <= item.lat_deg <= 90.0):
+                return mavlink.MAV_MISSION_INVALID_PARAM5_X
+            if not (math.isfinite(item.lon_deg) and -180.0 <= item.lon_deg <= 180.0):
+                return mavlink.MAV_MISSION_INVALID_PARAM6_Y
+            if not math.isfinite(item.alt_m):
+                return mavlink.MAV_MISSION_INVALID_PARAM7
+        return mavlink.MAV_MISSION_ACCEPTED
+
+    # -- download and clear -------------------------------------------------------------------------
+    def _on_request_list(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+        mtype = int(getattr(msg, "mission_type", 0))
+        if mtype not in self._lists:
+            return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
+        count = self._count(mtype)
+        return [Out(self._mav.mission_count_encode(peer.system_id, peer.component_id, count, mtype), peer)]
+
+    def _on_request(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+        mtype = int(getattr(msg, "mission_type", 0))
+        if mtype not in self._lists:
+            return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
+        seq = int(msg.seq)
+        if not 0 <= seq < self._count(mtype):
+            return [self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype)]
+        return [self._item_msg(peer, mtype, seq)]
+
+    def _on_ack(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+        up = self._upload
+        if up is not None and _key(up.peer) == _key(peer) and int(getattr(msg, "mission_type", 0)) == up.mission_type:
+            self._upload = None  # the GCS gave up on its upload
+        return []
+
+    def _on_clear(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+        mtype = int(getattr(msg, "mission_type", 0))
+        if mtype == MissionType.ALL:
+            types = [int(t) for t in TYPES]
+        elif mtype in self._lists:
+            types = [mtype]
+        else:
+            return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
+        for t in types:
+            self._lists[t] = []
+            self._changed(t)
+        self._done = None
+        return [self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype)]
+
+
+def _as_dict(item: MissionItem) -> dict[str, object]:
+    return {name: getattr(item, name) for name in item.__dataclass_fields__}
+
+
+_HANDLERS: dict[str, Callable[[MissionServer, mavlink.MAVLink_message, Peer, float], list[Out]]] = {
+    "MISSION_COUNT": MissionServer._on_count,
+    "MISSION_ITEM_INT": MissionServer._on_item,
+    "MISSION_ITEM": MissionServer._on_item,
+    "MISSION_REQUEST_LIST": MissionServer._on_request_list,
+    "MISSION_REQUEST_INT": MissionServer._on_request,
+    "MISSION_REQUEST": MissionServer._on_request,
+    "MISSION_ACK": MissionServer._on_ack,
+    "MISSION_CLEAR_ALL": MissionServer._on_clear,
+}

@@ -1,0 +1,135 @@
+"""The hidden ground truth and the noisy target sensor.
+
+The truth is a set of target cells ``(row, col)``; it never leaves the simulator except through an explicit
+scenario export. A :class:`PassTracker` turns the stream of positions into readings: a cell is read once each
+time the vehicle enters it at survey altitude (within ``alt_tol_m``); hovering in a cell reads nothing more,
+leaving and coming back reads it again. :class:`DetectionOutbox` keeps each reading until it is acknowledged
+and says when to resend it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mission.grid import Grid
+
+
+@dataclass(frozen=True, slots=True)
+class Reading:
+    """One sensor reading of one cell. ``confidence`` in [0, 1]; ``alt_m`` above mean sea level."""
+
+    seq: int
+    t_s: float
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+    row: int
+    col: int
+    present: bool
+    confidence: float
+
+
+class NoisySensor:
+    """Reads a cell: a target is missed with ``fn_rate``, an empty cell reads present with ``fp_rate``.
+
+    ``confidence`` is the reliability of the kind of reading made: ``1 - fp_rate`` for *present* (how often a
+    present reading is not a false alarm over an empty cell) and ``1 - fn_rate`` for *absent*.
+    """
+
+    def __init__(self, targets: frozenset[tuple[int, int]], *, fp_rate: float, fn_rate: float,
+                 rng: np.random.Generator | int | None = None) -> None:
+        self.targets = frozenset((int(r), int(c)) for r, c in targets)
+        self.fp_rate = float(fp_rate)
+        self.fn_rate = float(fn_rate)
+        self._rng = np.random.default_rng(rng)
+
+    def read(self, row: int, col: int) -> tuple[bool, float]:
+        """``(present, confidence)`` for one reading of cell ``(row, col)``."""
+        u = float(self._rng.random())
+        present = u >= self.fn_rate if (row, col) in self.targets else u < self.fp_rate
+        return present, (1.0 - self.fp_rate) if present else (1.0 - self.fn_rate)
+
+
+class PassTracker:
+    """Decides which cells are read as the vehicle moves (one reading per cell per pass)."""
+
+    def __init__(self, grid: Grid, *, survey_alt_m: float, alt_tol_m: float) -> None:
+        self.grid = grid
+        self.survey_alt_m = float(survey_alt_m)
+        self.alt_tol_m = float(alt_tol_m)
+        self._cell: tuple[int, int] | None = None
+
+    def reset(self) -> None:
+        self._cell = None
+
+    def update(self, lat_deg: float, lon_deg: float, rel_alt_m: float, *, sensing: bool) -> tuple[int, int] | None:
+        """The cell to read now, or ``None``. ``rel_alt_m`` is the height above home (the survey reference)."""
+        if not sensing or abs(rel_alt_m - self.survey_alt_m) > self.alt_tol_m:
+            self._cell = None
+            return None
+        cell = self.grid.cell_of(lat_deg, lon_deg)
+        if cell == self._cell:
+            return None
+        self._cell = cell
+        return cell
+
+
+@dataclass(slots=True)
+class _Pending:
+    reading: Reading
+    next_send_s: float
+    sends: int
+
+
+class DetectionOutbox:
+    """Readings waiting for a ``MARS_DETECTION_ACK``: resent every ``resend_s`` (sim time), at most
+    ``max_sends`` times each; at most ``capacity`` outstanding (the oldest is dropped beyond that)."""
+
+    def __init__(self, *, resend_s: float = 0.5, max_sends: int = 20, capacity: int = 1024) -> None:
+        self.resend_s = resend_s
+        self.max_sends = max_sends
+        self.capacity = capacity
+        self._pending: dict[int, _Pending] = {}
+        self.next_seq = 0
+        self.dropped = 0
+
+    def __len__(self) -> int:
+        return len(self._pending)
+
+    def new_seq(self) -> int:
+        seq = self.next_seq
+        self.next_seq = (self.next_seq + 1) % 2**32
+        return seq
+
+    def add(self, reading: Reading, now_s: float) -> None:
+        """Queue a reading; it is due at once."""
+        if len(self._pending) >= self.capacity:
+            oldest = next(iter(self._pending))
+            del self._pending[oldest]
+            self.dropped += 1
+        self._pending[reading.seq] = _Pending(reading, now_s, 0)
+
+    def ack(self, seq: int) -> bool:
+        """Drop an acknowledged reading; False when it was not pending (a duplicate ACK)."""
+        return self._pending.pop(seq, None) is not None
+
+    def due(self, now_s: float) -> list[Reading]:
+        """Readings to (re)send now; each call counts as a send."""
+        out: list[Reading] = []
+        for seq in list(self._pending):
+            p = self._pending[seq]
+            if now_s + 1e-9 < p.next_send_s:
+                continue
+            if p.sends >= self.max_sends:
+                del self._pending[seq]
+                self.dropped += 1
+                continue
+            p.sends += 1
+            p.next_send_s = now_s + self.resend_s
+            out.append(p.reading)
+        return out
+
+    def clear(self) -> None:
+        self._pending.clear()
