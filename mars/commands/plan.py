@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from typing import Any
 
@@ -27,7 +28,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--grid", default="9x5", metavar="COLSxROWS", help="grid size, columns x rows (default 9x5)")
     p.add_argument("--cell-size", type=float, default=4.0, metavar="M", help="cell side in metres (default 4)")
     p.add_argument("--origin", required=True, metavar="LAT,LON",
-                   help="WGS84 position of the outer corner of cell (0, 0) (the north-west corner at heading 0)")
+                   help="WGS84 position of the outer corner of cell (0, 0) (the north-west corner at heading 0); "
+                        "south or west: --origin -33.86,151.21 or --origin=-33.86,151.21")
     p.add_argument("--origin-alt", type=float, default=0.0, metavar="M",
                    help="ground altitude above mean sea level at the origin (default 0)")
     p.add_argument("--heading", type=float, default=0.0, metavar="DEG",
@@ -49,6 +51,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--fence-margin", type=float, default=5.0, metavar="M",
                    help="fence distance outside the grid (default 5)")
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="file to write; format by extension")
+    # Let "--origin -33.86,151.21" through: argparse takes a leading "-" for an option unless the whole word
+    # looks like a negative number, and "-33.86,151.21" does not by its default pattern. (Private attribute:
+    # without it the "--origin=-33.86,151.21" form still works, as the help says.)
+    if hasattr(p, "_negative_number_matcher"):
+        p._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.?\d+(,-?\d*\.?\d+)*$")
     p.set_defaults(func=run)
 
 

@@ -128,7 +128,7 @@ def read_wpl(path: str | Path) -> list[MissionItem]:
 
 def _home_of(items: Sequence[MissionItem]) -> tuple[Home, Flavour]:
     first = items[0]
-    if first.command == Cmd.NAV_WAYPOINT and first.frame == Frame.GLOBAL and len(items) > 1:
+    if first.command == Cmd.NAV_WAYPOINT and first.frame in (Frame.GLOBAL, Frame.GLOBAL_INT) and len(items) > 1:
         return Home(first.lat_deg, first.lon_deg, first.alt_m), Flavour.ARDUPILOT
     for it in items:
         if it.command == Cmd.NAV_TAKEOFF and (it.lat_deg, it.lon_deg) != (0.0, 0.0):

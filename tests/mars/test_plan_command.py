@@ -90,3 +90,11 @@ def test_plan_runs_as_a_command(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "est. flight time" in proc.stdout and "wrote" in proc.stderr
     assert (tmp_path / "m.fence.waypoints").exists() and (tmp_path / "m.rally.waypoints").exists()
+
+
+def test_southern_and_western_origins_need_no_equals_sign(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "sydney.plan"
+    assert main(["plan", "--origin", "-33.8568,-151.2153", "--home", "-33.85685,-151.21525,3", "-o", str(out)]) == 0
+    plan = read_mission(out)
+    assert (plan.home.lat_deg, plan.home.lon_deg, plan.home.alt_m) == (-33.85685, -151.21525, 3.0)
+    assert all(it.lat_deg < 0 and it.lon_deg < 0 for it in plan.mission if it.command == Cmd.NAV_WAYPOINT)
