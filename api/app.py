@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
+from collections.abc import AsyncIterator, Callable, Sequence
+from contextlib import AbstractAsyncContextManager, AsyncExitStack, asynccontextmanager
 from pathlib import Path
 from typing import Any
 
@@ -67,10 +67,16 @@ def _install_handlers(app: FastAPI) -> None:
     app.add_exception_handler(StoreError, store_error)
 
 
-def create_app(settings: Settings, *, service: MissionService | None = None) -> FastAPI:
+Extension = Callable[[MissionService], AbstractAsyncContextManager[object]]
+
+
+def create_app(settings: Settings, *, service: MissionService | None = None,
+               extensions: Sequence[Extension] = ()) -> FastAPI:
     """The app; its lifespan opens the store at ``settings.db_path`` and rebuilds the missions in it.
 
     Pass ``service`` to run on an existing :class:`MissionService` (its store stays open afterwards).
+    ``extensions`` are entered, in order, once the missions are rebuilt and left at shut-down, each called with
+    the service: this is where a vehicle adapter starts its links (see ``mars serve --vehicle``).
     """
 
     @asynccontextmanager
@@ -83,7 +89,10 @@ def create_app(settings: Settings, *, service: MissionService | None = None) -> 
         try:
             await svc.start()
             app.state.service = svc
-            yield {}
+            async with AsyncExitStack() as stack:
+                for extension in extensions:
+                    await stack.enter_async_context(extension(svc))
+                yield {}
         finally:
             if own:
                 svc.store.close()

@@ -72,11 +72,23 @@ class Hub:
         self._history: deque[Message] = deque(maxlen=history)
         self._clients: set[Client] = set()
         self.last_seq = 0
+        self._floor = 0  # the history holds every message after this seq
+
+    def reset(self, seq: int) -> None:
+        """Start numbering after ``seq`` with an empty history (a rebuilt mission)."""
+        self._history.clear()
+        self.last_seq = self._floor = seq
+
+    def advance(self, seq: int) -> None:
+        """Skip the numbers up to ``seq`` (no message is lost: the next one is numbered above it)."""
+        self.last_seq = max(self.last_seq, seq)
 
     # -- publishing -------------------------------------------------------------------------------------
     def publish(self, type_: str, data: dict[str, Any], conditions: Iterable[str] = ALL_CONDITIONS) -> Message:
         """Number, record and fan out one message; never blocks."""
         self.last_seq += 1
+        if self._history.maxlen is not None and len(self._history) == self._history.maxlen:
+            self._floor = self._history[0].seq  # about to drop it
         msg = Message(self.last_seq, type_, frozenset(conditions), encode(self.last_seq, type_, self.mission_id, data))
         self._history.append(msg)
         for client in self._clients:
@@ -134,10 +146,7 @@ class Hub:
         """The messages after ``seq`` for ``condition``, or ``None`` when the history cannot cover them."""
         if seq == self.last_seq:
             return []
-        if seq > self.last_seq or seq < 0:
-            return None
-        oldest = self._history[0].seq if self._history else self.last_seq + 1
-        if seq + 1 < oldest:
+        if seq > self.last_seq or seq < self._floor:
             return None
         return [m for m in self._history if m.seq > seq and condition in m.conditions]
 

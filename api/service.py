@@ -32,7 +32,7 @@ import anyio
 import numpy as np
 
 from api.errors import InvalidRequest, MissionEnded, MissionNotFound
-from api.hub import ALL_CONDITIONS, Client, Hub
+from api.hub import ALL_CONDITIONS, Client, Hub, encode
 from api.planning import AlertView, PlanView, default_config, make_plan
 from api.views import (
     PATH_CONDITIONS,
@@ -108,7 +108,7 @@ class MissionRuntime:
         self.detonated: list[Cell] = []
         self.alerts: deque[AlertView] = deque(maxlen=20)
         self.hub = Hub(self.mission_id, queue_size=service.queue_size, history=service.history)
-        self.hub.last_seq = last_event_seq * SEQ_PER_EVENT
+        self.hub.reset(last_event_seq * SEQ_PER_EVENT)
         self.lock = asyncio.Lock()
         self._listeners: list[PlanListener] = []
 
@@ -133,12 +133,15 @@ class MissionRuntime:
                              self.pmf_view() if condition in PMF_CONDITIONS else None,
                              self.guidance_view(), self.alerts)
 
-    def snapshot_text(self, client: Client) -> str:
-        """The wire text of a snapshot for ``client``; marks the client as up to date (no await inside)."""
-        from api.hub import encode
+    def snapshot_text(self, client: Client, reason: str = "resync") -> str:
+        """The wire text of a snapshot for ``client``; marks the client as up to date (no await inside).
 
+        ``reason``: "connect" (a new client), "resume-gap" (``?since=`` could not be served from the history),
+        "resync" (the client fell behind, asked for one, or the mission's condition changed).
+        """
         client.last_seq = self.hub.last_seq
-        return encode(self.hub.last_seq, "snapshot", self.mission_id, self.snapshot(client.condition))
+        data = {"reason": reason, **self.snapshot(client.condition)}
+        return encode(self.hub.last_seq, "snapshot", self.mission_id, data)
 
     def add_plan_listener(self, listener: PlanListener) -> None:
         self._listeners.append(listener)
@@ -205,7 +208,7 @@ class MissionRuntime:
 
     def _broadcast(self, before: MissionState, batch: Sequence[Event], replanned: bool) -> None:
         hub = self.hub
-        hub.last_seq = max(hub.last_seq, self.last_event_seq * SEQ_PER_EVENT)
+        hub.advance(self.last_event_seq * SEQ_PER_EVENT)
         if self.state.condition != before.condition:
             hub.set_condition(self.state.condition)
         moved = {e.system_id for e in batch if isinstance(e, _VEHICLE_EVENTS)}
@@ -345,7 +348,7 @@ class MissionService:
             runtime._folded([event], apply(runtime.state, event), seq)
         if runtime.state.ended and runtime.plan is not None:
             runtime.plan = PlanView(robot_legs={}, planner=runtime.plan.planner, memory=runtime.plan.memory)
-        runtime.hub.last_seq = runtime.last_event_seq * SEQ_PER_EVENT
+        runtime.hub.reset(runtime.last_event_seq * SEQ_PER_EVENT)
         return runtime
 
     async def create(self, config: MissionConfig) -> MissionRuntime:

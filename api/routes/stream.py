@@ -57,7 +57,10 @@ async def stream(websocket: WebSocket, mission_id: str) -> None:
     client = hub.attach(condition or runtime.state.condition)
     client.extra["override"] = condition is not None
     missed = hub.since(since, client.condition) if since is not None else None
-    first = [m.text for m in missed] if missed is not None else [runtime.snapshot_text(client)]
+    if missed is not None:
+        first = [m.text for m in missed]
+    else:
+        first = [runtime.snapshot_text(client, "connect" if since is None else "resume-gap")]
     client.last_seq = hub.last_seq
     settings = websocket.app.state.settings
 

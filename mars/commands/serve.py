@@ -1,0 +1,94 @@
+"""``mars serve``: the guidance service (REST, WebSocket, viewer) on one event store.
+
+Tokens come from ``--operator-token``/``--viewer-token``, else ``MARS_OPERATOR_TOKEN``/``MARS_VIEWER_TOKEN``,
+else random ones printed at start-up. ``--vehicle URL`` (repeatable) flies real or simulated vehicles: it needs
+the vehicle integration's hook ``api.vehicle_adapter.attach(service, urls)`` returning an async context manager
+(see docs/api.md, "Vehicle adapters"); without it, ``--vehicle`` is refused with one clear line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import socket
+import sys
+from typing import Any
+
+from mars.cli import CliError
+
+log = logging.getLogger(__name__)
+
+
+def register(subparsers: Any) -> None:
+    p: argparse.ArgumentParser = subparsers.add_parser(
+        "serve",
+        help="run the guidance service: REST + WebSocket API and the browser viewer",
+        description="Serve missions from an event store: REST under /api/v1, the stream, and the viewer at /.",
+    )
+    p.add_argument("--vehicle", action="append", default=[], metavar="URL",
+                   help="vehicle connection, e.g. udpin://127.0.0.1:14550 (repeatable)")
+    p.add_argument("--db", default=None, metavar="FILE", help="SQLite event store (default: $MARS_DB or mars.db)")
+    p.add_argument("--host", default=None, help="bind address (default: $MARS_HOST or 127.0.0.1)")
+    p.add_argument("--port", type=int, default=None, help="TCP port, 0 for any free one (default: $MARS_PORT or 8000)")
+    p.add_argument("--operator-token", default=None, help="token for writes (default: $MARS_OPERATOR_TOKEN or random)")
+    p.add_argument("--viewer-token", default=None, help="token for reads (default: $MARS_VIEWER_TOKEN or random)")
+    p.set_defaults(func=run)
+
+
+def _vehicle_extension(urls: list[str]) -> Any:
+    try:
+        adapter = importlib.import_module("api.vehicle_adapter")
+    except ModuleNotFoundError:
+        raise CliError("--vehicle: vehicle integration is not part of this build yet "
+                       "(it plugs in as api.vehicle_adapter.attach(service, urls))") from None
+    return lambda service: adapter.attach(service, urls)
+
+
+def run(args: argparse.Namespace) -> int:
+    import os
+
+    import uvicorn
+
+    from api.app import create_app
+    from api.service import MissionService
+    from api.settings import Settings
+    from mission import EventStore
+
+    given = {k: os.environ.get(v) for k, v in (("op", "MARS_OPERATOR_TOKEN"), ("view", "MARS_VIEWER_TOKEN"))}
+    try:
+        settings = Settings.from_env(operator_token=args.operator_token, viewer_token=args.viewer_token,
+                                     db_path=args.db, host=args.host, port=args.port)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    extensions = [_vehicle_extension(args.vehicle)] if args.vehicle else []
+    store = EventStore(settings.db_path)
+    service = MissionService(store, queue_size=settings.ws_queue_size, history=settings.ws_history,
+                             drone_source="vehicles" if args.vehicle else "simulated")
+    app = create_app(settings, service=service, extensions=extensions)
+    family = socket.AF_INET6 if ":" in settings.host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((settings.host, settings.port))
+    except OSError as exc:
+        store.close()
+        raise CliError(f"cannot listen on {settings.host}:{settings.port}: {exc.strerror}") from None
+    port = sock.getsockname()[1]
+    host = f"[{settings.host}]" if family == socket.AF_INET6 else settings.host
+    base = f"http://{host}:{port}"
+    print(f"mars serve: listening on {base} (store {settings.db_path})", file=sys.stderr)
+    if not args.operator_token and not given["op"]:
+        print(f"mars serve: operator token {settings.operator_token}", file=sys.stderr)
+    if not args.viewer_token and not given["view"]:
+        print(f"mars serve: viewer token {settings.viewer_token}", file=sys.stderr)
+    print(f"mars serve: viewer {base}/?token=<token>; API docs {base}/docs", file=sys.stderr)
+    sys.stderr.flush()
+    config = uvicorn.Config(app, log_level="warning", ws_ping_interval=settings.ws_ping_interval_s,
+                            ws_ping_timeout=settings.ws_ping_interval_s, lifespan="on", ws_max_size=1 << 16)
+    server = uvicorn.Server(config)
+    try:
+        server.run(sockets=[sock])
+    finally:
+        store.close()
+    return 0

@@ -1,0 +1,74 @@
+"""The hub without sockets: numbering, resume history, condition filter, bounded queues and resync."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+
+import pytest
+
+from api.hub import ClientState, Hub, pump
+
+pytestmark = pytest.mark.anyio
+
+
+def test_seq_is_strictly_increasing_and_survives_jumps() -> None:
+    hub = Hub("m", history=8)
+    hub.reset(5000)
+    a = hub.publish("pmf", {"x": 1})
+    hub.advance(7000)
+    b = hub.publish("guidance", {}, {"arrow"})
+    assert (a.seq, b.seq) == (5001, 7001)
+    assert json.loads(b.text) == {"type": "guidance", "seq": 7001, "mission_id": "m", "data": {}}
+    assert hub.since(5000, "arrow") == [a, b]  # the jump lost nothing
+    assert [m.seq for m in hub.since(5000, "heatmap") or []] == [5001]
+    assert hub.since(7001, "arrow") == []
+    assert hub.since(4999, "arrow") is None and hub.since(9999, "arrow") is None
+
+
+def test_history_forgets_the_oldest_and_then_refuses_to_resume_before_it() -> None:
+    hub = Hub("m", history=4)
+    for i in range(6):
+        hub.publish("mission", {"i": i})
+    assert hub.since(1, "combined") is None  # message 2 was dropped
+    assert [m.seq for m in hub.since(2, "combined") or []] == [3, 4, 5, 6]
+
+
+async def test_a_full_queue_turns_into_one_resync() -> None:
+    hub = Hub("m", queue_size=4)
+    slow, fast = hub.attach("combined"), hub.attach("arrow")
+    for i in range(10):
+        hub.publish("guidance", {"i": i}, {"arrow", "combined"})
+        fast.queue.get_nowait()  # the fast client keeps up
+    assert slow.state is ClientState.RESYNC and slow.resyncs == 1
+    assert slow.queue.qsize() == 1 and slow.queue.get_nowait() is None  # only the wake-up marker is left
+    assert fast.state is ClientState.LIVE and fast.resyncs == 0
+
+
+async def test_pump_sends_a_snapshot_on_resync_and_skips_what_it_covers() -> None:
+    hub = Hub("m", queue_size=4)
+    client = hub.attach("combined")
+    sent: list[str] = []
+
+    async def send(text: str) -> None:
+        sent.append(text)
+
+    def snapshot(c: object) -> str:
+        client.last_seq = hub.last_seq
+        return f"snapshot@{hub.last_seq}"
+
+    for i in range(6):
+        hub.publish("pmf", {"i": i})  # overflows: resync pending
+    task = asyncio.create_task(pump(client, send, snapshot, ping_interval_s=60, ping_text=lambda: "ping"))
+    await asyncio.sleep(0.01)
+    hub.publish("pmf", {"i": 6})
+    await asyncio.sleep(0.01)
+    hub.detach(client)
+    client.queue.put_nowait(None)
+    await asyncio.wait_for(task, 1)
+    assert sent[0] == "snapshot@6" and json.loads(sent[1])["seq"] == 7 and len(sent) == 2
+
+
+def test_unknown_conditions_are_refused() -> None:
+    with pytest.raises(ValueError, match="condition"):
+        Hub("m").attach("hologram")
