@@ -83,6 +83,7 @@ class Codec:
         self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self.system_id = system_id
         self.component_id = component_id
+        self._parser: mavlink.MAVLink | None = None
 
     def pack(self, msg: Message) -> bytes:
         data: bytes = msg.pack(self.mav)
@@ -92,13 +93,33 @@ class Codec:
     @staticmethod
     def parse(datagram: bytes) -> list[Message]:
         """All valid messages in one datagram (bad bytes and unknown messages are skipped)."""
-        parser = mavlink.MAVLink(None)
-        parser.robust_parsing = True
-        try:
-            msgs = parser.parse_buffer(datagram) or []
-        except mavlink.MAVError:
-            return []
-        return [m for m in msgs if not isinstance(m, mavlink.MAVLink_bad_data)]
+        return _decode(_new_parser(), datagram)
+
+    def decode(self, datagram: bytes) -> list[Message]:
+        """Like :meth:`parse`, with a parser kept between calls (faster); a partial message left at the end
+        of a datagram is discarded, so one datagram never affects the next."""
+        if self._parser is None:
+            self._parser = _new_parser()
+        return _decode(self._parser, datagram)
+
+
+def _new_parser() -> mavlink.MAVLink:
+    parser = mavlink.MAVLink(None)
+    parser.robust_parsing = True
+    return parser
+
+
+def _decode(parser: mavlink.MAVLink, datagram: bytes) -> list[Message]:
+    try:
+        msgs = parser.parse_buffer(datagram) or []
+    except mavlink.MAVError:
+        msgs = []
+    if parser.buf_len() or parser.have_prefix_error:
+        parser.buf = bytearray()
+        parser.buf_index = 0
+        parser.expected_length = mavlink.HEADER_LEN_V1 + 2
+        parser.have_prefix_error = False
+    return [m for m in msgs if not isinstance(m, mavlink.MAVLink_bad_data)]
 
 
 # --- mission items ------------------------------------------------------------------------------------------

@@ -2,15 +2,16 @@
 
 A machine (a mission :class:`~mavlink_io.mission_protocol.Transfer` or a command
 :class:`~mavlink_io.command.CommandTransaction`) has ``start(now)``, ``on_message(msg, now)``,
-``on_timeout(now)`` (each returning messages to send), ``deadline``, ``done`` and ``result``. The driver moves
-messages between it and the link and sleeps until the next message or the deadline; the machine's errors
-propagate unchanged.
+``on_timeout(now)`` (each returning messages to send), ``deadline``, ``done`` and ``result``. The driver feeds
+it each matching message as it arrives (synchronously, from the datagram callback: no queue, no task switch, so
+a reply leaves within the same event-loop step) and a timer at its deadline; the machine's errors propagate
+unchanged to the awaiting caller.
 """
 
 from __future__ import annotations
 
 import asyncio
-import contextlib
+from collections.abc import Callable
 from typing import Any, Protocol
 
 from mavlink_io.codec import Message
@@ -34,19 +35,39 @@ class Machine(Protocol):
 async def run(link: Link, machine: Machine, *, system_id: int, types: frozenset[str] | None = None) -> Any:
     """Run ``machine`` against vehicle ``system_id`` until it is done; return its result."""
     loop = asyncio.get_running_loop()
-    with link.subscribe(system_id, types, maxsize=65536) as sub:
-        for msg in machine.start(loop.time()):
-            link.send(msg, system_id=system_id)
-        while not machine.done:
-            now = loop.time()
-            wait = None if machine.deadline is None else max(0.0, machine.deadline - now)
-            msg: Message | None = None
-            with contextlib.suppress(asyncio.TimeoutError):
-                msg = await sub.get(wait)
-            now = loop.time()
-            out = machine.on_message(msg, now) if msg is not None else machine.on_timeout(now)
-            if msg is not None and not machine.done and machine.deadline is not None and now >= machine.deadline:
-                out += machine.on_timeout(now)
-            for reply in out:
+    finished: asyncio.Future[Any] = loop.create_future()
+    timer: asyncio.TimerHandle | None = None
+    timer_at: float | None = None
+
+    def step(action: Callable[[float], list[Message]]) -> None:
+        nonlocal timer, timer_at
+        if finished.done():
+            return
+        try:
+            for reply in action(loop.time()):
                 link.send(reply, system_id=system_id)
-    return machine.result
+        except Exception as exc:  # noqa: BLE001 - the machine's typed error (or a link error) goes to the caller
+            finished.set_exception(exc)
+            return
+        if machine.done:
+            finished.set_result(machine.result)
+            return
+        if machine.deadline != timer_at:
+            if timer is not None:
+                timer.cancel()
+            timer_at = machine.deadline
+            timer = None if timer_at is None else loop.call_at(timer_at, on_timer)
+
+    def on_timer() -> None:
+        nonlocal timer_at
+        timer_at = None  # this timer has fired; step() arms the next one
+        step(machine.on_timeout)
+
+    sub = link.add_handler(lambda msg: step(lambda now: machine.on_message(msg, now)), system_id, types)
+    try:
+        step(machine.start)
+        return await finished
+    finally:
+        sub.close()
+        if timer is not None:
+            timer.cancel()

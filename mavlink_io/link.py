@@ -122,12 +122,14 @@ class LinkMonitor:
 class Subscription:
     """A bounded queue of incoming messages (oldest dropped when full); use as an async iterator or ``get``."""
 
-    def __init__(self, link: Link, system_id: int | None, types: frozenset[str] | None, maxsize: int) -> None:
+    def __init__(self, link: Link, system_id: int | None, types: frozenset[str] | None, maxsize: int,
+                 callback: Callable[[Message], None] | None = None) -> None:
         self._link = link
         self.system_id = system_id
         self.types = types
         self.queue: asyncio.Queue[Message] = asyncio.Queue(maxsize)
         self.dropped = 0
+        self.callback = callback
 
     def wants(self, msg: Message) -> bool:
         if self.system_id is not None and msg.get_srcSystem() != self.system_id:
@@ -135,6 +137,9 @@ class Subscription:
         return self.types is None or msg.get_type() in self.types
 
     def put(self, msg: Message) -> None:
+        if self.callback is not None:
+            self.callback(msg)
+            return
         if self.queue.full():
             self.queue.get_nowait()
             self.dropped += 1
@@ -262,7 +267,7 @@ class Link:
 
     def _on_datagram(self, data: bytes, addr: Address) -> None:
         now = asyncio.get_running_loop().time()
-        for msg in Codec.parse(data):
+        for msg in self.codec.decode(data):
             self.packets_in += 1
             if not self._for_us(msg):
                 continue
@@ -288,6 +293,14 @@ class Link:
     def subscribe(self, system_id: int | None = None, types: set[str] | frozenset[str] | None = None, *,
                   maxsize: int = 4096) -> Subscription:
         sub = Subscription(self, system_id, frozenset(types) if types else None, maxsize)
+        self._subs.add(sub)
+        return sub
+
+    def add_handler(self, callback: Callable[[Message], None], system_id: int | None = None,
+                    types: set[str] | frozenset[str] | None = None) -> Subscription:
+        """Call ``callback(msg)`` synchronously for each matching message (no queue, no task switch);
+        ``close()`` the returned subscription to stop."""
+        sub = Subscription(self, system_id, frozenset(types) if types else None, 1, callback)
         self._subs.add(sub)
         return sub
 

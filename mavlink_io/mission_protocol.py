@@ -148,9 +148,11 @@ class Upload(Transfer):
 
     def __init__(self, mav: mavlink.MAVLink, items: list[MissionItem], *, target_system: int,
                  target_component: int = 1, mission_type: int = MissionType.MISSION,
-                 timeouts: Timeouts | None = None, legacy_items: bool = False) -> None:
+                 timeouts: Timeouts | None = None, legacy_items: bool = False, restarts: int = 2) -> None:
         super().__init__(mav, target_system=target_system, target_component=target_component,
                          mission_type=mission_type, timeouts=timeouts)
+        self.restarts_left = restarts
+        self.restarts = 0
         if self.mission_type == MissionType.ALL:
             raise ValueError("upload needs one mission type (mission, fence or rally), not ALL")
         self.items = [it if it.seq == i else it.with_seq(i) for i, it in enumerate(items)]
@@ -163,10 +165,27 @@ class Upload(Transfer):
 
     def start(self, now: float) -> list[Message]:
         self._expect(Phase.IDLE)
+        return self._count(now)
+
+    def _count(self, now: float) -> list[Message]:
         self.phase = Phase.AWAIT_REQUEST if self.items else Phase.AWAIT_ACK
+        self.sent.clear()
+        self.last_seq = None
         count = self.mav.mission_count_encode(self.target_system, self.target_component, len(self.items),
                                               self.mission_type)
         return self._arm(now, self.timeouts.step_s, [count])
+
+    def on_timeout(self, now: float) -> list[Message]:
+        """As :meth:`Transfer.on_timeout`; but when the vehicle stops requesting mid-transfer (it gave up on
+        its side), the upload starts over with ``MISSION_COUNT``, up to ``restarts`` times."""
+        if (not self.done and self.deadline is not None and now >= self.deadline and self.restarts_left
+                and self.attempts > self.timeouts.retries and self.last_seq is not None
+                and self.phase is Phase.AWAIT_REQUEST):
+            self.restarts_left -= 1
+            self.restarts += 1
+            log.info("upload: vehicle stopped requesting after item %d; starting over", self.last_seq)
+            return self._count(now)
+        return super().on_timeout(now)
 
     def _item(self, seq: int, legacy: bool) -> Message:
         item = self.items[seq]
@@ -196,8 +215,13 @@ class Upload(Transfer):
                 self.deadline = now + self.timeouts.step_s
                 return [reply]
             self.last_seq = seq
-            self.phase = Phase.AWAIT_ACK if seq == len(self.items) - 1 else Phase.AWAIT_REQUEST
-            return self._arm(now, self.timeouts.step_s, [reply])
+            final = seq == len(self.items) - 1
+            self.phase = Phase.AWAIT_ACK if final else Phase.AWAIT_REQUEST
+            # Mid-transfer the vehicle re-requests what it misses; a resent item would only be a duplicate
+            # (some vehicles, MAVSDK's MissionRawServer among them, store duplicates). After the last item the
+            # ack may be lost: resending that item makes the vehicle acknowledge again.
+            self._arm(now, self.timeouts.step_s, [reply] if final else [])
+            return [reply]
         if kind == "MISSION_ACK":
             result = int(msg.type)
             if result == MissionResult.ACCEPTED:
@@ -213,12 +237,20 @@ class Upload(Transfer):
 
 
 class Download(Transfer):
-    """Download the vehicle's list of ``mission_type``. Result: ``list[MissionItem]`` ordered by seq."""
+    """Download the vehicle's list of ``mission_type``. Result: ``list[MissionItem]`` ordered by seq.
+
+    Up to ``window`` requests are in flight for the lowest missing items. Two recoveries cover vehicles that
+    serve downloads strictly in sequence (MAVSDK's MissionRawServer ignores a request beyond the item after
+    the last one it sent): when a request goes unanswered, the download also re-requests the item after the
+    last one that arrived and walks forward from there; and when an item's retries run out it starts over
+    with ``MISSION_REQUEST_LIST`` (up to ``restarts`` times), keeping the items it already has.
+    """
 
     operation = "download"
 
     def __init__(self, mav: mavlink.MAVLink, *, target_system: int, target_component: int = 1,
-                 mission_type: int = MissionType.MISSION, timeouts: Timeouts | None = None) -> None:
+                 mission_type: int = MissionType.MISSION, timeouts: Timeouts | None = None,
+                 restarts: int = 2) -> None:
         super().__init__(mav, target_system=target_system, target_component=target_component,
                          mission_type=mission_type, timeouts=timeouts)
         if self.mission_type == MissionType.ALL:
@@ -226,10 +258,17 @@ class Download(Transfer):
         self.count: int | None = None
         self.items: dict[int, MissionItem] = {}
         self.inflight: set[int] = set()  # requested, not yet received
+        self.restarts_left = restarts
+        self.restarts = 0
         self._low = 0  # every seq below it has been received
+        self._last_arrival: int | None = None
+        self._walk: int | None = None  # walking: the already-held seq last requested to resync the vehicle
 
     def start(self, now: float) -> list[Message]:
         self._expect(Phase.IDLE)
+        return self._list(now)
+
+    def _list(self, now: float) -> list[Message]:
         self.phase = Phase.AWAIT_COUNT
         req = self.mav.mission_request_list_encode(self.target_system, self.target_component, self.mission_type)
         return self._arm(now, self.timeouts.step_s, [req])
@@ -263,6 +302,31 @@ class Download(Transfer):
             seq += 1
         return added
 
+    def _pending(self) -> list[Message]:
+        seqs = sorted(self.inflight)
+        if self._walk is not None:
+            seqs.insert(0, self._walk)
+        return [self._request(s) for s in seqs]
+
+    def on_timeout(self, now: float) -> list[Message]:
+        if self.done or self.deadline is None or now < self.deadline:
+            return []
+        if self.phase is Phase.AWAIT_ITEMS and self.attempts > self.timeouts.item_retries and self.restarts_left:
+            self.restarts_left -= 1
+            self.restarts += 1
+            self.inflight.clear()
+            self._walk = None
+            log.info("download: item %s unanswered, starting over (keeping %d items)", self._stage()[1],
+                     len(self.items))
+            return self._list(now)
+        if self.phase is Phase.AWAIT_ITEMS and self.attempts >= 1 and self._walk is None \
+                and self._last_arrival is not None:
+            nxt = self._last_arrival + 1
+            if self.count is not None and nxt < self.count and nxt in self.items:
+                self._walk = nxt  # the vehicle may be serving strictly after the last item it sent
+        self._last = self._pending() if self.phase is Phase.AWAIT_ITEMS else self._last
+        return super().on_timeout(now)
+
     def on_message(self, msg: Message, now: float) -> list[Message]:
         if self.done or not self._ours(msg):
             return []
@@ -270,27 +334,52 @@ class Download(Transfer):
         if kind == "MISSION_COUNT":
             if self.phase is not Phase.AWAIT_COUNT:
                 return []  # a duplicate count
-            self.count = int(msg.count)
-            if self.count == 0:
+            count = int(msg.count)
+            if count != self.count:
+                self.items.clear()
+                self._low = 0
+            self.count = count
+            if count == 0:
                 self._finish([])
                 return [self._ack(MissionResult.ACCEPTED)]
             self.phase = Phase.AWAIT_ITEMS
-            return self._arm(now, self.timeouts.item_s, [self._request(s) for s in self._fill()])
+            self._last_arrival = None
+            if 0 in self.items:  # resuming: a strictly sequential vehicle serves 0 first
+                self._walk = 0
+            self._fill()
+            return self._arm(now, self.timeouts.item_s, self._pending())
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             if self.phase is not Phase.AWAIT_ITEMS:
                 return []
             assert self.count is not None
             seq = int(msg.seq)
-            if not 0 <= seq < self.count or seq in self.items:
-                return []  # out of range or a duplicate: already have it
+            if not 0 <= seq < self.count:
+                return []
+            self._last_arrival = seq
+            out: list[Message] = []
+            if self._walk is not None and seq == self._walk:
+                nxt = seq + 1
+                if nxt < self.count and nxt in self.items:
+                    self._walk = nxt
+                else:
+                    self._walk = None
+                    if nxt < self.count:
+                        self.inflight.add(nxt)
+                if nxt < self.count:
+                    out.append(self._request(nxt))
+            if seq in self.items:
+                if out:
+                    self._arm(now, self.timeouts.item_s, self._pending())
+                return out  # a duplicate: already have it
             self.items[seq] = codec.item_from_wire(msg)
             self.inflight.discard(seq)
             if len(self.items) == self.count:
                 self._finish([self.items[s] for s in range(self.count)])
                 return [self._ack(MissionResult.ACCEPTED)]
-            new = self._fill()
-            self._arm(now, self.timeouts.item_s, [self._request(s) for s in sorted(self.inflight)])
-            return [self._request(s) for s in new]
+            sent = {int(m.seq) for m in out}
+            out += [self._request(s) for s in self._fill() if s not in sent]
+            self._arm(now, self.timeouts.item_s, self._pending())
+            return out
         if kind == "MISSION_ACK":
             result = int(msg.type)
             if result in (MissionResult.ACCEPTED, MissionResult.INVALID_SEQUENCE):

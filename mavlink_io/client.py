@@ -1,0 +1,247 @@
+"""One vehicle, one interface: :class:`VehicleClient`, and MARS's own implementation :class:`MavlinkClient`.
+
+The interface is what the CLI, the benchmark and the mission service use; the MAVSDK implementation
+(:class:`mavlink_io.mavsdk_backend.MavsdkClient`) has the same methods, chosen with ``--backend mavsdk``.
+Open one with :func:`connect`::
+
+    client = await connect("udpin://0.0.0.0:14550", backend="ours")
+    await client.upload(items)            # verified by download unless verify=False
+    await client.arm(); await client.takeoff(12.0); await client.start_mission()
+    async for p in client.mission_progress(): ...
+    await client.close()
+"""
+
+from __future__ import annotations
+
+import abc
+import logging
+from collections.abc import AsyncIterator, Iterable, Sequence
+from typing import Literal, Self
+
+from mavlink_io import command as cmd
+from mavlink_io import driver, telemetry
+from mavlink_io.errors import (
+    CommandRejectedError,
+    CommandResult,
+    MissionTimeoutError,
+    MissionVerifyError,
+)
+from mavlink_io.items import MissionItem, MissionType
+from mavlink_io.link import Link, Vehicle
+from mavlink_io.mission_protocol import Clear, Download, Timeouts, Upload
+from mavlink_io.telemetry import MissionProgress, TelemetryIn
+from mission.events import Event
+from mission.grid import Grid
+
+log = logging.getLogger(__name__)
+Backend = Literal["ours", "mavsdk"]
+BACKENDS: tuple[str, ...] = ("ours", "mavsdk")
+
+
+def split_by_type(items: Iterable[MissionItem]) -> dict[int, list[MissionItem]]:
+    """Items grouped by mission type, each list renumbered from seq 0 in the given order."""
+    groups: dict[int, list[MissionItem]] = {}
+    for it in items:
+        groups.setdefault(int(it.mission_type), []).append(it)
+    return {t: [it.with_seq(i) for i, it in enumerate(lst)] for t, lst in groups.items()}
+
+
+def compare(sent: Sequence[MissionItem], got: Sequence[MissionItem], *, skip_home: bool = False,
+            mission_type: int = MissionType.MISSION) -> None:
+    """Raise :class:`MissionVerifyError` naming the first item that differs (beyond wire precision).
+    ``skip_home``: ArduPilot rewrites the mission's seq 0 with its home position, so it is not compared."""
+    if len(sent) != len(got):
+        raise MissionVerifyError(f"vehicle holds {len(got)} items, {len(sent)} were uploaded",
+                                 mission_type=mission_type)
+    for a, b in zip(sent, got):
+        if skip_home and a.seq == 0 and mission_type == MissionType.MISSION:
+            continue
+        if not a.close_to(b):
+            raise MissionVerifyError(f"item {a.seq} differs after upload: sent {a}, vehicle holds {b}",
+                                     mission_type=mission_type, seq=a.seq)
+
+
+class VehicleClient(abc.ABC):
+    """The operations MARS needs from one vehicle. Every method raises a :mod:`mavlink_io.errors` error on
+    failure (timeouts included); none returns an error code."""
+
+    system_id: int
+
+    @abc.abstractmethod
+    async def upload(self, items: Sequence[MissionItem], *, verify: bool = True) -> None:
+        """Upload every mission type present in ``items`` (one transfer per type); with ``verify``, download
+        each and compare."""
+
+    @abc.abstractmethod
+    async def download(self, mission_type: int = MissionType.MISSION) -> list[MissionItem]: ...
+
+    @abc.abstractmethod
+    async def clear(self, mission_type: int = MissionType.ALL) -> None: ...
+
+    @abc.abstractmethod
+    async def arm(self) -> None: ...
+
+    @abc.abstractmethod
+    async def takeoff(self, alt_m: float) -> None:
+        """Take off to ``alt_m`` above home."""
+
+    @abc.abstractmethod
+    async def start_mission(self) -> None: ...
+
+    @abc.abstractmethod
+    def mission_progress(self) -> AsyncIterator[MissionProgress]:
+        """``MissionProgress`` updates until the stream is closed (the last one has ``complete`` set when the
+        vehicle reports the mission finished)."""
+
+    @abc.abstractmethod
+    def telemetry(self, grid: Grid | None = None) -> AsyncIterator[Event]:
+        """Domain events (cells, reached items, battery, link state, readings) of this vehicle."""
+
+    @abc.abstractmethod
+    async def close(self) -> None: ...
+
+    async def __aenter__(self) -> Self:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
+
+
+class MavlinkClient(VehicleClient):
+    """:class:`VehicleClient` over MARS's own link and protocol machines."""
+
+    def __init__(self, link: Link, vehicle: Vehicle, *, timeouts: Timeouts | None = None,
+                 command_timeout_s: float = 1.0, command_retries: int = 3, owns_link: bool = True) -> None:
+        self.link = link
+        self.vehicle = vehicle
+        self.system_id = vehicle.system_id
+        self.timeouts = timeouts or Timeouts()
+        self.command_timeout_s = command_timeout_s
+        self.command_retries = command_retries
+        self._owns_link = owns_link
+        self.home_amsl_m: float | None = None
+        self._home_sub = link.subscribe(self.system_id, {"HOME_POSITION"}, maxsize=4)
+
+    # --- missions -----------------------------------------------------------------------------------------
+    async def _upload_one(self, items: list[MissionItem], mission_type: int, verify: bool) -> None:
+        machine = Upload(self.link.codec.mav, items, target_system=self.system_id, mission_type=mission_type,
+                         timeouts=self.timeouts)
+        try:
+            await driver.run(self.link, machine, system_id=self.system_id)
+        except MissionTimeoutError as exc:
+            # The final ACK can be lost for good while the vehicle holds the whole mission: the download tells.
+            if not (verify and exc.stage == "MISSION_ACK"):
+                raise
+            log.warning("upload: no final MISSION_ACK; verifying by download")
+        if verify:
+            got = await self.download(mission_type)
+            compare(items, got, skip_home=self.vehicle.is_ardupilot, mission_type=mission_type)
+
+    async def upload(self, items: Sequence[MissionItem], *, verify: bool = True) -> None:
+        groups = split_by_type(items)
+        if not groups:
+            groups = {int(MissionType.MISSION): []}
+        for mission_type, lst in sorted(groups.items()):
+            await self._upload_one(lst, mission_type, verify)
+
+    async def download(self, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
+        machine = Download(self.link.codec.mav, target_system=self.system_id, mission_type=mission_type,
+                           timeouts=self.timeouts)
+        result: list[MissionItem] = await driver.run(self.link, machine, system_id=self.system_id)
+        return result
+
+    async def clear(self, mission_type: int = MissionType.ALL) -> None:
+        machine = Clear(self.link.codec.mav, target_system=self.system_id, mission_type=mission_type,
+                        timeouts=self.timeouts)
+        await driver.run(self.link, machine, system_id=self.system_id)
+
+    # --- commands -----------------------------------------------------------------------------------------
+    async def command(self, spec: cmd.CommandSpec) -> CommandResult | int:
+        machine = cmd.CommandTransaction(self.link.codec.mav, spec, target_system=self.system_id,
+                                         timeout_s=self.command_timeout_s, retries=self.command_retries)
+        result: CommandResult | int = await driver.run(self.link, machine, system_id=self.system_id,
+                                                       types=frozenset({"COMMAND_ACK"}))
+        return result
+
+    async def arm(self) -> None:
+        await self.command(cmd.arm())
+
+    async def disarm(self) -> None:
+        await self.command(cmd.disarm())
+
+    async def _home(self) -> float | None:
+        while not self._home_sub.queue.empty():
+            self.home_amsl_m = self._home_sub.queue.get_nowait().altitude / 1000.0
+        if self.home_amsl_m is None:
+            try:
+                await self.command(cmd.request_message(242))  # HOME_POSITION
+                msg = await self._home_sub.get(1.0)
+                self.home_amsl_m = msg.altitude / 1000.0
+            except (CommandRejectedError, TimeoutError):
+                log.info("vehicle %d: home position unknown", self.system_id)
+        return self.home_amsl_m
+
+    async def takeoff(self, alt_m: float) -> None:
+        if self.vehicle.is_ardupilot:
+            await self.command(cmd.set_mode_ardupilot(cmd.ArduCopterMode.GUIDED))
+            await self.command(cmd.takeoff(alt_m, ardupilot=True))
+        else:
+            await self.command(cmd.takeoff(alt_m, ardupilot=False, home_amsl_m=await self._home()))
+
+    async def set_mode(self, mode: cmd.Px4Mode | cmd.ArduCopterMode) -> None:
+        if isinstance(mode, cmd.ArduCopterMode):
+            await self.command(cmd.set_mode_ardupilot(mode))
+        else:
+            await self.command(cmd.set_mode_px4(mode))
+
+    async def start_mission(self) -> None:
+        """``MAV_CMD_MISSION_START``; a vehicle that refuses it is switched to its mission mode instead."""
+        try:
+            await self.command(cmd.mission_start())
+        except CommandRejectedError as exc:
+            if exc.result not in (CommandResult.UNSUPPORTED, CommandResult.DENIED):
+                raise
+            log.info("MISSION_START refused (%s): switching to the mission mode", exc.result)
+            await self.set_mode(cmd.ArduCopterMode.AUTO if self.vehicle.is_ardupilot else cmd.Px4Mode.AUTO_MISSION)
+
+    async def set_current(self, seq: int) -> None:
+        await self.command(cmd.set_current(seq))
+
+    async def reposition(self, lat_deg: float, lon_deg: float, alt_m: float) -> None:
+        await self.command(cmd.reposition(lat_deg, lon_deg, alt_m))
+
+    # --- streams ------------------------------------------------------------------------------------------
+    async def mission_progress(self) -> AsyncIterator[MissionProgress]:
+        with self.link.subscribe(self.system_id, {"MISSION_CURRENT", "MISSION_ITEM_REACHED"}) as sub:
+            tel = TelemetryIn(self.link.codec.mav)
+            while True:
+                msg = await sub.get()
+                tel.handle(msg, 0.0)
+                if msg.get_type() == "MISSION_CURRENT":
+                    yield tel.progress[self.system_id]
+
+    def telemetry(self, grid: Grid | None = None) -> AsyncIterator[Event]:
+        return telemetry.events(self.link, TelemetryIn(self.link.codec.mav, grid=grid), system_id=self.system_id)
+
+    async def close(self) -> None:
+        self._home_sub.close()
+        if self._owns_link:
+            await self.link.close()
+
+
+async def connect(url: str, *, backend: str = "ours", system_id: int | None = None, timeout_s: float = 10.0,
+                  timeouts: Timeouts | None = None) -> VehicleClient:
+    """Open ``url`` and wait for a vehicle (``system_id``, or the first one heard)."""
+    if backend == "mavsdk":
+        from mavlink_io.mavsdk_backend import MavsdkClient
+
+        return await MavsdkClient.connect(url, system_id=system_id, timeout_s=timeout_s)
+    if backend != "ours":
+        raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+    link = await Link.open(url)
+    try:
+        vehicle = await link.wait_vehicle(system_id, timeout_s=timeout_s)
+    except BaseException:
+        await link.close()
+        raise
+    return MavlinkClient(link, vehicle, timeouts=timeouts)
