@@ -403,7 +403,8 @@ class FlightController:
             self.mission_state = MissionState.COMPLETE
             self._emit(EventKind.MISSION_FINISHED, self.current_seq)
             if self.mode is Mode.MISSION and self.in_air:
-                self.hold_point = (self.state.north_m, self.state.east_m, self.state.up_m)
+                if self.hold_point is None:
+                    self.hold_point = (self.state.north_m, self.state.east_m, self.state.up_m)
                 self._set_mode(Mode.HOLD if self.flavour is Flavour.PX4 else Mode.GUIDED)
             return
         self.current_seq += 1

@@ -264,6 +264,8 @@ class SimVehicle:
         if c == 22:  # NAV_TAKEOFF: param7 is AMSL on PX4, relative on ArduPilot; NaN means the default
             alt = p[6]
             rel = None if not math.isfinite(alt) else (alt - fc.home_position()[2] if self.flavour is Flavour.PX4 else alt)
+            if rel is not None and rel < 1.0:
+                rel = None  # PX4 takes an AMSL altitude below home as "use MIS_TAKEOFF_ALT"
             if self.flavour is Flavour.ARDUPILOT and fc.mode is not Mode.GUIDED:
                 return Result.FAILED, "takeoff needs GUIDED"
             return fc.takeoff(rel)
