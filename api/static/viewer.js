@@ -164,7 +164,7 @@
     $("explanation").innerHTML = lines.map((l) => "<li>" + esc(l) + "</li>").join("") ||
       "<li class=muted>" + (snap.condition === "heatmap" ? "no path in the heatmap condition" : "no change") + "</li>";
     $("alerts").innerHTML = (snap.alerts || []).map((a) =>
-      "<li class='" + esc(a.kind) + "'>" + esc(a.kind.replace("-", " ")) + " at (" + a.cell[0] + ", " + a.cell[1] +
+      "<li class='" + esc(a.kind) + "'>" + esc(a.kind.replace(/[-_]/g, " ")) + " at (" + a.cell[0] + ", " + a.cell[1] +
       "), p=" + Number(a.probability).toFixed(2) + (a.cause ? ": " + esc(a.cause) : "") + "</li>").join("") ||
       "<li class=muted>none</li>";
   }

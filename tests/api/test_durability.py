@@ -16,10 +16,10 @@ pytestmark = pytest.mark.anyio
 async def _run(tmp_path: Path, script: list[tuple[str, str, dict[str, object] | None]]) -> list[httpx.Response]:
     app = create_app(make_settings(tmp_path))
     out = []
-    async with app.router.lifespan_context(app):
-        async with httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://t") as c:
-            for method, url, body in script:
-                out.append(await c.request(method, url, json=body, headers=OP))
+    transport = httpx.ASGITransport(app=app)
+    async with app.router.lifespan_context(app), httpx.AsyncClient(transport=transport, base_url="http://t") as c:
+        for method, url, body in script:
+            out.append(await c.request(method, url, json=body, headers=OP))
     return out
 
 
@@ -75,7 +75,7 @@ async def test_the_simulated_noise_is_the_same_with_or_without_a_restart(tmp_pat
 async def test_viewer_reads_survive_the_restart(tmp_path: Path) -> None:
     await _run(tmp_path, [("POST", "/api/v1/missions", {"mission_id": "x1", "simulation": {"seed": 5}})])
     app = create_app(make_settings(tmp_path))
-    async with app.router.lifespan_context(app):
-        async with httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://t") as c:
-            r = await c.get("/api/v1/missions", headers=VIEW)
-            assert [m["mission_id"] for m in r.json()["items"]] == ["x1"]
+    transport = httpx.ASGITransport(app=app)
+    async with app.router.lifespan_context(app), httpx.AsyncClient(transport=transport, base_url="http://t") as c:
+        r = await c.get("/api/v1/missions", headers=VIEW)
+        assert [m["mission_id"] for m in r.json()["items"]] == ["x1"]

@@ -1,0 +1,169 @@
+"""kill -9 a ``mars serve`` mid-mission, start it again on the same store: same PMF, same guidance, nothing lost."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from websockets.sync.client import connect
+
+from tests.api.conftest import OPERATOR, VIEWER
+
+pytestmark = pytest.mark.integration
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class Serve:
+    def __init__(self, db: Path) -> None:
+        env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER}
+        self.proc = subprocess.Popen([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db)],
+                                     cwd=ROOT, env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+        assert self.proc.stderr is not None
+        deadline = time.monotonic() + 30
+        self.url = ""
+        lines = []
+        while time.monotonic() < deadline:
+            line = self.proc.stderr.readline()
+            lines.append(line)
+            m = re.search(r"listening on (http://\S+)", line)
+            if m:
+                self.url = m.group(1)
+                break
+            if not line and self.proc.poll() is not None:
+                break
+        assert self.url, "".join(lines)
+        assert "operator token" not in "".join(lines)  # tokens given: none printed
+        self.http = httpx.Client(base_url=self.url, headers={"Authorization": f"Bearer {OPERATOR}"}, timeout=20)
+        while True:  # uvicorn accepts once the lifespan (store replay) finished
+            try:
+                if self.http.get("/api/v1/health").status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert time.monotonic() < deadline, "server did not come up"
+            time.sleep(0.05)
+
+    def kill9(self) -> None:
+        self.http.close()
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(timeout=10)
+        if self.proc.stderr is not None:
+            self.proc.stderr.close()
+
+    def stop(self) -> None:
+        self.http.close()
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=10)
+        if self.proc.stderr is not None:
+            self.proc.stderr.close()
+
+
+@pytest.fixture
+def db(tmp_path: Path) -> Iterator[Path]:
+    yield tmp_path / "field.db"
+
+
+def test_kill_9_mid_mission_then_resume(db: Path) -> None:
+    first = Serve(db)
+    try:
+        r = first.http.post("/api/v1/missions", json={"mission_id": "crash", "simulation": {"seed": 21}})
+        assert r.status_code == 201
+        acked = []
+        for action in ["E", "S", "E", "act", "S"]:
+            r = first.http.post("/api/v1/missions/crash/actions", json={"action": action})
+            if r.status_code == 422:  # an act on a resolved cell or a wall: try the next action
+                continue
+            assert r.status_code == 200, r.text
+            acked.append(r.json()["last_seq"])
+        r = first.http.post("/api/v1/missions/crash/detections", json={"row": 3, "col": 3, "present": True})
+        acked.append(r.json()["last_seq"])
+        before = {p: first.http.get(f"/api/v1/missions/crash{p}").json() for p in ("/pmf", "/guidance", "/vehicles", "")}
+        log_before = first.http.get("/api/v1/missions/crash/events?limit=1000").json()["items"]
+        with connect(f"{first.url.replace('http', 'ws')}/api/v1/missions/crash/stream?token={VIEWER}") as ws:
+            last_seq = json.loads(ws.recv(timeout=10))["seq"]
+    finally:
+        first.kill9()
+
+    second = Serve(db)
+    try:
+        after = {p: second.http.get(f"/api/v1/missions/crash{p}").json() for p in ("/pmf", "/guidance", "/vehicles", "")}
+        assert after["/pmf"] == before["/pmf"]  # the same PMF, bit for bit
+        assert after["/guidance"] == before["/guidance"]  # the same recommendation and explanation
+        assert after["/vehicles"] == before["/vehicles"]
+        assert after[""] == before[""]
+        log_after = second.http.get("/api/v1/missions/crash/events?limit=1000").json()["items"]
+        assert log_after == log_before and max(acked) <= log_after[-1]["seq"]  # no acknowledged event lost
+        with connect(f"{second.url.replace('http', 'ws')}/api/v1/missions/crash/stream?token={VIEWER}&since={last_seq}") as ws:
+            msg = json.loads(ws.recv(timeout=10))
+            assert msg["type"] == "snapshot" or msg["seq"] > last_seq
+            r = second.http.post("/api/v1/missions/crash/actions", json={"action": "N"})
+            assert r.status_code == 200
+            while msg.get("type") != "mission":
+                msg = json.loads(ws.recv(timeout=10))
+            assert msg["seq"] > last_seq  # numbering goes on increasing across the restart
+    finally:
+        second.stop()
+
+
+def test_kill_9_while_requests_are_in_flight(db: Path) -> None:
+    import threading
+
+    import numpy as np
+
+    from mission import EventStore, replay
+
+    first = Serve(db)
+    acked: list[int] = []
+    stop = threading.Event()
+
+    def hammer() -> None:
+        with httpx.Client(base_url=first.url, headers={"Authorization": f"Bearer {OPERATOR}"}, timeout=5) as h:
+            i = 0
+            while not stop.is_set():
+                try:
+                    r = h.post("/api/v1/missions/inflight/detections",
+                               json={"row": i % 5, "col": (i * 2) % 9, "present": i % 3 == 0})
+                except httpx.TransportError:
+                    return
+                if r.status_code == 200:
+                    acked.append(r.json()["last_seq"])
+                i += 1
+
+    try:
+        assert first.http.post("/api/v1/missions", json={"mission_id": "inflight"}).status_code == 201
+        worker = threading.Thread(target=hammer)
+        worker.start()
+        time.sleep(0.8)
+    finally:
+        first.kill9()
+        stop.set()
+    worker.join(timeout=10)
+    assert len(acked) > 3
+    second = Serve(db)
+    try:
+        log = second.http.get("/api/v1/missions/inflight/events?limit=1000").json()
+        assert max(acked) <= log["last_seq"]  # every acknowledged detection is in the store
+        pmf = np.array(second.http.get("/api/v1/missions/inflight/pmf").json()["p"])
+        with EventStore(db) as store:
+            expected = replay(store.load("inflight")).pmf()
+        assert np.array_equal(pmf, expected)  # the rebuilt state is the replay of what was stored
+        g = second.http.get("/api/v1/missions/inflight/guidance").json()
+        assert g["path"]  # and it plans on
+        assert second.http.post("/api/v1/missions/inflight/actions",
+                                json={"action": "act", "outcome": "empty"}).status_code == 200
+    finally:
+        second.stop()
