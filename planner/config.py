@@ -42,12 +42,20 @@ class PlannerConfig:
     # -- "mars" only: the person's MDP with detonation cost and act reward apart, a constant step cost
     detonation_cost: float = 20.0
     act_reward: float = 10.0
+    false_act_cost: float = 0.0
+    human_stages: int = 1
+    #: "mars" only: the person never steps off an unresolved cell above this probability without acting on it
+    #: (1.0 disables the rule)
+    safe_leave_p: float = 1.0
     step_cost: float = 1.0
     explore_weight: float = 0.0
+    #: "mars" only: when the number of targets is known, plan on the PMF held to it (planner/count.py)
+    count_conditioning: bool = True
     # -- "mars" only: the drone's leg search
     near_person_weight: float = 2.0
     near_person_scale: float = 3.0
     route_weight: float = 2.0
+    hole_weight: float = 0.0
     # -- guidance: hysteresis and alerts
     hysteresis_margin: float = 0.5
     likely_target_p: float = 0.8

@@ -71,16 +71,17 @@ def _valid_actions(state: MissionState) -> list[str]:
 
 
 def _greedy_action(state: MissionState) -> str:
+    """Walk to the unresolved cell with the best ``p * 0.9^distance`` (the own cell included) and act there."""
     assert state.person is not None
     pmf = state.belief.pmf()
     here = state.person
-    if not state.belief.resolved[here] and pmf[here] >= 0.3:
-        return "act"
     rr, cc = np.indices(pmf.shape)
     dist = np.abs(rr - here[0]) + np.abs(cc - here[1])
-    score = np.where(state.belief.resolved | (dist == 0), -1.0, pmf * 0.9 ** dist)
+    score = np.where(state.belief.resolved, -1.0, pmf * 0.9 ** dist)
     flat = int(np.argmax(score))
     goal = (flat // pmf.shape[1], flat % pmf.shape[1])
+    if goal == here:
+        return "act" if not state.belief.resolved[here] else ("S" if here[0] + 1 < pmf.shape[0] else "N")
     nxt = walk_to(here, goal)[0]
     return {v: k for k, v in _DELTA.items()}[(nxt[0] - here[0], nxt[1] - here[1])]
 

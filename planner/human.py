@@ -7,7 +7,7 @@ States are the cells (row-major); actions ``N, S, E, W, act`` (index 4 = act, te
   move ``(1 - p)(p' - penalty) + p (p' - penalty - beta) = p' - penalty - beta p``; act ``beta p - penalty``.
 - ``"mars"``: the same structure with the detonation cost and the act reward apart, and a constant step cost
   (the paper's penalty changes sign with ``goals_left``; see docs/planner.md):
-  move ``explore * p' - step - detonation * p``; act ``act_reward * p - step``.
+  move ``explore * p' - step - detonation * p``; act ``act_reward * p - false_act_cost * (1 - p) - step``.
 
 In both, acting on a resolved cell (already acted on, detonated, or walked off safely) is not allowed: with a
 positive penalty it would beat moving and loop forever (PLANNER-NOTES 2).
@@ -15,6 +15,7 @@ positive penalty it would beat moving and loop forever (PLANNER-NOTES 2).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,7 +56,7 @@ def human_rewards(pmf: FloatArray, *, config: PlannerConfig, goals_left: float) 
         act = config.human_beta * p - pen
     else:
         move = config.explore_weight * p[nxt] - config.step_cost - config.detonation_cost * p[None, :]
-        act = config.act_reward * p - config.step_cost
+        act = config.act_reward * p - config.false_act_cost * (1.0 - p) - config.step_cost
     return move, act
 
 
@@ -67,7 +68,10 @@ def human_mdp(pmf: FloatArray, resolved: BoolArray, *, config: PlannerConfig, go
     n = shape[0] * shape[1]
     dtype = config.dtype
     next_state = np.concatenate([nxt, np.arange(n, dtype=np.int64)[None, :]])
-    allowed = np.concatenate([ok, ~np.asarray(resolved, dtype=np.bool_).ravel()[None, :]])
+    open_cell = ~np.asarray(resolved, dtype=np.bool_).ravel()
+    if config.variant == "mars" and config.safe_leave_p < 1.0:
+        ok = ok & ~(open_cell & (np.asarray(pmf, dtype=np.float64).ravel() > config.safe_leave_p))[None, :]
+    allowed = np.concatenate([ok, open_cell[None, :]])
     reward = np.concatenate([move, act[None, :]]).astype(dtype)
     return GridMDP(next_state=next_state, reward=reward, allowed=allowed, terminal=(False,) * 4 + (True,),
                    gamma=config.human_gamma, grid_shape=shape)
@@ -77,11 +81,39 @@ def human_mdp(pmf: FloatArray, resolved: BoolArray, *, config: PlannerConfig, go
 PREFERENCE = np.array([4, 0, 1, 2, 3], dtype=np.int64)
 
 
-def solve_human(mdp: GridMDP, *, config: PlannerConfig, warm: Solution | None = None) -> Solution:
+def _solve(mdp: GridMDP, config: PlannerConfig, warm: Solution | None) -> Solution:
     if config.solver == "value":
         return value_iteration(mdp, values=None if warm is None else warm.values, tol=config.tol,
                                preference=PREFERENCE)
     return policy_iteration(mdp, policy=None if warm is None else warm.policy, tol=config.tol, preference=PREFERENCE)
+
+
+def solve_human(mdp: GridMDP, *, config: PlannerConfig, warm: Solution | None = None,
+                pmf: FloatArray | None = None) -> tuple[Solution, GridMDP]:
+    """Solve the person's MDP; returns the solution and the MDP it solves.
+
+    ``"mars"`` with ``human_stages = m > 1`` looks ``m`` acts ahead: the act is still terminal, but its reward
+    also carries (discounted) the value of going on from that cell in the ``m - 1``-act MDP, without acting there
+    again (its detonation cost is gone once acted on). So a likely cell among others beats an isolated one, and
+    acting on a cleared cell no longer "ends" the step costs. ``pmf`` ``(rows, cols)`` is needed for that.
+    """
+    sol = _solve(mdp, config, warm)
+    if config.variant != "mars" or config.human_stages <= 1 or pmf is None:
+        return sol, mdp
+    p = np.asarray(pmf, dtype=np.float64).ravel()
+    base_act = mdp.reward[ACT_INDEX].astype(np.float64)
+    assert mdp.grid_shape is not None
+    nxt, on_grid = move_table(mdp.grid_shape)
+    for _ in range(config.human_stages - 1):
+        # once acted on, the cell is resolved: every on-grid move is allowed and leaving it risks nothing
+        q = mdp.reward[:ACT_INDEX].astype(np.float64) + mdp.gamma * sol.values.astype(np.float64)[nxt]
+        q[~on_grid] = -np.inf
+        after = q.max(axis=0) + config.detonation_cost * p
+        reward = mdp.reward.copy()
+        reward[ACT_INDEX] = (base_act + mdp.gamma * after).astype(reward.dtype)
+        mdp = dataclasses.replace(mdp, reward=reward)
+        sol = _solve(mdp, config, sol)
+    return sol, mdp
 
 
 @dataclass(frozen=True, slots=True)

@@ -12,6 +12,7 @@ from mission.events import Event
 from mission.state import MissionState
 from planner.baselines import band, greedy_leg, lawnmower_path, random_leg
 from planner.config import PlannerConfig
+from planner.count import condition_on_count
 from planner.errors import PlanningError
 from planner.guidance import Guidance, GuidanceMemory, cell_changes, explain, find_alerts
 from planner.human import Route, human_mdp, rollout_route, route_value, solve_human
@@ -46,23 +47,33 @@ def plan_step(state: MissionState, memory: GuidanceMemory | None, config: Planne
         state.belief.pmf(), state.belief.resolved, person=state.person, drones=dict(state.drones),
         goals_left=state.goals_left, fp_rate=state.sensor.fp_rate, fn_rate=state.sensor.fn_rate,
         memory=memory, config=config, new_events=new_events, robots=robots,
+        targets_known=state.config.targets_known,
     )
 
 
 def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, drones: dict[int, Cell],
                 goals_left: float, fp_rate: float, fn_rate: float, memory: GuidanceMemory | None,
-                config: PlannerConfig, new_events: Sequence[Event] = (), robots: bool = True) -> Plan:
-    """:func:`plan_step` on plain arrays: ``pmf`` and ``resolved`` are ``(rows, cols)``."""
+                config: PlannerConfig, new_events: Sequence[Event] = (), robots: bool = True,
+                targets_known: bool = False) -> Plan:
+    """:func:`plan_step` on plain arrays: ``pmf`` and ``resolved`` are ``(rows, cols)``.
+
+    ``targets_known``: ``goals_left`` is the exact number of targets left (the study's rule); the ``"mars"``
+    variant then plans on the PMF held to that number (the shown PMF and the explanations stay on ``pmf``).
+    """
     pmf = np.asarray(pmf, dtype=np.float64)
+    plan_pmf = pmf
+    k = round(goals_left)
+    if config.variant == "mars" and config.count_conditioning and targets_known and abs(goals_left - k) < 1e-6:
+        plan_pmf = condition_on_count(np.where(resolved, 0.0, pmf), k)
     shape = (int(pmf.shape[0]), int(pmf.shape[1]))
     for cell in [*drones.values(), *([person] if person is not None else [])]:
         if not (0 <= cell[0] < shape[0] and 0 <= cell[1] < shape[1]):
             raise PlanningError(f"agent at {cell} is outside the {shape[0]}x{shape[1]} grid")
     mem = memory or GuidanceMemory()
     solutions: dict[str, object] = dict(mem.solutions)
-    guidance, route, last_move, switchbacks = _guidance(pmf, resolved, person, goals_left, mem, config,
+    guidance, route, last_move, switchbacks = _guidance(plan_pmf, pmf, resolved, person, goals_left, mem, config,
                                                          new_events, solutions)
-    legs = _legs(pmf, drones if robots else {}, person, route, fp_rate, fn_rate, mem, config, solutions)
+    legs = _legs(pmf, plan_pmf, drones if robots else {}, person, route, fp_rate, fn_rate, mem, config, solutions)
     new_sweeps = dict(mem.sweeps)
     for sid, rest in legs.sweeps.items():
         new_sweeps[sid] = rest
@@ -72,7 +83,8 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
 
 
 # -- the person ----------------------------------------------------------------------------------------------
-def _guidance(pmf: FloatArray, resolved: BoolArray, person: Cell | None, goals_left: float, mem: GuidanceMemory,
+def _guidance(plan_pmf: FloatArray, pmf: FloatArray, resolved: BoolArray, person: Cell | None, goals_left: float,
+              mem: GuidanceMemory,
               config: PlannerConfig, events: Sequence[Event],
               solutions: dict[str, object]) -> tuple[Guidance, Route | None, str | None, int]:
     if person is None:
@@ -81,9 +93,9 @@ def _guidance(pmf: FloatArray, resolved: BoolArray, person: Cell | None, goals_l
     last_move = mem.last_move
     if mem.person is not None and mem.person != person:
         last_move = _DIRECTION.get((person[0] - mem.person[0], person[1] - mem.person[1]), last_move)
-    mdp = human_mdp(pmf, resolved, config=config, goals_left=goals_left)
+    mdp = human_mdp(plan_pmf, resolved, config=config, goals_left=goals_left)
     warm = solutions.get("human")
-    sol = solve_human(mdp, config=config, warm=warm if isinstance(warm, Solution) else None)
+    sol, mdp = solve_human(mdp, config=config, warm=warm if isinstance(warm, Solution) else None, pmf=plan_pmf)
     solutions["human"] = sol
     max_steps = config.max_rollout or rows * cols
     new = rollout_route(mdp, sol.policy, person, cols, max_steps)
@@ -123,7 +135,7 @@ class _Legs:
     sweeps: dict[int, tuple[Cell, ...]]
 
 
-def _legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: Route | None, fp_rate: float,
+def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: Route | None, fp_rate: float,
           fn_rate: float, mem: GuidanceMemory, config: PlannerConfig, solutions: dict[str, object]) -> _Legs:
     shape = (int(pmf.shape[0]), int(pmf.shape[1]))
     k = config.cells_per_leg
@@ -140,7 +152,7 @@ def _legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: 
         solutions.update({f"robot{sid}": s for sid, s in sols.items()})
         return _Legs(legs, {})
     if kind == "mars":
-        return _Legs(_mars_legs(pmf, drones, person, route, fp_rate, fn_rate, config, solutions), {})
+        return _Legs(_mars_legs(plan_pmf, drones, person, route, fp_rate, fn_rate, config, solutions), {})
     if kind == "random":
         rng = np.random.default_rng([config.seed, mem.turn, len(drones)])
         return _Legs({sid: random_leg(shape, drones[sid], k, rng) for sid in sorted(drones)}, {})
@@ -182,6 +194,12 @@ def mars_value(pmf: FloatArray, person: Cell | None, route: Route | None, fp_rat
     if person is not None and config.near_person_weight:
         dist = manhattan_sum(shape, [person])
         weight += config.near_person_weight * np.exp(-dist / max(config.near_person_scale, 1e-9))
+    if config.hole_weight:
+        # an unread cell among read ones is a hole the drone would have to come back for: fill it while near
+        known = (gain < 0.5 * gain.max()).astype(np.float64) if gain.size else np.zeros(shape)
+        padded = np.pad(known, 1)
+        around = (padded[:-2, 1:-1] + padded[2:, 1:-1] + padded[1:-1, :-2] + padded[1:-1, 2:]) / 4.0
+        weight += config.hole_weight * around
     if route is not None and config.route_weight:
         for cell in route.path[1:]:
             weight[cell] += config.route_weight

@@ -53,7 +53,7 @@ def test_rollout_walks_to_the_likely_cell_and_stops_at_the_first_act() -> None:
     pmf[2, 4] = 0.95  # a second likely cell further on: the route must end at the first act
     cfg = PlannerConfig()
     mdp = human_mdp(pmf, np.zeros((3, 5), bool), config=cfg, goals_left=2.0)
-    sol = solve_human(mdp, config=cfg)
+    sol, mdp = solve_human(mdp, config=cfg)
     route = rollout_route(mdp, sol.policy, (1, 0), 5, 50)
     assert route.actions == ("E", "E", "E", "act")
     assert route.act_cell == (1, 3)

@@ -1,0 +1,132 @@
+"""Planner: one full MARS step (drones' legs and the person's guidance) per grid size, against a cold float64
+value-iteration baseline timed in the same run; peak memory of the largest case."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import gc
+import statistics
+import time
+import tracemalloc
+from typing import Any
+
+import numpy as np
+
+from mission import (
+    DroneMoved,
+    GridSpec,
+    MissionConfig,
+    MissionCreated,
+    Reading,
+    SensorModel,
+    apply,
+    initial_state,
+)
+from mission.state import MissionState
+from planner import GuidanceMemory, Plan, PlannerConfig, plan_step
+
+#: (label, rows, cols, drones, goal for one step in ms)
+CASES: tuple[tuple[str, int, int, int, float], ...] = (
+    ("9x5", 5, 9, 1, 5.0),
+    ("128x128", 128, 128, 2, 50.0),
+    ("512x512", 512, 512, 4, 250.0),
+)
+QUICK_CASES = CASES[:2]
+MEMORY_GOAL_MB = 300.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--repeats", type=int, default=7, help="timed steps per case (median reported)")
+    parser.add_argument("--variant", default="mars", choices=("mars", "mars-paper"))
+
+
+def _state(rows: int, cols: int, drones: int, rng: np.random.Generator) -> MissionState:
+    grid = GridSpec(rows=rows, cols=cols, cell_size_m=4.0, origin_lat_deg=47.397742, origin_lon_deg=8.545594)
+    corners = [(rows - 1, cols - 1), (0, cols - 1), (rows - 1, 0), (rows // 2, cols // 2)]
+    cfg = MissionConfig(mission_id="bench", grid=grid, sensor=SensorModel(0.1, 0.01),
+                        expected_targets=max(4.0, rows * cols / 1000), drone_ids=tuple(range(1, drones + 1)),
+                        drone_starts=tuple(corners[i % 4] for i in range(drones)), person_start=(0, 0))
+    state = initial_state(MissionCreated(t_s=0.0, config=cfg))
+    # some history: a band of readings, a few of them positive
+    n = min(rows * cols // 4, 2000)
+    rr = rng.integers(0, rows, n)
+    cc = rng.integers(0, cols, n)
+    present = rng.random(n) < 0.1
+    return dataclasses.replace(state, belief=state.belief.update(rr, cc, present))
+
+
+def _fly(state: MissionState, plan: Plan, rng: np.random.Generator) -> tuple[MissionState, list[Any]]:
+    events: list[Any] = []
+    for sid, leg in plan.robot_legs.items():
+        for r, c in leg:
+            events.append(Reading(t_s=state.t_s + 1, row=r, col=c, present=bool(rng.random() < 0.1),
+                                  source="sim", system_id=sid))
+            state = apply(state, events[-1])
+            events.append(DroneMoved(t_s=state.t_s, system_id=sid, row=r, col=c))
+            state = apply(state, events[-1])
+    return state, events
+
+
+def _time_steps(state: MissionState, cfg: PlannerConfig, repeats: int, *, cold: bool,
+                seed: int) -> tuple[list[float], list[Plan]]:
+    """Time ``repeats`` consecutive steps (the drones fly each leg in between); warm memory unless ``cold``."""
+    rng = np.random.default_rng(seed)
+    memory: GuidanceMemory | None = None
+    times: list[float] = []
+    plans: list[Plan] = []
+    events: list[Any] = []
+    plan = plan_step(state, None, cfg)  # first (cold) turn, not timed
+    state, events = _fly(state, plan, rng)
+    memory = plan.memory
+    for _ in range(repeats):
+        mem = GuidanceMemory(route=memory.route, pmf=memory.pmf, person=memory.person) if cold else memory
+        t0 = time.perf_counter()
+        plan = plan_step(state, mem, cfg, new_events=events)
+        times.append(time.perf_counter() - t0)
+        plans.append(plan)
+        memory = plan.memory
+        state, events = _fly(state, plan, rng)
+    return times, plans
+
+
+def _same(a: list[Plan], b: list[Plan]) -> float:
+    same = sum(1 for x, y in zip(a, b) if x.robot_legs == y.robot_legs and x.guidance.actions == y.guidance.actions)
+    return same / max(len(a), 1)
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    repeats = 3 if args.quick else max(1, args.repeats)
+    variant = getattr(args, "variant", "mars")
+    fast = PlannerConfig(variant=variant, dtype="float32", solver="policy")
+    base = PlannerConfig(variant=variant, dtype="float64", solver="value", tol=1e-4)
+    rows_out: list[dict[str, Any]] = []
+    cases: list[dict[str, Any]] = []
+    peak_mb: float | None = None
+    for label, rows, cols, drones, goal in QUICK_CASES if args.quick else CASES:
+        state = _state(rows, cols, drones, np.random.default_rng(1))
+        gc.collect()
+        big = label == "512x512"
+        if big:
+            tracemalloc.start()
+        t_fast, p_fast = _time_steps(state, fast, repeats, cold=False, seed=2)
+        if big:
+            peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
+            tracemalloc.stop()
+        t_base, p_base = _time_steps(state, base, max(1, min(repeats, 3)), cold=True, seed=2)
+        med = statistics.median(t_fast) * 1e3
+        med_b = statistics.median(t_base) * 1e3
+        agree = _same(p_fast[: len(p_base)], p_base)
+        cases.append({"grid": label, "drones": drones, "median_ms": med, "baseline_median_ms": med_b,
+                      "same_plans": agree, "repeats": repeats})
+        rows_out.append({"figure": f"one MARS step {label}, {drones} drone(s)", "value": med, "unit": "ms",
+                         "baseline": "cold float64 value iteration", "baseline_value": med_b,
+                         "ratio": med / med_b if med_b else None, "goal": f"<= {goal:g} ms", "met": med <= goal})
+    if peak_mb is not None:
+        rows_out.append({"figure": "peak traced memory, 512x512 step", "value": peak_mb, "unit": "MB",
+                         "baseline": None, "baseline_value": None, "ratio": None,
+                         "goal": f"< {MEMORY_GOAL_MB:g} MB", "met": peak_mb < MEMORY_GOAL_MB})
+    return {"name": "planner", "rows": rows_out, "cases": cases,
+            "extra": {"variant": variant, "fast": "float32 policy iteration, warm-started, stops when the policy "
+                      "stops changing", "baseline": "float64 value iteration from zero to 1e-4",
+                      "peak_memory_mb": peak_mb}}
