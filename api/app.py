@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import AsyncIterator, Callable, Sequence
 from contextlib import AbstractAsyncContextManager, AsyncExitStack, asynccontextmanager
 from pathlib import Path
 from typing import Any
 
 from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -38,7 +41,22 @@ def _unprocessable(field: str, message: str) -> JSONResponse:
     return JSONResponse({"detail": [{"loc": ["body", field], "msg": message, "type": "value_error"}]}, 422)
 
 
+def _json_safe(value: Any) -> Any:
+    """``value`` with NaN and infinities as strings: a 422 that echoes a NaN input must still render as JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value
+
+
 def _install_handlers(app: FastAPI) -> None:
+    async def request_invalid(_: Request, exc: Exception) -> JSONResponse:
+        assert isinstance(exc, RequestValidationError)
+        return JSONResponse({"detail": _json_safe(jsonable_encoder(exc.errors()))}, 422)
+
     async def not_found(_: Request, exc: Exception) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, 404)
 
@@ -58,6 +76,7 @@ def _install_handlers(app: FastAPI) -> None:
         log.error("event store: %s", exc)
         return JSONResponse({"detail": f"event store error: {exc}"}, 503)
 
+    app.add_exception_handler(RequestValidationError, request_invalid)
     app.add_exception_handler(MissionNotFound, not_found)
     app.add_exception_handler(MissionEnded, ended)
     app.add_exception_handler(InvalidRequest, invalid)
