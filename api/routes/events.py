@@ -20,7 +20,7 @@ async def get_events(
     mission_id: str,
     service: ServiceDep,
     _: ViewerDep,
-    since: int = Query(0, ge=0, description="return events with seq > since"),
+    since: int = Query(0, ge=0, le=2**63 - 1, description="return events with seq > since"),
     limit: int = Query(100, ge=1, le=1000),
 ) -> dict[str, Any]:
     runtime = service.get(mission_id)
