@@ -14,11 +14,21 @@ from api.errors import InvalidRequest
 from api.routes._common import READ_ERRORS, WRITE_ERRORS
 from api.schemas import CommandIn, EndIn, MissionCreate, MissionList, MissionOut
 from api.service import MissionService
-from mission import STUDY_GRID, GridSpec, MissionConfig, Scenario, SensorModel
+from mission import STUDY_GRID, GridSpec, MissionConfig, Scenario, SensorModel, SpecError
 from mission import MissionEnded as MissionEndedEvent
 from mission.scenario import default_starts
 
 router = APIRouter(prefix="/missions", tags=["missions"])
+
+#: Most cells one mission may have: planning a 256 x 256 grid takes about a second here; a 4096 x 4096 one
+#: (what a GridSpec alone allows) would hold the service for minutes.
+MAX_MISSION_CELLS = 256 * 256
+
+
+def _check_size(rows: int, cols: int, field: str) -> None:
+    if rows * cols > MAX_MISSION_CELLS:
+        raise InvalidRequest(field, f"a grid of {rows}x{cols} = {rows * cols} cells exceeds the service's limit of "
+                                    f"{MAX_MISSION_CELLS} cells per mission")
 
 
 def config_from_request(body: MissionCreate, service: MissionService) -> MissionConfig:
@@ -26,6 +36,8 @@ def config_from_request(body: MissionCreate, service: MissionService) -> Mission
     mission_id = body.mission_id or f"m-{secrets.token_hex(4)}"
     if mission_id in service:
         raise InvalidRequest("mission_id", f"a mission {mission_id!r} already exists")
+    if body.grid is not None:
+        _check_size(body.grid.rows, body.grid.cols, "grid")
     grid = GridSpec(**body.grid.model_dump()) if body.grid is not None else STUDY_GRID
     sensor = SensorModel(body.fp_rate, body.fn_rate)
     person, drones = default_starts(grid, body.drones)
@@ -46,7 +58,13 @@ def config_from_request(body: MissionCreate, service: MissionService) -> Mission
     if len(given) > 1:
         raise InvalidRequest("simulation", f"give one of seed, targets or scenario, not {' and '.join(given)}")
     if sim.scenario is not None:
-        scenario = Scenario.from_dict(sim.scenario)
+        try:
+            scenario = Scenario.from_dict(sim.scenario)
+        except SpecError:
+            raise
+        except (TypeError, ValueError) as exc:  # e.g. "targets": [1] or "fp_rate": "x": a client error, not a 500
+            raise InvalidRequest("simulation.scenario", f"is not a valid scenario: {exc}") from None
+        _check_size(scenario.grid.rows, scenario.grid.cols, "simulation.scenario")
         if body.grid is not None and scenario.grid != grid:
             raise InvalidRequest("grid", "differs from the scenario's grid; omit it to use the scenario's")
     else:
