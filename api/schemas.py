@@ -30,7 +30,7 @@ class SimulationIn(BaseModel):
     """Ground truth of a simulated mission: a scenario file's JSON, explicit target cells, or a seed."""
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"seed": 7}, {"targets": [[1, 2], [3, 6]]}]})
-    seed: int | None = Field(None, description="place targets uniformly at random with this seed")
+    seed: int | None = Field(None, ge=0, description="place targets uniformly at random with this seed")
     n_targets: int | None = Field(None, ge=1, description="targets to place (default: expected_targets)")
     targets: list[CellPair] | None = Field(None, description="explicit target cells [row, col]")
     scenario: dict[str, Any] | None = Field(None, description="a whole scenario as saved by `mars` (grid, targets, rates, starts)")
