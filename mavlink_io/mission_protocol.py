@@ -45,7 +45,7 @@ class Timeouts:
     item_s: float = 0.25
     retries: int = 5
     item_retries: int = 10
-    window: int = 1
+    window: int = 8
 
     def __post_init__(self) -> None:
         if self.step_s <= 0 or self.item_s <= 0:

@@ -146,6 +146,10 @@ class MemNet:
 
     def run(self, machine: Any, *, limit_s: float = 600.0) -> Any:
         self._send("peer", machine.start(self.now), self.gcs)
+        return self.run_more(machine, limit_s=limit_s)
+
+    def run_more(self, machine: Any, *, limit_s: float = 600.0) -> Any:
+        """Continue a machine that has already been started."""
         while not machine.done:
             deadlines = [d for d in (machine.deadline, getattr(self.peer, "deadline", None)) if d is not None]
             next_packet = self._queue[0].at if self._queue else None
@@ -175,3 +179,25 @@ class MemNet:
             if pkt.to == "peer":
                 for msg in Codec.parse(pkt.data):
                     self.peer.on_message(msg, pkt.at)
+
+
+class StrictSequentialPeer(VehiclePeer):
+    """Serves downloads the way MAVSDK's MissionRawServer does: a request for a seq beyond the one after the
+    last item sent is ignored, and a request for an earlier one rewinds to it. ``give_up_after`` unanswered
+    requests in a row (or a fresh MISSION_REQUEST_LIST) end/restart its transfer."""
+
+    def __init__(self, **kw: Any) -> None:
+        super().__init__(**kw)
+        self.next_out: int | None = None
+        self.ignored = 0
+
+    def on_message(self, msg: Message, now: float) -> list[Message]:
+        kind = msg.get_type()
+        if kind == "MISSION_REQUEST_LIST":
+            self.next_out = 0
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            if self.next_out is None or msg.seq > self.next_out:
+                self.ignored += 1
+                return []
+            self.next_out = int(msg.seq) + 1
+        return super().on_message(msg, now)

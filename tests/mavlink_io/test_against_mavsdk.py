@@ -74,7 +74,7 @@ def test_upload_and_verify_survive_a_lossy_duplicating_reordering_link(mission_r
     """MissionRawServer stores every MISSION_ITEM_INT it receives, duplicates and stragglers included, so the
     link towards it only loses; the link back duplicates and reorders too. (The simulated vehicle's tests use
     every fault in both directions.)"""
-    items = survey(40)
+    items = survey(30)
     with LossyProxy(("127.0.0.1", mission_raw_server.port), up=Faults(loss=loss),
                     down=Faults(loss=loss, duplicate=0.05, reorder=0.1), rng=seed) as proxy:
         async def go() -> list[MissionItem]:

@@ -12,7 +12,7 @@ from mavlink_io.codec import Codec
 from mavlink_io.errors import MissionRejectedError, MissionResult, MissionTimeoutError
 from mavlink_io.items import Cmd, MissionItem, MissionType, missions_match
 from mavlink_io.mission_protocol import Clear, Download, Timeouts, Upload
-from tests.mavlink_io.memnet import Faults, MemNet, VehiclePeer
+from tests.mavlink_io.memnet import Faults, MemNet, StrictSequentialPeer, VehiclePeer
 
 GCS = Codec(250, 190)
 V = Codec(1, 1)
@@ -124,7 +124,7 @@ def test_lost_final_ack_the_last_item_is_resent_and_reacknowledged() -> None:
 
 def test_download_skips_duplicates_and_accepts_legacy_items_then_acks() -> None:
     items = mission(3)
-    dl = Download(GCS.mav, target_system=1)
+    dl = Download(GCS.mav, target_system=1, timeouts=Timeouts(window=1))
     assert kinds(dl.start(0.0)) == [("MISSION_REQUEST_LIST", -1)]
     assert kinds(dl.on_message(wire(V.mav.mission_count_encode(250, 190, 3, 0)), 0.1)) == [("MISSION_REQUEST_INT", 0)]
     assert dl.on_message(wire(V.mav.mission_count_encode(250, 190, 3, 0)), 0.1) == []  # duplicate count
@@ -233,3 +233,58 @@ def test_lossy_network_upload_then_download_matches(seed: int, n: int, window: i
         assert loss > 0
         return
     assert missions_match(got, items)
+
+
+def test_download_resyncs_a_strictly_sequential_vehicle_after_a_stale_request() -> None:
+    """A late duplicate request rewinds a MAVSDK-like vehicle; the download walks it forward again."""
+    peer = StrictSequentialPeer()
+    peer.lists[0] = mission(6)
+    dl = Download(GCS.mav, target_system=1, timeouts=Timeouts(window=1, item_s=0.1))
+    net = MemNet(peer, rng=6)
+    net._send("peer", dl.start(0.0), GCS)
+    # Drive by hand: deliver everything up to item 4, then inject a stale request for item 1.
+    while len(dl.items) < 4:
+        pkt = net._queue.pop(0)
+        for m in Codec.parse(pkt.data):
+            target = peer if pkt.to == "peer" else dl
+            replies = target.on_message(m, pkt.at)
+            net._send("gcs" if pkt.to == "peer" else "peer", replies, peer.codec if pkt.to == "peer" else GCS)
+    # A late duplicate of the request for item 1 reaches the vehicle: it rewinds, and its answer is dropped.
+    peer.on_message(wire(GCS.mav.mission_request_int_encode(1, 1, 1, 0), GCS), net.now)
+    got = net.run_more(dl)
+    assert missions_match(got, mission(6))
+    assert peer.ignored >= 1
+
+
+def test_download_starts_over_when_the_vehicle_abandons_the_transfer() -> None:
+    peer = StrictSequentialPeer()
+    peer.lists[0] = mission(5)
+    dl = Download(GCS.mav, target_system=1, timeouts=Timeouts(window=3, item_s=0.1, item_retries=2))
+    net = MemNet(peer, rng=7)
+    # The vehicle forgets the transfer after the first item: only a new MISSION_REQUEST_LIST revives it.
+    original = peer.on_message
+    served = {"n": 0}
+
+    def forgetful(msg: codec.Message, now: float) -> list[codec.Message]:
+        if msg.get_type() == "MISSION_REQUEST_INT":
+            served["n"] += 1
+            if served["n"] == 2 and dl.restarts == 0:
+                peer.next_out = None
+        return original(msg, now)
+
+    peer.on_message = forgetful  # type: ignore[method-assign]
+    assert missions_match(net.run(dl), mission(5))
+    assert dl.restarts == 1
+
+
+def test_upload_starts_over_when_the_vehicle_stops_requesting() -> None:
+    peer = VehiclePeer()
+    up = Upload(GCS.mav, mission(4), target_system=1, timeouts=Timeouts(step_s=0.2, retries=1))
+    out = up.start(0.0)
+    assert kinds(out) == [("MISSION_COUNT", 4)]
+    up.on_message(req(0), 0.01)
+    assert up.on_timeout(0.25) == []            # mid-transfer: the vehicle drives, nothing to resend
+    assert kinds(up.on_timeout(0.5)) == [("MISSION_COUNT", 4)]  # it gave up: start over
+    assert up.restarts == 1
+    net = MemNet(peer, rng=8)
+    assert net.run(Upload(GCS.mav, mission(4), target_system=1)) == 4

@@ -1,0 +1,74 @@
+"""Telemetry in, without sockets: positions to cells, reached items, battery, detections acknowledged and
+deduplicated by (system id, seq)."""
+
+from __future__ import annotations
+
+from mavlink_io import codec
+from mavlink_io.codec import Codec
+from mavlink_io.link import LinkState
+from mavlink_io.telemetry import TelemetryIn
+from mission.events import BatteryStatus, DroneMoved, ItemReached, LinkStateChanged, Reading
+from mission.grid import Grid, GridSpec
+
+GRID = Grid(GridSpec(rows=5, cols=9, cell_size_m=4.0, origin_lat_deg=47.3977, origin_lon_deg=8.5456))
+GCS = Codec(250, 190)
+
+
+def wire(msg: codec.Message, sender: Codec) -> codec.Message:
+    (out,) = Codec.parse(sender.pack(msg))
+    return out
+
+
+def position(sender: Codec, row: int, col: int) -> codec.Message:
+    lat, lon = (float(v) for v in GRID.cell_center(row, col))
+    return wire(codec.position_to_wire(sender.mav, codec.Position(1.0, lat, lon, 412.0, 12.0)), sender)
+
+
+def test_positions_become_cell_changes_only() -> None:
+    tel, v = TelemetryIn(GCS.mav, grid=GRID), Codec(1, 1)
+    assert tel.handle(position(v, 2, 3), 10.0)[0] == [DroneMoved(10.0, 1, 2, 3)]
+    assert tel.handle(position(v, 2, 3), 10.1)[0] == []  # same cell
+    assert tel.handle(position(v, 2, 4), 10.2)[0] == [DroneMoved(10.2, 1, 2, 4)]
+    far = wire(codec.position_to_wire(v.mav, codec.Position(1.0, 10.0, 10.0, 0.0, 0.0)), v)
+    assert tel.handle(far, 10.3)[0] == []  # off the grid
+    assert tel.positions[1].lat_deg == 10.0
+
+
+def test_detections_are_acked_every_time_and_counted_once_per_vehicle() -> None:
+    tel = TelemetryIn(GCS.mav, grid=GRID)
+    v1, v2 = Codec(1, 1), Codec(2, 1)
+    det = codec.Detection(seq=5, time_s=3.0, lat_deg=0.0, lon_deg=0.0, alt_m=0.0, row=1, col=2, present=True,
+                          confidence=0.9)
+    events, replies = tel.handle(wire(codec.detection_to_wire(v1.mav, det, target_system=250), v1), 20.0)
+    assert events == [Reading(20.0, 1, 2, True, source="mavlink", system_id=1, seq=5, confidence=0.9)]
+    (ackmsg,) = replies
+    assert (ackmsg.get_type(), ackmsg.seq, ackmsg.target_system, ackmsg.target_component) == (
+        "MARS_DETECTION_ACK", 5, 1, 1)
+    again, replies2 = tel.handle(wire(codec.detection_to_wire(v1.mav, det, target_system=250), v1), 20.5)
+    assert again == [] and len(replies2) == 1 and tel.duplicates == 1
+    other, _ = tel.handle(wire(codec.detection_to_wire(v2.mav, det, target_system=250), v2), 21.0)
+    assert [e.system_id for e in other] == [2]  # same seq, another vehicle: a new reading
+
+
+def test_detection_without_a_cell_is_placed_by_position_or_dropped() -> None:
+    tel, v = TelemetryIn(GCS.mav, grid=GRID), Codec(1, 1)
+    lat, lon = (float(x) for x in GRID.cell_center(4, 8))
+    placed = codec.Detection(1, 0.0, lat, lon, 412.0, -1, -1, False, 0.5)
+    events, _ = tel.handle(wire(codec.detection_to_wire(v.mav, placed), v), 1.0)
+    assert [(e.row, e.col, e.present) for e in events] == [(4, 8, False)]
+    lost = codec.Detection(2, 0.0, 0.0, 0.0, 0.0, -1, -1, True, 0.5)
+    events, replies = tel.handle(wire(codec.detection_to_wire(v.mav, lost), v), 1.0)
+    assert events == [] and len(replies) == 1
+
+
+def test_reached_items_battery_and_link_state() -> None:
+    tel, v = TelemetryIn(GCS.mav), Codec(3, 1)
+    reached = wire(v.mav.mission_item_reached_encode(4), v)
+    assert tel.handle(reached, 1.0)[0] == [ItemReached(1.0, 3, 4)]
+    assert tel.handle(reached, 1.1)[0] == []
+    status = wire(v.mav.sys_status_encode(0, 0, 0, 500, 12600, -1, 76, 0, 0, 0, 0, 0, 0), v)
+    assert tel.handle(status, 2.0)[0] == [BatteryStatus(2.0, 3, 76.0, 12.6)]
+    assert tel.handle(status, 3.0)[0] == []  # unchanged
+    lower = wire(v.mav.sys_status_encode(0, 0, 0, 500, 12400, -1, 75, 0, 0, 0, 0, 0, 0), v)
+    assert tel.handle(lower, 4.0)[0] == [BatteryStatus(4.0, 3, 75.0, 12.4)]
+    assert TelemetryIn.link_event(3, LinkState.LOST, 5.0) == LinkStateChanged(5.0, 3, "lost")
