@@ -151,28 +151,18 @@ class Hub:
         return [m for m in self._history if m.seq > seq and condition in m.conditions]
 
 
-async def pump(
-    client: Client,
-    send_text: Callable[[str], Any],
-    snapshot: Callable[[Client], str],
-    *,
-    ping_interval_s: float,
-    ping_text: Callable[[], str],
-) -> None:
+async def pump(client: Client, send_text: Callable[[str], Any], snapshot: Callable[[Client], str]) -> None:
     """Send a client's queued messages until it is closed; a resync marker sends a fresh snapshot."""
+    queue = client.queue
     while client.state is not ClientState.CLOSED:
-        try:
-            msg = await asyncio.wait_for(client.queue.get(), timeout=ping_interval_s)
-        except TimeoutError:
-            await send_text(ping_text())
-            continue
+        msg = queue.get_nowait() if not queue.empty() else await queue.get()
         if msg is None:
             if client.state is ClientState.CLOSED:
                 return
             client.state = ClientState.LIVE
             await send_text(snapshot(client))  # snapshot() sets client.last_seq
             continue
-        if msg.seq == -1:  # an unnumbered control message (pong), see :func:`control`
+        if msg.seq == -1:  # an unnumbered control message (ping, pong, error), see :func:`control`
             await send_text(msg.text)
             continue
         if msg.seq <= client.last_seq:

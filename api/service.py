@@ -211,20 +211,22 @@ class MissionRuntime:
         hub.advance(self.last_event_seq * SEQ_PER_EVENT)
         if self.state.condition != before.condition:
             hub.set_condition(self.state.condition)
-        moved = {e.system_id for e in batch if isinstance(e, _VEHICLE_EVENTS)}
-        if replanned:
-            moved |= set(self.state.drones)
-        src = "simulated" if self.drone_source == "simulated" else "vehicle"
-        for sid in sorted(moved):
-            hub.publish("vehicle", vehicle_view(self.state, sid, self.centres, source=src))
-        if self.state.belief is not before.belief:
-            hub.publish("pmf", self.pmf_view(), PMF_CONDITIONS)
+        # the recommendation first: it is what a headset waits for (arrow and combined)
+        if replanned or self.state.ended != before.ended:
+            hub.publish("guidance", self.guidance_view(), PATH_CONDITIONS)
         if replanned and self.plan is not None:
             for alert in self.plan.alerts:
                 hub.publish("alert", alert.to_dict(), ALL_CONDITIONS)
-        if replanned or self.state.ended != before.ended:
-            hub.publish("guidance", self.guidance_view(), PATH_CONDITIONS)
-        if any(not isinstance(e, _VEHICLE_EVENTS) for e in batch) or self.state.ended != before.ended or replanned:
+        if self.state.belief is not before.belief:
+            hub.publish("pmf", self.pmf_view(), PMF_CONDITIONS)
+        moved = {e.system_id for e in batch if isinstance(e, _VEHICLE_EVENTS)}
+        moved |= {sid for sid, status in self.state.vehicles.items() if before.vehicles.get(sid) != status}
+        src = "simulated" if self.drone_source == "simulated" else "vehicle"
+        for sid in sorted(moved):
+            hub.publish("vehicle", vehicle_view(self.state, sid, self.centres, source=src))
+        # readings alone change only counters: the pmf message carries them, no mission message is needed
+        if (any(not isinstance(e, (*_VEHICLE_EVENTS, Reading)) for e in batch) or self.state.ended != before.ended
+                or self.state.paused != before.paused):
             hub.publish("mission", self.mission_view(), ALL_CONDITIONS)
 
     async def _notify(self, changed: frozenset[int]) -> None:

@@ -65,8 +65,13 @@ async def stream(websocket: WebSocket, mission_id: str) -> None:
     settings = websocket.app.state.settings
 
     async def receive() -> None:
+        # one timeout per incoming message or idle interval (not per outgoing message): an idle stream is pinged
         while True:
-            raw = await websocket.receive_text()
+            try:
+                raw = await asyncio.wait_for(websocket.receive_text(), timeout=settings.ws_ping_interval_s)
+            except TimeoutError:
+                control(client, _ctl("ping", t_s=time.time()))
+                continue
             try:
                 msg = json.loads(raw)
                 kind = msg.get("type")
@@ -85,9 +90,7 @@ async def stream(websocket: WebSocket, mission_id: str) -> None:
         for text in first:
             await websocket.send_text(text)
         tasks = [
-            asyncio.create_task(pump(client, websocket.send_text, runtime.snapshot_text,
-                                     ping_interval_s=settings.ws_ping_interval_s,
-                                     ping_text=lambda: _ctl("ping", t_s=time.time()))),
+            asyncio.create_task(pump(client, websocket.send_text, runtime.snapshot_text)),
             asyncio.create_task(receive()),
         ]
         done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)

@@ -67,8 +67,11 @@ def run(args: argparse.Namespace) -> int:
                              drone_source="vehicles" if args.vehicle else "simulated")
     app = create_app(settings, service=service, extensions=extensions)
     family = socket.AF_INET6 if ":" in settings.host else socket.AF_INET
-    sock = socket.socket(family, socket.SOCK_STREAM)
+    # proto=IPPROTO_TCP matters: asyncio sets TCP_NODELAY only on sockets that say they are TCP, and without it
+    # every response waits ~40 ms for a delayed ACK (Nagle)
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     try:
         sock.bind((settings.host, settings.port))
     except OSError as exc:
@@ -84,7 +87,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"mars serve: viewer token {settings.viewer_token}", file=sys.stderr)
     print(f"mars serve: viewer {base}/?token=<token>; API docs {base}/docs", file=sys.stderr)
     sys.stderr.flush()
-    config = uvicorn.Config(app, log_level="warning", ws_ping_interval=settings.ws_ping_interval_s,
+    # no per-message deflate: every message goes to many clients, compressing it once per client costs more
+    # CPU than the loopback or Wi-Fi bytes it saves
+    config = uvicorn.Config(app, log_level="warning", ws_per_message_deflate=False, ws_ping_interval=settings.ws_ping_interval_s,
                             ws_ping_timeout=settings.ws_ping_interval_s, lifespan="on", ws_max_size=1 << 16)
     server = uvicorn.Server(config)
     try:

@@ -65,10 +65,11 @@ class LiveServer:
         return f"ws://127.0.0.1:{self.port}/api/v1/missions/{mission_id}/stream?{q}"
 
     def start(self) -> LiveServer:
-        sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM, socket.IPPROTO_TCP)  # so asyncio sets TCP_NODELAY
         sock.bind(("127.0.0.1", 0))
         self.port = sock.getsockname()[1]
-        config = uvicorn.Config(create_app(self.settings), log_level="warning", lifespan="on")
+        config = uvicorn.Config(create_app(self.settings), log_level="warning", lifespan="on",
+                                ws_per_message_deflate=False)
         self._server = uvicorn.Server(config)
         server = self._server
         self._thread = threading.Thread(target=lambda: asyncio.run(server.serve(sockets=[sock])), daemon=True)

@@ -59,7 +59,7 @@ async def test_pump_sends_a_snapshot_on_resync_and_skips_what_it_covers() -> Non
 
     for i in range(6):
         hub.publish("pmf", {"i": i})  # overflows: resync pending
-    task = asyncio.create_task(pump(client, send, snapshot, ping_interval_s=60, ping_text=lambda: "ping"))
+    task = asyncio.create_task(pump(client, send, snapshot))
     await asyncio.sleep(0.01)
     hub.publish("pmf", {"i": 6})
     await asyncio.sleep(0.01)

@@ -1,0 +1,690 @@
+"""The vehicle adapter: a :class:`~api.service.MissionService`'s missions flown by MAVLink vehicles.
+
+:class:`VehicleAdapter` opens one :class:`~mavlink_io.link.Link` per connection URL and joins every vehicle it
+hears to the running mission that lists it (MAVLink system id ``s`` flies mission drone ``id_map.get(s, s)``):
+
+* **Legs out.** On each plan (a plan listener of the service) a drone's robot leg becomes a leg mission
+  (:func:`mavlink_io.waypoints.leg_mission`, no takeoff item, holding at the last cell) that is uploaded, verified
+  by download and started; the first time (and after a reboot) the vehicle is armed and taken off to the
+  mission's survey altitude first.
+* **Telemetry in.** ``DroneMoved`` (only when the cell changes), ``BatteryStatus``, ``LinkStateChanged`` and
+  ``Reading`` (from ``MARS_DETECTION``) go to :meth:`~api.service.MissionRuntime.submit`. A detection is
+  acknowledged only after it is stored, and a detection (drone, seq) already in the store is acknowledged but not
+  stored again, also across a restart of the service (the filter is seeded from the store). Readings are
+  submitted with a re-plan, so the stored log always ends at a plan and a restart rebuilds the same guidance.
+* **Turns pacing** (the study): the person acts; the adapter sees the plan that follows a new action and flies
+  every drone's leg of that plan; when all legs are complete (or ``leg_timeout_s`` has passed) it submits the
+  legs' ``ItemReached`` events in one batch with a re-plan: that plan is the next turn's guidance. While the
+  drones fly, :meth:`VehicleAdapter.turn_view` says ``phase: "drones"`` (``GET /api/v1/missions/{id}/turn``).
+* **Live pacing**: each drone flies its leg; at its end its ``ItemReached`` events are submitted with a re-plan
+  and the drone flies its leg of the newest plan.
+* **Loss and reboot.** A vehicle whose heartbeat stops (``LinkStateChanged`` "lost") or whose boot time runs
+  backwards (a reboot: ``LinkStateChanged`` "rebooted") is waited for; when it is back, the rest of its current
+  leg is uploaded again and verified (after arming and taking off again if it is on the ground) and the mission
+  goes on. After a restart of the service, the adapter finds from the log which legs of the current turn are not
+  flown yet and flies them when the vehicles are heard again.
+
+Planning never runs here: the service plans off the event loop; plan listeners only record and start tasks.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import dataclasses
+import logging
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal, Self
+
+from fastapi import APIRouter, FastAPI, HTTPException, Request, status
+from starlette.routing import Mount
+
+from api.deps import ViewerDep
+from api.errors import MissionEnded
+from api.planning import PlanView
+from api.service import MissionRuntime, MissionService
+from mavlink_io.client import MavlinkClient
+from mavlink_io.codec import Message
+from mavlink_io.errors import CommandRejectedError, MavlinkIoError
+from mavlink_io.items import Cmd, Frame
+from mavlink_io.link import Link, LinkState
+from mavlink_io.telemetry import TELEMETRY_TYPES, TelemetryIn
+from mavlink_io.waypoints import DEFAULT_HOLD_S, Flavour, Home, leg_mission
+from mission import (
+    BatteryStatus,
+    DroneMoved,
+    Event,
+    EventError,
+    Grid,
+    ItemReached,
+    LegAssigned,
+    LinkStateChanged,
+    PersonActed,
+    PersonMoved,
+    Reading,
+    StoreError,
+)
+from mission.scenario import Cell
+
+log = logging.getLogger(__name__)
+
+Phase = Literal["person", "drones"]
+_BOOT_TYPES = frozenset({"ATTITUDE", "SYSTEM_TIME"})
+_WANTED = TELEMETRY_TYPES | _BOOT_TYPES
+_MISSION_ACTIVE, _MISSION_COMPLETE = 2, 5  # MISSION_STATE
+_REBOOT_MARGIN_MS = 2000
+
+
+def _now() -> float:
+    return time.time()
+
+
+@dataclass(eq=False)
+class Leg:
+    """One drone's leg: ``cells`` in flight order. ``reached`` indexes the last cell the vehicle reached; the
+    vehicle holds ``cells[offset:]`` as mission items ``first_seq ...`` (one upload, ``generation``)."""
+
+    drone_id: int
+    cells: tuple[Cell, ...]
+    done: asyncio.Event = field(default_factory=asyncio.Event)
+    reached: int = -1
+    offset: int = 0
+    first_seq: int = 0
+    n_items: int = 0
+    generation: int = 0
+    started: bool = False
+    uploads: int = 0
+    timed_out: bool = False
+    events: list[Event] = field(default_factory=list)  # ItemReached held until the leg (turn) is over
+    _reported: set[tuple[int, int]] = field(default_factory=set)
+
+    @property
+    def last_seq(self) -> int:
+        return self.first_seq + len(self.cells) - self.offset - 1
+
+    def index_of(self, seq: int) -> int | None:
+        """The cell index of mission item ``seq`` of the current upload (``None``: not a waypoint of it)."""
+        i = seq - self.first_seq
+        if 0 <= i < len(self.cells) - self.offset:
+            return self.offset + i
+        return None
+
+    def note_reached(self, seq: int, t_s: float) -> None:
+        index = self.index_of(seq)
+        if index is None or (self.generation, seq) in self._reported:
+            return
+        self._reported.add((self.generation, seq))
+        self.reached = max(self.reached, index)
+        self.events.append(ItemReached(t_s, self.drone_id, seq))
+        if self.reached >= len(self.cells) - 1:
+            self.done.set()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"cells": [list(c) for c in self.cells], "reached": self.reached, "done": self.done.is_set(),
+                "timed_out": self.timed_out, "uploads": self.uploads}
+
+
+class Drone:
+    """One vehicle on one link, flying for mission drone ``drone_id``."""
+
+    def __init__(self, adapter: VehicleAdapter, link: Link, system_id: int, drone_id: int) -> None:
+        self.adapter = adapter
+        self.link = link
+        self.system_id = system_id
+        self.drone_id = drone_id
+        self.client = MavlinkClient(link, link.vehicles[system_id], owns_link=False,
+                                    command_timeout_s=adapter.command_timeout_s)
+        self.tel = TelemetryIn(link.codec.mav)
+        self.mission: MissionLink | None = None
+        self.leg: Leg | None = None
+        self.task: asyncio.Task[None] | None = None
+        self.interrupted = asyncio.Event()
+        self.interrupted_at = 0.0
+        self.boot_ms: int | None = None
+        self.reboots = 0
+        self.losses = 0
+
+    @property
+    def link_state(self) -> LinkState:
+        return self.link.vehicles[self.system_id].state
+
+    @property
+    def online(self) -> bool:
+        return self.link_state in (LinkState.CONNECTED, LinkState.RECONNECTED)
+
+    def airborne(self, alt_m: float) -> bool:
+        pos = self.tel.positions.get(self.system_id)
+        vehicle = self.link.vehicles[self.system_id]
+        return bool(vehicle.armed and pos is not None and pos.relative_alt_m > min(2.0, alt_m / 2))
+
+    def fly(self, leg: Leg) -> None:
+        """Fly ``leg`` from now on (a leg in progress is abandoned)."""
+        self.stop()
+        self.leg = leg
+        self.task = asyncio.create_task(self.adapter._fly(self, leg), name=f"mars-fly-{self.system_id}")
+
+    def stop(self) -> None:
+        if self.task is not None and not self.task.done():
+            self.task.cancel()
+        self.task = None
+
+    def interrupt(self) -> None:
+        self.interrupted_at = asyncio.get_running_loop().time()
+        self.interrupted.set()
+
+
+class MissionLink:
+    """The adapter's view of one running mission: its drones, the turn phase and the legs being flown."""
+
+    def __init__(self, adapter: VehicleAdapter, runtime: MissionRuntime) -> None:
+        self.adapter = adapter
+        self.runtime = runtime
+        self.mission_id = runtime.mission_id
+        self.grid = Grid(runtime.config.grid)
+        self.phase: Phase = "person"
+        self.turn_actions = runtime.state.moves + runtime.state.acts
+        self.turns = 0
+        self.legs: dict[int, Leg] = {}
+        self.turn_task: asyncio.Task[None] | None = None
+
+    @property
+    def pacing(self) -> str:
+        return self.runtime.config.pacing
+
+    def drones(self) -> list[Drone]:
+        return [d for d in self.adapter.drones.values() if d.mission is self]
+
+    def actions(self) -> int:
+        return self.runtime.state.moves + self.runtime.state.acts
+
+
+class VehicleAdapter:
+    """Flies the missions of ``service`` with the vehicles on ``urls``. Use ``async with``.
+
+    ``id_map`` maps a vehicle's MAVLink system id to the mission's drone id (default: the same number).
+    ``leg_timeout_s``: in turns pacing, the longest wait for a turn's legs before the turn goes on without them.
+    ``hold_s``: hover time at each cell. Counters for tests and logs: :attr:`stats`.
+    """
+
+    def __init__(self, service: MissionService, urls: Sequence[str], *, id_map: Mapping[int, int] | None = None,
+                 leg_timeout_s: float = 120.0, takeoff_timeout_s: float = 60.0, hold_s: float = DEFAULT_HOLD_S,
+                 command_timeout_s: float = 1.0, lost_after_s: float = 3.0) -> None:
+        if not urls:
+            raise ValueError("a vehicle adapter needs at least one connection URL")
+        self.service = service
+        self.urls = list(urls)
+        self.id_map = dict(id_map or {})
+        self.leg_timeout_s = leg_timeout_s
+        self.takeoff_timeout_s = takeoff_timeout_s
+        self.hold_s = hold_s
+        self.command_timeout_s = command_timeout_s
+        self.lost_after_s = lost_after_s
+        self.links: list[Link] = []
+        self.drones: dict[int, Drone] = {}  # by MAVLink system id
+        self.missions: dict[str, MissionLink] = {}
+        self._queue: asyncio.Queue[tuple[Link, Message | None, int, LinkState | None]] = asyncio.Queue()
+        self._tasks: list[asyncio.Task[None]] = []
+        self._seen: dict[int, set[int]] = {}  # drone id -> detection seqs in the store
+        self._closed = False
+        self.stats = {"readings": 0, "duplicates": 0, "dropped_readings": 0, "uploads": 0, "upload_errors": 0,
+                      "reboots": 0, "losses": 0, "legs": 0, "turns": 0, "leg_timeouts": 0}
+
+    # -- lifecycle --------------------------------------------------------------------------------------------
+    async def __aenter__(self) -> Self:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
+
+    async def start(self) -> None:
+        for url in self.urls:
+            link = await Link.open(url, lost_after_s=self.lost_after_s)
+            self.links.append(link)
+            link.add_handler(lambda msg, link=link: self._queue.put_nowait((link, msg, 0, None)),
+                             types=_WANTED)
+            link.on_state_change(lambda sid, st, _t, link=link: self._queue.put_nowait((link, None, sid, st)))
+        self.service.add_plan_listener(self._on_plan)
+        for runtime in self.service.missions():
+            if not runtime.state.ended and runtime.drone_source == "vehicles":
+                self._resume(runtime)
+        self._tasks.append(asyncio.create_task(self._reader(), name="mars-vehicle-reader"))
+
+    async def close(self) -> None:
+        self._closed = True
+        tasks = [*self._tasks, *(d.task for d in self.drones.values() if d.task is not None),
+                 *(m.turn_task for m in self.missions.values() if m.turn_task is not None)]
+        for task in tasks:
+            task.cancel()
+        for task in tasks:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+        for d in self.drones.values():
+            await d.client.close()
+        for link in self.links:
+            await link.close()
+        self.links.clear()
+
+    # -- missions ---------------------------------------------------------------------------------------------
+    def drone_id(self, system_id: int) -> int:
+        return self.id_map.get(system_id, system_id)
+
+    def _mission(self, runtime: MissionRuntime) -> MissionLink:
+        m = self.missions.get(runtime.mission_id)
+        if m is None or m.runtime is not runtime:
+            m = self.missions[runtime.mission_id] = MissionLink(self, runtime)
+            self._seed_seen(runtime)
+            for d in self.drones.values():
+                self._bind(d)
+        return m
+
+    def _seed_seen(self, runtime: MissionRuntime) -> None:
+        for _, event in self.service.store.events(runtime.mission_id):
+            if isinstance(event, Reading) and event.source == "mavlink" and event.seq is not None:
+                self._seen.setdefault(event.system_id, set()).add(event.seq)
+
+    def _bind(self, d: Drone) -> None:
+        """Join ``d`` to the newest running mission that has its drone id."""
+        best: MissionLink | None = None
+        for m in self.missions.values():
+            if not m.runtime.state.ended and d.drone_id in m.runtime.state.drones:
+                if best is None or m.runtime.state.t_start_s >= best.runtime.state.t_start_s:
+                    best = m
+        if best is d.mission:
+            return
+        if d.mission is not None:
+            log.info("vehicle %d leaves mission %s for %s", d.system_id, d.mission.mission_id,
+                     best.mission_id if best else "none")
+            d.stop()
+        d.mission = best
+        if best is not None:
+            d.tel.grid = best.grid
+            owed = best.legs.get(d.drone_id)
+            if owed is not None and not owed.done.is_set() and d.online:
+                d.fly(owed)
+
+    def _resume(self, runtime: MissionRuntime) -> None:
+        """Pick a mission up after a restart: the legs of the current turn not flown yet are owed."""
+        m = self._mission(runtime)
+        state = runtime.state
+        if m.pacing != "turns":
+            for did in sorted(state.drones):
+                if state.vehicles[did].leg:
+                    self._start_leg(m, did, state.vehicles[did].leg)
+            return
+        events = [e for _, e in self.service.store.events(runtime.mission_id)]
+        last_action = max((i for i, e in enumerate(events) if isinstance(e, (PersonMoved, PersonActed))), default=None)
+        if last_action is None:
+            return
+        legs: dict[int, tuple[Cell, ...]] = {}
+        for e in events[last_action + 1:]:
+            if isinstance(e, LegAssigned):
+                if e.system_id in legs:
+                    break
+                legs[e.system_id] = tuple(e.cells)
+            elif legs:
+                break
+        owed: dict[int, tuple[Cell, ...]] = {}
+        for did, cells in legs.items():
+            here = state.drones.get(did)
+            if not cells or here == cells[-1]:
+                continue
+            index = max((i for i, c in enumerate(cells) if c == here), default=-1)
+            owed[did] = cells[index + 1:]
+        if owed:
+            log.info("mission %s: resuming turn %d, legs owed: %s", runtime.mission_id, m.turn_actions, owed)
+            self._start_turn(m, owed)
+
+    def _on_plan(self, runtime: MissionRuntime, plan: PlanView, changed: frozenset[int]) -> None:
+        if self._closed or runtime.drone_source != "vehicles" or runtime.state.ended:
+            return
+        m = self._mission(runtime)
+        if m.pacing == "turns":
+            if m.phase == "person" and m.actions() > m.turn_actions:
+                self._start_turn(m, plan.robot_legs)
+            return
+        for did in runtime.state.drones:  # live: a drone that never had a leg starts now
+            if did not in m.legs and plan.robot_legs.get(did):
+                self._start_leg(m, did, plan.robot_legs[did])
+
+    def _start_leg(self, m: MissionLink, did: int, cells: Iterable[Cell]) -> Leg:
+        leg = Leg(did, tuple(cells))
+        m.legs[did] = leg
+        self.stats["legs"] += 1
+        if not leg.cells:
+            leg.done.set()
+            return leg
+        d = next((d for d in m.drones() if d.drone_id == did), None)
+        if d is not None and d.online:
+            d.fly(leg)
+        if m.pacing == "live":
+            self._tasks = [t for t in self._tasks if not t.done()]
+            self._tasks.append(asyncio.create_task(self._live_leg_end(m, leg), name=f"mars-leg-end-{did}"))
+        return leg
+
+    def _start_turn(self, m: MissionLink, legs: Mapping[int, Iterable[Cell]]) -> None:
+        m.turn_actions = m.actions()
+        m.phase = "drones"
+        m.turns += 1
+        self.stats["turns"] += 1
+        started = [self._start_leg(m, did, legs.get(did, ())) for did in sorted(m.runtime.state.drones)]
+        m.turn_task = asyncio.create_task(self._turn_end(m, started), name=f"mars-turn-{m.mission_id}")
+
+    async def _turn_end(self, m: MissionLink, legs: list[Leg]) -> None:
+        """Wait for the turn's legs, then submit their reached items with a re-plan (the next guidance)."""
+        try:
+            await asyncio.wait_for(asyncio.gather(*(leg.done.wait() for leg in legs)), self.leg_timeout_s)
+        except TimeoutError:
+            for leg in legs:
+                if not leg.done.is_set():
+                    leg.timed_out = True
+                    self.stats["leg_timeouts"] += 1
+                    log.warning("mission %s: drone %d did not finish its leg in %.0f s; the turn goes on",
+                                m.mission_id, leg.drone_id, self.leg_timeout_s)
+        batch: list[Event] = []
+        for leg in legs:
+            batch.extend(self._leg_events(m, leg))
+        m.phase = "person"
+        if batch:
+            await self._submit(m, batch, replan=True)
+        if not m.runtime.state.ended and m.actions() > m.turn_actions and m.runtime.plan is not None:
+            self._start_turn(m, m.runtime.plan.robot_legs)  # the person acted while the drones flew
+
+    async def _live_leg_end(self, m: MissionLink, leg: Leg) -> None:
+        await leg.done.wait()
+        if m.legs.get(leg.drone_id) is not leg:
+            return
+        await self._submit(m, self._leg_events(m, leg), replan=True)
+        plan = m.runtime.plan
+        if not m.runtime.state.ended and plan is not None and m.legs.get(leg.drone_id) is leg:
+            self._start_leg(m, leg.drone_id, plan.robot_legs.get(leg.drone_id, ()))
+
+    def _leg_events(self, m: MissionLink, leg: Leg) -> list[Event]:
+        """The reached items held for ``leg``, and the drone's last cell if its position did not say so yet."""
+        out = list(leg.events)
+        leg.events.clear()
+        if leg.done.is_set() and leg.cells and not leg.timed_out:
+            last = leg.cells[-1]
+            if m.runtime.state.drones.get(leg.drone_id) != last:
+                out.insert(0, DroneMoved(_now(), leg.drone_id, last[0], last[1]))
+        return out
+
+    # -- the HTTP view ----------------------------------------------------------------------------------------
+    def turn_view(self, mission_id: str) -> dict[str, Any]:
+        m = self.missions.get(mission_id)
+        runtime = m.runtime if m is not None else self.service.get(mission_id)
+        drones = {d.drone_id: d for d in self.drones.values() if d.mission is m}
+        return {
+            "mission_id": mission_id,
+            "pacing": runtime.config.pacing,
+            "status": "ended" if runtime.state.ended else "running",
+            "phase": m.phase if m is not None and not runtime.state.ended else "person",
+            "turn": m.turns if m is not None else 0,
+            "person_actions": runtime.state.moves + runtime.state.acts,
+            "legs": {str(did): leg.to_dict() for did, leg in sorted(m.legs.items())} if m is not None else {},
+            "vehicles": {str(did): {"system_id": d.system_id, "link": d.link_state.value, "reboots": d.reboots,
+                                    "losses": d.losses}
+                         for did, d in sorted(drones.items())},
+        }
+
+    # -- telemetry in -----------------------------------------------------------------------------------------
+    async def _reader(self) -> None:
+        while True:
+            link, msg, sid, state = await self._queue.get()
+            try:
+                if msg is None:
+                    assert state is not None
+                    await self._on_link_state(link, sid, state)
+                else:
+                    await self._on_message(link, msg)
+            except asyncio.CancelledError:
+                raise
+            except Exception:  # one bad message must not stop the vehicles' telemetry
+                log.exception("vehicle telemetry: failed on %s", msg.get_type() if msg is not None else state)
+
+    async def _on_link_state(self, link: Link, sid: int, state: LinkState) -> None:
+        d = self.drones.get(sid)
+        if d is None:
+            if state is not LinkState.CONNECTED:
+                return
+            d = self.drones[sid] = Drone(self, link, sid, self.drone_id(sid))
+            log.info("vehicle %d (drone %d) is on %s", sid, d.drone_id, link.url)
+            self._bind(d)
+        elif d.link is not link:
+            return
+        if state is LinkState.LOST:
+            d.losses += 1
+            self.stats["losses"] += 1
+            d.interrupt()
+        if d.mission is not None:
+            await self._submit(d.mission, [LinkStateChanged(_now(), d.drone_id, state.value)], replan=False)
+            if state in (LinkState.CONNECTED, LinkState.RECONNECTED):
+                owed = d.mission.legs.get(d.drone_id)
+                if owed is not None and not owed.done.is_set() and (d.task is None or d.task.done()):
+                    d.fly(owed)
+
+    async def _on_message(self, link: Link, msg: Message) -> None:
+        sid = msg.get_srcSystem()
+        d = self.drones.get(sid)
+        kind = msg.get_type()
+        if d is None or d.link is not link:
+            if kind == "MARS_DETECTION":  # not a vehicle of ours (yet): nobody can store it, it is resent
+                return
+            return
+        t_s = _now()
+        if kind in _BOOT_TYPES:
+            await self._check_boot(d, int(msg.time_boot_ms))
+            return
+        m = d.mission
+        if kind == "MISSION_ITEM_REACHED":
+            if d.leg is not None and d.leg.started:
+                d.leg.note_reached(int(msg.seq), t_s)
+            return
+        if kind == "MISSION_CURRENT":
+            self._mission_current(d, msg, t_s)
+            return
+        events, replies = d.tel.handle(msg, t_s)
+        batch: list[Event] = []
+        for e in events:
+            if isinstance(e, Reading):
+                seen = self._seen.setdefault(d.drone_id, set())
+                if e.seq is not None and e.seq in seen:
+                    self.stats["duplicates"] += 1
+                    continue
+                batch.append(dataclasses.replace(e, system_id=d.drone_id))
+            elif isinstance(e, DroneMoved):
+                if m is not None and m.runtime.state.drones.get(d.drone_id) != (e.row, e.col):
+                    batch.append(dataclasses.replace(e, system_id=d.drone_id))
+            elif isinstance(e, BatteryStatus):
+                batch.append(dataclasses.replace(e, system_id=d.drone_id))
+        if batch:
+            if m is None:
+                if any(isinstance(e, Reading) for e in batch):
+                    return  # no mission to store it in: do not acknowledge, the vehicle keeps it
+                batch = []
+            else:
+                readings = [e for e in batch if isinstance(e, Reading)]
+                stored = await self._submit(m, batch, replan=bool(readings))
+                if stored is None and readings:
+                    return  # not stored (store failure): no acknowledgement, the vehicle resends
+                for e in readings:
+                    if e.seq is not None:
+                        self._seen.setdefault(d.drone_id, set()).add(e.seq)
+                if stored:
+                    self.stats["readings"] += len(readings)
+                else:
+                    self.stats["dropped_readings"] += len(readings)
+        for reply in replies:
+            with contextlib.suppress(MavlinkIoError):
+                link.send(reply)
+
+    async def _check_boot(self, d: Drone, boot_ms: int) -> None:
+        last, d.boot_ms = d.boot_ms, boot_ms
+        if last is None or not (boot_ms + _REBOOT_MARGIN_MS < last and boot_ms < last // 2):
+            return
+        d.reboots += 1
+        self.stats["reboots"] += 1
+        log.warning("vehicle %d rebooted (boot time %d ms after %d ms)", d.system_id, boot_ms, last)
+        d.interrupt()
+        if d.mission is not None:
+            await self._submit(d.mission, [LinkStateChanged(_now(), d.drone_id, "rebooted")], replan=False)
+
+    def _mission_current(self, d: Drone, msg: Message, t_s: float) -> None:
+        leg = d.leg
+        if leg is None or not leg.started or leg.done.is_set() or int(msg.total) != leg.n_items:
+            return
+        seq, state = int(msg.seq), int(msg.mission_state)
+        if state == _MISSION_ACTIVE:
+            for s in range(leg.first_seq, seq):  # the vehicle is past these: their reached messages were lost
+                leg.note_reached(s, t_s)
+        elif state == _MISSION_COMPLETE and leg.cells:
+            pos = d.tel.positions.get(d.system_id)
+            here = d.tel.grid.cell_of(pos.lat_deg, pos.lon_deg) if pos is not None and d.tel.grid else None
+            if here == leg.cells[-1]:
+                for s in range(leg.first_seq, leg.last_seq + 1):
+                    leg.note_reached(s, t_s)
+
+    async def _submit(self, m: MissionLink, batch: list[Event], *, replan: bool) -> list[int] | None:
+        """Store ``batch``; ``[]`` when the mission does not take it (ended, or an event that does not fit),
+        ``None`` when the store failed (nothing may be acknowledged then)."""
+        if not batch:
+            return []
+        try:
+            return await m.runtime.submit(batch, replan=replan)
+        except MissionEnded:
+            for d in m.drones():
+                d.stop()
+            return []
+        except EventError as exc:
+            log.warning("mission %s: vehicle events refused: %s", m.mission_id, exc)
+            return []
+        except StoreError:
+            log.exception("mission %s: cannot store vehicle events", m.mission_id)
+            return None
+
+    # -- legs out ---------------------------------------------------------------------------------------------
+    async def _fly(self, d: Drone, leg: Leg) -> None:
+        """Upload, verify and start the rest of ``leg`` until the vehicle has reached its last cell; after a
+        loss or a reboot, wait for the vehicle and do it again."""
+        m = d.mission
+        assert m is not None
+        cfg = m.runtime.config
+        while not leg.done.is_set():
+            try:
+                if d.interrupted.is_set() or not d.online:
+                    await self._wait_back(d)
+                d.interrupted.clear()
+                await self._ensure_airborne(d, cfg.survey_alt_m)
+                rest = leg.cells[leg.reached + 1:]
+                if not rest:
+                    leg.done.set()
+                    break
+                items = self._leg_items(d, m, rest)
+                leg.generation += 1
+                leg.offset, leg.n_items, leg.started = leg.reached + 1, len(items), False
+                leg.first_seq = next(i for i, it in enumerate(items)
+                                     if it.command == Cmd.NAV_WAYPOINT and it.frame == Frame.GLOBAL_RELATIVE_ALT)
+                await d.client.upload(items, verify=True)
+                leg.uploads += 1
+                self.stats["uploads"] += 1
+                leg.started = True
+                await d.client.start_mission()
+                if leg.uploads > 1 and m is d.mission:
+                    await self._submit(m, [LinkStateChanged(_now(), d.drone_id, "connected")], replan=False)
+                await _first(leg.done.wait(), d.interrupted.wait())
+            except asyncio.CancelledError:
+                raise
+            except (MavlinkIoError, TimeoutError) as exc:
+                self.stats["upload_errors"] += 1
+                log.warning("vehicle %d: leg %s: %s; trying again", d.system_id, leg.cells, exc)
+                await asyncio.sleep(0.3)
+
+    def _leg_items(self, d: Drone, m: MissionLink, cells: Sequence[Cell]) -> list[Any]:
+        cfg = m.runtime.config
+        pos = d.tel.positions.get(d.system_id)
+        if pos is not None:
+            home = Home(pos.lat_deg, pos.lon_deg, cfg.grid.origin_alt_m)
+        else:
+            lat, lon = m.grid.cell_center(*m.runtime.state.drones[d.drone_id])
+            home = Home(float(lat), float(lon), cfg.grid.origin_alt_m)
+        flavour = Flavour.ARDUPILOT if d.link.vehicles[d.system_id].is_ardupilot else Flavour.PX4
+        return leg_mission(m.grid, cells, alt_m=cfg.survey_alt_m, speed_m_s=cfg.cruise_speed_m_s, home=home,
+                           flavour=flavour, takeoff=False, end=None, hold_s=self.hold_s)
+
+    async def _ensure_airborne(self, d: Drone, alt_m: float) -> None:
+        if d.airborne(alt_m):
+            return
+        for attempt in range(10):
+            try:
+                await d.client.arm()
+                break
+            except CommandRejectedError:
+                if attempt == 9:
+                    raise
+                await asyncio.sleep(0.3)
+        await d.client.takeoff(alt_m)
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + self.takeoff_timeout_s
+        while True:
+            pos = d.tel.positions.get(d.system_id)
+            if pos is not None and pos.relative_alt_m >= alt_m - 1.0:
+                return
+            if loop.time() > deadline:
+                raise TimeoutError(f"vehicle {d.system_id} did not reach {alt_m:g} m in {self.takeoff_timeout_s:g} s")
+            if d.interrupted.is_set():
+                raise TimeoutError(f"vehicle {d.system_id} was interrupted during takeoff")
+            await asyncio.sleep(0.05)
+
+    async def _wait_back(self, d: Drone) -> None:
+        """Until the vehicle has sent a heartbeat after the interruption and is connected again."""
+        loop = asyncio.get_running_loop()
+        since = d.interrupted_at
+        while True:
+            vehicle = d.link.vehicles[d.system_id]
+            if d.online and vehicle.last_heartbeat_s > since:
+                break
+            await asyncio.sleep(0.05)
+        await asyncio.sleep(0.2)  # let position and status messages of the new boot arrive
+        log.info("vehicle %d is back after %.1f s", d.system_id, loop.time() - since)
+
+
+async def _first(*aws: Any) -> None:
+    tasks = [asyncio.ensure_future(a) for a in aws]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for t in tasks:
+            t.cancel()
+
+
+def attach(service: MissionService, urls: Sequence[str], **options: Any) -> VehicleAdapter:
+    """The hook of ``mars serve --vehicle URL``: an async context manager that flies ``service``'s missions
+    with the vehicles on ``urls`` while it is entered (see :class:`VehicleAdapter` for ``options``)."""
+    return VehicleAdapter(service, urls, **options)
+
+
+# -- GET /api/v1/missions/{id}/turn ----------------------------------------------------------------------------
+def turn_router() -> APIRouter:
+    router = APIRouter(prefix="/missions/{mission_id}", tags=["vehicles"])
+
+    @router.get("/turn", summary="Turn phase of a mission flown by vehicles: 'person' (act now) or 'drones'")
+    async def get_turn(mission_id: str, request: Request, _: ViewerDep) -> dict[str, Any]:
+        adapter = getattr(request.app.state, "vehicle_adapter", None)
+        if adapter is None:
+            raise HTTPException(status.HTTP_404_NOT_FOUND, "this server flies no vehicles")
+        return adapter.turn_view(mission_id)  # type: ignore[no-any-return]
+
+    return router
+
+
+def install_turn_route(app: FastAPI) -> None:
+    """Mount :func:`turn_router` under ``/api/v1``, ahead of the viewer's catch-all static mount. The adapter
+    is looked up as ``app.state.vehicle_adapter`` at request time."""
+    app.include_router(turn_router(), prefix="/api/v1")
+    routes = app.router.routes
+    mounts = [r for r in routes if isinstance(r, Mount)]
+    for r in mounts:
+        routes.remove(r)
+        routes.append(r)
