@@ -34,7 +34,7 @@ import contextlib
 import dataclasses
 import logging
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Self
 
@@ -79,6 +79,11 @@ _REBOOT_MARGIN_MS = 2000
 
 def _now() -> float:
     return time.time()
+
+
+def _field(msg: Message, name: str) -> Any:
+    """A message field (pymavlink's message classes are not typed); 0 when this version of it lacks one."""
+    return getattr(msg, name, 0)
 
 
 @dataclass(eq=False)
@@ -243,14 +248,23 @@ class VehicleAdapter:
         for url in self.urls:
             link = await Link.open(url, lost_after_s=self.lost_after_s)
             self.links.append(link)
-            link.add_handler(lambda msg, link=link: self._queue.put_nowait((link, msg, 0, None)),
-                             types=_WANTED)
-            link.on_state_change(lambda sid, st, _t, link=link: self._queue.put_nowait((link, None, sid, st)))
+            link.add_handler(self._message_sink(link), types=_WANTED)
+            link.on_state_change(self._state_sink(link))
         self.service.add_plan_listener(self._on_plan)
         for runtime in self.service.missions():
             if not runtime.state.ended and runtime.drone_source == "vehicles":
                 self._resume(runtime)
         self._tasks.append(asyncio.create_task(self._reader(), name="mars-vehicle-reader"))
+
+    def _message_sink(self, link: Link) -> Callable[[Message], None]:
+        def put(msg: Message) -> None:
+            self._queue.put_nowait((link, msg, 0, None))
+        return put
+
+    def _state_sink(self, link: Link) -> Callable[[int, LinkState, float], None]:
+        def put(system_id: int, state: LinkState, _t: float) -> None:
+            self._queue.put_nowait((link, None, system_id, state))
+        return put
 
     async def close(self) -> None:
         self._closed = True
@@ -289,9 +303,10 @@ class VehicleAdapter:
         """Join ``d`` to the newest running mission that has its drone id."""
         best: MissionLink | None = None
         for m in self.missions.values():
-            if not m.runtime.state.ended and d.drone_id in m.runtime.state.drones:
-                if best is None or m.runtime.state.t_start_s >= best.runtime.state.t_start_s:
-                    best = m
+            if m.runtime.state.ended or d.drone_id not in m.runtime.state.drones:
+                continue
+            if best is None or m.runtime.state.t_start_s >= best.runtime.state.t_start_s:
+                best = m
         if best is d.mission:
             return
         if d.mission is not None:
@@ -475,12 +490,12 @@ class VehicleAdapter:
             return
         t_s = _now()
         if kind in _BOOT_TYPES:
-            await self._check_boot(d, int(msg.time_boot_ms))
+            await self._check_boot(d, int(_field(msg, "time_boot_ms")))
             return
         m = d.mission
         if kind == "MISSION_ITEM_REACHED":
             if d.leg is not None and d.leg.started:
-                d.leg.note_reached(int(msg.seq), t_s)
+                d.leg.note_reached(int(_field(msg, "seq")), t_s)
             return
         if kind == "MISSION_CURRENT":
             self._mission_current(d, msg, t_s)
@@ -533,9 +548,9 @@ class VehicleAdapter:
 
     def _mission_current(self, d: Drone, msg: Message, t_s: float) -> None:
         leg = d.leg
-        if leg is None or not leg.started or leg.done.is_set() or int(msg.total) != leg.n_items:
+        if leg is None or not leg.started or leg.done.is_set() or int(_field(msg, "total")) != leg.n_items:
             return
-        seq, state = int(msg.seq), int(msg.mission_state)
+        seq, state = int(_field(msg, "seq")), int(_field(msg, "mission_state"))
         if state == _MISSION_ACTIVE:
             for s in range(leg.first_seq, seq):  # the vehicle is past these: their reached messages were lost
                 leg.note_reached(s, t_s)

@@ -1,0 +1,393 @@
+"""``mars demo``: simulated vehicles, the guidance service and a simulated person, all on loopback.
+
+One process runs the simulated fleet (:class:`sim_vehicle.SimFleet`, real MAVLink over UDP on 127.0.0.1), the
+service with a real uvicorn server (its vehicle adapter flies the fleet), and a person who plays through the HTTP
+API like a headset: ``GET .../turn`` until it is the person's turn, ``GET .../guidance``, ``POST .../actions``.
+Each turn is printed as one line, then the metrics table and the viewer's URL; the viewer keeps being served
+until Ctrl-C (``--once``: exit when the round ends).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import math
+import signal
+import socket
+import sys
+import tempfile
+import time
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Self
+
+import numpy as np
+
+from mars.cli import CliError
+
+DEFAULT_PORT = 8000
+ORIGIN = (47.397742, 8.545594, 488.0)  # the study grid's origin (lat, lon, alt AMSL)
+
+
+def register(subparsers: Any) -> None:
+    p: argparse.ArgumentParser = subparsers.add_parser(
+        "demo", help="a whole simulated round: MAVLink vehicles, the service, a simulated person, the viewer",
+        description="Start simulated MAVLink vehicles on loopback UDP, the guidance service (REST, WebSocket, "
+                    "viewer) on 127.0.0.1 and a simulated person who plays a round in turns pacing through the "
+                    "HTTP API. Prints each turn, then the metrics and the viewer URL; keeps serving the viewer "
+                    "until Ctrl-C (--once: exit when the round ends).")
+    p.add_argument("--seed", type=int, default=1, help="seed of the targets, the sensor noise and the person (default 1)")
+    p.add_argument("--speedup", type=float, default=20.0, metavar="X",
+                   help="simulated flight time runs X times faster than the wall clock (default 20)")
+    p.add_argument("--drones", type=int, default=1, metavar="N", help="number of drones (default 1)")
+    p.add_argument("--grid", default="9x5", metavar="COLSxROWS", help="grid size (default 9x5, the study's)")
+    p.add_argument("--targets", type=int, default=4, metavar="K", help="hidden targets (default 4)")
+    p.add_argument("--human", default="compliant", metavar="MODEL",
+                   help="the simulated person: compliant (default), compliant:P (follows with probability P), "
+                        "greedy (walks to the most likely cell) or random")
+    p.add_argument("--port", type=int, default=None,
+                   help=f"HTTP port (default {DEFAULT_PORT}, or a free one if it is busy; 0: a free one)")
+    p.add_argument("--db", type=Path, default=None, help="SQLite event store (default: a file in a new temp dir)")
+    p.add_argument("--once", action="store_true", help="exit when the round ends instead of serving the viewer")
+    p.add_argument("--max-turns", type=int, default=400, help="end the round after this many turns (default 400)")
+    p.set_defaults(func=run)
+
+
+# -- the simulated person ---------------------------------------------------------------------------------------
+_STEPS = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1)}
+
+
+class Person:
+    """Chooses the next action from what a headset shows: the guidance and the PMF."""
+
+    def __init__(self, model: str, rng: np.random.Generator | int | None = None) -> None:
+        kind, _, arg = model.partition(":")
+        if kind not in ("compliant", "greedy", "random"):
+            raise ValueError(f"--human: expected compliant, compliant:P, greedy or random, got {model!r}")
+        self.kind = kind
+        self.follow_p = 1.0
+        if arg:
+            try:
+                self.follow_p = float(arg)
+            except ValueError:
+                raise ValueError(f"--human: {arg!r} is not a probability") from None
+            if kind != "compliant" or not 0.0 <= self.follow_p <= 1.0:
+                raise ValueError(f"--human: expected compliant:P with P in [0, 1], got {model!r}")
+        self.rng = np.random.default_rng(rng)
+
+    def choose(self, here: tuple[int, int], shape: tuple[int, int], guidance: dict[str, Any],
+               pmf: list[list[float]]) -> str:
+        if self.kind == "random":
+            return self.random_action(here, shape)
+        if self.kind == "compliant":
+            rec = guidance.get("next_action")
+            if rec is not None and self.rng.random() < self.follow_p:
+                return str(rec)
+            if rec is not None:
+                return self.random_action(here, shape)
+        return self.greedy(here, pmf)
+
+    def random_action(self, here: tuple[int, int], shape: tuple[int, int]) -> str:
+        options = [d for d, (dr, dc) in _STEPS.items()
+                   if 0 <= here[0] + dr < shape[0] and 0 <= here[1] + dc < shape[1]] + ["act"]
+        return str(options[int(self.rng.integers(len(options)))])
+
+    @staticmethod
+    def greedy(here: tuple[int, int], pmf: list[list[float]]) -> str:
+        p = np.asarray(pmf, dtype=np.float64)
+        rows, cols = np.indices(p.shape)
+        score = p - 1e-3 * (np.abs(rows - here[0]) + np.abs(cols - here[1]))
+        goal = tuple(int(v) for v in np.unravel_index(int(np.argmax(score)), p.shape))
+        if goal == here:
+            return "act"
+        if goal[0] != here[0]:
+            return "S" if goal[0] > here[0] else "N"
+        return "E" if goal[1] > here[1] else "W"
+
+
+# -- the run ----------------------------------------------------------------------------------------------------
+@dataclass
+class DemoOptions:
+    seed: int = 1
+    speedup: float = 20.0
+    drones: int = 1
+    cols: int = 9
+    rows: int = 5
+    targets: int = 4
+    human: str = "compliant"
+    port: int | None = 0
+    db: Path | None = None
+    max_turns: int = 400
+    cell_size_m: float = 4.0
+    leg_timeout_s: float | None = None  # default: scaled from the speedup
+
+
+@dataclass
+class TurnRecord:
+    turn: int
+    action: str
+    outcome: str | None
+    detonation: bool
+    legs: dict[str, list[list[int]]]
+    found: int
+    detonations: int
+    wall_s: float
+
+
+@dataclass
+class DemoResult:
+    mission_id: str
+    turns: list[TurnRecord] = field(default_factory=list)
+    metrics: dict[str, Any] = field(default_factory=dict)
+    mission: dict[str, Any] = field(default_factory=dict)
+    wall_s: float = 0.0
+    ended: bool = False
+
+
+def _bind(port: int | None) -> socket.socket:
+    def try_bind(p: int) -> socket.socket:
+        s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(("127.0.0.1", p))
+        except OSError:
+            s.close()
+            raise
+        return s
+
+    if port is None:
+        try:
+            return try_bind(DEFAULT_PORT)
+        except OSError:
+            return try_bind(0)
+    try:
+        return try_bind(port)
+    except OSError as exc:
+        raise CliError(f"cannot listen on 127.0.0.1:{port}: {exc.strerror}") from None
+
+
+class DemoRun:
+    """Fleet, service (uvicorn on 127.0.0.1) and vehicle adapter; ``async with DemoRun(opts) as run``."""
+
+    def __init__(self, opts: DemoOptions) -> None:
+        from api.settings import Settings
+        from mission import GridSpec, Scenario
+
+        self.opts = opts
+        grid = GridSpec(rows=opts.rows, cols=opts.cols, cell_size_m=opts.cell_size_m, origin_lat_deg=ORIGIN[0],
+                        origin_lon_deg=ORIGIN[1], origin_alt_m=ORIGIN[2])
+        self.scenario = Scenario.random(grid, opts.targets, np.random.default_rng([opts.seed, 0]), n_drones=opts.drones)
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        if opts.db is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="mars-demo-")
+            self.db_path = Path(self._tmp.name) / "demo.db"
+        else:
+            self.db_path = opts.db
+        self.settings = Settings(db_path=self.db_path, host="127.0.0.1", port=0)
+        self.mission_id = f"demo-{opts.seed}-{int(time.time())}"
+        self.fleet: Any = None
+        self.service: Any = None
+        self.adapter: Any = None
+        self.server: Any = None
+        self._server_task: asyncio.Task[None] | None = None
+        self.base_url = ""
+
+    async def __aenter__(self) -> Self:
+        import uvicorn
+
+        from api.app import create_app
+        from api.service import MissionService
+        from api.vehicles import VehicleAdapter, install_turn_route
+        from mission import EventStore
+        from sim_vehicle import SimFleet
+
+        opts = self.opts
+        sock = _bind(opts.port)
+        self.fleet = SimFleet(self.scenario, "udpin://127.0.0.1:0", opts.drones, speedup=opts.speedup,
+                              seed=opts.seed)
+        await self.fleet.start()
+        self.store = EventStore(self.db_path)
+        self.service = MissionService(self.store, queue_size=self.settings.ws_queue_size,
+                                      history=self.settings.ws_history, drone_source="vehicles")
+        leg_timeout_s = opts.leg_timeout_s or max(10.0, 600.0 / opts.speedup)
+        self.adapter = VehicleAdapter(self.service, [self.fleet.gcs_url()], leg_timeout_s=leg_timeout_s,
+                                      takeoff_timeout_s=max(10.0, 300.0 / opts.speedup))
+        app = create_app(self.settings, service=self.service, extensions=[lambda _svc: self.adapter])
+        app.state.vehicle_adapter = self.adapter
+        install_turn_route(app)
+        config = uvicorn.Config(app, log_level="warning", lifespan="on", ws_ping_interval=20.0)
+        self.server = uvicorn.Server(config)
+        self.server.install_signal_handlers = lambda: None
+        self._server_task = asyncio.create_task(self.server.serve(sockets=[sock]), name="mars-demo-http")
+        port = sock.getsockname()[1]
+        self.base_url = f"http://127.0.0.1:{port}"
+        for _ in range(500):
+            if self.server.started or self._server_task.done():
+                break
+            await asyncio.sleep(0.01)
+        if not self.server.started:
+            await self.__aexit__()
+            raise CliError("the HTTP server did not start")
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        if self.server is not None:
+            self.server.should_exit = True
+        if self._server_task is not None:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await asyncio.wait_for(self._server_task, 10.0)
+        if self.fleet is not None:
+            await self.fleet.stop()
+        if self.service is not None:
+            self.store.close()
+        if self._tmp is not None:
+            self._tmp.cleanup()
+
+    @property
+    def viewer_url(self) -> str:
+        return f"{self.base_url}/?mission={self.mission_id}&token={self.settings.viewer_token}"
+
+    async def play(self, *, out: Callable[[str], None] = print,
+                   on_turn: Callable[[DemoRun, TurnRecord], Awaitable[None]] | None = None) -> DemoResult:
+        """Create the mission and play it to the end (or ``max_turns``) through the HTTP API."""
+        import httpx
+
+        opts = self.opts
+        person = Person(opts.human, np.random.default_rng([opts.seed, 1]))
+        headers = {"Authorization": f"Bearer {self.settings.operator_token}"}
+        result = DemoResult(self.mission_id)
+        t0 = time.perf_counter()
+        base = f"/api/v1/missions/{self.mission_id}"
+        async with httpx.AsyncClient(base_url=self.base_url, headers=headers, timeout=30.0) as http:
+            body = {"mission_id": self.mission_id, "name": f"demo seed {opts.seed}", "pacing": "turns",
+                    "condition": "combined", "drones": opts.drones,
+                    "simulation": {"scenario": self.scenario.to_dict()}}
+            r = await http.post("/api/v1/missions", json=body)
+            r.raise_for_status()
+            mission = r.json()
+            shape = (opts.rows, opts.cols)
+            for turn in range(1, opts.max_turns + 1):
+                if mission["status"] == "ended":
+                    break
+                guidance = (await http.get(f"{base}/guidance")).json()
+                pmf = (await http.get(f"{base}/pmf", params={"format": "json"})).json()["p"]
+                here = (mission["person"]["row"], mission["person"]["col"])
+                action = person.choose(here, shape, guidance, pmf)
+                turns_before = (await http.get(f"{base}/turn")).json()["turn"]
+                r = await http.post(f"{base}/actions", json={"action": action})
+                if r.status_code == 422:  # e.g. acting on a cell already resolved: the person steps instead
+                    action = person.random_action(here, shape)
+                    while action == "act":
+                        action = person.random_action(here, shape)
+                    r = await http.post(f"{base}/actions", json={"action": action})
+                if r.status_code == 409:
+                    break
+                r.raise_for_status()
+                acted = r.json()
+                view = await self._wait_person_phase(http, base)
+                mission = (await http.get(base)).json()
+                rec = TurnRecord(turn, action, acted["outcome"], bool(acted["detonation"]),
+                                 {k: v["cells"] for k, v in view["legs"].items()} if view["turn"] > turns_before else {},
+                                 mission["targets_found"], mission["detonations"], time.perf_counter() - t0)
+                result.turns.append(rec)
+                out(_turn_line(rec, opts.targets))
+                if on_turn is not None:
+                    await on_turn(self, rec)
+            result.mission = (await http.get(base)).json()
+            result.ended = result.mission["status"] == "ended"
+            result.metrics = (await http.get(f"{base}/metrics")).json()
+        result.wall_s = time.perf_counter() - t0
+        return result
+
+    async def _wait_person_phase(self, http: Any, base: str) -> dict[str, Any]:
+        while True:
+            view: dict[str, Any] = (await http.get(f"{base}/turn")).json()
+            if view["phase"] == "person" or view["status"] == "ended":
+                return view
+            await asyncio.sleep(0.02)
+
+
+def _turn_line(rec: TurnRecord, targets: int) -> str:
+    what = rec.action
+    if rec.outcome == "target":
+        what += " (target!)"
+    elif rec.outcome == "empty":
+        what += " (empty)"
+    if rec.detonation:
+        what += " DETONATION"
+    legs = "; ".join(f"drone {k}: " + ">".join(f"({r},{c})" for r, c in cells) for k, cells in sorted(rec.legs.items())
+                     if cells) or "drones hold"
+    return (f"turn {rec.turn:3d}  person {what:<18} {legs:<40}  found {rec.found}/{targets}  "
+            f"detonations {rec.detonations}")
+
+
+def metrics_table(metrics: dict[str, Any]) -> str:
+    lines = [f"{'metric':<38} value"]
+    for key, value in metrics.items():
+        if isinstance(value, float):
+            text = "-" if math.isnan(value) else f"{value:.3f}"
+        else:
+            text = "-" if value is None else str(value)
+        lines.append(f"{key.replace('_', ' '):<38} {text}")
+    return "\n".join(lines)
+
+
+def _parse_grid(text: str) -> tuple[int, int]:
+    try:
+        cols_s, rows_s = text.lower().split("x")
+        cols, rows = int(cols_s), int(rows_s)
+    except ValueError:
+        raise CliError(f"--grid: expected COLSxROWS such as 9x5, got {text!r}") from None
+    if not (1 <= cols <= 200 and 1 <= rows <= 200) or cols * rows < 2:
+        raise CliError(f"--grid: {text} is not a grid of 2 to 40000 cells")
+    return cols, rows
+
+
+def run(args: argparse.Namespace) -> int:
+    cols, rows = _parse_grid(args.grid)
+    if not 1 <= args.drones <= 16:
+        raise CliError(f"--drones: expected 1 to 16, got {args.drones}")
+    if not 1 <= args.targets < cols * rows:
+        raise CliError(f"--targets: expected 1 to {cols * rows - 1} on a {cols}x{rows} grid, got {args.targets}")
+    if not 0.1 <= args.speedup <= 200:
+        raise CliError(f"--speedup: expected 0.1 to 200, got {args.speedup}")
+    try:
+        Person(args.human)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    opts = DemoOptions(seed=args.seed, speedup=args.speedup, drones=args.drones, cols=cols, rows=rows,
+                       targets=args.targets, human=args.human, port=args.port, db=args.db, max_turns=args.max_turns)
+    try:
+        asyncio.run(_main(opts, once=args.once))
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+async def _main(opts: DemoOptions, *, once: bool) -> None:
+    import logging
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    async with DemoRun(opts) as demo:
+        print(f"mars demo: {opts.drones} simulated vehicle(s) on {demo.fleet.gcs_url()} (speedup {opts.speedup:g}), "
+              f"service on {demo.base_url}, store {demo.db_path}", file=sys.stderr)
+        print(f"mars demo: {opts.cols}x{opts.rows} grid, {opts.targets} hidden targets, person {opts.human}, "
+              "turns pacing", file=sys.stderr, flush=True)
+        result = await demo.play(out=lambda line: print(line, flush=True))
+        m = result.mission
+        print(f"\nround {'ended: ' + str(m['ended_reason']) if result.ended else 'stopped after the turn limit'} "
+              f"in {result.wall_s:.1f} s wall, {len(result.turns)} turns, {m['readings']} readings "
+              f"(adapter: {demo.adapter.stats['uploads']} verified uploads, "
+              f"{demo.adapter.stats['duplicates']} duplicate detections dropped)\n")
+        print(metrics_table(result.metrics))
+        print(f"\nviewer: {demo.viewer_url}", flush=True)
+        if once:
+            return
+        print("serving the viewer; Ctrl-C to stop", file=sys.stderr, flush=True)
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        await stop.wait()
