@@ -166,6 +166,7 @@ class FlightController:
         self.mission: list[MissionItem] = []
         self.rally: list[tuple[float, float]] = []
         self.fence = Fence()
+        self.fence_breached = False
         self.current_seq = 0
         self.mission_state = MissionState.NO_MISSION
         self._item_phase = "nav"  # nav -> hold -> done
@@ -554,6 +555,7 @@ class FlightController:
 
     def _failsafes(self) -> None:
         if not (self.armed and self.in_air):
+            self.fence_breached = False
             return
         s = self.settings
         if self.battery_frac <= s.battery_emergency_frac and self.mode is not Mode.LAND:
@@ -565,8 +567,8 @@ class FlightController:
             self._emit(EventKind.FAILSAFE, text=self.failsafe)
             self._rtl_phase = "climb"
             self._set_mode(Mode.RTL)
-        if self.gps_ok and s.fence_action and self.mode not in (Mode.RTL, Mode.LAND) \
-                and self.fence.breached(self.state.north_m, self.state.east_m):
+        self.fence_breached = self.fence.breached(self.state.north_m, self.state.east_m)
+        if self.gps_ok and s.fence_action and self.mode not in (Mode.RTL, Mode.LAND) and self.fence_breached:
             self.failsafe = "geofence breached"
             self._emit(EventKind.FAILSAFE, text=self.failsafe)
             if s.fence_action == 2:

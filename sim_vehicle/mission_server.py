@@ -9,7 +9,8 @@ Behaviour (MAVLink mission microservice):
 * Upload: ``MISSION_COUNT`` -> ``MISSION_REQUEST_INT`` per item -> ``MISSION_ACK``. The new list replaces the
   stored one only once every item has arrived. A duplicate ``MISSION_COUNT`` re-requests the expected item; a
   duplicate item (seq already received) re-requests the expected one; the duplicate of the last item after the
-  transfer finished is re-acknowledged (the ACK was lost). An item ahead of the expected one ends the transfer
+  transfer finished is re-acknowledged (the ACK was lost); a repeated request is not sent more often than every
+  half ``item_timeout_s``. An item ahead of the expected one ends the transfer
   with ``MAV_MISSION_INVALID_SEQUENCE``. Too many items: ``NO_SPACE``; unknown frame: ``UNSUPPORTED_FRAME``;
   a command that does not belong to the list's type: ``UNSUPPORTED``; a non-finite or out-of-range coordinate:
   ``INVALID_PARAM5_X``/``INVALID_PARAM6_Y``/``INVALID_PARAM7``. ``MISSION_COUNT`` 0 clears.
@@ -130,6 +131,13 @@ class MissionServer:
             count = max(count, 1)  # ArduPilot always reports its home at seq 0
         return count
 
+    def _re_request(self, up: _Upload, now_s: float) -> list[Out]:
+        """Ask again for the expected item, unless we just did: a link that duplicates datagrams would
+        otherwise multiply requests, and MAVSDK counts every repeated request against its retry budget."""
+        if now_s - up.last_send_s < self.config.item_timeout_s / 2:
+            return []
+        return [self._request(up, now_s)]
+
     def _item_msg(self, peer: Peer, mission_type: int, seq: int) -> Out:
         if mission_type == MissionType.MISSION and seq == 0 and self._home_item is not None:
             item = self._home_item()
@@ -175,7 +183,7 @@ class MissionServer:
         up = self._upload
         if up is not None and _key(up.peer) == _key(peer) and up.mission_type == mtype and up.count == count \
                 and not up.items:
-            return [self._request(up, now_s)]  # our first request was lost
+            return self._re_request(up, now_s)  # a resent count: our first request may have been lost
         if up is not None and _key(up.peer) != _key(peer):
             return [self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype)]  # someone else is uploading
         self._upload = None
@@ -200,7 +208,7 @@ class MissionServer:
             return []
         expected = len(up.items)
         if seq < expected:
-            return [self._request(up, now_s)]  # a resend of an item we have: ask for the one we need
+            return self._re_request(up, now_s)  # a resend (or duplicate) of an item we have
         if seq > expected:
             self._upload = None
             return [self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype)]

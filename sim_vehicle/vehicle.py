@@ -235,7 +235,28 @@ class SimVehicle:
         if name == "SET_POSITION_TARGET_GLOBAL_INT":
             self.fc.reposition(msg.lat_int / 1e7, msg.lon_int / 1e7, float(msg.alt), amsl=msg.coordinate_frame in (0, 5))
             return []
-        return []  # heartbeats, REQUEST_DATA_STREAM, FTP, ... need no answer here
+        if name == "FILE_TRANSFER_PROTOCOL":
+            return self._ftp_nak(msg, peer)
+        return []  # heartbeats, REQUEST_DATA_STREAM, ... need no answer here
+
+    def _ftp_nak(self, msg: mavlink.MAVLink_message, peer: Peer) -> list[Out]:
+        """This vehicle has no file system: every MAVLink FTP request gets a NAK (so a ground station such as
+        MAVProxy falls back to the parameter protocol at once instead of waiting for FTP timeouts)."""
+        payload = bytes(msg.payload)
+        if len(payload) < 12 or payload[3] in (128, 129):  # too short, or itself an ACK/NAK
+            return []
+        seq = int.from_bytes(payload[0:2], "little")
+        opcode = payload[3]
+        error = 10 if opcode in (4, 6, 7) else 7  # FileNotFound for opens, else UnknownCommand
+        reply = bytearray(251)
+        reply[0:2] = ((seq + 1) % 65536).to_bytes(2, "little")
+        reply[2] = payload[2]
+        reply[3] = 129  # NAK
+        reply[4] = 1
+        reply[5] = opcode
+        reply[12] = error
+        out = self.mav.file_transfer_protocol_encode(0, peer.system_id, peer.component_id, list(reply))
+        return [Out(out, peer)]
 
     # -- commands -----------------------------------------------------------------------------------
     def _ack(self, cmd: int, result: int, peer: Peer) -> Out:
@@ -372,13 +393,16 @@ class SimVehicle:
 
     def _sys_status(self) -> mavlink.MAVLink_message:
         fc = self.fc
-        health = _SENSORS
+        present = _SENSORS | (mavlink.MAV_SYS_STATUS_GEOFENCE if not fc.fence.empty else 0)
+        health = present | mavlink.MAV_SYS_STATUS_GEOFENCE
+        if fc.fence_breached:
+            health &= ~mavlink.MAV_SYS_STATUS_GEOFENCE
         if not fc.gps_ok:
             health &= ~_GPS_DEPENDENT
         if not fc.armable()[0]:
             health &= ~mavlink.MAV_SYS_STATUS_PREARM_CHECK
         volts, amps = self._battery_electrics()
-        return self.mav.sys_status_encode(_SENSORS, _SENSORS, health, 200, int(volts * 1000), int(amps * 100),
+        return self.mav.sys_status_encode(present, present, health, 200, int(volts * 1000), int(amps * 100),
                                           round(fc.battery_frac * 100), 0, 0, 0, 0, 0, 0)
 
     def _battery_electrics(self) -> tuple[float, float]:

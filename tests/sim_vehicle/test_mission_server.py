@@ -72,12 +72,14 @@ def test_duplicate_count_and_items_re_request_the_expected_item() -> None:
     server, gcs, _ = _server()
     items = _items(3)
     _one(server.handle(gcs.mission_count_encode(1, 1, 3, 0), GCS, 0.0), "MISSION_REQUEST_INT")
-    again = _one(server.handle(gcs.mission_count_encode(1, 1, 3, 0), GCS, 0.1), "MISSION_REQUEST_INT")
+    assert server.handle(gcs.mission_count_encode(1, 1, 3, 0), GCS, 0.01) == []  # a duplicate datagram
+    again = _one(server.handle(gcs.mission_count_encode(1, 1, 3, 0), GCS, 0.15), "MISSION_REQUEST_INT")
     assert again.seq == 0
     server.handle(codec.item_to_int(gcs, items[0], target_system=1, target_component=1), GCS, 0.2)
-    dup = _one(server.handle(codec.item_to_int(gcs, items[0], target_system=1, target_component=1), GCS, 0.3),
+    assert server.handle(codec.item_to_int(gcs, items[0], target_system=1, target_component=1), GCS, 0.21) == []
+    dup = _one(server.handle(codec.item_to_int(gcs, items[0], target_system=1, target_component=1), GCS, 0.35),
                "MISSION_REQUEST_INT")
-    assert dup.seq == 1
+    assert dup.seq == 1 and server.items() == []
 
 
 def test_lost_final_ack_is_repeated_and_a_resent_last_item_is_re_acked() -> None:
