@@ -96,7 +96,7 @@ class MissionOut(BaseModel):
     simulated: bool
     drone_source: str
     planner: str
-    grid: dict[str, float]
+    grid: dict[str, int | float]
     fp_rate: float
     fn_rate: float
     expected_targets: float
@@ -123,8 +123,8 @@ class MissionList(BaseModel):
 
 class AlertOut(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [
-        {"kind": "likely-target", "cell": [2, 5], "probability": 0.91, "cause": "drone 1 read (2, 5) present twice"}]})
-    kind: str = Field(description="e.g. likely-target, confidence-drop")
+        {"kind": "likely_target", "cell": [2, 5], "probability": 0.91, "cause": "drone 1 read (2, 5) present twice"}]})
+    kind: str = Field(description="e.g. likely_target, confidence_dropped")
     cell: CellPair
     probability: float
     cause: str

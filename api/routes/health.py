@@ -9,7 +9,6 @@ from fastapi import APIRouter
 
 from api.deps import ServiceDep
 from api.heatmap import colormap_spec
-from api.planning import planner_available
 from api.schemas import HealthOut
 
 router = APIRouter(tags=["health"])
@@ -30,7 +29,7 @@ async def health(service: ServiceDep) -> dict[str, Any]:
         "version": _version(),
         "missions": len(missions),
         "stream_clients": sum(m.hub.clients for m in missions),
-        "planner": "mars" if planner_available() else "stand-in",
+        "planner": "mars",
     }
 
 
