@@ -250,8 +250,12 @@ class DemoRun:
         return f"{self.base_url}/?mission={self.mission_id}&token={self.settings.viewer_token}"
 
     async def play(self, *, out: Callable[[str], None] = print,
-                   on_turn: Callable[[DemoRun, TurnRecord], Awaitable[None]] | None = None) -> DemoResult:
-        """Create the mission and play it to the end (or ``max_turns``) through the HTTP API."""
+                   on_turn: Callable[[DemoRun, TurnRecord], Awaitable[None]] | None = None,
+                   on_action: Callable[[DemoRun, int], Awaitable[None]] | None = None) -> DemoResult:
+        """Create the mission and play it to the end (or ``max_turns``) through the HTTP API.
+
+        ``on_action(run, turn)`` is awaited right after each action was posted (the drones are about to fly),
+        ``on_turn(run, record)`` after each turn is complete."""
         import httpx
 
         opts = self.opts
@@ -286,6 +290,8 @@ class DemoRun:
                     break
                 r.raise_for_status()
                 acted = r.json()
+                if on_action is not None:
+                    await on_action(self, turn)
                 view = await self._wait_person_phase(http, base)
                 mission = (await http.get(base)).json()
                 rec = TurnRecord(turn, action, acted["outcome"], bool(acted["detonation"]),

@@ -1,0 +1,114 @@
+"""End to end over real MAVLink UDP: simulated vehicles, the service on a real uvicorn server, a person on HTTP."""
+
+from __future__ import annotations
+
+import asyncio
+import re
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from mars.commands.demo import DemoOptions, DemoRun, metrics_table
+from mission import LinkStateChanged, Reading
+
+pytestmark = pytest.mark.integration
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _readings(run: DemoRun) -> list[Reading]:
+    return [e for _, e in run.store.events(run.mission_id) if isinstance(e, Reading)]
+
+
+def _assert_each_detection_stored_once(run: DemoRun) -> None:
+    readings = _readings(run)
+    assert readings and all(r.source == "mavlink" and r.seq is not None for r in readings)
+    keys = Counter((r.system_id, r.seq) for r in readings)
+    assert max(keys.values()) == 1, "a detection was stored twice"
+    for sid, vehicle in run.fleet.vehicles.items():
+        stored = {seq for (s, seq) in keys if s == sid}
+        made = vehicle.readings_made
+        # every reading the vehicle made is stored, unless it gave up resending it (counted by the vehicle)
+        assert len(vehicle.detections) == 0
+        assert len(stored) + vehicle.detections.dropped == made
+        assert vehicle.detections.dropped == 0
+        assert stored == set(range(made))
+
+
+def test_demo_round_flies_the_vehicles_and_stores_every_detection_once() -> None:
+    async def main() -> tuple[Any, int]:
+        opts = DemoOptions(seed=11, speedup=25.0, drones=2, targets=3)
+        async with DemoRun(opts) as run:
+            lines: list[str] = []
+            result = await run.play(out=lines.append)
+            await asyncio.sleep(0.3)  # let the last resends and acks settle
+            _assert_each_detection_stored_once(run)
+            assert len(lines) == len(result.turns)
+            return result, run.adapter.stats["uploads"]
+
+    result, uploads = asyncio.run(asyncio.wait_for(main(), 80))
+    assert result.ended and result.mission["ended_reason"] == "all targets resolved"
+    assert result.mission["targets_found"] + result.mission["detonations"] == 3
+    flown = [t for t in result.turns if t.legs]
+    assert len(flown) >= len(result.turns) - 1  # every turn but the one that ended the round flew both drones
+    assert all(set(t.legs) == {"1", "2"} and all(len(c) == 3 for c in t.legs.values()) for t in flown)
+    assert uploads >= 2 * len(flown)
+    # each drone reads the 3 cells of its leg per turn (plus its start cell after take-off)
+    assert result.mission["readings"] >= 2 * 3 * len(flown)
+    table = metrics_table(result.metrics)
+    assert "total moves" in table and str(result.metrics["total_moves"]) in table
+    assert result.metrics["total_moves"] == len(result.turns)
+
+
+def test_vehicle_reboot_mid_leg_is_detected_and_its_leg_reuploaded() -> None:
+    seen: dict[str, Any] = {}
+
+    async def reboot_mid_leg(run: DemoRun, turn: int) -> None:
+        if turn != 3:
+            return
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + 10
+        while run.fleet.status(1).current_seq < 2 and loop.time() < deadline:  # past the first cell of the leg
+            await asyncio.sleep(0.005)
+        seen["leg"] = run.adapter.missions[run.mission_id].legs[1]
+        seen["reached_before"] = seen["leg"].reached
+        run.fleet.reboot(1)
+
+    async def main() -> Any:
+        opts = DemoOptions(seed=5, speedup=20.0, drones=1, targets=2)
+        async with DemoRun(opts) as run:
+            result = await run.play(out=lambda _l: None, on_action=reboot_mid_leg)
+            await asyncio.sleep(0.3)
+            events = [e for _, e in run.store.events(run.mission_id)]
+            states = [e.state for e in events if isinstance(e, LinkStateChanged)]
+            assert "rebooted" in states and states.index("connected", states.index("rebooted")) > 0
+            assert run.adapter.stats["reboots"] == 1
+            leg = seen["leg"]
+            assert leg.uploads == 2 and leg.done.is_set() and not leg.timed_out  # uploaded again, verified, flown
+            assert 0 <= seen["reached_before"] < len(leg.cells) - 1
+            assert run.fleet.status(1).in_air and run.fleet.status(1).armed
+            _assert_each_detection_stored_once(run)
+            return result
+
+    result = asyncio.run(asyncio.wait_for(main(), 80))
+    assert result.ended
+    third = result.turns[2]
+    assert len(third.legs["1"]) == 3
+
+
+def test_mars_demo_once_prints_turns_metrics_and_viewer_url(tmp_path: Path) -> None:
+    db = tmp_path / "demo.db"
+    proc = subprocess.run([sys.executable, "-m", "mars", "demo", "--once", "--port", "0", "--seed", "2",
+                           "--targets", "2", "--speedup", "40", "--db", str(db)],
+                          check=False, cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    turns = re.findall(r"^turn +(\d+) +person (\S+).*found (\d)/2 +detonations (\d)$", out, re.MULTILINE)
+    assert turns and [int(t[0]) for t in turns] == list(range(1, len(turns) + 1))
+    assert int(turns[-1][2]) + int(turns[-1][3]) == 2
+    assert re.search(rf"^total moves +{len(turns)}$", out, re.MULTILINE)
+    assert re.search(r"^viewer: http://127\.0\.0\.1:\d+/\?mission=demo-2-\d+&token=\S+$", out, re.MULTILINE)
+    assert db.exists()
