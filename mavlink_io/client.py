@@ -18,8 +18,8 @@ import logging
 from collections.abc import AsyncIterator, Iterable, Sequence
 from typing import Literal, Self
 
+from mavlink_io import codec, driver, telemetry
 from mavlink_io import command as cmd
-from mavlink_io import driver, telemetry
 from mavlink_io.errors import (
     CommandRejectedError,
     CommandResult,
@@ -98,6 +98,14 @@ class VehicleClient(abc.ABC):
         """Domain events (cells, reached items, battery, link state, readings) of this vehicle."""
 
     @abc.abstractmethod
+    async def home(self) -> tuple[float, float, float] | None:
+        """The vehicle's home as ``(lat_deg, lon_deg, alt_m above mean sea level)``, or ``None`` if unknown."""
+
+    @property
+    def is_ardupilot(self) -> bool:
+        return False
+
+    @abc.abstractmethod
     async def close(self) -> None: ...
 
     async def __aenter__(self) -> Self:
@@ -119,7 +127,7 @@ class MavlinkClient(VehicleClient):
         self.command_timeout_s = command_timeout_s
         self.command_retries = command_retries
         self._owns_link = owns_link
-        self.home_amsl_m: float | None = None
+        self._home: tuple[float, float, float] | None = None
         self._home_sub = link.subscribe(self.system_id, {"HOME_POSITION"}, maxsize=4)
 
     # --- missions -----------------------------------------------------------------------------------------
@@ -169,24 +177,35 @@ class MavlinkClient(VehicleClient):
     async def disarm(self) -> None:
         await self.command(cmd.disarm())
 
-    async def _home(self) -> float | None:
+    @property
+    def is_ardupilot(self) -> bool:
+        return self.vehicle.is_ardupilot
+
+    async def home(self) -> tuple[float, float, float] | None:
+        """From ``HOME_POSITION`` (asked for with ``REQUEST_MESSAGE`` when none has been heard)."""
+        msg = None
         while not self._home_sub.queue.empty():
-            self.home_amsl_m = self._home_sub.queue.get_nowait().altitude / 1000.0
-        if self.home_amsl_m is None:
+            msg = self._home_sub.queue.get_nowait()
+        if msg is None and self._home is None:
             try:
                 await self.command(cmd.request_message(242))  # HOME_POSITION
                 msg = await self._home_sub.get(1.0)
-                self.home_amsl_m = msg.altitude / 1000.0
             except (CommandRejectedError, TimeoutError):
                 log.info("vehicle %d: home position unknown", self.system_id)
-        return self.home_amsl_m
+        if msg is not None:
+            self._home = (codec.e7_to_deg(msg.latitude), codec.e7_to_deg(msg.longitude), codec.mm_to_m(msg.altitude))
+        return self._home
+
+    async def _home_amsl(self) -> float | None:
+        home = await self.home()
+        return None if home is None else home[2]
 
     async def takeoff(self, alt_m: float) -> None:
         if self.vehicle.is_ardupilot:
             await self.command(cmd.set_mode_ardupilot(cmd.ArduCopterMode.GUIDED))
             await self.command(cmd.takeoff(alt_m, ardupilot=True))
         else:
-            await self.command(cmd.takeoff(alt_m, ardupilot=False, home_amsl_m=await self._home()))
+            await self.command(cmd.takeoff(alt_m, ardupilot=False, home_amsl_m=await self._home_amsl()))
 
     async def set_mode(self, mode: cmd.Px4Mode | cmd.ArduCopterMode) -> None:
         if isinstance(mode, cmd.ArduCopterMode):

@@ -191,6 +191,19 @@ class MavsdkClient(VehicleClient):
                 with contextlib.suppress(asyncio.CancelledError, Exception):
                     await t
 
+    async def home(self) -> tuple[float, float, float] | None:
+        try:
+            h = await asyncio.wait_for(self._telemetry.home(), 3.0)
+        except (TimeoutError, Exception):  # noqa: BLE001 - no home yet is an answer, not an error
+            return None
+        if math.isnan(h.latitude_deg):
+            return None
+        return float(h.latitude_deg), float(h.longitude_deg), float(h.absolute_altitude_m)
+
+    @property
+    def is_ardupilot(self) -> bool:
+        return self.ardupilot
+
     async def close(self) -> None:
         for plugin in (self.mission_raw, self.action, self._telemetry):
             with contextlib.suppress(Exception):
