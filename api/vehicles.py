@@ -299,8 +299,9 @@ class VehicleAdapter:
             if isinstance(event, Reading) and event.source == "mavlink" and event.seq is not None:
                 self._seen.setdefault(event.system_id, set()).add(event.seq)
 
-    def _bind(self, d: Drone) -> None:
-        """Join ``d`` to the newest running mission that has its drone id."""
+    def _bind(self, d: Drone, *, announce: bool = True) -> None:
+        """Join ``d`` to the newest running mission that has its drone id (``announce``: record its link state
+        in that mission)."""
         best: MissionLink | None = None
         for m in self.missions.values():
             if m.runtime.state.ended or d.drone_id not in m.runtime.state.drones:
@@ -316,6 +317,9 @@ class VehicleAdapter:
         d.mission = best
         if best is not None:
             d.tel.grid = best.grid
+            if announce:
+                event = LinkStateChanged(_now(), d.drone_id, d.link_state.value)
+                self._spawn(self._submit(best, [event], replan=False), f"mars-link-{d.system_id}")
             owed = best.legs.get(d.drone_id)
             if owed is not None and not owed.done.is_set() and d.online:
                 d.fly(owed)
@@ -375,9 +379,12 @@ class VehicleAdapter:
         if d is not None and d.online:
             d.fly(leg)
         if m.pacing == "live":
-            self._tasks = [t for t in self._tasks if not t.done()]
-            self._tasks.append(asyncio.create_task(self._live_leg_end(m, leg), name=f"mars-leg-end-{did}"))
+            self._spawn(self._live_leg_end(m, leg), f"mars-leg-end-{did}")
         return leg
+
+    def _spawn(self, coro: Any, name: str) -> None:
+        self._tasks = [t for t in self._tasks if not t.done()]
+        self._tasks.append(asyncio.create_task(coro, name=name))
 
     def _start_turn(self, m: MissionLink, legs: Mapping[int, Iterable[Cell]]) -> None:
         m.turn_actions = m.actions()
@@ -466,7 +473,7 @@ class VehicleAdapter:
                 return
             d = self.drones[sid] = Drone(self, link, sid, self.drone_id(sid))
             log.info("vehicle %d (drone %d) is on %s", sid, d.drone_id, link.url)
-            self._bind(d)
+            self._bind(d, announce=False)
         elif d.link is not link:
             return
         if state is LinkState.LOST:
