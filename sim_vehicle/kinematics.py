@@ -2,9 +2,10 @@
 
 Positions are metres from a reference point (the vehicle's first home): ``north_m``, ``east_m`` and
 ``up_m`` (metres above the reference altitude). :class:`LocalFrame` converts them to WGS84 with a local
-tangent plane built from the ellipsoid's radii of curvature at the reference; over the few kilometres a
-search grid spans the error is centimetres, and the conversion is the exact inverse of itself, so a
-waypoint given in degrees is reached exactly.
+tangent plane built from the ellipsoid's radii of curvature at the reference. Its distance error grows with
+the square of the distance from the reference (about 1 cm at 300 m, 0.2 m at 2 km at 45 deg latitude), and
+the conversion is the exact inverse of itself, so a waypoint given in degrees is reached exactly; only the
+path between waypoints differs slightly from a geodesic.
 """
 
 from __future__ import annotations

@@ -168,3 +168,14 @@ def test_clear_one_type_or_all_and_count_zero_clears() -> None:
     _upload(server, gcs, _items(1, 2, 5100), 2)
     _one(server.handle(gcs.mission_clear_all_encode(1, 1, 255), GCS, 0.0), "MISSION_ACK")
     assert server.items(2) == []
+
+
+def test_legacy_mission_item_upload_is_accepted() -> None:
+    server, gcs, _ = _server()
+    items = _items(2)
+    server.handle(gcs.mission_count_encode(1, 1, 2, 0), GCS, 0.0)
+    server.handle(codec.item_to_legacy(gcs, items[0], target_system=1, target_component=1), GCS, 0.0)
+    ack = _one(server.handle(codec.item_to_legacy(gcs, items[1], target_system=1, target_component=1), GCS, 0.0),
+               "MISSION_ACK")
+    assert ack.type == mavlink.MAV_MISSION_ACCEPTED
+    assert all(a.close_to(b, pos_tol_deg=1e-5) for a, b in zip(items, server.items()))
