@@ -62,6 +62,10 @@ class Client:
     dropped: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def closed(self) -> bool:
+        return self.state is ClientState.CLOSED
+
 
 class Hub:
     """Numbered broadcast for one mission with per-client bounded queues and a resume history."""
@@ -154,10 +158,10 @@ class Hub:
 async def pump(client: Client, send_text: Callable[[str], Any], snapshot: Callable[[Client], str]) -> None:
     """Send a client's queued messages until it is closed; a resync marker sends a fresh snapshot."""
     queue = client.queue
-    while client.state is not ClientState.CLOSED:
+    while not client.closed:
         msg = queue.get_nowait() if not queue.empty() else await queue.get()
         if msg is None:
-            if client.state is ClientState.CLOSED:
+            if client.closed:  # detach() wakes the sender this way
                 return
             client.state = ClientState.LIVE
             await send_text(snapshot(client))  # snapshot() sets client.last_seq

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import planner
 from mission import Event, MissionState
@@ -89,7 +89,7 @@ def _view(plan: Any) -> PlanView:
 def default_config(state: MissionState) -> planner.PlannerConfig:
     """The planner configuration of a mission."""
     cfg = state.config
-    variant = "mars-paper" if cfg.guidance == "mars-paper" else "mars"
+    variant: Literal["mars", "mars-paper"] = "mars-paper" if cfg.guidance == "mars-paper" else "mars"
     return planner.PlannerConfig(variant=variant, drone_planner=cfg.drone_planner, cells_per_leg=cfg.cells_per_leg)
 
 

@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
-CellPair = tuple[int, int]
+
+def _not_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("must be an integer, not a boolean")  # noqa: TRY004 - pydantic reports ValueErrors only
+    return value
+
+
+#: An integer (5 and 5.0 are fine, true is not).
+Index = Annotated[int, BeforeValidator(_not_bool)]
+CellPair = tuple[Index, Index]
 Condition = Literal["arrow", "heatmap", "combined"]
 
-_GRID_EXAMPLE = {"rows": 5, "cols": 9, "cell_size_m": 4.0, "origin_lat_deg": 47.397742, "origin_lon_deg": 8.545594,
+_GRID_EXAMPLE: dict[str, Any] = {"rows": 5, "cols": 9, "cell_size_m": 4.0, "origin_lat_deg": 47.397742, "origin_lon_deg": 8.545594,
                  "origin_alt_m": 488.0, "heading_deg": 0.0}
 
 
@@ -179,33 +188,38 @@ class PmfOut(BaseModel):
     scale: str
 
 
-class DetectionIn(BaseModel):
-    """One target-sensor reading, by cell or by position."""
-
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
-        {"row": 2, "col": 5, "present": True, "system_id": 1},
-        {"lat_deg": 47.39770, "lon_deg": 8.54580, "present": False}]})
-    row: int | None = Field(None, ge=0)
-    col: int | None = Field(None, ge=0)
-    lat_deg: float | None = Field(None, ge=-90, le=90)
-    lon_deg: float | None = Field(None, ge=-180, le=180)
-    present: bool
+class _Reading(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    present: bool = Field(description="the sensor read a target")
     system_id: int = Field(0, ge=0, le=255, description="reporting drone, 0 for another detector")
     confidence: float = Field(1.0, ge=0, le=1)
 
-    @model_validator(mode="after")
-    def _where(self) -> DetectionIn:
-        by_cell = self.row is not None and self.col is not None
-        by_pos = self.lat_deg is not None and self.lon_deg is not None
-        if by_cell == by_pos:
-            raise ValueError("give either row and col, or lat_deg and lon_deg")
-        return self
+
+class CellDetection(_Reading):
+    """One target-sensor reading of a cell."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"row": 2, "col": 5, "present": True, "system_id": 1}]})
+    row: Index = Field(ge=0)
+    col: Index = Field(ge=0)
+
+
+class PositionDetection(_Reading):
+    """One target-sensor reading at a WGS84 position (the service finds the cell)."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"lat_deg": 47.39770, "lon_deg": 8.54580, "present": False}]})
+    lat_deg: float = Field(ge=-90, le=90)
+    lon_deg: float = Field(ge=-180, le=180)
+
+
+DetectionIn = CellDetection | PositionDetection
 
 
 class DetectionBatch(BaseModel):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
         {"detections": [{"row": 0, "col": 1, "present": False}, {"row": 0, "col": 2, "present": True}]}]})
-    detections: list[DetectionIn] = Field(min_length=1, max_length=10_000)
+    detections: list[CellDetection | PositionDetection] = Field(min_length=1, max_length=10_000)
 
 
 class Accepted(BaseModel):
@@ -242,17 +256,21 @@ class ActionOut(BaseModel):
     mission: MissionOut
 
 
-class CommandIn(BaseModel):
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
-        {"command": "set_condition", "value": "heatmap"}, {"command": "pause"}]})
-    command: Literal["pause", "resume", "set_condition"]
-    value: Condition | None = None
+class PauseResume(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"command": "pause"}]})
+    command: Literal["pause", "resume"]
 
-    @model_validator(mode="after")
-    def _value(self) -> CommandIn:
-        if (self.command == "set_condition") != (self.value is not None):
-            raise ValueError("set_condition needs a value (arrow, heatmap or combined); pause/resume take none")
-        return self
+
+class SetCondition(BaseModel):
+    """Switch the guidance condition; every stream client following the mission is resynced."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"command": "set_condition", "value": "heatmap"}]})
+    command: Literal["set_condition"]
+    value: Condition
+
+
+CommandIn = PauseResume | SetCondition
 
 
 class EndIn(BaseModel):

@@ -16,6 +16,7 @@ variable                   meaning                                              
 ``MARS_WS_QUEUE``          messages buffered per WebSocket client before a resync      ``64``
 ``MARS_WS_HISTORY``        messages kept per mission for ``?since=`` resume            ``1024``
 ``MARS_WS_PING_S``         seconds between server pings on an idle stream              ``20``
+``MARS_MAX_GRID_CELLS``    largest grid a mission may have (planning time grows with it)  ``65536``
 =========================  ==========================================================  ===============
 """
 
@@ -49,6 +50,9 @@ class Settings:
     ws_queue_size: int = 64
     ws_history: int = 1024
     ws_ping_interval_s: float = 20.0
+    #: 256 x 256: a plan takes about a second there on this 2-core machine; beyond, re-planning after every input
+    #: stops being interactive (a GridSpec alone allows 4096 x 4096).
+    max_grid_cells: int = 256 * 256
 
     def __post_init__(self) -> None:
         for name in ("operator_token", "viewer_token"):
@@ -60,7 +64,7 @@ class Settings:
         object.__setattr__(self, "db_path", Path(self.db_path))
         if not 0 <= int(self.port) <= 65535:
             raise SettingsError("port", f"must be in [0, 65535], got {self.port}")
-        for name, low in (("max_body_bytes", 1024), ("ws_queue_size", 4), ("ws_history", 16)):
+        for name, low in (("max_body_bytes", 1024), ("ws_queue_size", 4), ("ws_history", 16), ("max_grid_cells", 1)):
             if int(getattr(self, name)) < low:
                 raise SettingsError(name, f"must be at least {low}, got {getattr(self, name)}")
         if not self.ws_ping_interval_s > 0:
@@ -81,6 +85,7 @@ class Settings:
             "ws_queue_size": ("MARS_WS_QUEUE", int),
             "ws_history": ("MARS_WS_HISTORY", int),
             "ws_ping_interval_s": ("MARS_WS_PING_S", float),
+            "max_grid_cells": ("MARS_MAX_GRID_CELLS", int),
         }
         for name, (var, kind) in table.items():
             raw = env.get(var)

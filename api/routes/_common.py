@@ -12,6 +12,7 @@ READ_ERRORS: dict[int | str, dict[str, Any]] = {
 }
 WRITE_ERRORS: dict[int | str, dict[str, Any]] = {
     **READ_ERRORS,
+    400: {"model": ErrorOut, "description": "the body is not valid JSON"},
     403: {"model": ErrorOut, "description": "the viewer token may not change a mission"},
     409: {"model": ErrorOut, "description": "the mission has ended"},
     413: {"model": ErrorOut, "description": "request body too large"},

@@ -10,7 +10,7 @@ from fastapi import APIRouter, Body
 from api.deps import OperatorDep, ServiceDep
 from api.errors import InvalidRequest
 from api.routes._common import WRITE_ERRORS
-from api.schemas import Accepted, DetectionBatch, DetectionIn
+from api.schemas import Accepted, CellDetection, DetectionBatch, DetectionIn
 from mission import Reading
 
 router = APIRouter(prefix="/missions/{mission_id}", tags=["inputs"])
@@ -35,13 +35,12 @@ async def post_detections(
     events = []
     for i, d in enumerate(items):
         where = f"detections[{i}]" if isinstance(body, DetectionBatch) else ""
-        if d.row is not None and d.col is not None:
+        if isinstance(d, CellDetection):
             if not runtime.grid.contains(d.row, d.col):
                 raise InvalidRequest(f"{where}.row" if where else "row",
                                      f"cell ({d.row}, {d.col}) is outside the {runtime.grid.rows}x{runtime.grid.cols} grid")
             row, col = d.row, d.col
         else:
-            assert d.lat_deg is not None and d.lon_deg is not None
             cell = runtime.grid.cell_of(d.lat_deg, d.lon_deg)
             if cell is None:
                 raise InvalidRequest(f"{where}.lat_deg" if where else "lat_deg",

@@ -5,14 +5,14 @@ from __future__ import annotations
 import dataclasses
 import secrets
 import time
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, status
+from fastapi import APIRouter, Body, status
 
-from api.deps import OperatorDep, ServiceDep, ViewerDep
+from api.deps import OperatorDep, ServiceDep, SettingsDep, ViewerDep
 from api.errors import InvalidRequest
 from api.routes._common import READ_ERRORS, WRITE_ERRORS
-from api.schemas import CommandIn, EndIn, MissionCreate, MissionList, MissionOut
+from api.schemas import CommandIn, EndIn, MissionCreate, MissionList, MissionOut, SetCondition
 from api.service import MissionService
 from mission import STUDY_GRID, GridSpec, MissionConfig, Scenario, SensorModel, SpecError
 from mission import MissionEnded as MissionEndedEvent
@@ -20,32 +20,31 @@ from mission.scenario import default_starts
 
 router = APIRouter(prefix="/missions", tags=["missions"])
 
-#: Most cells one mission may have: planning a 256 x 256 grid takes about a second here; a 4096 x 4096 one
-#: (what a GridSpec alone allows) would hold the service for minutes.
-MAX_MISSION_CELLS = 256 * 256
-
-
-def _check_size(rows: int, cols: int, field: str) -> None:
-    if rows * cols > MAX_MISSION_CELLS:
+def _check_size(rows: int, cols: int, field: str, max_cells: int) -> None:
+    if rows * cols > max_cells:
         raise InvalidRequest(field, f"a grid of {rows}x{cols} = {rows * cols} cells exceeds the service's limit of "
-                                    f"{MAX_MISSION_CELLS} cells per mission")
+                                    f"{max_cells} cells per mission (MARS_MAX_GRID_CELLS)")
 
 
-def config_from_request(body: MissionCreate, service: MissionService) -> MissionConfig:
-    """The mission's config; a bad combination raises ``SpecError``/``InvalidRequest`` naming the field."""
+def config_from_request(body: MissionCreate, service: MissionService, *, max_cells: int) -> MissionConfig:
+    """The mission's config; a bad combination raises ``SpecError``/``InvalidRequest`` naming the field.
+
+    ``max_cells`` bounds the grid: every input is re-planned, and planning time grows with the cells.
+    """
     mission_id = body.mission_id or f"m-{secrets.token_hex(4)}"
     if mission_id in service:
         raise InvalidRequest("mission_id", f"a mission {mission_id!r} already exists")
     if body.grid is not None:
-        _check_size(body.grid.rows, body.grid.cols, "grid")
+        _check_size(body.grid.rows, body.grid.cols, "grid", max_cells)
     grid = GridSpec(**body.grid.model_dump()) if body.grid is not None else STUDY_GRID
     sensor = SensorModel(body.fp_rate, body.fn_rate)
     person, drones = default_starts(grid, body.drones)
-    person = tuple(body.person_start) if body.person_start is not None else person
+    if body.person_start is not None:
+        person = (body.person_start[0], body.person_start[1])
     if body.drone_starts is not None:
         if len(body.drone_starts) != body.drones:
             raise InvalidRequest("drone_starts", f"need one start per drone ({body.drones}), got {len(body.drone_starts)}")
-        drones = tuple(tuple(d) for d in body.drone_starts)
+        drones = tuple((d[0], d[1]) for d in body.drone_starts)
     common: dict[str, Any] = {
         "expected_targets": body.expected_targets, "targets_known": body.targets_known, "pacing": body.pacing,
         "condition": body.condition, "guidance": body.guidance, "cells_per_leg": body.cells_per_leg, "name": body.name,
@@ -53,7 +52,7 @@ def config_from_request(body: MissionCreate, service: MissionService) -> Mission
     sim = body.simulation
     if sim is None:
         return MissionConfig(mission_id=mission_id, grid=grid, sensor=sensor, drone_ids=tuple(range(1, body.drones + 1)),
-                             drone_starts=drones, person_start=person, survey_alt_m=body.survey_alt_m, **common)  # type: ignore[arg-type]
+                             drone_starts=drones, person_start=person, survey_alt_m=body.survey_alt_m, **common)
     given = [name for name in ("seed", "targets", "scenario") if getattr(sim, name) is not None]
     if len(given) > 1:
         raise InvalidRequest("simulation", f"give one of seed, targets or scenario, not {' and '.join(given)}")
@@ -64,21 +63,21 @@ def config_from_request(body: MissionCreate, service: MissionService) -> Mission
             raise
         except (TypeError, ValueError) as exc:  # e.g. "targets": [1] or "fp_rate": "x": a client error, not a 500
             raise InvalidRequest("simulation.scenario", f"is not a valid scenario: {exc}") from None
-        _check_size(scenario.grid.rows, scenario.grid.cols, "simulation.scenario")
+        _check_size(scenario.grid.rows, scenario.grid.cols, "simulation.scenario", max_cells)
         if body.grid is not None and scenario.grid != grid:
             raise InvalidRequest("grid", "differs from the scenario's grid; omit it to use the scenario's")
     else:
         if sim.targets is not None:
-            targets = tuple(tuple(t) for t in sim.targets)
+            targets = tuple((t[0], t[1]) for t in sim.targets)
         else:
             n = sim.n_targets if sim.n_targets is not None else round(body.expected_targets)
             targets = Scenario.random(grid, n, sim.seed, sensor=sensor).targets
-        scenario = Scenario(grid=grid, targets=targets, sensor=sensor, person_start=person, drone_starts=drones,  # type: ignore[arg-type]
+        scenario = Scenario(grid=grid, targets=targets, sensor=sensor, person_start=person, drone_starts=drones,
                             survey_alt_m=body.survey_alt_m)
     if body.person_start is not None:
-        scenario = dataclasses.replace(scenario, person_start=person)  # type: ignore[arg-type]
+        scenario = dataclasses.replace(scenario, person_start=person)
     if body.drone_starts is not None:
-        scenario = dataclasses.replace(scenario, drone_starts=drones)  # type: ignore[arg-type]
+        scenario = dataclasses.replace(scenario, drone_starts=drones)
     if "expected_targets" not in body.model_fields_set:
         common["expected_targets"] = float(len(scenario.targets))
     return MissionConfig.for_scenario(mission_id, scenario, **common)
@@ -86,8 +85,9 @@ def config_from_request(body: MissionCreate, service: MissionService) -> Mission
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=MissionOut, responses=WRITE_ERRORS,
              summary="Create a mission (simulated with `simulation`, else a field mission)")
-async def create_mission(body: MissionCreate, service: ServiceDep, _: OperatorDep) -> dict[str, Any]:
-    config = config_from_request(body, service)
+async def create_mission(body: MissionCreate, service: ServiceDep, settings: SettingsDep,
+                         _: OperatorDep) -> dict[str, Any]:
+    config = config_from_request(body, service, max_cells=settings.max_grid_cells)
     runtime = await service.create(config)
     return runtime.mission_view()
 
@@ -111,7 +111,8 @@ async def end_mission(mission_id: str, body: EndIn, service: ServiceDep, _: Oper
 
 @router.post("/{mission_id}/commands", response_model=MissionOut, responses=WRITE_ERRORS,
              summary="Pause, resume, or switch the guidance condition (every stream client is resynced)")
-async def command(mission_id: str, body: CommandIn, service: ServiceDep, _: OperatorDep) -> dict[str, Any]:
+async def command(mission_id: str, body: Annotated[CommandIn, Body(discriminator="command")], service: ServiceDep,
+                  _: OperatorDep) -> dict[str, Any]:
     runtime = service.get(mission_id)
-    await runtime.command(body.command, body.value)
+    await runtime.command(body.command, body.value if isinstance(body, SetCondition) else None)
     return runtime.mission_view()

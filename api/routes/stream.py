@@ -95,9 +95,9 @@ async def stream(websocket: WebSocket, mission_id: str) -> None:
         ]
         done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
         for task in done:
-            exc = task.exception()
-            if exc is not None and not isinstance(exc, (WebSocketDisconnect, RuntimeError, OSError)):
-                log.warning("mission %s stream: %r", mission_id, exc)
+            failure = task.exception()
+            if failure is not None and not isinstance(failure, (WebSocketDisconnect, RuntimeError, OSError)):
+                log.warning("mission %s stream: %r", mission_id, failure)
     except (WebSocketDisconnect, RuntimeError, OSError):
         pass
     finally:

@@ -64,6 +64,7 @@ async def test_a_seeded_mission_places_its_targets_reproducibly(client: httpx.As
         ({"drones": 2, "drone_starts": [[0, 1]]}, "drone_starts"),
         ({"simulation": {"targets": [[7, 7]]}}, "targets"),
         ({"colour": "red"}, "colour"),
+        ({"grid": {"rows": 1000, "cols": 1000, "cell_size_m": 1, "origin_lat_deg": 0, "origin_lon_deg": 0}}, "grid"),
     ],
 )
 async def test_an_invalid_spec_is_422_naming_the_field(client: httpx.AsyncClient, body: dict[str, Any], field: str) -> None:
@@ -102,8 +103,12 @@ async def test_detections_by_position_and_in_a_batch(client: httpx.AsyncClient) 
     outside = {"lat_deg": 10.0, "lon_deg": 10.0, "present": True}
     r = await client.post(f"/api/v1/missions/{mid}/detections", json=outside, headers=OP)
     assert r.status_code == 422 and "outside" in r.text
-    r = await client.post(f"/api/v1/missions/{mid}/detections", json={"row": 1, "present": True}, headers=OP)
-    assert r.status_code == 422
+    for body in ({"row": 1, "present": True}, {"row": True, "col": 1, "present": True},
+                 {"row": 1, "col": 1, "lat_deg": 47.4, "lon_deg": 8.5, "present": True}):
+        r = await client.post(f"/api/v1/missions/{mid}/detections", json=body, headers=OP)
+        assert r.status_code == 422, body
+    r = await client.post(f"/api/v1/missions/{mid}/detections", json={"row": 1.0, "col": 2, "present": True}, headers=OP)
+    assert r.status_code == 200  # 1.0 is an integer in JSON
 
 
 async def test_moves_acts_detonations_and_the_end(client: httpx.AsyncClient) -> None:
@@ -237,7 +242,8 @@ async def test_health_and_openapi_are_complete(client: httpx.AsyncClient) -> Non
         if method == "post":
             assert "403" in op["responses"] and "409" in op["responses"], path
     schemas = spec["components"]["schemas"]
-    for name in ("MissionCreate", "MissionOut", "GuidanceOut", "PmfOut", "DetectionIn", "ActionIn", "MetricsOut"):
+    for name in ("MissionCreate", "MissionOut", "GuidanceOut", "PmfOut", "CellDetection", "PositionDetection",
+                 "DetectionBatch", "ActionIn", "SetCondition", "MetricsOut"):
         assert schemas[name].get("examples"), name
     assert (await client.get("/docs")).status_code == 200
 
