@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from mission import (
+    Belief,
     DroneMoved,
     GridSpec,
     MissionConfig,
@@ -25,6 +26,7 @@ from mission import (
 )
 from mission.state import MissionState
 from planner import GuidanceMemory, Plan, PlannerConfig, plan_step
+from planner.robot import joint_legs, joint_value_of, paper_legs
 
 #: (label, rows, cols, drones, goal for one step in ms)
 CASES: tuple[tuple[str, int, int, int, float], ...] = (
@@ -48,12 +50,19 @@ def _state(rows: int, cols: int, drones: int, rng: np.random.Generator) -> Missi
                         expected_targets=max(4.0, rows * cols / 1000), drone_ids=tuple(range(1, drones + 1)),
                         drone_starts=tuple(corners[i % 4] for i in range(drones)), person_start=(0, 0))
     state = initial_state(MissionCreated(t_s=0.0, config=cfg))
-    # some history: a band of readings, a few of them positive
+    # a search-and-rescue style prior: a low background and a few likely areas (Gaussian blobs)
+    r, c = np.indices((rows, cols), dtype=np.float64)
+    prior = np.full((rows, cols), 2e-3)
+    for _ in range(6):
+        cr, cc_, s = rng.uniform(0, rows), rng.uniform(0, cols), rng.uniform(0.05, 0.2) * max(rows, cols)
+        prior += rng.uniform(0.05, 0.3) * np.exp(-((r - cr) ** 2 + (c - cc_) ** 2) / (2 * s * s))
+    belief = Belief.from_prior(np.clip(prior, 1e-4, 0.9), cfg.sensor)
+    # some history: scattered readings, a few of them positive
     n = min(rows * cols // 4, 2000)
     rr = rng.integers(0, rows, n)
     cc = rng.integers(0, cols, n)
     present = rng.random(n) < 0.1
-    return dataclasses.replace(state, belief=state.belief.update(rr, cc, present))
+    return dataclasses.replace(state, belief=belief.update(rr, cc, present))
 
 
 def _fly(state: MissionState, plan: Plan, rng: np.random.Generator) -> tuple[MissionState, list[Any]]:
@@ -88,6 +97,35 @@ def _time_steps(state: MissionState, cfg: PlannerConfig, repeats: int, *, cold: 
         memory = plan.memory
         state, events = _fly(state, plan, rng)
     return times, plans
+
+
+def joint_gap(samples: int, seed: int = 0) -> dict[str, float]:
+    """Decentralized eq. 1 legs against the exact joint MDP: 2 drones and the person on the 9x5 study grid.
+
+    For random PMFs and positions: the share of turns where both give the same legs, and the mean and largest
+    shortfall of the decentralized legs' value (their rewards, then the optimal joint value after them)
+    from the optimal joint value.
+    """
+    rng = np.random.default_rng(seed)
+    cfg = PlannerConfig(variant="mars-paper")
+    kw = {"alpha": cfg.robot_alpha, "beta": cfg.robot_beta, "gamma": 0.9}
+    same = 0
+    gaps: list[float] = []
+    bests: list[float] = []
+    for _ in range(samples):
+        pmf = np.clip(rng.beta(0.5, 3.0, (5, 9)), 0.001, 0.999)
+        cells = rng.choice(45, size=3, replace=False)
+        d1, d2, person = ((int(i) // 9, int(i) % 9) for i in cells)
+        drones = {1: d1, 2: d2}
+        joint = joint_legs(pmf, drones, person, steps=3, **kw)
+        dec, _ = paper_legs(pmf, drones, person, steps=3, dtype="float64", **kw)
+        same += int(joint == dec)
+        best, got = joint_value_of(pmf, drones, person, dec, **kw)
+        gaps.append(best - got)
+        bests.append(abs(best))
+    return {"samples": float(samples), "same_legs": same / samples,
+            "mean_gap": float(np.mean(gaps) / np.mean(bests)), "max_gap_abs": float(np.max(gaps)),
+            "mean_abs_value": float(np.mean(bests))}
 
 
 def _same(a: list[Plan], b: list[Plan]) -> float:
@@ -126,7 +164,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         rows_out.append({"figure": "peak traced memory, 512x512 step", "value": peak_mb, "unit": "MB",
                          "baseline": None, "baseline_value": None, "ratio": None,
                          "goal": f"< {MEMORY_GOAL_MB:g} MB", "met": peak_mb < MEMORY_GOAL_MB})
+    gap = joint_gap(5 if args.quick else 40)
+    rows_out.append({"figure": "decentralized eq. 1 legs equal to the exact joint MDP's (9x5, 2 drones)",
+                     "value": 100 * gap["same_legs"], "unit": "% of turns", "baseline": "exact joint MDP",
+                     "baseline_value": 100.0, "ratio": gap["same_legs"], "goal": None, "met": None})
+    rows_out.append({"figure": "decentralized value shortfall from the joint optimum (mean, % of mean |value|)",
+                     "value": 100 * gap["mean_gap"], "unit": "%", "baseline": "exact joint MDP",
+                     "baseline_value": 0.0, "ratio": None, "goal": None, "met": None})
     return {"name": "planner", "rows": rows_out, "cases": cases,
             "extra": {"variant": variant, "fast": "float32 policy iteration, warm-started, stops when the policy "
                       "stops changing", "baseline": "float64 value iteration from zero to 1e-4",
-                      "peak_memory_mb": peak_mb}}
+                      "peak_memory_mb": peak_mb, "joint_gap": gap}}

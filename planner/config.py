@@ -40,22 +40,27 @@ class PlannerConfig:
     human_alpha: float = 0.0
     human_beta: float = 10.0
     # -- "mars" only: the person's MDP with detonation cost and act reward apart, a constant step cost
-    detonation_cost: float = 20.0
-    act_reward: float = 10.0
+    detonation_cost: float = 50.0
+    act_reward: float = 40.0
     false_act_cost: float = 0.0
-    human_stages: int = 1
+    human_stages: int = 2
     #: "mars" only: the person never steps off an unresolved cell above this probability without acting on it
     #: (1.0 disables the rule)
-    safe_leave_p: float = 1.0
+    safe_leave_p: float = 0.05
     step_cost: float = 1.0
     explore_weight: float = 0.0
     #: "mars" only: when the number of targets is known, plan on the PMF held to it (planner/count.py)
     count_conditioning: bool = True
     # -- "mars" only: the drone's leg search
-    near_person_weight: float = 2.0
-    near_person_scale: float = 3.0
+    leg_gamma: float = 0.85
+    near_person_weight: float = 16.0
+    near_person_scale: float = 1.5
     route_weight: float = 2.0
     hole_weight: float = 0.0
+    #: large grids (more than ``local_above_cells`` cells): each drone solves its MDP on a window of this many
+    #: cells around it (0: always the whole grid)
+    local_radius: int = 64
+    local_above_cells: int = 128 * 128
     # -- guidance: hysteresis and alerts
     hysteresis_margin: float = 0.5
     likely_target_p: float = 0.8
@@ -72,7 +77,7 @@ class PlannerConfig:
             raise ConfigError("drone_planner", f"must be one of {', '.join(DRONE_PLANNERS)}, got {self.drone_planner!r}")
         if self.cells_per_leg < 1:
             raise ConfigError("cells_per_leg", f"must be >= 1, got {self.cells_per_leg}")
-        for name in ("gamma", "human_gamma"):
+        for name in ("gamma", "human_gamma", "leg_gamma"):
             g = getattr(self, name)
             if not (math.isfinite(g) and 0.0 <= g < 1.0):
                 raise ConfigError(name, f"must be in [0, 1), got {g}")

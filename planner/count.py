@@ -29,7 +29,7 @@ def condition_on_count(pmf: npt.ArrayLike, k: int) -> FloatArray:
     live = p > 0
     if k <= 0 or k > MAX_COUNT or int(live.sum()) <= k:
         return p.copy()
-    q = np.clip(p[live], 1e-12, 1 - 1e-9)
+    q = np.minimum(p[live], 1 - 1e-9)
     # scale the odds so their largest is 1: e_k then stays in range, and ratios are unchanged
     w = q / (1 - q)
     w = w / w.max()

@@ -58,8 +58,8 @@ def coverage_path(shape: tuple[int, int], start: Cell, *, method: str = "lawnmow
     while len(out) < cap and not visited.all():
         value = information_gain(p, sens.fp_rate, sens.fn_rate)
         value[visited] *= 0.1  # cover first: a visited cell is worth little until the rest is seen
-        sol = solve(cell_reward_mdp(value, gamma=cfg.gamma, dtype=cfg.dtype), solver=cfg.solver, warm=sol, tol=cfg.tol)
-        leg = best_leg(value, sol.values.reshape(shape), here, cfg.cells_per_leg, cfg.gamma)
+        sol = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype), solver=cfg.solver, warm=sol, tol=cfg.tol)
+        leg = best_leg(value, sol.values.reshape(shape), here, cfg.cells_per_leg, cfg.leg_gamma)
         if not leg:
             break
         for cell in leg:

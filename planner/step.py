@@ -16,7 +16,7 @@ from planner.count import condition_on_count
 from planner.errors import PlanningError
 from planner.guidance import Guidance, GuidanceMemory, cell_changes, explain, find_alerts
 from planner.human import Route, human_mdp, rollout_route, route_value, solve_human
-from planner.mdp import Solution
+from planner.mdp import GridMDP, Solution
 from planner.robot import best_leg, cell_reward_mdp, information_gain, manhattan_sum, paper_legs, solve
 
 Cell = tuple[int, int]
@@ -93,21 +93,33 @@ def _guidance(plan_pmf: FloatArray, pmf: FloatArray, resolved: BoolArray, person
     last_move = mem.last_move
     if mem.person is not None and mem.person != person:
         last_move = _DIRECTION.get((person[0] - mem.person[0], person[1] - mem.person[1]), last_move)
-    mdp = human_mdp(plan_pmf, resolved, config=config, goals_left=goals_left)
-    warm = solutions.get("human")
-    sol, mdp = solve_human(mdp, config=config, warm=warm if isinstance(warm, Solution) else None, pmf=plan_pmf)
-    solutions["human"] = sol
-    max_steps = config.max_rollout or rows * cols
-    new = rollout_route(mdp, sol.policy, person, cols, max_steps)
+    # large grids: the person's MDP on a window around them (see _LocalSolution)
+    r0, r1, c0, c1 = 0, rows, 0, cols
+    if config.local_radius and rows * cols > config.local_above_cells:
+        r0, r1, c0, c1 = _window((rows, cols), person, config.local_radius)
+    w_pmf, w_res = plan_pmf[r0:r1, c0:c1], resolved[r0:r1, c0:c1]
+    w_cols = c1 - c0
+    mdp = human_mdp(w_pmf, w_res, config=config, goals_left=goals_left)
+    guess = _guess(solutions.get("human"), (r0, c0), w_pmf.shape, mdp)
+    sol, mdp = solve_human(mdp, config=config, warm=guess, pmf=w_pmf)
+    solutions["human"] = _LocalSolution(origin=(r0, c0), policy=sol.policy.reshape(w_pmf.shape), values=sol.values)
+    max_steps = config.max_rollout or (r1 - r0) * w_cols
+    new = _shift_route(rollout_route(mdp, sol.policy, (person[0] - r0, person[1] - c0), w_cols, max_steps), r0, c0)
     old_full = mem.route if isinstance(mem.route, Route) else None
     old = old_full.after_move(person) if old_full is not None else None
-    if old is not None and (not old.actions or route_value(mdp, old, cols, sol.values) == float("-inf")):
+    if old is not None and not all(r0 <= r < r1 and c0 <= c < c1 for r, c in old.path):
+        old = None  # it left the window
+
+    def value_of(route: Route) -> float:
+        return route_value(mdp, _shift_route(route, -r0, -c0), w_cols, sol.values)
+
+    if old is not None and (not old.actions or value_of(old) == float("-inf")):
         old = None  # finished, or its act cell got resolved
     kept = False
     route = new
     if old is not None and old.actions != new.actions:
         margin = config.hysteresis_margin if config.variant == "mars" else 0.0
-        gain = route_value(mdp, new, cols, sol.values) - route_value(mdp, old, cols, sol.values)
+        gain = value_of(new) - value_of(old)
         if gain <= margin:
             route, kept = old, True
     elif old is not None:
@@ -211,19 +223,84 @@ def _mars_legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, ro
                solutions: dict[str, object]) -> dict[int, tuple[Cell, ...]]:
     value = mars_value(pmf, person, route, fp_rate, fn_rate, config)
     legs: dict[int, tuple[Cell, ...]] = {}
+    if config.local_radius and value.size > config.local_above_cells:
+        for sid in sorted(drones):
+            legs[sid] = _local_leg(value, drones[sid], sid, config, solutions)
+            value = value.copy()
+            for cell in legs[sid]:
+                value[cell] = 0.0
+        return legs
     warm = solutions.get("robot")
     sol = warm if isinstance(warm, Solution) else None
     for sid in sorted(drones):
-        mdp = cell_reward_mdp(value, gamma=config.gamma, dtype=config.dtype)
+        mdp = cell_reward_mdp(value, gamma=config.leg_gamma, dtype=config.dtype)
         sol = solve(mdp, solver=config.solver, warm=sol, tol=config.tol)
         if sid == min(drones):
             solutions["robot"] = sol
         tail = sol.values.reshape(value.shape)
-        legs[sid] = best_leg(value, tail, drones[sid], config.cells_per_leg, config.gamma)
+        legs[sid] = best_leg(value, tail, drones[sid], config.cells_per_leg, config.leg_gamma)
         value = value.copy()
         for cell in legs[sid]:
             value[cell] = 0.0  # read by this drone: the next drones look elsewhere
     return legs
+
+
+@dataclass(frozen=True, eq=False)
+class _LocalSolution:
+    """A solution on a window whose cell (0, 0) is grid cell ``origin``; ``policy`` is ``(rows, cols)``."""
+
+    origin: Cell
+    policy: npt.NDArray[np.int64]
+    values: FloatArray | None = None
+
+
+def _window(shape: tuple[int, int], center: Cell, radius: int) -> tuple[int, int, int, int]:
+    """``(r0, r1, c0, c1)``: the cells within ``radius`` rows and columns of ``center``, clipped to the grid."""
+    rows, cols = shape
+    return (max(0, center[0] - radius), min(rows, center[0] + radius + 1),
+            max(0, center[1] - radius), min(cols, center[1] + radius + 1))
+
+
+def _guess(warm: object, origin: Cell, shape: tuple[int, int], mdp: GridMDP) -> Solution | None:
+    """A warm start for a window at ``origin`` from the previous turn's window, shifted (policies are
+    translation invariant); cells new to the window start from their first allowed action."""
+    if not isinstance(warm, _LocalSolution):
+        return None
+    pol = np.argmax(mdp.allowed, axis=0).reshape(shape)
+    r0, c0 = origin
+    orow, ocol = warm.origin
+    gr0, gr1 = max(r0, orow), min(r0 + shape[0], orow + warm.policy.shape[0])
+    gc0, gc1 = max(c0, ocol), min(c0 + shape[1], ocol + warm.policy.shape[1])
+    if gr0 < gr1 and gc0 < gc1:
+        pol[gr0 - r0:gr1 - r0, gc0 - c0:gc1 - c0] = warm.policy[gr0 - orow:gr1 - orow, gc0 - ocol:gc1 - ocol]
+    values = np.zeros(shape[0] * shape[1], dtype=mdp.reward.dtype)
+    if warm.values is not None and warm.origin == origin and warm.policy.shape == shape:
+        values = warm.values
+    return Solution(values=values, policy=pol.ravel(), iterations=0, sweeps=0)
+
+
+def _shift_route(route: Route, dr: int, dc: int) -> Route:
+    return Route(start=(route.start[0] + dr, route.start[1] + dc), actions=route.actions,
+                 path=tuple((r + dr, c + dc) for r, c in route.path))
+
+
+def _local_leg(value: FloatArray, here: Cell, sid: int, config: PlannerConfig,
+               solutions: dict[str, object]) -> tuple[Cell, ...]:
+    """The leg from the robot MDP on a window of ``config.local_radius`` cells around the drone (large grids).
+
+    Values more than ``R`` cells away weigh ``gamma^R`` or less in the drone's next cells; the window's policy is
+    warm-started from the previous turn's window, shifted.
+    """
+    r0, r1, c0, c1 = _window(value.shape, here, config.local_radius)
+    sub = value[r0:r1, c0:c1]
+    mdp = cell_reward_mdp(sub, gamma=config.leg_gamma, dtype=config.dtype)
+    guess = _guess(solutions.get(f"robot{sid}"), (r0, c0), sub.shape, mdp)
+    sol = solve(mdp, solver=config.solver, warm=guess, tol=config.tol)
+    solutions[f"robot{sid}"] = _LocalSolution(origin=(r0, c0), policy=sol.policy.reshape(sub.shape),
+                                              values=sol.values)
+    leg = best_leg(sub, sol.values.reshape(sub.shape), (here[0] - r0, here[1] - c0), config.cells_per_leg,
+                   config.leg_gamma)
+    return tuple((r + r0, c + c0) for r, c in leg)
 
 
 __all__ = ["Plan", "plan_arrays", "plan_step"]

@@ -5,7 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mission import STUDY_GRID, MissionConfig, MissionCreated, Reading, Scenario, apply, initial_state
+from mission import (
+    STUDY_GRID,
+    MissionConfig,
+    MissionCreated,
+    PersonActed,
+    Reading,
+    Scenario,
+    apply,
+    initial_state,
+)
 from mission.state import MissionState
 from planner import DRONE_PLANNERS, PlannerConfig, plan_arrays, plan_step
 
@@ -67,7 +76,7 @@ def test_tiny_pmf_noise_does_not_change_the_recommendation() -> None:
 
 
 def test_hysteresis_keeps_the_route_for_a_small_gain_and_switches_for_a_large_one() -> None:
-    cfg = PlannerConfig(hysteresis_margin=0.5)
+    cfg = PlannerConfig(hysteresis_margin=0.5, human_stages=1)  # one act ahead: gains are easy to hand-check
     resolved = np.zeros((5, 9), bool)
     kw = {"person": (0, 0), "drones": {}, "goals_left": 2.0, "fp_rate": 0.1, "fn_rate": 0.01, "config": cfg}
     pmf = _likely_pmf()
@@ -75,7 +84,7 @@ def test_hysteresis_keeps_the_route_for_a_small_gain_and_switches_for_a_large_on
     first = plan_arrays(pmf, resolved, memory=None, **kw)  # type: ignore[arg-type]
     assert first.guidance.act_cell == (0, 4)
     small = pmf.copy()
-    small[4, 0] = 0.91  # now marginally better than (0, 4)
+    small[4, 0] = 0.91  # now better than (0, 4) by 0.95^4 * 40 * 0.01 = 0.33 < 0.5
     kept = plan_arrays(small, resolved, memory=first.memory, **kw)  # type: ignore[arg-type]
     assert kept.guidance.act_cell == (0, 4) and not kept.guidance.changed
     large = pmf.copy()
@@ -85,7 +94,8 @@ def test_hysteresis_keeps_the_route_for_a_small_gain_and_switches_for_a_large_on
 
 
 def test_explanation_names_the_reading_that_caused_a_change_and_alerts() -> None:
-    state = _state()
+    state = apply(_state(), PersonActed(t_s=0.5, row=0, col=0, outcome="empty"))  # the start cell is cleared
+    state = apply(state, Reading(t_s=0.6, row=0, col=1, present=False, source="sim", system_id=1))
     cfg = PlannerConfig()
     first = plan_step(state, None, cfg)
     target = (1, 1)  # two present readings make it a likely target near the person
