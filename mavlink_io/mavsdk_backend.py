@@ -57,8 +57,9 @@ def _with_one_current(items: list[MissionItem]) -> list[MissionItem]:
 
 
 class MavsdkClient(VehicleClient):
-    def __init__(self, mavsdk: Mavsdk, system: Any, system_id: int) -> None:
+    def __init__(self, mavsdk: Mavsdk, system: Any, system_id: int, *, owns_mavsdk: bool = True) -> None:
         self._mavsdk = mavsdk
+        self._owns_mavsdk = owns_mavsdk
         self.system = system
         self.system_id = system_id
         self.mission_raw = MissionRawAsync(system)
@@ -94,6 +95,32 @@ class MavsdkClient(VehicleClient):
             client = cls(mavsdk, system, sysid)
             client.ardupilot = "ARDU" in str(await system.autopilot_type()).upper()
             return client
+        except BaseException:
+            mavsdk.destroy()
+            raise
+
+    @classmethod
+    async def connect_many(cls, url: str, system_ids: Sequence[int], *,
+                           timeout_s: float = 10.0) -> tuple[Mavsdk, list[MavsdkClient]]:
+        """One MAVSDK instance, one client per vehicle in ``system_ids``; destroy the instance when done
+        (``mavsdk.destroy()``; the clients do not own it)."""
+        parse_url(url)
+        mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        try:
+            await mavsdk.add_any_connection(url)
+            loop = asyncio.get_running_loop()
+            deadline = loop.time() + timeout_s
+            found: dict[int, Any] = {}
+            while len(found) < len(system_ids):
+                if loop.time() > deadline:
+                    missing = sorted(set(system_ids) - set(found))
+                    raise VehicleNotFoundError(missing[0], timeout_s)
+                for system in await mavsdk.get_systems():
+                    sysid = await system.get_system_id()
+                    if sysid in system_ids and await system.has_autopilot():
+                        found[sysid] = system
+                await asyncio.sleep(0.1)
+            return mavsdk, [cls(mavsdk, found[s], s, owns_mavsdk=False) for s in system_ids]
         except BaseException:
             mavsdk.destroy()
             raise
@@ -208,4 +235,5 @@ class MavsdkClient(VehicleClient):
         for plugin in (self.mission_raw, self.action, self._telemetry):
             with contextlib.suppress(Exception):
                 plugin.destroy()
-        await self._mavsdk.destroy() if asyncio.iscoroutinefunction(self._mavsdk.destroy) else self._mavsdk.destroy()
+        if self._owns_mavsdk:
+            self._mavsdk.destroy()

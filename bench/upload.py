@@ -1,0 +1,156 @@
+"""Mission upload: upload and verify a 500-item mission to the simulated vehicle, MARS's own client against
+MAVSDK's MissionRaw (upload, then download and compare) to the same simulated fleet in the same run, at 0% and
+10% datagram loss (each way, applied by the simulator): success rate and median time.
+
+The fleet runs as ``mars sim`` in a child process (one UDP socket, one vehicle per run). Both clients use
+their defaults: ours the spec timeouts (1.5 s steps, 250 ms item re-requests, 8 download requests in flight),
+MAVSDK its own. Without loss the runs go one at a time, alternating the clients; with loss the time is spent
+waiting on timeouts, not CPU, so all runs of both clients go at once (one vehicle each) to keep the benchmark
+short. A run fails on any error, on a verify mismatch, or after ``--run-timeout`` seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import re
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import AsyncIterator, Awaitable, Callable
+from typing import Any
+
+LOSSES = (0.0, 0.10)
+ITEMS, RUNS = 500, 20
+QUICK_ITEMS, QUICK_RUNS = 40, 2
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--runs", type=int, default=None, help=f"runs per client and loss (default {RUNS})")
+    parser.add_argument("--items", type=int, default=None, help=f"mission items (default {ITEMS}, max 500)")
+    parser.add_argument("--run-timeout", type=float, default=300.0, help="seconds before a run counts as failed")
+    parser.add_argument("--seed", type=int, default=1, help="simulator seed (link faults)")
+
+
+def mission(n: int) -> list[Any]:
+    """``n`` items over the simulator's study grid: a take-off, waypoints, RTL (only stored, never flown)."""
+    from mavlink_io.items import Cmd, Frame, MissionItem
+
+    items = [MissionItem(seq=0, command=Cmd.NAV_TAKEOFF, current=True, lat_deg=47.397742, lon_deg=8.545594,
+                         alt_m=10.0)]
+    for i in range(1, n - 1):
+        items.append(MissionItem(seq=i, command=Cmd.NAV_WAYPOINT, param2=1.0,
+                                 lat_deg=47.397742 - 3.6e-5 * (i % 5), lon_deg=8.545594 + 5.3e-5 * (i % 9),
+                                 alt_m=10.0 + (i % 7) * 0.5))
+    items.append(MissionItem(seq=n - 1, command=Cmd.NAV_RETURN_TO_LAUNCH, frame=Frame.MISSION))
+    return items
+
+
+@contextlib.contextmanager
+def _sim(vehicles: int, loss: float, seed: int) -> Any:
+    cmd = [sys.executable, "-m", "mars", "sim", "--url", "udpin://127.0.0.1:0", "--vehicles", str(vehicles),
+           "--loss", str(loss), "--seed", str(seed), "--duration", "3600"]
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True) as proc:
+        try:
+            assert proc.stdout is not None
+            port = None
+            for _ in range(vehicles):
+                line = proc.stdout.readline()
+                m = re.search(r"udpin://[^ ]*:(\d+)", line)
+                if m is None:
+                    raise RuntimeError(f"mars sim did not start: {line!r}")
+                port = int(m.group(1))
+            yield f"udpout://127.0.0.1:{port}"
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
+
+
+@contextlib.asynccontextmanager
+async def _clients(url: str, ours_ids: list[int], mavsdk_ids: list[int]) -> AsyncIterator[tuple[list[Any], list[Any]]]:
+    from mavlink_io.client import MavlinkClient
+    from mavlink_io.link import Link
+    from mavlink_io.mavsdk_backend import MavsdkClient
+
+    link = await Link.open(url)
+    mavsdk = None
+    try:
+        vehicles = [await link.wait_vehicle(s, timeout_s=15) for s in ours_ids]
+        ours = [MavlinkClient(link, v, owns_link=False) for v in vehicles]
+        mavsdk, theirs = await MavsdkClient.connect_many(url, mavsdk_ids, timeout_s=15)
+        yield ours, theirs
+    finally:
+        await link.close()
+        if mavsdk is not None:
+            mavsdk.destroy()
+
+
+async def _timed(job: Callable[[], Awaitable[None]], timeout_s: float) -> float | None:
+    t0 = time.perf_counter()
+    try:
+        await asyncio.wait_for(job(), timeout_s)
+    except Exception as exc:  # noqa: BLE001 - a failed run is a data point, not a crash
+        print(f"bench upload: run failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return None
+    return time.perf_counter() - t0
+
+
+async def _measure(url: str, items: list[Any], runs: int, parallel: bool, timeout_s: float
+                   ) -> dict[str, list[float | None]]:
+    n = runs if parallel else 1
+    ours_ids = list(range(1, n + 1))
+    mavsdk_ids = list(range(n + 1, 2 * n + 1))
+    async with _clients(url, ours_ids, mavsdk_ids) as (ours, theirs):
+        await asyncio.sleep(1.0)  # let MAVSDK finish its start-up requests (AUTOPILOT_VERSION, home)
+        if parallel:
+            jobs = [_timed(lambda c=c: c.upload(items, verify=True), timeout_s) for c in ours + theirs]
+            times = await asyncio.gather(*jobs)
+            return {"ours": list(times[:n]), "mavsdk": list(times[n:])}
+        out: dict[str, list[float | None]] = {"ours": [], "mavsdk": []}
+        for _ in range(runs):
+            out["ours"].append(await _timed(lambda: ours[0].upload(items, verify=True), timeout_s))
+            out["mavsdk"].append(await _timed(lambda: theirs[0].upload(items, verify=True), timeout_s))
+        return out
+
+
+def _summary(times: list[float | None]) -> tuple[float, float | None]:
+    ok = [t for t in times if t is not None]
+    return len(ok) / len(times), (statistics.median(ok) if ok else None)
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    quick = bool(getattr(args, "quick", False))
+    runs = args.runs or (QUICK_RUNS if quick else RUNS)
+    n_items = args.items or (QUICK_ITEMS if quick else ITEMS)
+    if not 3 <= n_items <= 500:
+        raise ValueError(f"--items must be in 3..500 (the simulator holds 500), got {n_items}")
+    if runs < 1:
+        raise ValueError(f"--runs must be >= 1, got {runs}")
+    items = mission(n_items)
+    rows: list[dict[str, Any]] = []
+    extra: dict[str, Any] = {"items": n_items, "runs": runs, "vehicle": "mars sim (child process)", "raw_s": {}}
+    for loss in LOSSES:
+        parallel = loss > 0
+        with _sim(2 * (runs if parallel else 1), loss, args.seed) as url:
+            times = asyncio.run(_measure(url, items, runs, parallel, args.run_timeout))
+        extra["raw_s"][f"{loss:.0%}"] = times
+        ours_ok, ours_med = _summary(times["ours"])
+        peer_ok, peer_med = _summary(times["mavsdk"])
+        ratio = ours_med / peer_med if ours_med is not None and peer_med is not None else None
+        label = f"{n_items}-item upload+verify, {loss:.0%} loss"
+        rows.append({"figure": f"{label}: median time", "value": ours_med if ours_med is not None else float("nan"),
+                     "unit": "s", "baseline": "MAVSDK MissionRaw upload+download", "baseline_value": peer_med,
+                     "ratio": ratio, "goal": "ratio <= 1.0",
+                     "met": None if ratio is None else bool(ratio <= 1.0)})
+        rows.append({"figure": f"{label}: success rate", "value": 100.0 * ours_ok, "unit": "%",
+                     "baseline": "MAVSDK MissionRaw upload+download", "baseline_value": 100.0 * peer_ok,
+                     "ratio": None, "goal": "100%", "met": bool(ours_ok == 1.0)})
+        print(f"bench upload: {loss:.0%} loss: ours {ours_ok:.0%} ok, median {ours_med}; "
+              f"MAVSDK {peer_ok:.0%} ok, median {peer_med}", file=sys.stderr)
+    return {"name": "upload", "rows": rows, "extra": extra}
