@@ -131,6 +131,9 @@ class SimFleet:
         self._last_tick = 0.0
         self.datagrams_in = 0
         self.datagrams_out = 0
+        self.bad_datagrams = 0  # datagrams that held no valid MAVLink message
+        self.bad_messages = 0  # valid messages a vehicle could not handle
+        self._last_complaint_s = -1e9
 
     # -- lifecycle ----------------------------------------------------------------------------------
     async def __aenter__(self) -> Self:
@@ -260,18 +263,31 @@ class SimFleet:
             return
         self.datagrams_in += 1
         wall = self.wall_s()
+        msgs = codec.Codec.parse(data)
+        if not msgs:
+            self.bad_datagrams += 1
+            self._complain(wall, "datagram(s) without a valid MAVLink message from %s", addr)
+            return
         self._peers[addr] = wall
-        for msg in codec.Codec.parse(data):
+        for msg in msgs:
             peer = Peer(msg.get_srcSystem(), msg.get_srcComponent(), addr)
             for sid, vehicle in self.vehicles.items():
                 if self._in_outage(sid, wall) or not vehicle.accepts(msg):
                     continue
                 try:
                     outs = vehicle.handle(msg, peer, wall)
-                except Exception:  # a malformed message must not take the fleet down
-                    log.exception("vehicle %d failed on %s", sid, msg.get_type())
+                except Exception:  # noqa: BLE001 - a malformed message must not take the fleet down
+                    self.bad_messages += 1
+                    self._complain(wall, "vehicle %d could not handle a %s", sid, msg.get_type(), exc_info=True)
                     continue
                 self._send(vehicle, outs)
+
+    def _complain(self, wall: float, fmt: str, *args: object, exc_info: bool = False) -> None:
+        """Log bad input once per burst (at most every 5 s); the counters keep the totals."""
+        if wall - self._last_complaint_s >= 5.0:
+            self._last_complaint_s = wall
+            log.warning(fmt + " (bad datagrams so far: %d, bad messages: %d)", *args, self.bad_datagrams,
+                        self.bad_messages, exc_info=exc_info)
 
     def _targets(self, wall: float) -> list[Hashable]:
         stale = [a for a, t in self._peers.items() if wall - t > PEER_TIMEOUT_S]

@@ -103,3 +103,41 @@ async def test_mavsdk_upload_with_duplication_delay_and_reordering() -> None:
         down = (await mission.download_mission()).mission_items
         assert [round(d.latitude_deg, 7) for d in down] == [round(i.latitude_deg, 7) for i in items]
         assert fleet._out.duplicated > 0
+
+
+async def test_garbage_on_the_link_is_counted_and_the_vehicles_keep_answering() -> None:
+    import random
+
+    from mavlink_io import codec
+    from mavlink_io.dialect import mars as mavlink
+
+    rng = random.Random(5)
+    async with SimFleet(n=2, seed=13) as fleet, RawGcs(fleet.address) as gcs:
+        await gcs.wait("HEARTBEAT", system_id=2)
+        assert gcs.transport is not None
+        good = gcs.codec.pack(gcs.mav.command_long_encode(2, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0))
+        for i in range(300):
+            kind = i % 3
+            if kind == 0:
+                data = bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 300)))
+            elif kind == 1:  # a real frame with bytes flipped (bad CRC)
+                b = bytearray(good)
+                b[rng.randrange(len(b))] ^= 0xFF
+                data = bytes(b)
+            else:  # a valid frame of every length-truncation
+                data = good[: rng.randint(1, len(good) - 1)]
+            gcs.transport.sendto(data, fleet.address)
+        # Well-formed messages with hostile values: NaN and huge parameters, bad ids, absurd sequence numbers.
+        gcs.send(gcs.mav.command_long_encode(2, 1, 192, 0, *([float("nan")] * 7)))
+        gcs.send(gcs.mav.command_int_encode(2, 1, 99, 192, 0, 0, 1e38, 0, 0, 0, 2**31 - 1, -2**31, 1e38))
+        gcs.send(gcs.mav.mission_request_int_encode(2, 1, 65535, 7))
+        gcs.send(gcs.mav.param_request_read_encode(2, 1, b"\xff" * 16, 30000))
+        gcs.send(gcs.mav.mars_detection_ack_encode(2, 1, 2**32 - 1))
+        gcs.send(gcs.mav.file_transfer_protocol_encode(0, 2, 1, [255] * 251))
+        await asyncio.sleep(0.3)
+        assert fleet.bad_datagrams >= 200
+        t0 = time.monotonic()
+        gcs.send(gcs.mav.command_long_encode(2, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0))
+        ack = await gcs.wait("COMMAND_ACK", system_id=2, since=t0, where=lambda m: m.command == 512)
+        assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+        assert codec.Codec.parse(good)  # the reference frame itself was valid

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from mavlink_io import codec
 from mavlink_io.dialect import mars as mavlink
@@ -339,3 +341,49 @@ def test_ardupilot_reports_home_at_seq_0_and_needs_guided_for_takeoff() -> None:
     assert h.ack_result(h.command(176, 1, 3), 176) == 0  # AUTO
     h.run_until(lambda: h.v.fc.mission_state == 5, max_wall_s=20)
     assert [m.seq for m in of_type(h.out, "MISSION_ITEM_REACHED")] == [1, 2]
+
+
+# -- hostile but well-formed input ----------------------------------------------------------------------
+
+
+_floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=32), st.sampled_from([0.0, 1.0, -1.0]))
+_cmds = st.one_of(st.sampled_from([16, 17, 20, 21, 22, 176, 178, 179, 192, 193, 224, 246, 300, 400, 410, 511, 512,
+                                   520]), st.integers(0, 65535))
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(cmd=_cmds, params=st.lists(_floats, min_size=7, max_size=7), as_int=st.booleans(),
+       frame=st.integers(0, 255), x=st.integers(-2**31, 2**31 - 1), armed=st.booleans())
+def test_no_command_crashes_the_vehicle_and_each_is_acked(cmd: int, params: list[float], as_int: bool, frame: int,
+                                                          x: int, armed: bool) -> None:
+    h = Harness(_vehicle())
+    if armed:
+        h.command(400, 1)
+        h.command(22)
+        h.run(0.5)
+    if as_int:
+        msg = h.mav.command_int_encode(1, 1, frame, cmd, 0, 0, *params[:4], x, -x if x > -2**31 else 0, params[6])
+    else:
+        msg = h.mav.command_long_encode(1, 1, cmd, 0, *params)
+    outs = h.send(msg)
+    assert len(of_type(outs, "COMMAND_ACK")) == 1
+    h.run(0.3)  # and it keeps flying (or sitting) without raising
+    lat, lon, alt = h.v.fc.position()
+    assert all(math.isfinite(v) for v in (lat, lon, alt))
+
+
+@settings(max_examples=200, deadline=None)
+@given(seq=st.integers(0, 65535), count=st.integers(0, 65535), mtype=st.integers(0, 255),
+       frame=st.integers(0, 255), command=st.integers(0, 65535), values=st.lists(_floats, min_size=5, max_size=5))
+def test_no_mission_message_crashes_the_vehicle(seq: int, count: int, mtype: int, frame: int, command: int,
+                                                values: list[float]) -> None:
+    h = Harness(_vehicle())
+    h.send(h.mav.mission_count_encode(1, 1, count, mtype))
+    h.send(h.mav.mission_item_int_encode(1, 1, seq, frame, command, 0, 1, *values[:4], seq, -seq, values[4], mtype))
+    h.send(h.mav.mission_item_encode(1, 1, 0, frame, command, 0, 1, *values, values[0], values[1], mtype))
+    h.send(h.mav.mission_request_int_encode(1, 1, seq, mtype))
+    h.send(h.mav.mission_request_list_encode(1, 1, mtype))
+    h.send(h.mav.mission_clear_all_encode(1, 1, mtype))
+    h.send(h.mav.mission_set_current_encode(1, 1, seq))
+    h.send(h.mav.set_mode_encode(1, 1, count * 65536))
+    h.run(0.6)
