@@ -173,6 +173,9 @@ async def pump(client: Client, send_text: Callable[[str], Any], snapshot: Callab
             continue  # already covered by a snapshot
         client.last_seq = msg.seq
         await send_text(msg.text)
+        if not queue.empty():
+            # round-robin: let every other client get this message (the guidance comes first) before our next one
+            await asyncio.sleep(0)
 
 
 def control(client: Client, text: str) -> None:
