@@ -268,6 +268,9 @@ class SimFleet:
             self.bad_datagrams += 1
             self._complain(wall, "datagram(s) without a valid MAVLink message from %s", addr)
             return
+        if addr not in self._peers:
+            for vehicle in self.vehicles.values():
+                vehicle.announce()  # a new ground station gets every stream at once, not within a second
         self._peers[addr] = wall
         for msg in msgs:
             peer = Peer(msg.get_srcSystem(), msg.get_srcComponent(), addr)

@@ -157,6 +157,11 @@ class SimVehicle:
         self._boot(wall_s, here)
         self._silent_until_s = wall_s + self.config.boot_s
 
+    def announce(self) -> None:
+        """Send every enabled stream at the next tick (a new ground station appeared)."""
+        for msg_id in self._next_due:
+            self._next_due[msg_id] = 0.0
+
     def booting(self, wall_s: float) -> bool:
         return wall_s < self._silent_until_s
 

@@ -74,7 +74,7 @@ async def test_reboot_is_seen_as_a_silent_gap_then_an_empty_vehicle() -> None:
     async with SimFleet(n=1, seed=10) as fleet, RawGcs(fleet.address) as gcs:
         await gcs.wait("HEARTBEAT", system_id=1)
         assert await gcs.upload(1, _row_mission(fleet, 0)) == 0
-        before = await gcs.wait("ATTITUDE", system_id=1, since=time.monotonic())
+        before = await gcs.wait("ATTITUDE", system_id=1, where=lambda m: m.time_boot_ms > 1500, timeout_s=4)
         fleet.reboot(1)
         t0 = time.monotonic()
         hb = await gcs.wait("HEARTBEAT", system_id=1, since=t0 + 0.01, timeout_s=4)
