@@ -316,6 +316,7 @@ class MissionService:
         self.history = history
         self.drone_source: DroneSource = drone_source
         self.plan_listeners: list[PlanListener] = []
+        self.unreadable: list[str] = []  # missions whose log could not be replayed at start-up
         self._missions: dict[str, MissionRuntime] = {}
 
     def add_plan_listener(self, listener: PlanListener) -> None:
@@ -325,7 +326,12 @@ class MissionService:
     async def start(self) -> None:
         """Rebuild every mission in the store by replaying its log (planning where the log says it planned)."""
         for mission_id in self.store.missions():
-            runtime = await anyio.to_thread.run_sync(self._rebuild, mission_id)
+            try:
+                runtime = await anyio.to_thread.run_sync(self._rebuild, mission_id)
+            except Exception:  # one unreadable mission must not keep the others (and the server) down
+                log.exception("mission %s cannot be rebuilt from the store; it is not served", mission_id)
+                self.unreadable.append(mission_id)
+                continue
             self._missions[mission_id] = runtime
             if not runtime.state.ended and any(isinstance(e, _PLANNED_INPUTS) for e in runtime.pending):
                 # a crash between an input and its plan: finish the plan now

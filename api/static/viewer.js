@@ -65,6 +65,7 @@
       if (i >= 0) snap.drones[i] = Object.assign(snap.drones[i], msg.data); else snap.drones.push(msg.data);
     } else if (msg.type === "alert") {
       snap.alerts = [msg.data].concat(snap.alerts || []).slice(0, 20);
+      toast(msg.data); // paper takeaway T3: say so when a likely target appears or a confident cell drops
     }
     render();
   }
@@ -160,6 +161,7 @@
     if (m.status === "ended") facts.push(["ended", m.ended_reason || ""]);
     $("facts").innerHTML = facts.map(([k, v]) => "<dt>" + k + "</dt><dd>" + esc(v) + "</dd>").join("");
     const g = snap.guidance;
+    $("changed").hidden = !(g && g.changed && g.turn > 0); // paper takeaway T4: a change is announced and explained
     const lines = g ? (g.explanation || []) : [];
     $("explanation").innerHTML = lines.map((l) => "<li>" + esc(l) + "</li>").join("") ||
       "<li class=muted>" + (snap.condition === "heatmap" ? "no path in the heatmap condition" : "no change") + "</li>";
@@ -167,6 +169,13 @@
       "<li class='" + esc(a.kind) + "'>" + esc(a.kind.replace(/[-_]/g, " ")) + " at (" + a.cell[0] + ", " + a.cell[1] +
       "), p=" + Number(a.probability).toFixed(2) + (a.cause ? ": " + esc(a.cause) : "") + "</li>").join("") ||
       "<li class=muted>none</li>";
+  }
+  let toastTimer = null;
+  function toast(a) {
+    const el = $("toast");
+    el.textContent = (a.kind === "likely_target" ? "Likely target" : "Less confident") + " at (" + a.cell[0] +
+      ", " + a.cell[1] + "): p=" + Number(a.probability).toFixed(2);
+    el.hidden = false; clearTimeout(toastTimer); toastTimer = setTimeout(() => { el.hidden = true; }, 4000);
   }
   function esc(v) { return String(v).replace(/[&<>"']/g, (ch) => "&#" + ch.charCodeAt(0) + ";"); }
 

@@ -81,6 +81,9 @@ def run(args: argparse.Namespace) -> int:
     host = f"[{settings.host}]" if family == socket.AF_INET6 else settings.host
     base = f"http://{host}:{port}"
     print(f"mars serve: listening on {base} (store {settings.db_path})", file=sys.stderr)
+    if settings.host not in ("127.0.0.1", "::1", "localhost"):
+        print(f"mars serve: warning: {settings.host} is reachable from the network and this server speaks plain "
+              "HTTP: tokens and guidance travel unencrypted (put a TLS proxy in front)", file=sys.stderr)
     if not args.operator_token and not given["op"]:
         print(f"mars serve: operator token {settings.operator_token}", file=sys.stderr)
     if not args.viewer_token and not given["view"]:

@@ -79,3 +79,18 @@ async def test_viewer_reads_survive_the_restart(tmp_path: Path) -> None:
     async with app.router.lifespan_context(app), httpx.AsyncClient(transport=transport, base_url="http://t") as c:
         r = await c.get("/api/v1/missions", headers=VIEW)
         assert [m["mission_id"] for m in r.json()["items"]] == ["x1"]
+
+
+async def test_an_unreadable_mission_does_not_keep_the_others_down(tmp_path: Path) -> None:
+    import sqlite3
+
+    await _run(tmp_path, [("POST", "/api/v1/missions", {"mission_id": "good", "simulation": {"seed": 1}}),
+                          ("POST", "/api/v1/missions", {"mission_id": "bad", "simulation": {"seed": 2}})])
+    db = sqlite3.connect(tmp_path / "mars.db")
+    with db:
+        db.execute("UPDATE events SET payload = '{\"type\": \"NoSuchEvent\"}' WHERE mission_id = 'bad' AND seq = 2")
+    db.close()
+    got = await _run(tmp_path, [("GET", "/api/v1/missions", None), ("GET", "/api/v1/missions/bad", None),
+                                ("GET", "/api/v1/missions/good/guidance", None)])
+    assert [m["mission_id"] for m in got[0].json()["items"]] == ["good"]
+    assert got[1].status_code == 404 and got[2].status_code == 200
