@@ -1,6 +1,7 @@
 """``WS /api/v1/missions/{id}/stream``: a snapshot (or the missed messages), then numbered updates.
 
-Close codes: 4401 missing/unknown token, 4404 no such mission, 4400 bad query (e.g. an unknown condition).
+Close codes: 4401 missing/unknown token, 4403 a viewer token asking for another condition, 4404 no such mission,
+4400 bad query (e.g. an unknown condition).
 The protocol is described in docs/websocket.md.
 """
 
@@ -14,7 +15,7 @@ import time
 
 from fastapi import APIRouter, HTTPException, WebSocket, WebSocketDisconnect
 
-from api.deps import websocket_role
+from api.deps import Role, websocket_role
 from api.errors import MissionNotFound
 from api.hub import ALL_CONDITIONS, CONDITIONS, control, pump
 
@@ -30,7 +31,7 @@ def _ctl(type_: str, **data: object) -> str:
 async def stream(websocket: WebSocket, mission_id: str) -> None:
     await websocket.accept()
     try:
-        websocket_role(websocket)
+        role = websocket_role(websocket)
     except HTTPException as exc:
         await websocket.close(code=4401, reason=str(exc.detail)[:120])
         return
@@ -43,6 +44,10 @@ async def stream(websocket: WebSocket, mission_id: str) -> None:
     condition = q.get("condition")
     if condition is not None and condition not in ALL_CONDITIONS:
         await websocket.close(code=4400, reason=f"condition must be one of {', '.join(CONDITIONS)}")
+        return
+    if condition is not None and condition != runtime.state.condition and role is not Role.OPERATOR:
+        # a headset sees what the study condition allows; only the operator may look through another one
+        await websocket.close(code=4403, reason="only the operator token may view another guidance condition")
         return
     since: int | None = None
     if q.get("since") not in (None, ""):

@@ -103,7 +103,8 @@ def test_since_resumes_with_exactly_the_missed_messages(live: LiveServer) -> Non
 def test_the_condition_filters_what_is_sent(live: LiveServer) -> None:
     mid = new_mission(live)
     with contextlib.ExitStack() as stack:
-        conns = {c: stack.enter_context(connect(live.ws_url(mid, condition=c))) for c in ("arrow", "heatmap", "combined")}
+        conns = {c: stack.enter_context(connect(live.ws_url(mid, token=OPERATOR, condition=c)))
+                 for c in ("arrow", "heatmap", "combined")}
         snaps = {c: recv(ws)["data"] for c, ws in conns.items()}
         assert "pmf" not in snaps["arrow"] and "guidance" in snaps["arrow"]
         assert "pmf" in snaps["heatmap"] and "guidance" not in snaps["heatmap"]
@@ -149,7 +150,8 @@ def test_refused_streams_close_with_a_reason(live: LiveServer) -> None:
     cases = [(live.ws_url(mid, token="wrong-token-x"), 4401, "invalid access token"),
              (live.ws_url(mid).replace("token=", "tok="), 4401, "missing access token"),
              (live.ws_url("no-such-mission"), 4404, "no mission"),
-             (live.ws_url(mid, condition="hologram"), 4400, "condition")]
+             (live.ws_url(mid, condition="hologram"), 4400, "condition"),
+             (live.ws_url(mid, condition="arrow"), 4403, "only the operator")]
     for url, code, text in cases:
         with connect(url) as ws:
             with pytest.raises(ConnectionClosed) as info:
@@ -157,6 +159,8 @@ def test_refused_streams_close_with_a_reason(live: LiveServer) -> None:
             assert info.value.rcvd is not None
             assert info.value.rcvd.code == code and text in info.value.rcvd.reason
     with connect(live.ws_url(mid, token=OPERATOR)) as ws:  # the operator token may watch too
+        assert recv(ws)["type"] == "snapshot"
+    with connect(live.ws_url(mid, condition="combined")) as ws:  # naming the mission's own condition is fine
         assert recv(ws)["type"] == "snapshot"
 
 
