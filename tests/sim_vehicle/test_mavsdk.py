@@ -190,3 +190,28 @@ async def test_upload_succeeds_with_20_percent_loss_each_way() -> None:
         down = (await mission.download_mission()).mission_items
         assert [round(d.latitude_deg, 7) for d in down] == [round(i.latitude_deg, 7) for i in items]
         assert dropped[0] > 0 and dropped[1] > 0
+
+
+async def test_ardupilot_flavour_flies_a_mission_raw_with_home_at_seq_0() -> None:
+    async with SimFleet(n=1, speedup=20.0, seed=6, flavour="ardupilot") as fleet, \
+            mavsdk_gcs(fleet) as (_, [system]):
+        st = fleet.status(1)
+        lat, lon = st.lat_deg, st.lon_deg
+        items = [_raw(0, lat, lon, 0.0, frame=0), _raw(1, lat, lon, 10.0, command=22),
+                 _raw(2, lat + 0.0003, lon, 10.0), _raw(3, lat + 0.0003, lon + 0.0003, 10.0), _raw(4, 0, 0, 0, 20)]
+        raw = MissionRawAsync(system)
+        await raw.upload_mission(items)
+        down = await raw.download_mission()
+        assert [(d.seq, d.command, d.frame) for d in down] == [(i.seq, i.command, i.frame) for i in items]
+        await ActionAsync(system).arm()
+        await raw.start_mission()
+        seen = await _fly_to_finish(raw)
+        assert seen[0][0] >= 1 and seen[-1] == (5, 5)  # execution starts after the home item
+
+        async def landed() -> None:
+            while fleet.status(1).armed:
+                await asyncio.sleep(0.05)
+
+        await asyncio.wait_for(landed(), 20)
+        end = fleet.status(1)
+        assert math.isclose(end.lat_deg, lat, abs_tol=2e-5) and math.isclose(end.lon_deg, lon, abs_tol=2e-5)
