@@ -141,6 +141,10 @@ class Transfer:
                                    mission_type=self.mission_type, seq=seq)
 
 
+#: ``MISSION_COUNT.count`` and every item ``seq`` are uint16.
+MAX_MISSION_ITEMS = 65535
+
+
 class Upload(Transfer):
     """Upload ``items`` (seq 0..n-1, in order). Result: the number of items accepted."""
 
@@ -155,6 +159,8 @@ class Upload(Transfer):
         self.restarts = 0
         if self.mission_type == MissionType.ALL:
             raise ValueError("upload needs one mission type (mission, fence or rally), not ALL")
+        if len(items) > MAX_MISSION_ITEMS:  # MISSION_COUNT is a uint16: packing more would fail mid-transfer
+            raise ValueError(f"a MAVLink mission holds at most {MAX_MISSION_ITEMS} items, got {len(items)}")
         self.items = [it if it.seq == i else it.with_seq(i) for i, it in enumerate(items)]
         for it in self.items:
             if int(it.mission_type) != self.mission_type:
