@@ -98,9 +98,14 @@ class Codec:
     def decode(self, datagram: bytes) -> list[Message]:
         """Like :meth:`parse`, with a parser kept between calls (faster); a partial message left at the end
         of a datagram is discarded, so one datagram never affects the next."""
+        return self.decode_checked(datagram)[0]
+
+    def decode_checked(self, datagram: bytes) -> tuple[list[Message], bool]:
+        """:meth:`decode`, and whether the datagram held anything that is not a valid, known message (junk
+        bytes, a bad CRC, a truncated frame, an unknown id, or nothing at all)."""
         if self._parser is None:
             self._parser = _new_parser()
-        return _decode(self._parser, datagram)
+        return _decode_checked(self._parser, datagram)
 
 
 def _new_parser() -> mavlink.MAVLink:
@@ -110,16 +115,23 @@ def _new_parser() -> mavlink.MAVLink:
 
 
 def _decode(parser: mavlink.MAVLink, datagram: bytes) -> list[Message]:
+    return _decode_checked(parser, datagram)[0]
+
+
+def _decode_checked(parser: mavlink.MAVLink, datagram: bytes) -> tuple[list[Message], bool]:
+    bad = False
     try:
         msgs = parser.parse_buffer(datagram) or []
     except mavlink.MAVError:
-        msgs = []
+        msgs, bad = [], True
     if parser.buf_len() or parser.have_prefix_error:
+        bad = True
         parser.buf = bytearray()
         parser.buf_index = 0
         parser.expected_length = mavlink.HEADER_LEN_V1 + 2
         parser.have_prefix_error = False
-    return [m for m in msgs if not isinstance(m, mavlink.MAVLink_bad_data)]
+    good = [m for m in msgs if not isinstance(m, mavlink.MAVLink_bad_data)]
+    return good, bad or not good or len(good) != len(msgs)
 
 
 # --- mission items ------------------------------------------------------------------------------------------
