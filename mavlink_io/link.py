@@ -32,6 +32,8 @@ from mavlink_io.urls import UdpMode, UdpUrl, parse_url
 
 log = logging.getLogger(__name__)
 
+#: Bad datagrams closer together than this form one burst, logged once (the rest are only counted).
+BAD_BURST_QUIET_S = 5.0
 GCS_SYSTEM_ID = 250
 GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190
 AUTOPILOT_COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1  # 1
@@ -200,6 +202,10 @@ class Link:
         self._vehicle_seen = asyncio.Event()
         self.packets_in = 0
         self.packets_out = 0
+        self.bad_datagrams = 0  # datagrams holding anything but valid, known MAVLink messages
+        self.bad_burst_quiet_s = BAD_BURST_QUIET_S
+        self._bad_last_s = -float("inf")
+        self._bad_burst = 0
 
     @classmethod
     async def open(cls, url: str | UdpUrl, *, system_id: int = GCS_SYSTEM_ID,
@@ -267,7 +273,10 @@ class Link:
 
     def _on_datagram(self, data: bytes, addr: Address) -> None:
         now = asyncio.get_running_loop().time()
-        for msg in self.codec.decode(data):
+        msgs, bad = self.codec.decode_checked(data)
+        if bad:
+            self._on_bad(data, addr, now)
+        for msg in msgs:
             self.packets_in += 1
             if not self._for_us(msg):
                 continue
@@ -279,6 +288,18 @@ class Link:
             for sub in list(self._subs):
                 if sub.wants(msg):
                     sub.put(msg)
+
+    def _on_bad(self, data: bytes, addr: Address, now: float) -> None:
+        """Count a bad datagram; log the first of each burst (a radio spewing noise must not flood the log)."""
+        self.bad_datagrams += 1
+        if now - self._bad_last_s > self.bad_burst_quiet_s:
+            previous = f"; the previous burst had {self._bad_burst}" if self._bad_burst else ""
+            log.warning("%s: ignoring malformed MAVLink data from %s (%d bytes); more are counted, not logged, "
+                        "until %.3g s pass without one (%d so far%s)", self.url, addr, len(data),
+                        self.bad_burst_quiet_s, self.bad_datagrams, previous)
+            self._bad_burst = 0
+        self._bad_burst += 1
+        self._bad_last_s = now
 
     def _notify(self, system_id: int, state: LinkState, now: float) -> None:
         log.info("vehicle %d: link %s", system_id, state.value)
