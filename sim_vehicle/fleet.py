@@ -238,7 +238,7 @@ class SimFleet:
             system_id=system_id, lat_deg=lat, lon_deg=lon, alt_m=alt, relative_alt_m=fc.rel_alt_m, armed=fc.armed,
             in_air=fc.in_air, mode=fc.mode.value, mission_state=int(fc.mission_state), current_seq=fc.current_seq,
             mission_count=len(fc.mission), battery_pct=fc.battery_frac * 100.0, gps_ok=fc.gps_ok,
-            readings=v.readings_made, unacked_detections=len(v.detections), sim_time_s=v._sim_s,
+            readings=v.readings_made, unacked_detections=len(v.detections), sim_time_s=v.sim_time_s,
         )
 
     def _in_outage(self, system_id: int, wall_s: float) -> bool:

@@ -385,7 +385,7 @@ class FlightController:
         if item.frame == 2 or (item.lat_deg == 0.0 and item.lon_deg == 0.0) or not (
                 math.isfinite(item.lat_deg) and math.isfinite(item.lon_deg)):
             n, e = self.state.north_m, self.state.east_m
-            if self.hold_point is not None and self._item_phase != "nav_new":
+            if self.hold_point is not None:  # where the previous item left the vehicle
                 n, e = self.hold_point[0], self.hold_point[1]
         else:
             n, e, _ = self.frame.to_local(item.lat_deg, item.lon_deg)
@@ -605,8 +605,5 @@ class FlightController:
                     self._set_mode(Mode.HOLD)
             else:
                 self.state = replace(new, up_m=max(new.up_m, self.ground_up_m))
-        elif self.armed and self.landed == Landed.TAKEOFF:
-            self.landed = Landed.TAKEOFF
-            self.state = step(self.state, target, dt_s, self.limits)
         events, self._events = self._events, []
         return events

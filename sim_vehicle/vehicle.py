@@ -172,6 +172,11 @@ class SimVehicle:
         self.fc.battery_frac = max(0.0, min(1.0, remaining_pct / 100.0))
 
     # -- views --------------------------------------------------------------------------------------
+    @property
+    def sim_time_s(self) -> float:
+        """Sim seconds since (re)boot."""
+        return self._sim_s
+
     def time_boot_ms(self) -> int:
         return int(self._sim_s * 1000.0) & 0xFFFFFFFF
 
