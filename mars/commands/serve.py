@@ -97,6 +97,9 @@ def run(args: argparse.Namespace) -> int:
     server = uvicorn.Server(config)
     try:
         server.run(sockets=[sock])
+    except KeyboardInterrupt:  # uvicorn shuts down cleanly, then re-raises the Ctrl-C: stopping is not an error
+        pass
     finally:
         store.close()
+    print("mars serve: stopped", file=sys.stderr)
     return 0
