@@ -136,8 +136,10 @@ def _same(a: list[Plan], b: list[Plan]) -> float:
 def run(args: argparse.Namespace) -> dict[str, Any]:
     repeats = 3 if args.quick else max(1, args.repeats)
     variant = getattr(args, "variant", "mars")
-    fast = PlannerConfig(variant=variant, dtype="float32", solver="policy")
+    fast = PlannerConfig(variant=variant)  # the defaults: float32 policy iteration, warm-started (exact)
+    warm_vi = PlannerConfig(variant=variant, solver="value", tol=1e-4)  # float32 value iteration, warm-started
     base = PlannerConfig(variant=variant, dtype="float64", solver="value", tol=1e-4)
+    full = base.with_(local_radius=0)  # and without the local windows of large grids
     rows_out: list[dict[str, Any]] = []
     cases: list[dict[str, Any]] = []
     peak_mb: float | None = None
@@ -145,21 +147,37 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         state = _state(rows, cols, drones, np.random.default_rng(1))
         gc.collect()
         big = label == "512x512"
-        if big:
-            tracemalloc.start()
         t_fast, p_fast = _time_steps(state, fast, repeats, cold=False, seed=2)
-        if big:
+        if big:  # memory in a separate run: tracing allocations slows numpy down
+            gc.collect()
+            tracemalloc.start()
+            _time_steps(state, fast, 2, cold=False, seed=2)
             peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
             tracemalloc.stop()
         t_base, p_base = _time_steps(state, base, max(1, min(repeats, 3)), cold=True, seed=2)
+        t_vi, p_vi = _time_steps(state, warm_vi, repeats, cold=False, seed=2)
         med = statistics.median(t_fast) * 1e3
         med_b = statistics.median(t_base) * 1e3
+        med_vi = statistics.median(t_vi) * 1e3
         agree = _same(p_fast[: len(p_base)], p_base)
-        cases.append({"grid": label, "drones": drones, "median_ms": med, "baseline_median_ms": med_b,
-                      "same_plans": agree, "repeats": repeats})
+        case = {"grid": label, "drones": drones, "median_ms": med, "baseline_median_ms": med_b,
+                "same_plans": agree, "repeats": repeats, "warm_value_iteration_ms": med_vi,
+                "warm_value_iteration_same_plans": _same(p_vi[: len(p_base)], p_base)}
+        if big:
+            t_full, p_full = _time_steps(state, full, 1, cold=True, seed=2)
+            case["full_grid_baseline_ms"] = t_full[0] * 1e3
+            case["same_plans_as_full_grid"] = _same(p_fast[:1], p_full)
+            rows_out.append({"figure": "one MARS step 512x512, 4 drones, against whole-grid solves", "value": med,
+                             "unit": "ms", "baseline": "cold float64 value iteration on the whole grid",
+                             "baseline_value": t_full[0] * 1e3, "ratio": med / (t_full[0] * 1e3), "goal": None,
+                             "met": None})
+        cases.append(case)
         rows_out.append({"figure": f"one MARS step {label}, {drones} drone(s)", "value": med, "unit": "ms",
                          "baseline": "cold float64 value iteration", "baseline_value": med_b,
                          "ratio": med / med_b if med_b else None, "goal": f"<= {goal:g} ms", "met": med <= goal})
+        rows_out.append({"figure": f"same step {label}, float32 value iteration warm-started", "value": med_vi,
+                         "unit": "ms", "baseline": "cold float64 value iteration", "baseline_value": med_b,
+                         "ratio": med_vi / med_b if med_b else None, "goal": None, "met": None})
     if peak_mb is not None:
         rows_out.append({"figure": "peak traced memory, 512x512 step", "value": peak_mb, "unit": "MB",
                          "baseline": None, "baseline_value": None, "ratio": None,
@@ -172,6 +190,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                      "value": 100 * gap["mean_gap"], "unit": "%", "baseline": "exact joint MDP",
                      "baseline_value": 0.0, "ratio": None, "goal": None, "met": None})
     return {"name": "planner", "rows": rows_out, "cases": cases,
-            "extra": {"variant": variant, "fast": "float32 policy iteration, warm-started, stops when the policy "
-                      "stops changing", "baseline": "float64 value iteration from zero to 1e-4",
+            "extra": {"variant": variant, "fast": "float32 policy iteration (exact evaluation by pointer doubling), "
+                      "warm-started from the previous turn (windows shifted), stops when the policy stops changing",
+                      "baseline": "float64 value iteration from zero to 1e-4, same windows",
                       "peak_memory_mb": peak_mb, "joint_gap": gap}}

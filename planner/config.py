@@ -30,9 +30,12 @@ class PlannerConfig:
     cells_per_leg: int = 3
     gamma: float = 0.95
     human_gamma: float = 0.95
+    #: policy iteration: evaluation tolerance; value iteration: stop when no value moves by more than this
     tol: float = 1e-6
     dtype: Literal["float32", "float64"] = "float32"
     solver: Literal["policy", "value"] = "policy"
+    #: value iteration only: stop once the greedy policy is the same this many checks in a row (0: values only)
+    policy_stop: int = 0
     # -- eq. 1 (robot): alpha (0.5 - |0.5 - pmf(s')|) + beta * sum of distances - 1
     robot_alpha: float = 5.0
     robot_beta: float = -0.05

@@ -7,7 +7,7 @@ import numpy.typing as npt
 
 from mission.belief import posterior
 from mission.sensor import SensorModel
-from planner.baselines import lawnmower_path, random_leg
+from planner.baselines import lawnmower_path, random_leg, walk_to
 from planner.config import PlannerConfig
 from planner.errors import PlanningError
 from planner.mdp import Solution
@@ -15,6 +15,28 @@ from planner.robot import best_leg, cell_reward_mdp, information_gain, solve
 
 Cell = tuple[int, int]
 METHODS = ("lawnmower", "mars", "random")
+#: Beyond this many cells the "mars" survey plans each leg on a window around the drone (radius below), and
+#: flies straight to the nearest unvisited cell when its window is all visited.
+WINDOW_ABOVE_CELLS = 32 * 32
+WINDOW_RADIUS = 12
+
+
+def _window_leg(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], here: Cell, cfg: PlannerConfig,
+                sens: SensorModel) -> tuple[Cell, ...]:
+    rows, cols = p.shape
+    r0, r1 = max(0, here[0] - WINDOW_RADIUS), min(rows, here[0] + WINDOW_RADIUS + 1)
+    c0, c1 = max(0, here[1] - WINDOW_RADIUS), min(cols, here[1] + WINDOW_RADIUS + 1)
+    seen = visited[r0:r1, c0:c1]
+    if seen.all():  # nothing new nearby: head for the nearest unvisited cell
+        rr, cc = np.nonzero(~visited)
+        k = int(np.argmin(np.abs(rr - here[0]) + np.abs(cc - here[1])))
+        return tuple(walk_to(here, (int(rr[k]), int(cc[k])))[: cfg.cells_per_leg])
+    value = information_gain(p[r0:r1, c0:c1], sens.fp_rate, sens.fn_rate)
+    value[seen] *= 0.1
+    sol = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype), solver=cfg.solver, tol=cfg.tol)
+    leg = best_leg(value, sol.values.reshape(value.shape), (here[0] - r0, here[1] - c0), cfg.cells_per_leg,
+                   cfg.leg_gamma)
+    return tuple((r + r0, c + c0) for r, c in leg)
 
 
 def coverage_path(shape: tuple[int, int], start: Cell, *, method: str = "lawnmower",
@@ -55,11 +77,16 @@ def coverage_path(shape: tuple[int, int], start: Cell, *, method: str = "lawnmow
     out: list[Cell] = []
     cap = limit if limit is not None else 4 * rows * cols
     sol: Solution | None = None
+    windowed = rows * cols > WINDOW_ABOVE_CELLS
     while len(out) < cap and not visited.all():
-        value = information_gain(p, sens.fp_rate, sens.fn_rate)
-        value[visited] *= 0.1  # cover first: a visited cell is worth little until the rest is seen
-        sol = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype), solver=cfg.solver, warm=sol, tol=cfg.tol)
-        leg = best_leg(value, sol.values.reshape(shape), here, cfg.cells_per_leg, cfg.leg_gamma)
+        if windowed:
+            leg = _window_leg(p, visited, here, cfg, sens)
+        else:
+            value = information_gain(p, sens.fp_rate, sens.fn_rate)
+            value[visited] *= 0.1  # cover first: a visited cell is worth little until the rest is seen
+            sol = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype), solver=cfg.solver, warm=sol,
+                        tol=cfg.tol)
+            leg = best_leg(value, sol.values.reshape(shape), here, cfg.cells_per_leg, cfg.leg_gamma)
         if not leg:
             break
         for cell in leg:

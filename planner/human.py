@@ -84,7 +84,7 @@ PREFERENCE = np.array([4, 0, 1, 2, 3], dtype=np.int64)
 def _solve(mdp: GridMDP, config: PlannerConfig, warm: Solution | None) -> Solution:
     if config.solver == "value":
         return value_iteration(mdp, values=None if warm is None else warm.values, tol=config.tol,
-                               preference=PREFERENCE)
+                               preference=PREFERENCE, policy_stop=config.policy_stop)
     return policy_iteration(mdp, policy=None if warm is None else warm.policy, tol=config.tol, preference=PREFERENCE)
 
 

@@ -218,11 +218,19 @@ def policy_iteration(mdp: GridMDP, *, policy: IntArray | None = None, tol: float
 
 
 def value_iteration(mdp: GridMDP, *, values: FloatArray | None = None, tol: float = 1e-4,
-                    max_sweeps: int = 100_000, preference: IntArray | None = None) -> Solution:
-    """Value iteration from ``values`` (zeros when None) until the largest change is below ``tol``."""
+                    max_sweeps: int = 100_000, preference: IntArray | None = None, policy_stop: int = 0,
+                    check_every: int = 4) -> Solution:
+    """Value iteration from ``values`` (zeros when None) until the largest change is below ``tol``.
+
+    ``policy_stop > 0`` also stops once the greedy policy (checked every ``check_every`` sweeps) came out the
+    same ``policy_stop`` checks in a row: the plan needs the policy, and it settles long before the values do
+    (their error decays only by ``gamma`` per sweep).
+    """
     dtype = mdp.reward.dtype
     v = np.zeros(mdp.n_states, dtype=dtype) if values is None else np.asarray(values, dtype=dtype).copy()
     sweeps = 0
+    last: IntArray | None = None
+    stable = 0
     for sweeps in range(1, max_sweeps + 1):
         q = q_values(mdp, v)
         new = q.max(axis=0)
@@ -230,7 +238,15 @@ def value_iteration(mdp: GridMDP, *, values: FloatArray | None = None, tol: floa
         v = new
         if delta < tol:
             break
-    pi = greedy_policy(mdp, v, preference=preference)
+        if policy_stop and sweeps % check_every == 0:
+            pol = _greedy(q, current=last, tie_tol=1e-6 * max(1.0, float(np.max(np.abs(v)))),
+                          preference=preference)
+            stable = stable + 1 if last is not None and np.array_equal(pol, last) else 0
+            last = pol
+            if stable >= policy_stop:
+                break
+    pi = greedy_policy(mdp, v, preference=preference, current=last,
+                       tie_tol=1e-6 * max(1.0, float(np.max(np.abs(v)))) if last is not None else 1e-9)
     return Solution(values=v, policy=pi, iterations=sweeps, sweeps=sweeps)
 
 

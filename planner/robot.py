@@ -63,10 +63,12 @@ def cell_reward_mdp(cell_reward: FloatArray, *, gamma: float, dtype: str = "floa
                    grid_shape=shape)
 
 
-def solve(mdp: GridMDP, *, solver: str = "policy", warm: Solution | None = None, tol: float = 1e-6) -> Solution:
-    """Solve ``mdp`` by policy iteration (warm-started from ``warm.policy``) or value iteration (from ``warm.values``)."""
+def solve(mdp: GridMDP, *, solver: str = "policy", warm: Solution | None = None, tol: float = 1e-6,
+          policy_stop: int = 0) -> Solution:
+    """Solve ``mdp`` by policy iteration (warm-started from ``warm.policy``) or value iteration (from
+    ``warm.values``; ``policy_stop``: see :func:`planner.mdp.value_iteration`)."""
     if solver == "value":
-        return value_iteration(mdp, values=None if warm is None else warm.values, tol=tol)
+        return value_iteration(mdp, values=None if warm is None else warm.values, tol=tol, policy_stop=policy_stop)
     return policy_iteration(mdp, policy=None if warm is None else warm.policy, tol=tol)
 
 

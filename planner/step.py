@@ -234,7 +234,7 @@ def _mars_legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, ro
     sol = warm if isinstance(warm, Solution) else None
     for sid in sorted(drones):
         mdp = cell_reward_mdp(value, gamma=config.leg_gamma, dtype=config.dtype)
-        sol = solve(mdp, solver=config.solver, warm=sol, tol=config.tol)
+        sol = solve(mdp, solver=config.solver, warm=sol, tol=config.tol, policy_stop=config.policy_stop)
         if sid == min(drones):
             solutions["robot"] = sol
         tail = sol.values.reshape(value.shape)
@@ -273,10 +273,11 @@ def _guess(warm: object, origin: Cell, shape: tuple[int, int], mdp: GridMDP) -> 
     gc0, gc1 = max(c0, ocol), min(c0 + shape[1], ocol + warm.policy.shape[1])
     if gr0 < gr1 and gc0 < gc1:
         pol[gr0 - r0:gr1 - r0, gc0 - c0:gc1 - c0] = warm.policy[gr0 - orow:gr1 - orow, gc0 - ocol:gc1 - ocol]
-    values = np.zeros(shape[0] * shape[1], dtype=mdp.reward.dtype)
-    if warm.values is not None and warm.origin == origin and warm.policy.shape == shape:
-        values = warm.values
-    return Solution(values=values, policy=pol.ravel(), iterations=0, sweeps=0)
+    values = np.zeros(shape, dtype=mdp.reward.dtype)
+    if warm.values is not None and gr0 < gr1 and gc0 < gc1:
+        old = np.asarray(warm.values).reshape(warm.policy.shape)
+        values[gr0 - r0:gr1 - r0, gc0 - c0:gc1 - c0] = old[gr0 - orow:gr1 - orow, gc0 - ocol:gc1 - ocol]
+    return Solution(values=values.ravel(), policy=pol.ravel(), iterations=0, sweeps=0)
 
 
 def _shift_route(route: Route, dr: int, dc: int) -> Route:
@@ -295,7 +296,7 @@ def _local_leg(value: FloatArray, here: Cell, sid: int, config: PlannerConfig,
     sub = value[r0:r1, c0:c1]
     mdp = cell_reward_mdp(sub, gamma=config.leg_gamma, dtype=config.dtype)
     guess = _guess(solutions.get(f"robot{sid}"), (r0, c0), sub.shape, mdp)
-    sol = solve(mdp, solver=config.solver, warm=guess, tol=config.tol)
+    sol = solve(mdp, solver=config.solver, warm=guess, tol=config.tol, policy_stop=config.policy_stop)
     solutions[f"robot{sid}"] = _LocalSolution(origin=(r0, c0), policy=sol.policy.reshape(sub.shape),
                                               values=sol.values)
     leg = best_leg(sub, sol.values.reshape(sub.shape), (here[0] - r0, here[1] - c0), config.cells_per_leg,
