@@ -28,7 +28,7 @@ def test_a_port_in_use_is_one_clear_line(tmp_path: Path) -> None:
         busy.listen()
         port = busy.getsockname()[1]
         proc = subprocess.run([sys.executable, "-m", "mars", "serve", "--port", str(port), "--db", str(tmp_path / "x.db")],
-                              cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=60)
+                              cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith("mars serve: error: cannot listen on 127.0.0.1:")
 
@@ -36,7 +36,7 @@ def test_a_port_in_use_is_one_clear_line(tmp_path: Path) -> None:
 def test_bad_settings_are_one_clear_line(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-m", "mars", "serve", "--operator-token", "same-token-1",
                            "--viewer-token", "same-token-1", "--db", str(tmp_path / "x.db")],
-                          cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=60)
+                          cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 2 and "viewer_token: must differ from operator_token" in proc.stderr
 
 
