@@ -83,6 +83,9 @@ def heatmap_png(pmf: npt.ArrayLike, *, cell_px: int | None = None, legend: bool 
     if cell_px is None:
         cell_px = max(1, min(64, 640 // max(rows, cols)))
     img_cells = np.repeat(np.repeat(colours(grid), cell_px, axis=0), cell_px, axis=1)
+    if cell_px >= 8:  # a thin darker line on each cell's north and west edge keeps equal neighbours apart
+        img_cells[::cell_px, :, :] = (img_cells[::cell_px, :, :] * 0.7).astype(np.uint8)
+        img_cells[:, ::cell_px, :] = (img_cells[:, ::cell_px, :] * 0.7).astype(np.uint8)
     heat = Image.fromarray(img_cells, "RGB")
     if not legend:
         return _png_bytes(heat)
