@@ -16,7 +16,8 @@ Behaviour (MAVLink mission microservice):
   ``INVALID_PARAM5_X``/``INVALID_PARAM6_Y``/``INVALID_PARAM7``. ``MISSION_COUNT`` 0 clears.
 * Download: ``MISSION_REQUEST_LIST`` -> ``MISSION_COUNT``; each ``MISSION_REQUEST_INT`` (or the legacy
   ``MISSION_REQUEST``) is answered with ``MISSION_ITEM_INT`` statelessly, so pipelined or repeated requests are
-  all served; a request past the end gets ``INVALID_SEQUENCE``.
+  all served; a request past the end gets ``INVALID_SEQUENCE``. A request repeated by the same peer (its answer
+  was lost) is answered with two copies.
 * ``MISSION_CLEAR_ALL`` clears one type (or all, 255) and acknowledges.
 """
 
@@ -84,6 +85,7 @@ class MissionServer:
         self._upload: _Upload | None = None
         self._done: tuple[tuple[int, int, object], int, int] | None = None  # (peer, type, count) of last upload
         self._ack_repeat: tuple[Peer, int, int, float] | None = None  # (peer, type, copies left, next time)
+        self._last_served: tuple[tuple[int, int, object], str, int, int, float] | None = None
         self._on_change = on_change
         self._home_item = home_item
         self.current_seq = 0
@@ -249,12 +251,21 @@ class MissionServer:
         return mavlink.MAV_MISSION_ACCEPTED
 
     # -- download and clear -------------------------------------------------------------------------
+    def _copies(self, peer: Peer, what: str, mtype: int, seq: int, now_s: float) -> int:
+        """1, or 2 when this peer repeats the request it just made: a reply was lost, so the link is lossy and
+        a second copy halves the chance that this attempt fails too (MAVSDK gives up after 5 attempts)."""
+        key = (_key(peer), what, mtype, seq)
+        last = self._last_served
+        self._last_served = (*key, now_s)
+        return 2 if last is not None and last[:4] == key and now_s - last[4] < 3.0 else 1
+
     def _on_request_list(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
         if mtype not in self._lists:
             return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
         count = self._count(mtype)
-        return [Out(self._mav.mission_count_encode(peer.system_id, peer.component_id, count, mtype), peer)]
+        out = Out(self._mav.mission_count_encode(peer.system_id, peer.component_id, count, mtype), peer)
+        return [out] * self._copies(peer, "list", mtype, 0, now_s)
 
     def _on_request(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
@@ -263,7 +274,7 @@ class MissionServer:
         seq = int(msg.seq)
         if not 0 <= seq < self._count(mtype):
             return [self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype)]
-        return [self._item_msg(peer, mtype, seq)]
+        return [self._item_msg(peer, mtype, seq)] * self._copies(peer, "item", mtype, seq, now_s)
 
     def _on_ack(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
         up = self._upload

@@ -179,3 +179,14 @@ def test_legacy_mission_item_upload_is_accepted() -> None:
                "MISSION_ACK")
     assert ack.type == mavlink.MAV_MISSION_ACCEPTED
     assert all(a.close_to(b, pos_tol_deg=1e-5) for a, b in zip(items, server.items()))
+
+
+def test_a_repeated_download_request_is_answered_twice() -> None:
+    server, gcs, _ = _server()
+    _upload(server, gcs, _items(3))
+    assert len(server.handle(gcs.mission_request_list_encode(1, 1, 0), GCS, 1.0)) == 1
+    assert len(server.handle(gcs.mission_request_list_encode(1, 1, 0), GCS, 1.5)) == 2  # the COUNT was lost
+    assert len(server.handle(gcs.mission_request_int_encode(1, 1, 0, 0), GCS, 1.6)) == 1
+    assert len(server.handle(gcs.mission_request_int_encode(1, 1, 1, 0), GCS, 1.7)) == 1
+    twice = server.handle(gcs.mission_request_int_encode(1, 1, 1, 0), GCS, 2.2)
+    assert [o.msg.seq for o in twice] == [1, 1]
