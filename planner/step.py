@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -70,6 +71,12 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
         if not (0 <= cell[0] < shape[0] and 0 <= cell[1] < shape[1]):
             raise PlanningError(f"agent at {cell} is outside the {shape[0]}x{shape[1]} grid")
     mem = memory or GuidanceMemory()
+    if shape == (1, 1):  # one cell: nowhere to fly or walk
+        actions: tuple[str, ...] = ("act",) if person is not None and not bool(resolved[0, 0]) else ()
+        guidance = Guidance(path=(person,) if person is not None else (), actions=actions,
+                            act_cell=person if actions else None, explanation=("A one-cell grid.",))
+        return Plan(robot_legs={sid: () for sid in drones}, guidance=guidance,
+                    memory=dataclasses.replace(mem, pmf=pmf.copy(), person=person, turn=mem.turn + 1))
     solutions: dict[str, object] = dict(mem.solutions)
     guidance, route, last_move, switchbacks = _guidance(plan_pmf, pmf, resolved, person, goals_left, mem, config,
                                                          new_events, solutions)

@@ -140,3 +140,9 @@ def test_switchback_is_counted_when_the_new_route_turns_the_person_back() -> Non
 def test_drones_do_not_share_cells_in_one_turn() -> None:
     plan = plan_step(_state(drones=2), None, PlannerConfig())
     assert not set(plan.robot_legs[1]) & set(plan.robot_legs[2])
+
+
+def test_a_one_cell_grid_plans_without_error() -> None:
+    plan = plan_arrays(np.array([[0.3]]), np.zeros((1, 1), bool), person=(0, 0), drones={1: (0, 0)}, goals_left=1.0,
+                       fp_rate=0.1, fn_rate=0.01, memory=None, config=PlannerConfig())
+    assert plan.robot_legs == {1: ()} and plan.guidance.actions == ("act",)
