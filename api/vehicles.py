@@ -47,9 +47,11 @@ from api.planning import PlanView
 from api.service import MissionRuntime, MissionService
 from mavlink_io.client import MavlinkClient
 from mavlink_io.codec import Message
+from mavlink_io.command import ArduCopterMode, Px4Mode
 from mavlink_io.errors import CommandRejectedError, MavlinkIoError
 from mavlink_io.items import Cmd, Frame
 from mavlink_io.link import Link, LinkState
+from mavlink_io.mission_protocol import Timeouts
 from mavlink_io.telemetry import TELEMETRY_TYPES, TelemetryIn
 from mavlink_io.waypoints import DEFAULT_HOLD_S, Flavour, Home, leg_mission
 from mission import (
@@ -73,7 +75,7 @@ log = logging.getLogger(__name__)
 Phase = Literal["person", "drones"]
 _BOOT_TYPES = frozenset({"ATTITUDE", "SYSTEM_TIME"})
 _WANTED = TELEMETRY_TYPES | _BOOT_TYPES
-_MISSION_ACTIVE, _MISSION_COMPLETE = 2, 5  # MISSION_STATE
+_MISSION_ACTIVE, _MISSION_COMPLETE = 3, 5  # MISSION_STATE
 _REBOOT_MARGIN_MS = 2000
 
 
@@ -94,6 +96,7 @@ class Leg:
     drone_id: int
     cells: tuple[Cell, ...]
     done: asyncio.Event = field(default_factory=asyncio.Event)
+    running: asyncio.Event = field(default_factory=asyncio.Event)  # the vehicle flies the current upload
     reached: int = -1
     offset: int = 0
     first_seq: int = 0
@@ -121,6 +124,7 @@ class Leg:
         if index is None or (self.generation, seq) in self._reported:
             return
         self._reported.add((self.generation, seq))
+        self.running.set()
         self.reached = max(self.reached, index)
         self.events.append(ItemReached(t_s, self.drone_id, seq))
         if self.reached >= len(self.cells) - 1:
@@ -139,7 +143,7 @@ class Drone:
         self.link = link
         self.system_id = system_id
         self.drone_id = drone_id
-        self.client = MavlinkClient(link, link.vehicles[system_id], owns_link=False,
+        self.client = MavlinkClient(link, link.vehicles[system_id], owns_link=False, timeouts=adapter.timeouts,
                                     command_timeout_s=adapter.command_timeout_s)
         self.tel = TelemetryIn(link.codec.mav)
         self.mission: MissionLink | None = None
@@ -210,12 +214,15 @@ class VehicleAdapter:
 
     ``id_map`` maps a vehicle's MAVLink system id to the mission's drone id (default: the same number).
     ``leg_timeout_s``: in turns pacing, the longest wait for a turn's legs before the turn goes on without them.
-    ``hold_s``: hover time at each cell. Counters for tests and logs: :attr:`stats`.
+    ``hold_s``: hover time at each cell. ``timeouts``/``command_timeout_s``: mission-transfer and command
+    timeouts (the MAVLink spec's by default; shorter ones suit a loopback link). ``start_check_s``: how long a
+    started mission may show no progress before ``MISSION_START`` is sent again. Counters: :attr:`stats`.
     """
 
     def __init__(self, service: MissionService, urls: Sequence[str], *, id_map: Mapping[int, int] | None = None,
                  leg_timeout_s: float = 120.0, takeoff_timeout_s: float = 60.0, hold_s: float = DEFAULT_HOLD_S,
-                 command_timeout_s: float = 1.0, lost_after_s: float = 3.0) -> None:
+                 command_timeout_s: float = 1.0, lost_after_s: float = 3.0, start_check_s: float = 2.5,
+                 timeouts: Timeouts | None = None) -> None:
         if not urls:
             raise ValueError("a vehicle adapter needs at least one connection URL")
         self.service = service
@@ -226,6 +233,8 @@ class VehicleAdapter:
         self.hold_s = hold_s
         self.command_timeout_s = command_timeout_s
         self.lost_after_s = lost_after_s
+        self.start_check_s = start_check_s
+        self.timeouts = timeouts
         self.links: list[Link] = []
         self.drones: dict[int, Drone] = {}  # by MAVLink system id
         self.missions: dict[str, MissionLink] = {}
@@ -234,7 +243,7 @@ class VehicleAdapter:
         self._seen: dict[int, set[int]] = {}  # drone id -> detection seqs in the store
         self._closed = False
         self.stats = {"readings": 0, "duplicates": 0, "dropped_readings": 0, "uploads": 0, "upload_errors": 0,
-                      "reboots": 0, "losses": 0, "legs": 0, "turns": 0, "leg_timeouts": 0}
+                      "reboots": 0, "losses": 0, "legs": 0, "turns": 0, "leg_timeouts": 0, "restarts": 0}
 
     # -- lifecycle --------------------------------------------------------------------------------------------
     async def __aenter__(self) -> Self:
@@ -558,6 +567,8 @@ class VehicleAdapter:
         if leg is None or not leg.started or leg.done.is_set() or int(_field(msg, "total")) != leg.n_items:
             return
         seq, state = int(_field(msg, "seq")), int(_field(msg, "mission_state"))
+        if state in (_MISSION_ACTIVE, _MISSION_COMPLETE):
+            leg.running.set()
         if state == _MISSION_ACTIVE:
             for s in range(leg.first_seq, seq):  # the vehicle is past these: their reached messages were lost
                 leg.note_reached(s, t_s)
@@ -606,13 +617,18 @@ class VehicleAdapter:
                 items = self._leg_items(d, m, rest)
                 leg.generation += 1
                 leg.offset, leg.n_items, leg.started = leg.reached + 1, len(items), False
+                leg.running.clear()
                 leg.first_seq = next(i for i, it in enumerate(items)
                                      if it.command == Cmd.NAV_WAYPOINT and it.frame == Frame.GLOBAL_RELATIVE_ALT)
+                t0 = asyncio.get_running_loop().time()
                 await d.client.upload(items, verify=True)
+                t1 = asyncio.get_running_loop().time()
                 leg.uploads += 1
                 self.stats["uploads"] += 1
                 leg.started = True
-                await d.client.start_mission()
+                await self._start(d, leg)
+                log.debug("vehicle %d: leg %s uploaded and verified in %.3f s, started in %.3f s", d.system_id,
+                          rest, t1 - t0, asyncio.get_running_loop().time() - t1)
                 if leg.uploads > 1 and m is d.mission:
                     await self._submit(m, [LinkStateChanged(_now(), d.drone_id, "connected")], replan=False)
                 await _first(leg.done.wait(), d.interrupted.wait())
@@ -622,6 +638,25 @@ class VehicleAdapter:
                 self.stats["upload_errors"] += 1
                 log.warning("vehicle %d: leg %s: %s; trying again", d.system_id, leg.cells, exc)
                 await asyncio.sleep(0.3)
+
+    async def _start(self, d: Drone, leg: Leg) -> None:
+        """``MISSION_START`` until the vehicle shows it flies the mission (an acknowledged start is not always a
+        start: a vehicle may answer a resent command from its cache without acting on it)."""
+        for attempt in range(1, 6):
+            if attempt % 2:
+                await d.client.start_mission()
+            else:  # a different command, which no cache of the last MISSION_START can answer
+                ardupilot = d.link.vehicles[d.system_id].is_ardupilot
+                await d.client.set_mode(ArduCopterMode.AUTO if ardupilot else Px4Mode.AUTO_MISSION)
+            try:
+                await asyncio.wait_for(_first(leg.running.wait(), leg.done.wait(), d.interrupted.wait()),
+                                       self.start_check_s)
+                return
+            except TimeoutError:
+                log.warning("vehicle %d acknowledged MISSION_START but does not fly the leg (attempt %d)",
+                            d.system_id, attempt)
+                self.stats["restarts"] += 1
+        raise TimeoutError(f"vehicle {d.system_id} does not start its mission")
 
     def _leg_items(self, d: Drone, m: MissionLink, cells: Sequence[Cell]) -> list[Any]:
         cfg = m.runtime.config

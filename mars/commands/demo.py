@@ -52,6 +52,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--db", type=Path, default=None, help="SQLite event store (default: a file in a new temp dir)")
     p.add_argument("--once", action="store_true", help="exit when the round ends instead of serving the viewer")
     p.add_argument("--max-turns", type=int, default=400, help="end the round after this many turns (default 400)")
+    p.add_argument("--loss", type=float, default=0.0, metavar="P",
+                   help="drop each MAVLink datagram with probability P, each way (default 0)")
     p.set_defaults(func=run)
 
 
@@ -122,6 +124,12 @@ class DemoOptions:
     max_turns: int = 400
     cell_size_m: float = 4.0
     leg_timeout_s: float | None = None  # default: scaled from the speedup
+    loss: float = 0.0  # link faults between the service and the vehicles, each way
+    duplicate: float = 0.0
+    reorder: float = 0.0
+    delay_ms: float = 0.0
+    pacing: str = "turns"
+    live_step_s: float = 0.3  # live pacing: wall seconds between the person's actions
 
 
 @dataclass
@@ -200,20 +208,24 @@ class DemoRun:
         from api.app import create_app
         from api.service import MissionService
         from api.vehicles import VehicleAdapter, install_turn_route
+        from mavlink_io.mission_protocol import Timeouts
         from mission import EventStore
-        from sim_vehicle import SimFleet
+        from sim_vehicle import LinkFaults, SimFleet
 
         opts = self.opts
         sock = _bind(opts.port)
+        faults = LinkFaults(loss=opts.loss, duplicate=opts.duplicate, reorder=opts.reorder, delay_ms=opts.delay_ms)
         self.fleet = SimFleet(self.scenario, "udpin://127.0.0.1:0", opts.drones, speedup=opts.speedup,
-                              seed=opts.seed)
+                              seed=opts.seed, faults=faults)
         await self.fleet.start()
         self.store = EventStore(self.db_path)
         self.service = MissionService(self.store, queue_size=self.settings.ws_queue_size,
                                       history=self.settings.ws_history, drone_source="vehicles")
         leg_timeout_s = opts.leg_timeout_s or max(10.0, 600.0 / opts.speedup)
+        # loopback: replies come within milliseconds, so transfers and commands may time out early and retry
         self.adapter = VehicleAdapter(self.service, [self.fleet.gcs_url()], leg_timeout_s=leg_timeout_s,
-                                      takeoff_timeout_s=max(10.0, 300.0 / opts.speedup))
+                                      takeoff_timeout_s=max(10.0, 300.0 / opts.speedup),
+                                      timeouts=Timeouts(step_s=0.3, item_s=0.1), command_timeout_s=0.3)
         app = create_app(self.settings, service=self.service, extensions=[lambda _svc: self.adapter])
         app.state.vehicle_adapter = self.adapter
         install_turn_route(app)
@@ -265,7 +277,7 @@ class DemoRun:
         t0 = time.perf_counter()
         base = f"/api/v1/missions/{self.mission_id}"
         async with httpx.AsyncClient(base_url=self.base_url, headers=headers, timeout=30.0) as http:
-            body = {"mission_id": self.mission_id, "name": f"demo seed {opts.seed}", "pacing": "turns",
+            body = {"mission_id": self.mission_id, "name": f"demo seed {opts.seed}", "pacing": opts.pacing,
                     "condition": "combined", "drones": opts.drones,
                     "simulation": {"scenario": self.scenario.to_dict()}}
             r = await http.post("/api/v1/missions", json=body)
@@ -292,6 +304,8 @@ class DemoRun:
                 acted = r.json()
                 if on_action is not None:
                     await on_action(self, turn)
+                if opts.pacing == "live":  # nobody waits for the drones: the person walks at their own pace
+                    await asyncio.sleep(opts.live_step_s)
                 view = await self._wait_person_phase(http, base)
                 mission = (await http.get(base)).json()
                 rec = TurnRecord(turn, action, acted["outcome"], bool(acted["detonation"]),
@@ -357,6 +371,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--drones: expected 1 to 16, got {args.drones}")
     if not 1 <= args.targets < cols * rows:
         raise CliError(f"--targets: expected 1 to {cols * rows - 1} on a {cols}x{rows} grid, got {args.targets}")
+    if not 0.0 <= args.loss < 0.9:
+        raise CliError(f"--loss: expected a probability below 0.9, got {args.loss}")
     if not 0.1 <= args.speedup <= 200:
         raise CliError(f"--speedup: expected 0.1 to 200, got {args.speedup}")
     try:
@@ -364,7 +380,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CliError(str(exc)) from None
     opts = DemoOptions(seed=args.seed, speedup=args.speedup, drones=args.drones, cols=cols, rows=rows,
-                       targets=args.targets, human=args.human, port=args.port, db=args.db, max_turns=args.max_turns)
+                       targets=args.targets, human=args.human, port=args.port, db=args.db, max_turns=args.max_turns,
+                       loss=args.loss)
     try:
         asyncio.run(_main(opts, once=args.once))
     except KeyboardInterrupt:

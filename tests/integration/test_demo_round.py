@@ -112,3 +112,28 @@ def test_mars_demo_once_prints_turns_metrics_and_viewer_url(tmp_path: Path) -> N
     assert re.search(rf"^total moves +{len(turns)}$", out, re.MULTILINE)
     assert re.search(r"^viewer: http://127\.0\.0\.1:\d+/\?mission=demo-2-\d+&token=\S+$", out, re.MULTILINE)
     assert db.exists()
+
+
+def test_live_pacing_replans_each_drone_at_the_end_of_its_leg() -> None:
+    async def main() -> Any:
+        opts = DemoOptions(seed=8, speedup=25.0, drones=2, targets=2, pacing="live", live_step_s=0.25)
+        async with DemoRun(opts) as run:
+            result = await run.play(out=lambda _l: None)
+            await asyncio.sleep(0.3)
+            stats = run.adapter.stats
+            m = run.adapter.missions[run.mission_id]
+            assert stats["turns"] == 0 and stats["leg_timeouts"] == 0
+            assert stats["legs"] >= 2 * 3 and stats["uploads"] >= stats["legs"] - 2  # the last legs may be cut short
+            readings = _readings(run)
+            keys = Counter((r.system_id, r.seq) for r in readings)
+            assert max(keys.values()) == 1
+            for sid, vehicle in run.fleet.vehicles.items():
+                stored = {seq for (s, seq) in keys if s == sid}
+                assert stored <= set(range(vehicle.readings_made))
+                # only what came after the end of the round is not stored (acknowledged and dropped)
+                assert len(stored) >= vehicle.readings_made - 3
+            assert set(m.legs) == {1, 2}
+            return result
+
+    result = asyncio.run(asyncio.wait_for(main(), 60))
+    assert result.ended
