@@ -155,26 +155,31 @@ class MissionRuntime:
         """
         batch = [events] if not isinstance(events, Sequence) else list(events)
         async with self.lock:
-            return await self._submit_locked(batch, replan=replan)
+            seqs, planned = await self._submit_locked(batch, replan=replan)
+        await self._notify(planned)  # outside the lock: a listener may submit in turn
+        return seqs
 
-    async def _submit_locked(self, batch: list[Event], *, replan: bool) -> list[int]:
+    async def _submit_locked(self, batch: list[Event], *, replan: bool
+                             ) -> tuple[list[int], tuple[PlanView, frozenset[int]] | None]:
         if self.state.ended and any(not isinstance(e, _AFTER_END) for e in batch):
             raise MissionEnded(self.mission_id, self.state.end_reason or "")
         before = self.state
         after = _fold(before, batch)  # raises EventError before anything is stored
         seqs = await anyio.to_thread.run_sync(self.service.store.append_many, self.mission_id, batch)
         self._folded(batch, after, seqs[-1] if seqs else self.last_event_seq)
-        changed_legs: frozenset[int] = frozenset()
-        replanned = False
+        planned: tuple[PlanView, frozenset[int]] | None = None
         if replan and not after.ended and batch:
-            changed_legs = await self._replan()
-            replanned = True
+            try:
+                changed_legs = await self._replan()
+            except Exception:  # the input is stored and applied; the next input (or a restart) plans again
+                log.exception("mission %s: planning failed; the guidance stays as it was", self.mission_id)
+            else:
+                assert self.plan is not None
+                planned = (self.plan, changed_legs)
         elif after.ended and not before.ended:
             self.plan = self.plan and PlanView(robot_legs={}, planner=self.plan.planner, memory=self.plan.memory)
-        self._broadcast(before, batch, replanned)
-        if replanned:
-            await self._notify(changed_legs)
-        return seqs
+        self._broadcast(before, batch, planned is not None)
+        return seqs, planned
 
     def _folded(self, batch: Sequence[Event], state: MissionState, last_seq: int) -> None:
         for event in batch:
@@ -229,11 +234,13 @@ class MissionRuntime:
                 or self.state.paused != before.paused):
             hub.publish("mission", self.mission_view(), ALL_CONDITIONS)
 
-    async def _notify(self, changed: frozenset[int]) -> None:
-        assert self.plan is not None
+    async def _notify(self, planned: tuple[PlanView, frozenset[int]] | None) -> None:
+        if planned is None:
+            return
+        plan, changed = planned
         for listener in [*self.service.plan_listeners, *self._listeners]:
             try:
-                result = listener(self, self.plan, changed)
+                result = listener(self, plan, changed)
                 if inspect.isawaitable(result):
                     await result
             except Exception:  # a broken adapter must not break the mission
@@ -285,7 +292,9 @@ class MissionRuntime:
             else:
                 raise InvalidRequest("action", f"must be N, S, E, W or act, got {action!r}")
             batch.extend(self._simulated_flight(_fold(state, batch), t_s))
-            return await self._submit_locked(batch, replan=True)
+            seqs, planned = await self._submit_locked(batch, replan=True)
+        await self._notify(planned)
+        return seqs
 
     def _simulated_flight(self, state: MissionState, t_s: float) -> list[Event]:
         """The turn model: every drone flies its leg and reads each cell (turns pacing, simulated drones only)."""
@@ -336,7 +345,10 @@ class MissionService:
             if not runtime.state.ended and any(isinstance(e, _PLANNED_INPUTS) for e in runtime.pending):
                 # a crash between an input and its plan: finish the plan now
                 async with runtime.lock:
-                    await runtime._replan()
+                    try:
+                        await runtime._replan()
+                    except Exception:
+                        log.exception("mission %s: planning after the rebuild failed", mission_id)
             log.info("rebuilt mission %s at event %d", mission_id, runtime.last_event_seq)
 
     def _rebuild(self, mission_id: str) -> MissionRuntime:
@@ -366,7 +378,9 @@ class MissionService:
         self._missions[config.mission_id] = runtime
         async with runtime.lock:
             changed = await runtime._replan()
-        await runtime._notify(changed)
+            assert runtime.plan is not None
+            planned = (runtime.plan, changed)
+        await runtime._notify(planned)
         return runtime
 
     def get(self, mission_id: str) -> MissionRuntime:

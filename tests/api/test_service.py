@@ -1,0 +1,62 @@
+"""The mission service as a vehicle adapter uses it: submit, plan listeners, and planning failures."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import anyio
+import pytest
+
+import api.service as service_module
+from api.planning import PlanView
+from api.service import MissionRuntime, MissionService
+from mission import BatteryStatus, EventStore, MissionConfig, Reading, Scenario
+from mission.scenario import STUDY_GRID
+
+pytestmark = pytest.mark.anyio
+
+
+def _config(mission_id: str = "svc") -> MissionConfig:
+    return MissionConfig.for_scenario(mission_id, Scenario(grid=STUDY_GRID, targets=((1, 1), (3, 7))))
+
+
+async def test_plan_listeners_see_every_plan_and_may_submit_in_turn(tmp_path: Path) -> None:
+    with EventStore(tmp_path / "s.db") as store:
+        service = MissionService(store, drone_source="vehicles")
+        seen: list[tuple[str, dict[int, tuple[tuple[int, int], ...]], frozenset[int]]] = []
+
+        async def listener(runtime: MissionRuntime, plan: PlanView, changed: frozenset[int]) -> None:
+            seen.append((runtime.mission_id, plan.robot_legs, changed))
+            if len(seen) == 2:  # an adapter reporting back from its listener must not deadlock
+                await runtime.submit([BatteryStatus(time.time(), 1, 80.0, 15.1)], replan=False)
+
+        service.add_plan_listener(listener)
+        runtime = await service.create(_config())
+        assert len(seen) == 1 and seen[0][2] == frozenset({1})  # the first leg is a change
+        with anyio.fail_after(10):
+            await runtime.submit([Reading(time.time(), 0, 1, True, source="http")])
+        assert len(seen) == 2 and runtime.state.vehicles[1].battery_pct == 80.0
+        # vehicles fly the legs: a person action does not simulate the flight
+        await runtime.person_action("E")
+        assert runtime.state.readings == 1 and runtime.state.drones[1] == (4, 8)
+
+
+async def test_a_planning_failure_keeps_the_input_and_the_old_guidance(tmp_path: Path,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    with EventStore(tmp_path / "s.db") as store:
+        service = MissionService(store)
+        runtime = await service.create(_config())
+        before = runtime.guidance_view()
+
+        def broken(*_: Any, **__: Any) -> PlanView:
+            raise RuntimeError("solver exploded")
+
+        monkeypatch.setattr(service_module, "make_plan", broken)
+        seqs = await runtime.submit([Reading(time.time(), 2, 2, True, source="http")])
+        assert store.last_seq("svc") == seqs[-1]  # stored and applied
+        assert runtime.state.readings == 1 and runtime.guidance_view() == before
+        monkeypatch.undo()
+        await runtime.submit([Reading(time.time(), 2, 2, True, source="http")])
+        assert runtime.guidance_view() != before  # the next input plans again
