@@ -58,7 +58,8 @@ class PlannerConfig:
     leg_gamma: float = 0.85
     near_person_weight: float = 16.0
     near_person_scale: float = 1.5
-    route_weight: float = 2.0
+    route_weight: float = 1.0
+    near_goal_weight: float = 0.0
     hole_weight: float = 0.0
     #: large grids (more than ``local_above_cells`` cells): each drone solves its MDP on a window of this many
     #: cells around it (0: always the whole grid)

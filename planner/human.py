@@ -16,6 +16,7 @@ positive penalty it would beat moving and loop forever (PLANNER-NOTES 2).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,22 +90,31 @@ def _solve(mdp: GridMDP, config: PlannerConfig, warm: Solution | None) -> Soluti
 
 
 def solve_human(mdp: GridMDP, *, config: PlannerConfig, warm: Solution | None = None,
-                pmf: FloatArray | None = None) -> tuple[Solution, GridMDP]:
+                pmf: FloatArray | None = None, warm_stages: Sequence[Solution | None] = (),
+                stages_out: list[Solution] | None = None) -> tuple[Solution, GridMDP]:
     """Solve the person's MDP; returns the solution and the MDP it solves.
+
+    ``warm`` warm-starts the first stage, ``warm_stages[i]`` (when given) stage ``i``; every stage's solution is
+    appended to ``stages_out`` (to warm-start the next turn).
 
     ``"mars"`` with ``human_stages = m > 1`` looks ``m`` acts ahead: the act is still terminal, but its reward
     also carries (discounted) the value of going on from that cell in the ``m - 1``-act MDP, without acting there
     again (its detonation cost is gone once acted on). So a likely cell among others beats an isolated one, and
     acting on a cleared cell no longer "ends" the step costs. ``pmf`` ``(rows, cols)`` is needed for that.
     """
-    sol = _solve(mdp, config, warm)
+    def warm_for(stage: int, fallback: Solution | None) -> Solution | None:
+        return warm_stages[stage] if stage < len(warm_stages) and warm_stages[stage] is not None else fallback
+
+    sol = _solve(mdp, config, warm_for(0, warm))
+    if stages_out is not None:
+        stages_out.append(sol)
     if config.variant != "mars" or config.human_stages <= 1 or pmf is None:
         return sol, mdp
     p = np.asarray(pmf, dtype=np.float64).ravel()
     base_act = mdp.reward[ACT_INDEX].astype(np.float64)
     assert mdp.grid_shape is not None
     nxt, on_grid = move_table(mdp.grid_shape)
-    for _ in range(config.human_stages - 1):
+    for stage in range(1, config.human_stages):
         # once acted on, the cell is resolved: every on-grid move is allowed and leaving it risks nothing
         q = mdp.reward[:ACT_INDEX].astype(np.float64) + mdp.gamma * sol.values.astype(np.float64)[nxt]
         q[~on_grid] = -np.inf
@@ -112,7 +122,9 @@ def solve_human(mdp: GridMDP, *, config: PlannerConfig, warm: Solution | None = 
         reward = mdp.reward.copy()
         reward[ACT_INDEX] = (base_act + mdp.gamma * after).astype(reward.dtype)
         mdp = dataclasses.replace(mdp, reward=reward)
-        sol = _solve(mdp, config, sol)
+        sol = _solve(mdp, config, warm_for(stage, sol))
+        if stages_out is not None:
+            stages_out.append(sol)
     return sol, mdp
 
 

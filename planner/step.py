@@ -107,9 +107,13 @@ def _guidance(plan_pmf: FloatArray, pmf: FloatArray, resolved: BoolArray, person
     w_pmf, w_res = plan_pmf[r0:r1, c0:c1], resolved[r0:r1, c0:c1]
     w_cols = c1 - c0
     mdp = human_mdp(w_pmf, w_res, config=config, goals_left=goals_left)
-    guess = _guess(solutions.get("human"), (r0, c0), w_pmf.shape, mdp)
-    sol, mdp = solve_human(mdp, config=config, warm=guess, pmf=w_pmf)
-    solutions["human"] = _LocalSolution(origin=(r0, c0), policy=sol.policy.reshape(w_pmf.shape), values=sol.values)
+    # each stage warm-starts from the same stage last turn (windows shifted)
+    guesses = [_guess(solutions.get(f"human{i}"), (r0, c0), w_pmf.shape, mdp) for i in range(config.human_stages)]
+    stages: list[Solution] = []
+    sol, mdp = solve_human(mdp, config=config, warm=guesses[0], pmf=w_pmf, warm_stages=guesses, stages_out=stages)
+    for i, s in enumerate(stages):
+        solutions[f"human{i}"] = _LocalSolution(origin=(r0, c0), policy=s.policy.reshape(w_pmf.shape),
+                                                values=s.values)
     max_steps = config.max_rollout or (r1 - r0) * w_cols
     new = _shift_route(rollout_route(mdp, sol.policy, (person[0] - r0, person[1] - c0), w_cols, max_steps), r0, c0)
     old_full = mem.route if isinstance(mem.route, Route) else None
@@ -219,6 +223,9 @@ def mars_value(pmf: FloatArray, person: Cell | None, route: Route | None, fp_rat
         padded = np.pad(known, 1)
         around = (padded[:-2, 1:-1] + padded[2:, 1:-1] + padded[1:-1, :-2] + padded[1:-1, 2:]) / 4.0
         weight += config.hole_weight * around
+    if route is not None and config.near_goal_weight and route.path:
+        dist = manhattan_sum(shape, [route.path[-1]])  # where the person will be next
+        weight += config.near_goal_weight * np.exp(-dist / max(config.near_person_scale, 1e-9))
     if route is not None and config.route_weight:
         for cell in route.path[1:]:
             weight[cell] += config.route_weight
