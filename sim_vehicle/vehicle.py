@@ -247,6 +247,10 @@ class SimVehicle:
             return []
         if name == "FILE_TRANSFER_PROTOCOL":
             return self._ftp_nak(msg, peer)
+        if name == "PING" and msg.target_system == 0:  # a ping request: answer it to the sender
+            return [Out(self.mav.ping_encode(msg.time_usec, msg.seq, peer.system_id, peer.component_id), peer)]
+        if name == "TIMESYNC" and msg.tc1 == 0:  # a time-sync request: our clock is sim time since boot, in ns
+            return [Out(self.mav.timesync_encode(int(self._sim_s * 1e9), msg.ts1), peer)]
         return []  # heartbeats, REQUEST_DATA_STREAM, ... need no answer here
 
     def _ftp_nak(self, msg: mavlink.MAVLink_message, peer: Peer) -> list[Out]:

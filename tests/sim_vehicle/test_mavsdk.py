@@ -215,3 +215,28 @@ async def test_ardupilot_flavour_flies_a_mission_raw_with_home_at_seq_0() -> Non
         await asyncio.wait_for(landed(), 20)
         end = fleet.status(1)
         assert math.isclose(end.lat_deg, lat, abs_tol=2e-5) and math.isclose(end.lon_deg, lon, abs_tol=2e-5)
+
+
+async def test_guided_goto_then_return_to_launch() -> None:
+    async with SimFleet(n=1, speedup=20.0, seed=7) as fleet, mavsdk_gcs(fleet) as (_, [system]):
+        st = fleet.status(1)
+        action = ActionAsync(system)
+        await action.set_takeoff_altitude(12.0)
+        await action.arm()
+        await action.takeoff()
+
+        async def until(pred, timeout_s: float = 15.0) -> None:  # type: ignore[no-untyped-def]
+            async def loop() -> None:
+                while not pred(fleet.status(1)):
+                    await asyncio.sleep(0.02)
+            await asyncio.wait_for(loop(), timeout_s)
+
+        await until(lambda s: abs(s.relative_alt_m - 12.0) < 0.3)
+        target = (st.lat_deg + 0.0004, st.lon_deg - 0.0003)
+        await action.goto_location(target[0], target[1], st.alt_m + 15.0, float("nan"))
+        await until(lambda s: abs(s.lat_deg - target[0]) < 1e-6 and abs(s.lon_deg - target[1]) < 1e-6
+                    and abs(s.relative_alt_m - 15.0) < 0.3)
+        await action.return_to_launch()
+        await until(lambda s: not s.armed, 25.0)
+        end = fleet.status(1)
+        assert math.isclose(end.lat_deg, st.lat_deg, abs_tol=2e-6) and math.isclose(end.lon_deg, st.lon_deg, abs_tol=2e-6)

@@ -387,3 +387,13 @@ def test_no_mission_message_crashes_the_vehicle(seq: int, count: int, mtype: int
     h.send(h.mav.mission_set_current_encode(1, 1, seq))
     h.send(h.mav.set_mode_encode(1, 1, count * 65536))
     h.run(0.6)
+
+
+def test_ping_and_timesync_requests_are_answered_to_the_sender() -> None:
+    h = Harness(_vehicle())
+    h.run(1.0)
+    [pong] = of_type(h.send(h.mav.ping_encode(123456, 7, 0, 0)), "PING")
+    assert (pong.seq, pong.time_usec, pong.target_system, pong.target_component) == (7, 123456, GCS_SYS, GCS_COMP)
+    assert h.send(h.mav.ping_encode(1, 1, GCS_SYS, GCS_COMP)) == []  # a reply (to someone) is not answered
+    [ts] = of_type(h.send(h.mav.timesync_encode(0, 42)), "TIMESYNC")
+    assert ts.ts1 == 42 and ts.tc1 == pytest.approx(1.0e9, rel=0.05)
