@@ -516,7 +516,9 @@ class VehicleAdapter:
         if kind == "MISSION_CURRENT":
             self._mission_current(d, msg, t_s)
             return
+        duplicates = d.tel.duplicates
         events, replies = d.tel.handle(msg, t_s)
+        self.stats["duplicates"] += d.tel.duplicates - duplicates
         batch: list[Event] = []
         for e in events:
             if isinstance(e, Reading):
@@ -728,17 +730,25 @@ def turn_router() -> APIRouter:
 
     @router.get("/turn", summary="Turn phase of a mission flown by vehicles: 'person' (act now) or 'drones'")
     async def get_turn(mission_id: str, request: Request, _: ViewerDep) -> dict[str, Any]:
-        adapter = getattr(request.app.state, "vehicle_adapter", None)
+        adapter = adapter_of(request.app.state.service)
         if adapter is None:
             raise HTTPException(status.HTTP_404_NOT_FOUND, "this server flies no vehicles")
-        return adapter.turn_view(mission_id)  # type: ignore[no-any-return]
+        return adapter.turn_view(mission_id)
 
     return router
 
 
+def adapter_of(service: MissionService) -> VehicleAdapter | None:
+    """The adapter flying ``service``'s missions (it is one of the service's plan listeners), if any."""
+    for listener in service.plan_listeners:
+        owner = getattr(listener, "__self__", None)
+        if isinstance(owner, VehicleAdapter) and not owner._closed:
+            return owner
+    return None
+
+
 def install_turn_route(app: FastAPI) -> None:
-    """Mount :func:`turn_router` under ``/api/v1``, ahead of the viewer's catch-all static mount. The adapter
-    is looked up as ``app.state.vehicle_adapter`` at request time."""
+    """Mount :func:`turn_router` under ``/api/v1``, ahead of the viewer's catch-all static mount."""
     app.include_router(turn_router(), prefix="/api/v1")
     routes = app.router.routes
     mounts = [r for r in routes if isinstance(r, Mount)]

@@ -227,7 +227,6 @@ class DemoRun:
                                       takeoff_timeout_s=max(10.0, 300.0 / opts.speedup),
                                       timeouts=Timeouts(step_s=0.3, item_s=0.1), command_timeout_s=0.3)
         app = create_app(self.settings, service=self.service, extensions=[lambda _svc: self.adapter])
-        app.state.vehicle_adapter = self.adapter
         install_turn_route(app)
         config = uvicorn.Config(app, log_level="warning", lifespan="on", ws_ping_interval=20.0)
         self.server = uvicorn.Server(config)
