@@ -240,3 +240,33 @@ async def test_guided_goto_then_return_to_launch() -> None:
         await until(lambda s: not s.armed, 25.0)
         end = fleet.status(1)
         assert math.isclose(end.lat_deg, st.lat_deg, abs_tol=2e-6) and math.isclose(end.lon_deg, st.lon_deg, abs_tol=2e-6)
+
+
+async def test_pause_set_current_and_resume_a_mission() -> None:
+    async with SimFleet(n=1, speedup=10.0, seed=8) as fleet, mavsdk_gcs(fleet) as (_, [system]):
+        st = fleet.status(1)
+        items = _plan_items(st.lat_deg, st.lon_deg, n=5, step_deg=0.0003)
+        mission, action = MissionAsync(system), ActionAsync(system)
+        await mission.upload_mission(MissionPlan(items))
+        await action.arm()
+        await mission.start_mission()
+
+        async def until(pred, timeout_s: float = 15.0) -> None:  # type: ignore[no-untyped-def]
+            async def loop() -> None:
+                while not pred(fleet.status(1)):
+                    await asyncio.sleep(0.02)
+            await asyncio.wait_for(loop(), timeout_s)
+
+        await until(lambda s: s.in_air and s.relative_alt_m > 5.0)
+        await mission.pause_mission()
+        await until(lambda s: s.mode == "hold" and s.mission_state == 4)
+        paused_at = fleet.status(1)
+        await asyncio.sleep(0.5)
+        moved = fleet.status(1)
+        assert abs(moved.lat_deg - paused_at.lat_deg) < 2e-5  # it holds (after braking)
+        await mission.set_current_mission_item(3)
+        await mission.start_mission()
+        seen = await _fly_to_finish(mission)
+        assert seen[-1] == (5, 5) and all(c >= 3 for c, _ in seen)
+        end = fleet.status(1)
+        assert math.isclose(end.lat_deg, items[-1].latitude_deg, abs_tol=2e-5)
