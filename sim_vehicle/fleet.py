@@ -11,7 +11,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import socket
-from collections.abc import Hashable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Self
 
@@ -122,8 +122,8 @@ class SimFleet:
                                  fn_rate=self.scenario.sensor.fn_rate, rng=rng)
             tracker = PassTracker(self.grid, survey_alt_m=self.scenario.survey_alt_m, alt_tol_m=alt_tol_m)
             self.vehicles[sid] = SimVehicle(cfg, sensor=sensor, tracker=tracker)
-        self._peers: dict[Hashable, float] = {}
-        self._fixed_peers: list[Hashable] = []
+        self._peers: dict[Any, float] = {}
+        self._fixed_peers: list[Any] = []
         self._outage: dict[int, float] = {}  # system id -> wall time the outage ends (inf: until cleared)
         self._transport: asyncio.DatagramTransport | None = None
         self._task: asyncio.Task[None] | None = None
@@ -160,7 +160,7 @@ class SimFleet:
         self._task = asyncio.create_task(self._run(), name="sim-fleet")
 
     @staticmethod
-    def _resolve(host: str, port: int, family: int) -> Hashable:
+    def _resolve(host: str, port: int, family: int) -> Any:
         info = socket.getaddrinfo(host, port, family, socket.SOCK_DGRAM)
         return info[0][4]
 
@@ -251,14 +251,14 @@ class SimFleet:
         return True
 
     # -- datagrams ----------------------------------------------------------------------------------
-    def _on_datagram(self, data: bytes, addr: Hashable) -> None:
+    def _on_datagram(self, data: bytes, addr: Any) -> None:
         for delay in self._in.deliveries():
             if delay <= 0:
                 self._deliver(data, addr)
             else:
                 asyncio.get_running_loop().call_later(delay, self._deliver, data, addr)
 
-    def _deliver(self, data: bytes, addr: Hashable) -> None:
+    def _deliver(self, data: bytes, addr: Any) -> None:
         if self._transport is None:
             return
         self.datagrams_in += 1
@@ -292,7 +292,7 @@ class SimFleet:
             log.warning(fmt + " (bad datagrams so far: %d, bad messages: %d)", *args, self.bad_datagrams,
                         self.bad_messages, exc_info=exc_info)
 
-    def _targets(self, wall: float) -> list[Hashable]:
+    def _targets(self, wall: float) -> list[Any]:
         stale = [a for a, t in self._peers.items() if wall - t > PEER_TIMEOUT_S]
         for a in stale:
             del self._peers[a]
@@ -300,7 +300,7 @@ class SimFleet:
         out.extend(a for a in self._peers if a not in out)
         return out
 
-    def _send(self, vehicle: SimVehicle, outs: Iterable[Out], broadcast_to: list[Hashable] | None = None) -> None:
+    def _send(self, vehicle: SimVehicle, outs: Iterable[Out], broadcast_to: list[Any] | None = None) -> None:
         transport = self._transport
         if transport is None:
             return
@@ -308,7 +308,7 @@ class SimFleet:
         for out in outs:
             data = vehicle.codec.pack(out.msg)
             if out.to is not None:
-                addrs: list[Hashable] = [out.to.address]
+                addrs: list[Any] = [out.to.address]
             else:
                 addrs = broadcast_to if broadcast_to is not None else self._targets(self.wall_s())
             for addr in addrs:
@@ -319,7 +319,7 @@ class SimFleet:
                     else:
                         loop.call_later(delay, self._sendto, data, addr)
 
-    def _sendto(self, data: bytes, addr: Hashable) -> None:
+    def _sendto(self, data: bytes, addr: Any) -> None:
         if self._transport is not None:
             self._transport.sendto(data, addr)
 

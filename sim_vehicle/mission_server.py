@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 from mavlink_io import codec
 from mavlink_io.dialect import mars as mavlink
@@ -145,11 +146,11 @@ class MissionServer:
             item = self._home_item()
         else:
             item = self._lists[mission_type][seq]
-        item = MissionItem(**{**_as_dict(item), "current": mission_type == 0 and seq == self.current_seq})
+        item = replace(item, current=mission_type == 0 and seq == self.current_seq)
         msg = codec.item_to_int(self._mav, item, target_system=peer.system_id, target_component=peer.component_id)
         return Out(msg, peer)
 
-    def handle(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+    def handle(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         """Replies to one mission-protocol message (other messages return ``[]``)."""
         name = msg.get_type()
         handler = _HANDLERS.get(name)
@@ -177,7 +178,7 @@ class MissionServer:
         return out + [self._request(up, now_s)]
 
     # -- upload -------------------------------------------------------------------------------------
-    def _on_count(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+    def _on_count(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
         if mtype not in self._lists:
             return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
@@ -200,7 +201,7 @@ class MissionServer:
         self._upload = _Upload(peer, mtype, count, progress_s=now_s)
         return [self._request(self._upload, now_s)]
 
-    def _on_item(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+    def _on_item(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
         seq = int(msg.seq)
         up = self._upload
@@ -259,7 +260,7 @@ class MissionServer:
         self._last_served = (*key, now_s)
         return 2 if last is not None and last[:4] == key and now_s - last[4] < 3.0 else 1
 
-    def _on_request_list(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+    def _on_request_list(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
         if mtype not in self._lists:
             return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
@@ -267,7 +268,7 @@ class MissionServer:
         out = Out(self._mav.mission_count_encode(peer.system_id, peer.component_id, count, mtype), peer)
         return [out] * self._copies(peer, "list", mtype, 0, now_s)
 
-    def _on_request(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+    def _on_request(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
         if mtype not in self._lists:
             return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
@@ -276,13 +277,13 @@ class MissionServer:
             return [self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype)]
         return [self._item_msg(peer, mtype, seq)] * self._copies(peer, "item", mtype, seq, now_s)
 
-    def _on_ack(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+    def _on_ack(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         up = self._upload
         if up is not None and _key(up.peer) == _key(peer) and int(getattr(msg, "mission_type", 0)) == up.mission_type:
             self._upload = None  # the GCS gave up on its upload
         return []
 
-    def _on_clear(self, msg: mavlink.MAVLink_message, peer: Peer, now_s: float) -> list[Out]:
+    def _on_clear(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
         if mtype == MissionType.ALL:
             types = [int(t) for t in TYPES]
@@ -297,11 +298,7 @@ class MissionServer:
         return [self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype)]
 
 
-def _as_dict(item: MissionItem) -> dict[str, object]:
-    return {name: getattr(item, name) for name in item.__dataclass_fields__}
-
-
-_HANDLERS: dict[str, Callable[[MissionServer, mavlink.MAVLink_message, Peer, float], list[Out]]] = {
+_HANDLERS: dict[str, Callable[[MissionServer, Any, Peer, float], list[Out]]] = {
     "MISSION_COUNT": MissionServer._on_count,
     "MISSION_ITEM_INT": MissionServer._on_item,
     "MISSION_ITEM": MissionServer._on_item,

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Hashable
 from dataclasses import dataclass
+from typing import Any
 
 from mavlink_io.dialect import mars as mavlink
 
@@ -14,7 +14,7 @@ class Peer:
 
     system_id: int
     component_id: int
-    address: Hashable = None
+    address: Any = None
 
 
 @dataclass(frozen=True, slots=True)

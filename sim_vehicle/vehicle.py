@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from mavlink_io import codec
 from mavlink_io.dialect import mars as mavlink
@@ -19,6 +20,7 @@ from mavlink_io.items import MissionItem, MissionType
 from sim_vehicle.flight import (
     EventKind,
     FlightController,
+    FlightEvent,
     Landed,
     MissionState,
     Result,
@@ -194,7 +196,7 @@ class SimVehicle:
             self.fc.set_rally([self._frame.to_local(it.lat_deg, it.lon_deg)[:2] for it in items])
 
     # -- receive ------------------------------------------------------------------------------------
-    def accepts(self, msg: mavlink.MAVLink_message) -> bool:
+    def accepts(self, msg: Any) -> bool:
         """Addressed to this vehicle (or broadcast), and not its own echo."""
         if msg.get_srcSystem() == self.system_id and msg.get_srcComponent() == COMPONENT_ID:
             return False
@@ -204,7 +206,7 @@ class SimVehicle:
         comp = getattr(msg, "target_component", 0)
         return comp in (0, COMPONENT_ID) or msg.get_type().startswith("MISSION_") or msg.get_type() == "MARS_DETECTION_ACK"
 
-    def handle(self, msg: mavlink.MAVLink_message, peer: Peer, wall_s: float) -> list[Out]:
+    def handle(self, msg: Any, peer: Peer, wall_s: float) -> list[Out]:
         """Replies to one received message (already known to be for this vehicle)."""
         if self.booting(wall_s):
             return []
@@ -227,13 +229,13 @@ class SimVehicle:
                 index = found
             return [self._param_value(index, peer)] if 0 <= index < len(self.params) else []
         if name == "PARAM_SET":
-            index = self.params.index_of(_param_name(msg.param_id))
-            if index is None:
+            target = self.params.index_of(_param_name(msg.param_id))
+            if target is None:
                 return []
-            value = self.params.decode(index, float(msg.param_value))
+            value = self.params.decode(target, float(msg.param_value))
             if value is not None:
-                self.params.set(index, value)
-            return [self._param_value(index, peer)]
+                self.params.set(target, value)
+            return [self._param_value(target, peer)]
         if name == "SET_MODE":
             mode = decode(self.flavour, int(msg.custom_mode))
             if mode is not None:
@@ -253,7 +255,7 @@ class SimVehicle:
             return [Out(self.mav.timesync_encode(int(self._sim_s * 1e9), msg.ts1), peer)]
         return []  # heartbeats, REQUEST_DATA_STREAM, ... need no answer here
 
-    def _ftp_nak(self, msg: mavlink.MAVLink_message, peer: Peer) -> list[Out]:
+    def _ftp_nak(self, msg: Any, peer: Peer) -> list[Out]:
         """This vehicle has no file system: every MAVLink FTP request gets a NAK (so a ground station such as
         MAVProxy falls back to the parameter protocol at once instead of waiting for FTP timeouts)."""
         payload = bytes(msg.payload)
@@ -562,14 +564,14 @@ class SimVehicle:
                           row=cell[0], col=cell[1], present=present, confidence=confidence)
         self.detections.add(reading, self._sim_s)
 
-    def _on_event(self, ev: object) -> list[Out]:
+    def _on_event(self, ev: FlightEvent) -> list[Out]:
         kind = ev.kind
         if kind is EventKind.ITEM_REACHED:
-            return [Out(self.mav.mission_item_reached_encode(ev.seq)), self._mission_current()]  # type: ignore[attr-defined]
+            return [Out(self.mav.mission_item_reached_encode(ev.seq)), self._mission_current()]
         if kind in (EventKind.CURRENT_CHANGED, EventKind.MISSION_FINISHED):
             return [self._mission_current()]
         if kind is EventKind.FAILSAFE:
-            return [self._statustext(2, ev.text)]  # type: ignore[attr-defined]
+            return [self._statustext(2, ev.text)]
         if kind is EventKind.HOME_CHANGED:
             return [self._home_position()]
         if kind in (EventKind.MODE_CHANGED, EventKind.DISARMED, EventKind.LANDED):
@@ -592,7 +594,7 @@ def _param_name(raw: object) -> str:
     return str(raw).split("\x00", 1)[0]
 
 
-def _as_command(msg: mavlink.MAVLink_message) -> _Command:
+def _as_command(msg: Any) -> _Command:
     if msg.get_type() == "COMMAND_INT":
         x = msg.x / 1e7 if msg.frame != 2 else float(msg.x)
         y = msg.y / 1e7 if msg.frame != 2 else float(msg.y)
