@@ -9,9 +9,7 @@ import asyncio
 import logging
 import socket
 import struct
-import threading
-from collections.abc import Coroutine, Iterator
-from typing import Any, TypeVar
+from collections.abc import Iterator
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -28,28 +26,11 @@ from mavlink_io.waypoints import build_plan
 from mission import STUDY_GRID
 from mission.grid import Grid
 from sim_vehicle import SimFleet
+from tests.hardening.loop import LoopThread
 
 pytestmark = pytest.mark.integration
-T = TypeVar("T")
 FUZZ_EXAMPLES = 150
 SIM_EXAMPLES = 80
-
-
-class LoopThread:
-    """An asyncio loop in a thread, so hypothesis (synchronous) can drive real sockets served by it."""
-
-    def __init__(self) -> None:
-        self.loop = asyncio.new_event_loop()
-        self.thread = threading.Thread(target=self.loop.run_forever, daemon=True)
-        self.thread.start()
-
-    def run(self, coro: Coroutine[Any, Any, T], timeout_s: float = 10.0) -> T:
-        return asyncio.run_coroutine_threadsafe(coro, self.loop).result(timeout_s)
-
-    def close(self) -> None:
-        self.loop.call_soon_threadsafe(self.loop.stop)
-        self.thread.join(timeout=5)
-        self.loop.close()
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,207 @@
+"""kill -9 ``mars serve --vehicle`` at seeded random points of an accelerated mission, restart it on the same
+database, again and again: the log only ever grows (every event a client had read is still there, unchanged),
+every acknowledged input survives (an HTTP 2xx, a MARS_DETECTION_ACK the vehicle received), the rebuilt state is
+the replay of the log, and the mission flies on to its end with every detection stored once.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+from mars.commands.demo import Person as DemoPerson
+from mission import STUDY_GRID, EventStore, Scenario, replay
+from sim_vehicle import SimFleet
+from tests.hardening.loop import LoopThread
+from tests.hardening.serve import ServeProcess
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
+MID = "crash"
+SEEDS = (11, 12, 13)
+KILLS_PER_RUN = 2
+
+
+@pytest.fixture(scope="module")
+def loop() -> Iterator[LoopThread]:
+    lt = LoopThread()
+    try:
+        yield lt
+    finally:
+        lt.close()
+
+
+def _events(http: httpx.Client) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    since = 0
+    while True:
+        page = http.get(f"/api/v1/missions/{MID}/events", params={"since": since, "limit": 1000}).json()
+        out.extend(page["items"])
+        if not page["items"]:
+            return out
+        since = page["next_since"]
+
+
+def _wait(http: httpx.Client, pred: Any, since: int, timeout_s: float = 30.0) -> list[dict[str, Any]]:
+    deadline = time.monotonic() + timeout_s
+    while True:
+        events = _events(http)
+        if pred([e for e in events if e["seq"] > since]):
+            return events
+        assert time.monotonic() < deadline, f"timed out; types since {since}: " \
+                                            f"{[e['event']['type'] for e in events if e['seq'] > since][-20:]}"
+        time.sleep(0.05)
+
+
+def _types(events: list[dict[str, Any]]) -> list[str]:
+    return [e["event"]["type"] for e in events]
+
+
+def _turn_over(events: list[dict[str, Any]]) -> bool:
+    t = _types(events)
+    return "ItemReached" in t and "LegAssigned" in t[t.index("ItemReached"):]
+
+
+def _wait_link(http: httpx.Client, timeout_s: float = 20.0) -> None:
+    """Until the (restarted) service hears the vehicle: its link state, and telemetry stored after ``since``."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        items = http.get(f"/api/v1/missions/{MID}/vehicles").json()["items"]
+        if items and all(v["link_state"] in ("connected", "reconnected") for v in items):
+            return
+        assert time.monotonic() < deadline, f"vehicle link not back: {items}"
+        time.sleep(0.05)
+
+
+class Person:
+    """The demo's simulated person (follows the guidance) playing over HTTP; remembers every 2xx it got."""
+
+    def __init__(self, http: httpx.Client, acked: list[tuple[int, str]], rng: np.random.Generator) -> None:
+        self.http, self.acked = http, acked
+        self.model = DemoPerson("compliant", rng)
+
+    def act(self) -> dict[str, Any] | None:
+        mission = self.http.get(f"/api/v1/missions/{MID}").json()
+        if mission["status"] == "ended":
+            return None
+        here = (mission["person"]["row"], mission["person"]["col"])
+        g = self.http.get(f"/api/v1/missions/{MID}/guidance").json()
+        pmf = self.http.get(f"/api/v1/missions/{MID}/pmf").json()["p"]
+        shape = (STUDY_GRID.rows, STUDY_GRID.cols)
+        action = self.model.choose(here, shape, g, pmf)
+        r = self.http.post(f"/api/v1/missions/{MID}/actions", json={"action": action})
+        while r.status_code == 422:  # acting on a resolved cell: step instead, as the demo's person does
+            action = self.model.random_action(here, shape)
+            if action != "act":
+                r = self.http.post(f"/api/v1/missions/{MID}/actions", json={"action": action})
+        if r.status_code == 409:
+            return None
+        assert r.status_code == 200, r.text
+        body: dict[str, Any] = r.json()
+        self.acked.append((body["first_seq"], "PersonActed" if action == "act" else "PersonMoved"))
+        return body
+
+    def detect(self, row: int, col: int) -> None:
+        r = self.http.post(f"/api/v1/missions/{MID}/detections", json={"row": row, "col": col, "present": False})
+        if r.status_code == 200:
+            self.acked.append((r.json()["first_seq"], "Reading"))
+
+
+def _check_restart(serve: ServeProcess, db: Path, seen: list[dict[str, Any]], acked_http: list[tuple[int, str]],
+                   acked_mavlink: set[tuple[int, int]]) -> tuple[list[dict[str, Any]], bool]:
+    after = _events(serve.http)
+    assert after[:len(seen)] == seen, "an event a client had read was lost or changed"
+    by_seq = {e["seq"]: e["event"] for e in after}
+    for seq, kind in acked_http:  # every 2xx: its first event is in the log
+        assert by_seq[seq]["type"] == kind, (seq, kind)
+    stored = {(e["system_id"], e["seq"]) for e in by_seq.values() if e["type"] == "Reading" and e["seq"] is not None}
+    assert acked_mavlink <= stored, f"acknowledged detections lost: {sorted(acked_mavlink - stored)}"
+    with EventStore(db) as store:  # the rebuilt state is the replay of what was stored
+        events = store.load(MID)
+    pmf = np.array(serve.http.get(f"/api/v1/missions/{MID}/pmf").json()["p"])
+    quiet = len(events) == len(_events(serve.http))  # nothing arrived meanwhile
+    if quiet:
+        assert np.array_equal(pmf, replay(events).pmf())
+    mission = serve.http.get(f"/api/v1/missions/{MID}").json()
+    assert mission["readings"] >= sum(1 for e in by_seq.values() if e["type"] == "Reading")
+    return after, quiet
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: LoopThread, tmp_path: Path) -> None:
+    rng = np.random.default_rng(seed)
+    db, log = tmp_path / "field.db", tmp_path / "serve.log"
+    scenario = Scenario.random(STUDY_GRID, 1, seed)
+    fleet = SimFleet(scenario, "udpin://127.0.0.1:0", 1, speedup=10.0, seed=seed)
+    loop.run(fleet.start())
+    acked_mavlink: set[tuple[int, int]] = set()  # the vehicle's own record: detections it got an ACK for
+    outbox = fleet.vehicles[1].detections
+    ack = outbox.ack
+
+    def recording_ack(seq: int) -> bool:
+        if seq in outbox._pending:
+            acked_mavlink.add((1, seq))
+        return ack(seq)
+
+    outbox.ack = recording_ack  # type: ignore[method-assign]
+    acked_http: list[tuple[int, str]] = []
+    seen: list[dict[str, Any]] = []
+    kills: list[str] = []
+    replays = 0
+    try:
+        for run in range(KILLS_PER_RUN + 1):
+            serve = ServeProcess(db, log, vehicles=(fleet.gcs_url(),))
+            try:
+                person = Person(serve.http, acked_http, rng)
+                if run == 0:
+                    r = serve.http.post("/api/v1/missions", json={
+                        "mission_id": MID, "pacing": "turns", "simulation": {"scenario": scenario.to_dict()}})
+                    assert r.status_code == 201, r.text
+                else:
+                    seen, quiet = _check_restart(serve, db, seen, acked_http, set(acked_mavlink))
+                    replays += quiet
+                _wait_link(serve.http)
+                if run == KILLS_PER_RUN:  # the last life: fly on to the end, no more kills
+                    for _ in range(30):
+                        body = person.act()
+                        if body is None or body["mission"]["status"] == "ended":
+                            break
+                        _wait(serve.http, _turn_over, body["last_seq"], 40)
+                    assert serve.http.get(f"/api/v1/missions/{MID}").json()["status"] == "ended"
+                    seen = _events(serve.http)
+                    break
+                for _ in range(int(rng.integers(0, 3))):  # some whole turns
+                    body = person.act()
+                    assert body is not None
+                    _wait(serve.http, _turn_over, body["last_seq"], 40)
+                body = person.act()  # then a turn cut short at a random moment, detections posted meanwhile
+                assert body is not None
+                cut_s = float(rng.uniform(0.0, 2.5))
+                t_end = time.monotonic() + cut_s
+                while time.monotonic() < t_end:
+                    person.detect(int(rng.integers(0, 5)), int(rng.integers(0, 9)))
+                    time.sleep(float(rng.uniform(0.0, 0.2)))
+                seen = _events(serve.http)
+                kills.append(f"{cut_s:.2f}s/{len(seen)}ev")
+            finally:
+                serve.kill9()
+        readings = [e["event"] for e in seen if e["event"]["type"] == "Reading" and e["event"]["source"] == "mavlink"]
+        keys = Counter((r["system_id"], r["seq"]) for r in readings)
+        assert readings and max(keys.values()) == 1, "a detection was stored twice"
+        assert acked_mavlink <= set(keys)
+        v = fleet.vehicles[1]
+        # Each reading is stored, still being resent, or given up by the vehicle: its resend budget (40 sends,
+        # 0.5 s apart) runs on sim time, so at 10x speed it is 2 s of wall time, about one restart of the service.
+        assert len(keys) + len(v.detections) + v.detections.dropped == v.readings_made
+        print(f"\ncrash seed {seed}: kills at {kills}; {len(seen)} events, {len(acked_http)} HTTP acks, "
+              f"{len(acked_mavlink)} MAVLink acks, {len(keys)} vehicle detections stored once, "
+              f"PMF == replay(log) checked on {replays} of {KILLS_PER_RUN} restarts, "
+              f"{v.detections.dropped} readings given up by the vehicle while the service was down")
+    finally:
+        loop.run(fleet.stop())
