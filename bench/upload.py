@@ -20,9 +20,9 @@ import subprocess
 import sys
 import time
 from collections.abc import AsyncIterator, Awaitable, Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-LOSSES = (0.0, 0.10)
 ITEMS, RUNS = 500, 20
 QUICK_ITEMS, QUICK_RUNS = 40, 2
 
@@ -32,6 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--items", type=int, default=None, help=f"mission items (default {ITEMS}, max 500)")
     parser.add_argument("--run-timeout", type=float, default=300.0, help="seconds before a run counts as failed")
     parser.add_argument("--seed", type=int, default=1, help="simulator seed (link faults)")
+    parser.add_argument("--losses", type=str, default="0,10", help="comma-separated loss percentages (default 0,10)")
 
 
 def mission(n: int) -> list[Any]:
@@ -91,12 +92,13 @@ async def _clients(url: str, ours_ids: list[int], mavsdk_ids: list[int]) -> Asyn
             mavsdk.destroy()
 
 
-async def _timed(job: Callable[[], Awaitable[None]], timeout_s: float) -> float | None:
+async def _timed(who: str, job: Callable[[], Awaitable[None]], timeout_s: float) -> float | None:
     t0 = time.perf_counter()
     try:
         await asyncio.wait_for(job(), timeout_s)
     except Exception as exc:  # noqa: BLE001 - a failed run is a data point, not a crash
-        print(f"bench upload: run failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"bench upload: {who} run failed after {time.perf_counter() - t0:.1f} s: "
+              f"{type(exc).__name__}: {exc}", file=sys.stderr)
         return None
     return time.perf_counter() - t0
 
@@ -104,18 +106,22 @@ async def _timed(job: Callable[[], Awaitable[None]], timeout_s: float) -> float 
 async def _measure(url: str, items: list[Any], runs: int, parallel: bool, timeout_s: float
                    ) -> dict[str, list[float | None]]:
     n = runs if parallel else 1
+    # MAVSDK's asyncio wrapper runs each blocking call in the default executor: give every concurrent run its
+    # own thread, or MAVSDK's runs would queue behind each other and be timed waiting.
+    asyncio.get_running_loop().set_default_executor(ThreadPoolExecutor(max_workers=2 * n + 8))
     ours_ids = list(range(1, n + 1))
     mavsdk_ids = list(range(n + 1, 2 * n + 1))
     async with _clients(url, ours_ids, mavsdk_ids) as (ours, theirs):
         await asyncio.sleep(1.0)  # let MAVSDK finish its start-up requests (AUTOPILOT_VERSION, home)
         if parallel:
-            jobs = [_timed(lambda c=c: c.upload(items, verify=True), timeout_s) for c in ours + theirs]
+            jobs = [_timed("ours" if i < n else "MAVSDK", lambda c=c: c.upload(items, verify=True), timeout_s)
+                    for i, c in enumerate(ours + theirs)]
             times = await asyncio.gather(*jobs)
             return {"ours": list(times[:n]), "mavsdk": list(times[n:])}
         out: dict[str, list[float | None]] = {"ours": [], "mavsdk": []}
         for _ in range(runs):
-            out["ours"].append(await _timed(lambda: ours[0].upload(items, verify=True), timeout_s))
-            out["mavsdk"].append(await _timed(lambda: theirs[0].upload(items, verify=True), timeout_s))
+            out["ours"].append(await _timed("ours", lambda: ours[0].upload(items, verify=True), timeout_s))
+            out["mavsdk"].append(await _timed("MAVSDK", lambda: theirs[0].upload(items, verify=True), timeout_s))
         return out
 
 
@@ -135,7 +141,13 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     items = mission(n_items)
     rows: list[dict[str, Any]] = []
     extra: dict[str, Any] = {"items": n_items, "runs": runs, "vehicle": "mars sim (child process)", "raw_s": {}}
-    for loss in LOSSES:
+    try:
+        losses = [float(x) / 100.0 for x in str(getattr(args, "losses", "0,10")).split(",") if x.strip()]
+    except ValueError:
+        raise ValueError(f"--losses must be comma-separated percentages, got {args.losses!r}") from None
+    if not losses or not all(0.0 <= x < 1.0 for x in losses):
+        raise ValueError(f"--losses must be percentages in [0, 100), got {args.losses!r}")
+    for loss in losses:
         parallel = loss > 0
         with _sim(2 * (runs if parallel else 1), loss, args.seed) as url:
             times = asyncio.run(_measure(url, items, runs, parallel, args.run_timeout))

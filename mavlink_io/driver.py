@@ -52,16 +52,22 @@ async def run(link: Link, machine: Machine, *, system_id: int, types: frozenset[
         if machine.done:
             finished.set_result(machine.result)
             return
-        if machine.deadline != timer_at:
+        deadline = machine.deadline
+        # Most messages push the deadline later: keep the armed timer and let it re-arm itself when it fires
+        # early (rescheduling on every message would cost more than the messages themselves).
+        if deadline is not None and (timer_at is None or deadline < timer_at):
             if timer is not None:
                 timer.cancel()
-            timer_at = machine.deadline
-            timer = None if timer_at is None else loop.call_at(timer_at, on_timer)
+            timer_at = deadline
+            timer = loop.call_at(deadline, on_timer)
 
     def on_timer() -> None:
         nonlocal timer_at
         timer_at = None  # this timer has fired; step() arms the next one
-        step(machine.on_timeout)
+        if machine.deadline is not None and loop.time() < machine.deadline:
+            step(lambda now: [])  # not due yet: re-arm at the machine's current deadline
+        else:
+            step(machine.on_timeout)
 
     sub = link.add_handler(lambda msg: step(lambda now: machine.on_message(msg, now)), system_id, types)
     try:

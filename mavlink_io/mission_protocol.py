@@ -31,6 +31,7 @@ from mavlink_io.items import MissionItem, MissionType
 
 log = logging.getLogger(__name__)
 Message = mavlink.MAVLink_message
+_ROUND_MIN = 4  # resent requests needed to judge whether the vehicle serves out of order
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,13 +40,13 @@ class Timeouts:
     requests, and a download re-requests an item up to ``item_retries`` times (10 x 0.25 s waits less in total
     than 5 x 1.5 s, and survives 10% loss on a 500-item mission). Retries count consecutive timeouts of one
     step: any progress resets them. ``window`` is how many item requests a download keeps in flight (1 =
-    strictly one at a time, as the spec describes; more pipelines like MAVProxy)."""
+    strictly one at a time, as the spec describes; more pipelines like MAVProxy does)."""
 
     step_s: float = 1.5
     item_s: float = 0.25
     retries: int = 5
     item_retries: int = 10
-    window: int = 8
+    window: int = 32
 
     def __post_init__(self) -> None:
         if self.step_s <= 0 or self.item_s <= 0:
@@ -125,6 +126,9 @@ class Transfer:
         self.attempts += 1
         self.resends += 1
         self.deadline = now + self._timeout_now()
+        return self._resend()
+
+    def _resend(self) -> list[Message]:
         return list(self._last)
 
     def _timeout_now(self) -> float:
@@ -166,6 +170,7 @@ class Upload(Transfer):
             if int(it.mission_type) != self.mission_type:
                 raise ValueError(f"item {it.seq} has mission_type {it.mission_type}, upload is {self.mission_type}")
         self.legacy_items = legacy_items
+        self._encoded: dict[int, Message] = {}
         self.sent: set[int] = set()
         self.last_seq: int | None = None
 
@@ -194,9 +199,14 @@ class Upload(Transfer):
         return super().on_timeout(now)
 
     def _item(self, seq: int, legacy: bool) -> Message:
-        item = self.items[seq]
-        encode = codec.item_to_legacy if legacy else codec.item_to_int
-        return encode(self.mav, item, target_system=self.target_system, target_component=self.target_component)
+        if legacy:
+            return codec.item_to_legacy(self.mav, self.items[seq], target_system=self.target_system,
+                                        target_component=self.target_component)
+        msg = self._encoded.get(seq)
+        if msg is None:  # encoded once: the same message answers every repeat of a request
+            msg = self._encoded[seq] = codec.item_to_int(self.mav, self.items[seq], target_system=self.target_system,
+                                                         target_component=self.target_component)
+        return msg
 
     def _stage(self) -> tuple[str, int | None]:
         if self.phase is Phase.AWAIT_ACK:
@@ -267,6 +277,12 @@ class Download(Transfer):
         self.restarts_left = restarts
         self.restarts = 0
         self._low = 0  # every seq below it has been received
+        self.cwnd = self.timeouts.window  # requests allowed in flight now (shrinks to 1 on a stall)
+        self.max_window = self.timeouts.window  # drops to 1 for a vehicle that ignores pipelined requests
+        self._round: set[int] = set()  # the requests resent at the last stall
+        self._round_answered = 0
+        self.sent_at: dict[int, float] = {}
+        self._now = 0.0
         self._last_arrival: int | None = None
         self._walk: int | None = None  # walking: the already-held seq last requested to resync the vehicle
 
@@ -291,8 +307,13 @@ class Download(Transfer):
         return self.timeouts.item_retries if self.phase is Phase.AWAIT_ITEMS else self.timeouts.retries
 
     def _request(self, seq: int) -> Message:
+        self.sent_at[seq] = self._now
         return self.mav.mission_request_int_encode(self.target_system, self.target_component, seq,
                                                    self.mission_type)
+
+    def _stale(self) -> list[int]:
+        """In-flight requests unanswered for ``item_s``: asked again while the others keep flowing."""
+        return sorted(s for s in self.inflight if self._now - self.sent_at.get(s, self._now) >= self.timeouts.item_s)
 
     def _fill(self) -> list[int]:
         """Add the lowest missing seqs to the in-flight set until it holds ``window``; return those added."""
@@ -301,7 +322,7 @@ class Download(Transfer):
         while self._low < self.count and self._low in self.items:
             self._low += 1
         seq = self._low
-        while len(self.inflight) < self.timeouts.window and seq < self.count:
+        while len(self.inflight) < self.cwnd and seq < self.count:
             if seq not in self.items and seq not in self.inflight:
                 self.inflight.add(seq)
                 added.append(seq)
@@ -317,6 +338,14 @@ class Download(Transfer):
     def on_timeout(self, now: float) -> list[Message]:
         if self.done or self.deadline is None or now < self.deadline:
             return []
+        self._now = now
+        # Judge the previous resend round: a vehicle that answers requests in any order answers most of them
+        # (81% at 10% loss each way); one that serves strictly in sequence answers the first only.
+        if (self.phase is Phase.AWAIT_ITEMS and self.max_window > 1 and len(self._round) >= _ROUND_MIN
+                and self._round_answered * 4 < len(self._round)):
+            log.info("download: vehicle %d serves requests strictly in order; one at a time from now on",
+                     self.target_system)
+            self.max_window = 1
         if self.phase is Phase.AWAIT_ITEMS and self.attempts > self.timeouts.item_retries and self.restarts_left:
             self.restarts_left -= 1
             self.restarts += 1
@@ -325,17 +354,29 @@ class Download(Transfer):
             log.info("download: item %s unanswered, starting over (keeping %d items)", self._stage()[1],
                      len(self.items))
             return self._list(now)
+        if self.phase is Phase.AWAIT_ITEMS and self.inflight and self.max_window == 1:
+            # Strictly in order: ask again for the lowest missing item only. (Such a vehicle ignores the others,
+            # and counts each repeat of an item it already sent against its retries.)
+            self.cwnd = 1
+            self.inflight = {min(self.inflight)}
+        if self.phase is Phase.AWAIT_ITEMS:
+            self._round = set(self.inflight)
+            self._round_answered = 0
         if self.phase is Phase.AWAIT_ITEMS and self.attempts >= 1 and self._walk is None \
                 and self._last_arrival is not None:
             nxt = self._last_arrival + 1
             if self.count is not None and nxt < self.count and nxt in self.items:
                 self._walk = nxt  # the vehicle may be serving strictly after the last item it sent
-        self._last = self._pending() if self.phase is Phase.AWAIT_ITEMS else self._last
         return super().on_timeout(now)
+
+    def _resend(self) -> list[Message]:
+        # Built only when needed: the in-flight set changes with every item.
+        return self._pending() if self.phase is Phase.AWAIT_ITEMS else list(self._last)
 
     def on_message(self, msg: Message, now: float) -> list[Message]:
         if self.done or not self._ours(msg):
             return []
+        self._now = now
         kind = msg.get_type()
         if kind == "MISSION_COUNT":
             if self.phase is not Phase.AWAIT_COUNT:
@@ -353,7 +394,8 @@ class Download(Transfer):
             if 0 in self.items:  # resuming: a strictly sequential vehicle serves 0 first
                 self._walk = 0
             self._fill()
-            return self._arm(now, self.timeouts.item_s, self._pending())
+            self._arm(now, self.timeouts.item_s, [])
+            return self._pending()
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             if self.phase is not Phase.AWAIT_ITEMS:
                 return []
@@ -375,16 +417,20 @@ class Download(Transfer):
                     out.append(self._request(nxt))
             if seq in self.items:
                 if out:
-                    self._arm(now, self.timeouts.item_s, self._pending())
+                    self._arm(now, self.timeouts.item_s, [])
                 return out  # a duplicate: already have it
             self.items[seq] = codec.item_from_wire(msg)
             self.inflight.discard(seq)
+            if seq in self._round:
+                self._round_answered += 1
+            self.cwnd = min(self.max_window, self.cwnd + 1)
             if len(self.items) == self.count:
                 self._finish([self.items[s] for s in range(self.count)])
                 return [self._ack(MissionResult.ACCEPTED)]
             sent = {int(m.seq) for m in out}
-            out += [self._request(s) for s in self._fill() if s not in sent]
-            self._arm(now, self.timeouts.item_s, self._pending())
+            fresh = self._fill()
+            out += [self._request(s) for s in self._stale() + fresh if s not in sent]
+            self._arm(now, self.timeouts.item_s, [])
             return out
         if kind == "MISSION_ACK":
             result = int(msg.type)

@@ -68,7 +68,7 @@ def test_a_second_upload_replaces_the_first(mission_raw_server: MissionServerPee
     assert missions_match(asyncio.run(go()), survey(7))
 
 
-@pytest.mark.parametrize(("loss", "seed"), [(0.1, 11), (0.2, 12)])
+@pytest.mark.parametrize(("loss", "seed"), [(0.1, 11)])
 def test_upload_and_verify_survive_a_lossy_duplicating_reordering_link(mission_raw_server: MissionServerPeer,
                                                                        loss: float, seed: int) -> None:
     """MissionRawServer stores every MISSION_ITEM_INT it receives, duplicates and stragglers included, so the

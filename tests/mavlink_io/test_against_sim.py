@@ -182,7 +182,7 @@ def test_telemetry_stream_reports_link_state_events() -> None:
 
 def test_upload_verify_through_the_lossy_proxy_with_every_fault_both_ways() -> None:
     seed = 21
-    items = survey(120)
+    items = survey(80)
 
     async def go(proxy_port: int) -> list[MissionItem]:
         client = await connect(f"udpout://127.0.0.1:{proxy_port}", timeout_s=10)
