@@ -104,7 +104,8 @@ def create_app(settings: Settings, *, service: MissionService | None = None,
         svc = service
         if svc is None:
             store = EventStore(settings.db_path)
-            svc = MissionService(store, queue_size=settings.ws_queue_size, history=settings.ws_history)
+            svc = MissionService(store, queue_size=settings.ws_queue_size, history=settings.ws_history,
+                                 live_speedup=settings.live_speedup)
         try:
             await svc.start()
             app.state.service = svc
@@ -113,6 +114,7 @@ def create_app(settings: Settings, *, service: MissionService | None = None,
                     await stack.enter_async_context(extension(svc))
                 yield {}
         finally:
+            await svc.stop()
             if own:
                 svc.store.close()
 

@@ -319,11 +319,13 @@ class MissionService:
     """All missions of one store. ``start()`` rebuilds them; ``create()`` adds one."""
 
     def __init__(self, store: EventStore, *, queue_size: int = 64, history: int = 1024,
-                 drone_source: DroneSource = "simulated") -> None:
+                 drone_source: DroneSource = "simulated", live_speedup: float = 1.0) -> None:
         self.store = store
         self.queue_size = queue_size
         self.history = history
         self.drone_source: DroneSource = drone_source
+        self.live_speedup = live_speedup
+        self._flights: dict[str, asyncio.Task[None]] = {}
         self.plan_listeners: list[PlanListener] = []
         self.unreadable: list[str] = []  # missions whose log could not be replayed at start-up
         self._missions: dict[str, MissionRuntime] = {}
@@ -342,6 +344,7 @@ class MissionService:
                 self.unreadable.append(mission_id)
                 continue
             self._missions[mission_id] = runtime
+            self._start_flight(runtime)
             if not runtime.state.ended and any(isinstance(e, _PLANNED_INPUTS) for e in runtime.pending):
                 # a crash between an input and its plan: finish the plan now
                 async with runtime.lock:
@@ -381,7 +384,32 @@ class MissionService:
             assert runtime.plan is not None
             planned = (runtime.plan, changed)
         await runtime._notify(planned)
+        self._start_flight(runtime)
         return runtime
+
+    def _start_flight(self, runtime: MissionRuntime) -> None:
+        """Live pacing, simulated drones, a scenario: fly the drones in real time (see :mod:`api.liveflight`)."""
+        cfg = runtime.config
+        if (cfg.pacing != "live" or self.drone_source != "simulated" or cfg.scenario is None or runtime.state.ended
+                or runtime.mission_id in self._flights):
+            return
+        from api.liveflight import fly
+
+        task = asyncio.create_task(fly(runtime, speedup=self.live_speedup), name=f"flight-{runtime.mission_id}")
+        self._flights[runtime.mission_id] = task
+        task.add_done_callback(lambda t: self._flight_done(runtime.mission_id, t))
+
+    def _flight_done(self, mission_id: str, task: asyncio.Task[None]) -> None:
+        self._flights.pop(mission_id, None)
+        if not task.cancelled() and task.exception() is not None:
+            log.error("mission %s: simulated flight stopped: %r", mission_id, task.exception())
+
+    async def stop(self) -> None:
+        """Stop the background flights (the lifespan calls this at shut-down)."""
+        tasks = list(self._flights.values())
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
 
     def get(self, mission_id: str) -> MissionRuntime:
         try:

@@ -17,6 +17,7 @@ variable                   meaning                                              
 ``MARS_WS_HISTORY``        messages kept per mission for ``?since=`` resume            ``1024``
 ``MARS_WS_PING_S``         seconds between server pings on an idle stream              ``20``
 ``MARS_MAX_GRID_CELLS``    largest grid a mission may have (planning time grows with it)  ``65536``
+``MARS_LIVE_SPEEDUP``      simulated drones of live missions fly this many times faster   ``1``
 =========================  ==========================================================  ===============
 """
 
@@ -53,6 +54,8 @@ class Settings:
     #: 256 x 256: a plan takes about a second there on this 2-core machine; beyond, re-planning after every input
     #: stops being interactive (a GridSpec alone allows 4096 x 4096).
     max_grid_cells: int = 256 * 256
+    #: Live-paced simulated missions: the simulated drones fly this many times faster than cruise speed.
+    live_speedup: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("operator_token", "viewer_token"):
@@ -67,6 +70,8 @@ class Settings:
         for name, low in (("max_body_bytes", 1024), ("ws_queue_size", 4), ("ws_history", 16), ("max_grid_cells", 1)):
             if int(getattr(self, name)) < low:
                 raise SettingsError(name, f"must be at least {low}, got {getattr(self, name)}")
+        if not 0.01 <= self.live_speedup <= 1000:
+            raise SettingsError("live_speedup", f"must be in [0.01, 1000], got {self.live_speedup}")
         if not self.ws_ping_interval_s > 0:
             raise SettingsError("ws_ping_interval_s", f"must be positive, got {self.ws_ping_interval_s}")
 
@@ -86,6 +91,7 @@ class Settings:
             "ws_history": ("MARS_WS_HISTORY", int),
             "ws_ping_interval_s": ("MARS_WS_PING_S", float),
             "max_grid_cells": ("MARS_MAX_GRID_CELLS", int),
+            "live_speedup": ("MARS_LIVE_SPEEDUP", float),
         }
         for name, (var, kind) in table.items():
             raw = env.get(var)

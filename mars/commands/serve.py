@@ -64,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
     extensions = [_vehicle_extension(args.vehicle)] if args.vehicle else []
     store = EventStore(settings.db_path)
     service = MissionService(store, queue_size=settings.ws_queue_size, history=settings.ws_history,
-                             drone_source="vehicles" if args.vehicle else "simulated")
+                             drone_source="vehicles" if args.vehicle else "simulated",
+                             live_speedup=settings.live_speedup)
     app = create_app(settings, service=service, extensions=extensions)
     family = socket.AF_INET6 if ":" in settings.host else socket.AF_INET
     # proto=IPPROTO_TCP matters: asyncio sets TCP_NODELAY only on sockets that say they are TCP, and without it

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import time
 from pathlib import Path
 from typing import Any
@@ -60,3 +61,28 @@ async def test_a_planning_failure_keeps_the_input_and_the_old_guidance(tmp_path:
         monkeypatch.undo()
         await runtime.submit([Reading(time.time(), 2, 2, True, source="http")])
         assert runtime.guidance_view() != before  # the next input plans again
+
+
+async def test_live_pacing_flies_simulated_drones_in_real_time(tmp_path: Path) -> None:
+    from mission import DroneMoved
+
+    with EventStore(tmp_path / "s.db") as store:
+        service = MissionService(store, live_speedup=100.0)  # 4 m cells at 3 m/s: a cell every 13 ms
+        cfg = MissionConfig.for_scenario("live", Scenario(grid=STUDY_GRID, targets=((1, 1), (3, 7))), pacing="live")
+        runtime = await service.create(cfg)
+        try:
+            with anyio.fail_after(20):
+                while runtime.state.readings < 9:
+                    await anyio.sleep(0.02)
+            await runtime.person_action("E")  # the person acts whenever, the drones do not wait for it
+        finally:
+            await service.stop()
+        moves = [e for _, e in store.events("live") if isinstance(e, DroneMoved)]
+        cells = [(4, 8)] + [(m.row, m.col) for m in moves]
+        assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in itertools.pairwise(cells))  # a cell at a time
+        readings = [e for _, e in store.events("live") if isinstance(e, Reading)]
+        assert [(r.row, r.col) for r in readings] == cells[1:] and {r.source for r in readings} == {"sim"}
+        assert runtime.state.moves == 1
+        n = runtime.state.readings
+        await anyio.sleep(0.1)
+        assert runtime.state.readings == n  # stopped with the service
