@@ -288,3 +288,35 @@ def test_upload_starts_over_when_the_vehicle_stops_requesting() -> None:
     assert up.restarts == 1
     net = MemNet(peer, rng=8)
     assert net.run(Upload(GCS.mav, mission(4), target_system=1)) == 4
+
+
+def test_pipelined_download_keeps_its_window_with_a_vehicle_that_answers_any_order() -> None:
+    peer = VehiclePeer()
+    peer.lists[0] = mission(300)
+    dl = Download(GCS.mav, target_system=1, timeouts=Timeouts(window=32))
+    got = MemNet(peer, faults=Faults(loss=0.1, reorder=0.2), rng=31).run(dl)
+    assert missions_match(got, mission(300))
+    assert dl.max_window == 32
+
+
+def test_download_falls_back_to_one_at_a_time_for_a_strictly_sequential_vehicle() -> None:
+    peer = StrictSequentialPeer()
+    peer.lists[0] = mission(200)
+    dl = Download(GCS.mav, target_system=1, timeouts=Timeouts(window=32))
+    got = MemNet(peer, faults=Faults(loss=0.1), rng=32).run(dl)
+    assert missions_match(got, mission(200))
+    assert dl.max_window == 1 and peer.ignored > 0
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 80), window=st.sampled_from([1, 4, 32]),
+       loss=st.sampled_from([0.05, 0.2]), strict=st.booleans())
+def test_download_matches_on_both_kinds_of_vehicle(seed: int, n: int, window: int, loss: float, strict: bool) -> None:
+    peer = StrictSequentialPeer() if strict else VehiclePeer()
+    peer.lists[0] = mission(n)
+    try:
+        got = MemNet(peer, faults=Faults(loss=loss, duplicate=0.1), rng=seed).run(
+            Download(GCS.mav, target_system=1, timeouts=Timeouts(step_s=0.5, item_s=0.1, window=window)))
+    except MissionTimeoutError:
+        return  # allowed on a lossy link; a wrong mission never is
+    assert missions_match(got, mission(n))
