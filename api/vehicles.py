@@ -105,6 +105,7 @@ class Leg:
     started: bool = False
     uploads: int = 0
     timed_out: bool = False
+    resumed: bool = False  # picked up from the log after a restart: where the vehicle is tells how far it got
     events: list[Event] = field(default_factory=list)  # ItemReached held until the leg (turn) is over
     _reported: set[tuple[int, int]] = field(default_factory=set)
 
@@ -152,6 +153,8 @@ class Drone:
         self.interrupted = asyncio.Event()
         self.interrupted_at = 0.0
         self.boot_ms: int | None = None
+        self.current_at = 0.0  # loop time of the last MISSION_CURRENT
+        self.current: tuple[int, int, int] | None = None  # its (seq, total, mission_state)
         self.reboots = 0
         self.losses = 0
 
@@ -340,7 +343,7 @@ class VehicleAdapter:
         if m.pacing != "turns":
             for did in sorted(state.drones):
                 if state.vehicles[did].leg:
-                    self._start_leg(m, did, state.vehicles[did].leg)
+                    self._start_leg(m, did, state.vehicles[did].leg, resumed=True)
             return
         events = [e for _, e in self.service.store.events(runtime.mission_id)]
         last_action = max((i for i, e in enumerate(events) if isinstance(e, (PersonMoved, PersonActed))), default=None)
@@ -363,7 +366,7 @@ class VehicleAdapter:
             owed[did] = cells[index + 1:]
         if owed:
             log.info("mission %s: resuming turn %d, legs owed: %s", runtime.mission_id, m.turn_actions, owed)
-            self._start_turn(m, owed)
+            self._start_turn(m, owed, resumed=True)
 
     def _on_plan(self, runtime: MissionRuntime, plan: PlanView, changed: frozenset[int]) -> None:
         if self._closed or runtime.drone_source != "vehicles" or runtime.state.ended:
@@ -377,8 +380,8 @@ class VehicleAdapter:
             if did not in m.legs and plan.robot_legs.get(did):
                 self._start_leg(m, did, plan.robot_legs[did])
 
-    def _start_leg(self, m: MissionLink, did: int, cells: Iterable[Cell]) -> Leg:
-        leg = Leg(did, tuple(cells))
+    def _start_leg(self, m: MissionLink, did: int, cells: Iterable[Cell], *, resumed: bool = False) -> Leg:
+        leg = Leg(did, tuple(cells), resumed=resumed)
         m.legs[did] = leg
         self.stats["legs"] += 1
         if not leg.cells:
@@ -395,12 +398,12 @@ class VehicleAdapter:
         self._tasks = [t for t in self._tasks if not t.done()]
         self._tasks.append(asyncio.create_task(coro, name=name))
 
-    def _start_turn(self, m: MissionLink, legs: Mapping[int, Iterable[Cell]]) -> None:
+    def _start_turn(self, m: MissionLink, legs: Mapping[int, Iterable[Cell]], *, resumed: bool = False) -> None:
         m.turn_actions = m.actions()
         m.phase = "drones"
         m.turns += 1
         self.stats["turns"] += 1
-        started = [self._start_leg(m, did, legs.get(did, ())) for did in sorted(m.runtime.state.drones)]
+        started = [self._start_leg(m, did, legs.get(did, ()), resumed=resumed) for did in sorted(m.runtime.state.drones)]
         m.turn_task = asyncio.create_task(self._turn_end(m, started), name=f"mars-turn-{m.mission_id}")
 
     async def _turn_end(self, m: MissionLink, legs: list[Leg]) -> None:
@@ -514,6 +517,8 @@ class VehicleAdapter:
                 d.leg.note_reached(int(_field(msg, "seq")), t_s)
             return
         if kind == "MISSION_CURRENT":
+            d.current_at = asyncio.get_running_loop().time()
+            d.current = (int(_field(msg, "seq")), int(_field(msg, "total")), int(_field(msg, "mission_state")))
             self._mission_current(d, msg, t_s)
             return
         duplicates = d.tel.duplicates
@@ -612,6 +617,9 @@ class VehicleAdapter:
                     await self._wait_back(d)
                 d.interrupted.clear()
                 await self._ensure_airborne(d, cfg.survey_alt_m)
+                if leg.resumed and leg.uploads == 0:
+                    await self._settle(d, since=0.0)
+                    self._skip_to_vehicle(d, leg)
                 rest = leg.cells[leg.reached + 1:]
                 if not rest:
                     leg.done.set()
@@ -640,6 +648,18 @@ class VehicleAdapter:
                 self.stats["upload_errors"] += 1
                 log.warning("vehicle %d: leg %s: %s; trying again", d.system_id, leg.cells, exc)
                 await asyncio.sleep(0.3)
+
+    @staticmethod
+    def _skip_to_vehicle(d: Drone, leg: Leg) -> None:
+        """A leg picked up after a restart: the vehicle flew on while the service was down; if it is over a cell
+        of the leg, the cells up to that one are flown."""
+        pos = d.tel.positions.get(d.system_id)
+        here = d.tel.grid.cell_of(pos.lat_deg, pos.lon_deg) if pos is not None and d.tel.grid is not None else None
+        if here in leg.cells[leg.reached + 1:]:
+            leg.reached = max(i for i, c in enumerate(leg.cells) if c == here)
+            log.info("vehicle %d is over %s: resuming its leg after it", d.system_id, here)
+            if leg.reached == len(leg.cells) - 1 and d.current is not None:
+                leg.events.append(ItemReached(_now(), leg.drone_id, d.current[0]))  # as the vehicle reports it
 
     async def _start(self, d: Drone, leg: Leg) -> None:
         """``MISSION_START`` until the vehicle shows it flies the mission (an acknowledged start is not always a
@@ -705,8 +725,19 @@ class VehicleAdapter:
             if d.online and vehicle.last_heartbeat_s > since:
                 break
             await asyncio.sleep(0.05)
-        await asyncio.sleep(0.2)  # let position and status messages of the new boot arrive
+        await self._settle(d, since)
         log.info("vehicle %d is back after %.1f s", d.system_id, loop.time() - since)
+
+
+    @staticmethod
+    async def _settle(d: Drone, since: float) -> None:
+        """Let the vehicle's position and mission status (sent after loop time ``since``) arrive: what the vehicle
+        did while out of contact may have finished the leg."""
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + 2.5
+        while (d.current_at <= since or d.system_id not in d.tel.positions) and loop.time() < deadline:
+            await asyncio.sleep(0.05)
+        await asyncio.sleep(0.1)
 
 
 async def _first(*aws: Any) -> None:

@@ -102,7 +102,7 @@ def test_vehicle_reboot_mid_leg_is_detected_and_its_leg_reuploaded() -> None:
 def test_mars_demo_once_prints_turns_metrics_and_viewer_url(tmp_path: Path) -> None:
     db = tmp_path / "demo.db"
     proc = subprocess.run([sys.executable, "-m", "mars", "demo", "--once", "--port", "0", "--seed", "2",
-                           "--targets", "2", "--speedup", "40", "--db", str(db)],
+                           "--grid", "5x3", "--targets", "2", "--speedup", "40", "--db", str(db)],
                           check=False, cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
@@ -137,3 +137,38 @@ def test_live_pacing_replans_each_drone_at_the_end_of_its_leg() -> None:
 
     result = asyncio.run(asyncio.wait_for(main(), 60))
     assert result.ended
+
+
+def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on() -> None:
+    seen: dict[str, Any] = {}
+
+    async def outage(run: DemoRun, turn: int) -> None:
+        if turn != 2:
+            return
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + 10
+        while run.fleet.status(1).current_seq < 2 and loop.time() < deadline:
+            await asyncio.sleep(0.005)
+        seen["leg"] = run.adapter.missions[run.mission_id].legs[1]
+        run.fleet.set_link_outage(1, duration_s=4.0)  # longer than the 3 s after which a link is lost
+
+    async def main() -> Any:
+        # speedup 4: the vehicle resends an unacknowledged detection for 40 x 0.5 s of sim time = 5 s of wall
+        # time, longer than the outage, so nothing it detected meanwhile is given up
+        opts = DemoOptions(seed=6, speedup=4.0, drones=1, targets=2, max_turns=4)
+        async with DemoRun(opts) as run:
+            result = await run.play(out=lambda _l: None, on_action=outage)
+            await asyncio.sleep(0.3)
+            states = [e.state for _, e in run.store.events(run.mission_id) if isinstance(e, LinkStateChanged)]
+            assert states[-2:] == ["lost", "reconnected"]
+            assert run.adapter.stats["losses"] == 1
+            leg = seen["leg"]
+            assert leg.done.is_set() and not leg.timed_out
+            # it flew its leg to the end while out of contact: once back, its mission status says so
+            assert leg.uploads == 1
+            assert result.turns[1].legs["1"] == [list(c) for c in leg.cells]
+            assert len(result.turns) == 4 or result.ended  # the round went on after the outage
+            _assert_each_detection_stored_once(run)
+            return result
+
+    asyncio.run(asyncio.wait_for(main(), 60))
