@@ -14,6 +14,7 @@ Open one with :func:`connect`::
 from __future__ import annotations
 
 import abc
+import asyncio
 import logging
 from collections.abc import AsyncIterator, Iterable, Sequence
 from typing import Literal, Self
@@ -96,6 +97,10 @@ class VehicleClient(abc.ABC):
     @abc.abstractmethod
     def telemetry(self, grid: Grid | None = None) -> AsyncIterator[Event]:
         """Domain events (cells, reached items, battery, link state, readings) of this vehicle."""
+
+    def status_texts(self) -> AsyncIterator[str]:
+        """The vehicle's ``STATUSTEXT`` messages of severity warning or worse (why it refused or aborted)."""
+        return _no_texts()
 
     @abc.abstractmethod
     async def home(self) -> tuple[float, float, float] | None:
@@ -242,10 +247,22 @@ class MavlinkClient(VehicleClient):
     def telemetry(self, grid: Grid | None = None) -> AsyncIterator[Event]:
         return telemetry.events(self.link, TelemetryIn(self.link.codec.mav, grid=grid), system_id=self.system_id)
 
+    async def status_texts(self) -> AsyncIterator[str]:
+        with self.link.subscribe(self.system_id, {"STATUSTEXT"}) as sub:
+            while True:
+                msg = await sub.get()
+                if int(msg.severity) <= 4:  # MAV_SEVERITY_WARNING
+                    yield str(msg.text)
+
     async def close(self) -> None:
         self._home_sub.close()
         if self._owns_link:
             await self.link.close()
+
+
+async def _no_texts() -> AsyncIterator[str]:
+    await asyncio.Event().wait()  # a backend without status texts: nothing, until closed
+    yield ""  # pragma: no cover
 
 
 async def connect(url: str, *, backend: str = "ours", system_id: int | None = None, timeout_s: float = 10.0,

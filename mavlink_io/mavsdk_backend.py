@@ -218,6 +218,11 @@ class MavsdkClient(VehicleClient):
                 with contextlib.suppress(asyncio.CancelledError, Exception):
                     await t
 
+    async def status_texts(self) -> AsyncIterator[str]:
+        async for st in self._telemetry.subscribe_status_text():
+            if getattr(st.type, "name", "") in ("WARNING", "ERROR", "CRITICAL", "ALERT", "EMERGENCY"):
+                yield str(st.text)
+
     async def home(self) -> tuple[float, float, float] | None:
         try:
             h = await asyncio.wait_for(self._telemetry.home(), 3.0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -74,10 +75,23 @@ def run(args: argparse.Namespace) -> int:
                 if prog.complete:
                     return
 
+        texts: list[str] = []
+
+        async def listen() -> None:
+            async for text in client.status_texts():
+                texts.append(text)
+                print(("\n" if tty else "") + f"vehicle: {text}", file=sys.stderr, flush=True)
+
+        listener = asyncio.create_task(listen())
         try:
             await asyncio.wait_for(follow(), timeout_s)
         except TimeoutError:
-            raise CliError(f"mission not complete after {timeout_s:.0f} s (at item {last} of {total})") from None
+            why = f"; vehicle said: {texts[-1]}" if texts else ""
+            raise CliError(f"mission not complete after {timeout_s:.0f} s (at item {last} of {total}){why}") from None
+        finally:
+            listener.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await listener
         if tty:
             print(file=sys.stderr)
         return int(client.system_id)

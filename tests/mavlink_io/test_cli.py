@@ -82,3 +82,15 @@ def test_errors_are_one_line_with_exit_2(argv: list[str], needle: str, plan_file
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
+
+
+def test_fly_says_why_the_vehicle_did_not_fly(sim_url: str, tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """A small grid whose fence leaves the simulator's home outside: the vehicle breaches it at once."""
+    small = tmp_path / "small.plan"
+    assert main(["plan", "--grid", "4x2", "--cell-size", "4", "--origin", "47.397742,8.545594", "--alt", "10",
+                 "-o", str(small)]) == 0
+    capsys.readouterr()
+    assert main(["fly", str(small), "--to", sim_url, "--timeout", "5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "mission not complete after 5 s" in err[-1] and "vehicle said: geofence breached" in err[-1]
