@@ -128,7 +128,11 @@ class Hub:
         self._clients.discard(client)
 
     def set_condition(self, condition: str) -> None:
-        """Switch every client that did not ask for a condition to ``condition`` and resync it."""
+        """Switch every client that did not ask for a condition to ``condition`` and resync it.
+
+        A client that resumes from before the switch gets a snapshot too (its state is of the old condition).
+        """
+        self._floor = self.last_seq + 1
         for client in list(self._clients):
             if client.extra.get("override"):
                 continue
@@ -148,10 +152,10 @@ class Hub:
 
     def since(self, seq: int, condition: str) -> list[Message] | None:
         """The messages after ``seq`` for ``condition``, or ``None`` when the history cannot cover them."""
-        if seq == self.last_seq:
-            return []
         if seq > self.last_seq or seq < self._floor:
             return None
+        if seq == self.last_seq:
+            return []
         return [m for m in self._history if m.seq > seq and condition in m.conditions]
 
 

@@ -72,3 +72,15 @@ async def test_pump_sends_a_snapshot_on_resync_and_skips_what_it_covers() -> Non
 def test_unknown_conditions_are_refused() -> None:
     with pytest.raises(ValueError, match="condition"):
         Hub("m").attach("hologram")
+
+
+def test_a_resume_across_a_condition_switch_is_a_snapshot() -> None:
+    hub = Hub("m")
+    hub.publish("pmf", {})
+    before = hub.last_seq
+    hub.set_condition("arrow")
+    assert hub.since(before, "arrow") is None  # the client's state is of the old condition
+    first_after = hub.publish("guidance", {})
+    assert hub.since(before, "arrow") is None
+    later = hub.publish("guidance", {})
+    assert hub.since(first_after.seq, "arrow") == [later]  # resuming after the switch works as usual
