@@ -407,6 +407,15 @@ class VehicleAdapter:
         m.turn_task = asyncio.create_task(self._turn_end(m, started), name=f"mars-turn-{m.mission_id}")
 
     async def _turn_end(self, m: MissionLink, legs: list[Leg]) -> None:
+        try:
+            await self._finish_turn(m, legs)
+        except asyncio.CancelledError:
+            raise
+        except Exception:  # the person must never wait for a turn that cannot end
+            log.exception("mission %s: ending the turn failed", m.mission_id)
+            m.phase = "person"
+
+    async def _finish_turn(self, m: MissionLink, legs: list[Leg]) -> None:
         """Wait for the turn's legs, then submit their reached items with a re-plan (the next guidance)."""
         try:
             await asyncio.wait_for(asyncio.gather(*(leg.done.wait() for leg in legs)), self.leg_timeout_s)
@@ -455,7 +464,8 @@ class VehicleAdapter:
             "pacing": runtime.config.pacing,
             "status": "ended" if runtime.state.ended else "running",
             "phase": m.phase if m is not None and not runtime.state.ended else "person",
-            "turn": m.turns if m is not None else 0,
+            "turn": m.turn_actions if m is not None else 0,
+            "turns_flown": m.turns if m is not None else 0,
             "person_actions": runtime.state.moves + runtime.state.acts,
             "legs": {str(did): leg.to_dict() for did, leg in sorted(m.legs.items())} if m is not None else {},
             "vehicles": {str(did): {"system_id": d.system_id, "link": d.link_state.value, "reboots": d.reboots,
