@@ -74,8 +74,8 @@ def test_clear_empties_every_type() -> None:
 def test_fly_to_the_end_with_telemetry_events() -> None:
     p = plan()
 
-    async def go() -> tuple[list[object], list[object]]:
-        async with sim_client(speedup=20.0) as (_fleet, client):
+    async def go() -> tuple[list[object], list[object], int]:
+        async with sim_client(speedup=20.0) as (fleet, client):
             assert isinstance(client, MavlinkClient)
             got: list[object] = []
             stream = client.telemetry(GRID)
@@ -95,12 +95,14 @@ def test_fly_to_the_end_with_telemetry_events() -> None:
                 if prog.complete:
                     break
             await asyncio.sleep(0.3)
+            unacked = len(fleet.vehicle(1).detections)  # every reading the vehicle sent was acknowledged
             task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await task
-            return got, progress
+            return got, progress, unacked
 
-    got, progress = asyncio.run(asyncio.wait_for(go(), 60))
+    got, progress, unacked = asyncio.run(asyncio.wait_for(go(), 60))
+    assert unacked == 0
     reached = [e.seq for e in got if isinstance(e, ItemReached)]
     cells = [(e.row, e.col) for e in got if isinstance(e, DroneMoved)]
     readings = [e for e in got if isinstance(e, Reading)]
