@@ -24,7 +24,9 @@ from typing import Any
 
 import httpx
 import psutil
-from websockets.asyncio.client import ClientConnection, connect
+from websockets.client import ClientProtocol
+from websockets.frames import Frame, Opcode
+from websockets.uri import parse_uri
 
 _SEQ = re.compile(rb'^\{"type":"(\w+)","seq":(\d+)')
 
@@ -79,40 +81,74 @@ class _Server:
             self.proc.stderr.close()
 
 
-class _Watcher:
-    """One client: remembers when each guidance message arrived (parsing only the message's head)."""
+class _Round:
+    """One detection: every client notes when the first guidance numbered above ``seq`` reached it."""
 
+    def __init__(self, seq: int, clients: int) -> None:
+        self.seq = seq
+        self.arrivals: dict[int, tuple[int, float]] = {}  # client -> (seq, perf_counter time)
+        self.clients = clients
+        self.done = asyncio.Event()
+
+    def arrived(self, client: int, seq: int, t: float) -> None:
+        if seq > self.seq and client not in self.arrivals:
+            self.arrivals[client] = (seq, t)
+            if len(self.arrivals) == self.clients:
+                self.done.set()
+
+    def times(self) -> list[float]:
+        return [t for _, t in self.arrivals.values()]
+
+
+class _Client(asyncio.Protocol):
+    """A light WebSocket client (websockets' sans-I/O protocol on a plain asyncio transport): it reads each
+    message's head only, so that on a small machine the clients' own CPU distorts the latency as little as
+    possible."""
+
+    def __init__(self, index: int, url: str, bench: _Bench) -> None:
+        self.index = index
+        self.bench = bench
+        self.proto = ClientProtocol(parse_uri(url), max_size=None)
+        self.transport: asyncio.Transport | None = None
+        self.open = asyncio.get_running_loop().create_future()
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        assert isinstance(transport, asyncio.Transport)
+        self.transport = transport
+        self.proto.send_request(self.proto.connect())
+        self._flush()
+
+    def _flush(self) -> None:
+        assert self.transport is not None
+        for chunk in self.proto.data_to_send():
+            if chunk:
+                self.transport.write(chunk)
+
+    def data_received(self, data: bytes) -> None:
+        self.proto.receive_data(data)
+        now = time.perf_counter()
+        for event in self.proto.events_received():
+            if isinstance(event, Frame):
+                if event.opcode == Opcode.TEXT:
+                    m = _SEQ.match(event.data)
+                    if m and m.group(1) == b"guidance" and self.bench.round is not None:
+                        self.bench.round.arrived(self.index, int(m.group(2)), now)
+            elif not self.open.done():
+                self.open.set_result(None)
+        self._flush()  # pongs to protocol pings
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        if not self.open.done():
+            self.open.set_exception(exc or ConnectionError("closed during the handshake"))
+
+    def close(self) -> None:
+        if self.transport is not None:
+            self.transport.close()
+
+
+class _Bench:
     def __init__(self) -> None:
-        self.guidance: list[tuple[int, float]] = []
-        self.event = asyncio.Event()
-
-    async def run(self, ws: ClientConnection) -> None:
-        async for raw in ws:
-            data = raw.encode() if isinstance(raw, str) else raw
-            m = _SEQ.match(data)
-            if m and m.group(1) == b"guidance":
-                self.guidance.append((int(m.group(2)), time.perf_counter()))
-                self.event.set()
-
-    def first_after(self, seq: int) -> float | None:
-        """Arrival time of the first guidance numbered above ``seq`` (None: not here yet)."""
-        found = None
-        for s, t in reversed(self.guidance):
-            if s <= seq:
-                break
-            found = t
-        return found
-
-
-async def _wait_all(watchers: list[_Watcher], seq: int, timeout_s: float) -> list[float] | None:
-    deadline = time.perf_counter() + timeout_s
-    while True:
-        times = [w.first_after(seq) for w in watchers]
-        if all(t is not None for t in times):
-            return [t for t in times if t is not None]
-        if time.perf_counter() > deadline:
-            return None
-        await asyncio.sleep(0.0005)
+        self.round: _Round | None = None
 
 
 async def _measure(args: argparse.Namespace, server: _Server, operator: str, viewer: str) -> dict[str, Any]:
@@ -158,13 +194,16 @@ async def _measure(args: argparse.Namespace, server: _Server, operator: str, vie
 
         # the crowd
         url = server.url.replace("http://", "ws://") + f"/api/v1/missions/bench-crowd/stream?token={viewer}"
-        watchers = [_Watcher() for _ in range(n_clients)]
-        conns: list[ClientConnection] = []
+        host, port = server.url.removeprefix("http://").rsplit(":", 1)
+        bench = _Bench()
+        loop = asyncio.get_running_loop()
+        clients: list[_Client] = []
         t_conn = time.perf_counter()
-        for i in range(0, n_clients, 50):
-            conns += await asyncio.gather(*(connect(url, max_size=None, ping_interval=None) for _ in range(min(50, n_clients - i))))
+        for i in range(n_clients):
+            _, c = await loop.create_connection(lambda i=i: _Client(i, url, bench), host, int(port))  # type: ignore[misc]
+            clients.append(c)
+        await asyncio.gather(*(c.open for c in clients))
         out["connect_s"] = time.perf_counter() - t_conn
-        tasks = [asyncio.create_task(w.run(ws)) for w, ws in zip(watchers, conns)]
         try:
             await asyncio.sleep(0.5)
             await detections("bench-crowd", 3)  # warm-up
@@ -172,27 +211,33 @@ async def _measure(args: argparse.Namespace, server: _Server, operator: str, vie
             all_ms, each_ms, missed = [], [], 0
             for i in range(n_det):
                 t0 = time.perf_counter()
+                # the guidance this POST causes is numbered above every message sent so far
+                bench.round = _Round(0, n_clients)
                 r = await http.post("/api/v1/missions/bench-crowd/detections",
                                     json={"row": i % 5, "col": (2 * i) % 9, "present": i % 4 == 0})
                 r.raise_for_status()
                 seq = int(r.json()["last_seq"]) * 1000
-                times = await _wait_all(watchers, seq, 10.0)
-                if times is None:
+                early = bench.round
+                bench.round = _Round(seq, n_clients)
+                for client, (s, t) in early.arrivals.items():  # what arrived while the POST was in flight
+                    bench.round.arrived(client, s, t)
+                try:
+                    await asyncio.wait_for(bench.round.done.wait(), 10.0)
+                except TimeoutError:
                     missed += 1
                     continue
+                times = bench.round.times()
                 each_ms += [(t - t0) * 1e3 for t in times]
                 all_ms.append((max(times) - t0) * 1e3)
+                bench.round = None
                 await asyncio.sleep(0.01)
             out["all_ms"], out["each_ms"], out["missed"] = all_ms, each_ms, missed
             out["rss_crowd_mb"] = server.rss_mb()
             out["aps_crowd"] = await actions("bench-crowd", n_act)
             out["rss_after_mb"] = server.rss_mb()
         finally:
-            for ws in conns:
-                await ws.close()
-            for t in tasks:
-                t.cancel()
-            await asyncio.gather(*tasks, return_exceptions=True)
+            for c in clients:
+                c.close()
     return out
 
 
