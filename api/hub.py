@@ -70,10 +70,14 @@ class Client:
 class Hub:
     """Numbered broadcast for one mission with per-client bounded queues and a resume history."""
 
-    def __init__(self, mission_id: str, *, queue_size: int = 64, history: int = 1024) -> None:
+    def __init__(self, mission_id: str, *, queue_size: int = 64, history: int = 1024,
+                 history_bytes: int = 32 << 20) -> None:
         self.mission_id = mission_id
         self.queue_size = queue_size
-        self._history: deque[Message] = deque(maxlen=history)
+        self._history: deque[Message] = deque()
+        self._history_len = history
+        self._history_bytes = history_bytes  # a large grid's PMF is megabytes: bound the bytes, not only the count
+        self._held_bytes = 0
         self._clients: set[Client] = set()
         self.last_seq = 0
         self._floor = 0  # the history holds every message after this seq
@@ -81,6 +85,7 @@ class Hub:
     def reset(self, seq: int) -> None:
         """Start numbering after ``seq`` with an empty history (a rebuilt mission)."""
         self._history.clear()
+        self._held_bytes = 0
         self.last_seq = self._floor = seq
 
     def advance(self, seq: int) -> None:
@@ -91,10 +96,14 @@ class Hub:
     def publish(self, type_: str, data: dict[str, Any], conditions: Iterable[str] = ALL_CONDITIONS) -> Message:
         """Number, record and fan out one message; never blocks."""
         self.last_seq += 1
-        if self._history.maxlen is not None and len(self._history) == self._history.maxlen:
-            self._floor = self._history[0].seq  # about to drop it
         msg = Message(self.last_seq, type_, frozenset(conditions), encode(self.last_seq, type_, self.mission_id, data))
         self._history.append(msg)
+        self._held_bytes += len(msg.text)
+        while len(self._history) > self._history_len or (self._held_bytes > self._history_bytes
+                                                         and len(self._history) > 1):
+            dropped = self._history.popleft()
+            self._held_bytes -= len(dropped.text)
+            self._floor = dropped.seq  # resuming from before it is no longer possible
         for client in self._clients:
             if client.condition in msg.conditions:
                 self._offer(client, msg)

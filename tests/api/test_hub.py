@@ -34,6 +34,14 @@ def test_history_forgets_the_oldest_and_then_refuses_to_resume_before_it() -> No
     assert [m.seq for m in hub.since(2, "combined") or []] == [3, 4, 5, 6]
 
 
+def test_history_is_bounded_in_bytes_too() -> None:
+    hub = Hub("m", history=1000, history_bytes=10_000)
+    for _ in range(10):
+        hub.publish("pmf", {"p": "x" * 3000})  # a big PMF
+    assert hub.since(6, "combined") is None
+    assert [m.seq for m in hub.since(7, "combined") or []] == [8, 9, 10]  # only ~10 kB are kept
+
+
 async def test_a_full_queue_turns_into_one_resync() -> None:
     hub = Hub("m", queue_size=4)
     slow, fast = hub.attach("combined"), hub.attach("arrow")
