@@ -80,3 +80,10 @@ def test_bench_planner_quick_reports_cases_beside_the_baseline() -> None:
         assert case["median_ms"] > 0 and case["baseline_median_ms"] > 0
     for row in result["rows"]:
         assert {"figure", "value", "unit", "baseline", "baseline_value", "ratio", "goal", "met"} <= set(row)
+
+
+def test_two_drones_and_a_larger_grid_play_to_the_end() -> None:
+    setup = EvalSetup(cols=7, rows=6, targets=3, drones=2, episodes=2, seed=2)
+    res = evaluate(setup, ["mars", "lawnmower"], [HumanModel("compliant", 0.9)])
+    for r in res:
+        assert r["unfinished"] == 0 and r["mean_total_moves"] >= r["mean_oracle_moves"]

@@ -79,3 +79,15 @@ def test_float32_and_float64_agree() -> None:
     a = policy_iteration(cell_reward_mdp(pmf, gamma=0.9, dtype="float32"))
     b = policy_iteration(cell_reward_mdp(pmf, gamma=0.9, dtype="float64"))
     assert a.values == pytest.approx(b.values, rel=1e-4)
+
+
+def test_value_iteration_stopped_on_a_stable_policy_finds_the_optimal_policy() -> None:
+    rng = np.random.default_rng(7)
+    mdp = cell_reward_mdp(rng.random((12, 12)), gamma=0.9, dtype="float64")
+    exact = policy_iteration(mdp, tol=1e-10)
+    quick = value_iteration(mdp, tol=1e-12, policy_stop=3)
+    full = value_iteration(mdp, tol=1e-12)
+    assert quick.sweeps < full.sweeps
+    q = exact.q_values(mdp)
+    # the early-stopped policy is greedy-optimal on the exact values
+    assert np.all(q[quick.policy, np.arange(mdp.n_states)] >= q.max(axis=0) - 1e-6)
