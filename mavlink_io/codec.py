@@ -15,6 +15,7 @@ Here they become the wire's degE7, millimetres, centidegrees and microseconds, a
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 from typing import Any
 
@@ -118,7 +119,43 @@ def _decode(parser: mavlink.MAVLink, datagram: bytes) -> list[Message]:
     return _decode_checked(parser, datagram)[0]
 
 
+def _frames(datagram: bytes) -> list[bytes] | None:
+    """Split a datagram of whole MAVLink frames (v2 0xFD, v1 0xFE) by their length bytes; ``None`` if it is not
+    exactly that (junk, a truncated frame), for the byte-by-byte parser to sort out."""
+    out: list[bytes] = []
+    i, n = 0, len(datagram)
+    while i < n:
+        magic = datagram[i]
+        if i + 2 > n:
+            return None
+        if magic == mavlink.PROTOCOL_MARKER_V2:
+            if i + 3 > n:
+                return None
+            size = 12 + datagram[i + 1] + (13 if datagram[i + 2] & mavlink.MAVLINK_IFLAG_SIGNED else 0)
+        elif magic == mavlink.PROTOCOL_MARKER_V1:
+            size = 8 + datagram[i + 1]
+        else:
+            return None
+        if i + size > n:
+            return None
+        out.append(datagram[i:i + size])
+        i += size
+    return out
+
+
 def _decode_checked(parser: mavlink.MAVLink, datagram: bytes) -> tuple[list[Message], bool]:
+    frames = _frames(datagram)
+    if frames:
+        # Fast path: the generated codec's own decode() (CRC check, unpack) frame by frame, skipping the
+        # byte-at-a-time stream parser, which is most of the cost of a datagram.
+        good: list[Message] = []
+        bad = False
+        for frame in frames:
+            try:
+                good.append(parser.decode(bytearray(frame)))
+            except (mavlink.MAVError, struct.error, IndexError):
+                bad = True
+        return good, bad
     bad = False
     try:
         msgs = parser.parse_buffer(datagram) or []

@@ -84,3 +84,17 @@ def test_parse_skips_garbage_and_keeps_the_rest() -> None:
     msgs = codec.Codec.parse(data)
     assert [m.get_type() for m in msgs] == ["HEARTBEAT"]
     assert msgs[0].get_srcSystem() == 7
+
+
+def test_frames_of_one_datagram_decode_independently() -> None:
+    c = codec.Codec(7, 1)
+    hb = c.pack(c.mav.heartbeat_encode(2, 12, 0, 0, 4))
+    v1 = c.mav.heartbeat_encode(2, 12, 0, 0, 4).pack(c.mav, force_mavlink1=True)
+    corrupt = bytearray(c.pack(c.mav.mission_item_reached_encode(3)))
+    corrupt[-1] ^= 0xFF  # bad CRC
+    msgs, bad = c.decode_checked(hb + v1 + bytes(corrupt) + hb)
+    assert [m.get_type() for m in msgs] == ["HEARTBEAT"] * 3 and bad
+    msgs, bad = c.decode_checked(hb + v1)
+    assert len(msgs) == 2 and not bad
+    assert c.decode(hb[:-1]) == []  # truncated: nothing, and the next datagram is unaffected
+    assert [m.get_type() for m in c.decode(hb)] == ["HEARTBEAT"]
