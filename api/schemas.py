@@ -344,6 +344,12 @@ class HealthOut(BaseModel):
     planner: str
 
 
+class WhoAmI(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{"role": "viewer", "may_write": False}]})
+    role: Literal["viewer", "operator"]
+    may_write: bool
+
+
 class ErrorOut(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [{"detail": "missing access token: send "
                                                                "'Authorization: Bearer <token>' or add '?token=<token>'"}]})

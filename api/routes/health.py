@@ -7,9 +7,9 @@ from typing import Any
 
 from fastapi import APIRouter
 
-from api.deps import ServiceDep
+from api.deps import ServiceDep, ViewerDep
 from api.heatmap import colormap_spec
-from api.schemas import HealthOut
+from api.schemas import ErrorOut, HealthOut, WhoAmI
 
 router = APIRouter(tags=["health"])
 
@@ -36,3 +36,9 @@ async def health(service: ServiceDep) -> dict[str, Any]:
 @router.get("/colormap", summary="The heatmap's log colour scale (the same one the PNG uses)")
 async def colormap() -> dict[str, Any]:
     return colormap_spec()
+
+
+@router.get("/whoami", response_model=WhoAmI, responses={401: {"model": ErrorOut, "description": "missing or unknown token"}},
+            summary="The role the presented token grants (the viewer hides the controls of a viewer token)")
+async def whoami(role: ViewerDep) -> dict[str, Any]:
+    return {"role": role.value, "may_write": role.value == "operator"}

@@ -206,7 +206,7 @@
     else showError("");
     return r;
   }
-  function act(action) { if (view.missionId) post("/actions", { action: action }); }
+  function act(action) { if (view.missionId && view.mayWrite) post("/actions", { action: action }); }
   const KEYS = { ArrowUp: "N", ArrowDown: "S", ArrowLeft: "W", ArrowRight: "E", w: "N", s: "S", a: "W", d: "E",
     W: "N", S: "S", A: "W", D: "E", " ": "act", Enter: "act" };
   document.addEventListener("keydown", (ev) => {
@@ -221,6 +221,12 @@
   async function start() {
     view.colormap = await (await fetch(api + "/colormap")).json();
     buildLegend();
+    const who = await fetch(api + "/whoami", { headers: headers() });
+    view.mayWrite = who.ok && (await who.json()).may_write;
+    if (!view.mayWrite) { // a viewer token watches: no moves, no condition switch
+      for (const el of document.querySelectorAll("#controls button, #condition")) el.disabled = true;
+      document.body.classList.add("read-only");
+    }
     if (!view.missionId) {
       const r = await fetch(api + "/missions", { headers: headers() });
       if (!r.ok) { const j = await r.json().catch(() => ({})); showError(r.status + ": " + (j.detail || "")); return; }

@@ -79,3 +79,9 @@ def test_settings_fail_fast(tmp_path: Path) -> None:
     assert "env-operator" not in repr(s)  # tokens stay out of logs
     a, b = Settings(), Settings()
     assert a.operator_token != b.operator_token  # random per run when not configured
+
+
+async def test_whoami_names_the_role(client: httpx.AsyncClient) -> None:
+    assert (await client.get("/api/v1/whoami", headers=VIEW)).json() == {"role": "viewer", "may_write": False}
+    assert (await client.get("/api/v1/whoami", headers=OP)).json() == {"role": "operator", "may_write": True}
+    assert (await client.get("/api/v1/whoami")).status_code == 401

@@ -108,3 +108,17 @@ def test_the_viewer_without_a_valid_token_says_so(live: LiveServer, page: Any) -
     page.goto(f"{live.url}/?token=wrong-token-123")
     page.wait_for_function("document.getElementById('error').textContent.length > 0", timeout=10000)
     assert "401" in page.inner_text("#error")
+
+
+def test_with_the_viewer_token_the_page_only_watches(live: LiveServer, page: Any) -> None:
+    from tests.api.conftest import VIEWER
+
+    with live.http() as h:
+        mid = h.post("/api/v1/missions", json={"simulation": {"seed": 4}}).json()["mission_id"]
+    page.goto(f"{live.url}/?mission={mid}&token={VIEWER}")
+    page.wait_for_function("document.getElementById('grid').dataset.person === '0,0'", timeout=15000)
+    assert page.is_disabled("button[data-action='E']") and page.is_disabled("#condition")
+    page.keyboard.press("ArrowRight")
+    page.wait_for_timeout(300)
+    with live.http() as h:
+        assert h.get(f"/api/v1/missions/{mid}").json()["actions"] == 0
