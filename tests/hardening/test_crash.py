@@ -26,6 +26,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
 MID = "crash"
 SEEDS = (11, 12, 13)
 KILLS_PER_RUN = 2
+SPEEDUP = 10.0
 
 
 @pytest.fixture(scope="module")
@@ -138,7 +139,7 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
     rng = np.random.default_rng(seed)
     db, log = tmp_path / "field.db", tmp_path / "serve.log"
     scenario = Scenario.random(STUDY_GRID, 1, seed)
-    fleet = SimFleet(scenario, "udpin://127.0.0.1:0", 1, speedup=10.0, seed=seed)
+    fleet = SimFleet(scenario, "udpin://127.0.0.1:0", 1, speedup=SPEEDUP, seed=seed)
     loop.run(fleet.start())
     acked_mavlink: set[tuple[int, int]] = set()  # the vehicle's own record: detections it got an ACK for
     outbox = fleet.vehicles[1].detections
