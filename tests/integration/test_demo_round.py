@@ -172,3 +172,24 @@ def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on() -> None:
             return result
 
     asyncio.run(asyncio.wait_for(main(), 60))
+
+
+def test_turns_complete_over_a_lossy_link() -> None:
+    """20% of the datagrams lost each way, some duplicated and reordered: every leg is still verified, flown and
+    ended, and every detection is stored once (a bounded version of the hardening suite's full mission)."""
+
+    async def main() -> Any:
+        opts = DemoOptions(seed=3, speedup=20.0, drones=1, cols=5, rows=3, targets=1, max_turns=3,
+                           loss=0.2, duplicate=0.05, reorder=0.05)
+        async with DemoRun(opts) as run:
+            result = await run.play(out=lambda _l: None)
+            await asyncio.sleep(0.5)
+            stats = run.adapter.stats
+            assert stats["leg_timeouts"] == 0
+            assert all(leg.done.is_set() for leg in run.adapter.missions[run.mission_id].legs.values())
+            assert stats["uploads"] >= len([t for t in result.turns if t.legs])
+            _assert_each_detection_stored_once(run)
+            return result
+
+    result = asyncio.run(asyncio.wait_for(main(), 60))
+    assert result.ended or len(result.turns) == 3
