@@ -38,6 +38,11 @@ TELEMETRY_TYPES = frozenset({"GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "SYS
 _SEEN_KEEP = 65536  # detection seqs remembered per vehicle
 
 
+def _on_earth(lat_deg: float, lon_deg: float) -> bool:
+    """Whether a wire position is a place at all (degE7 fields can say 214 degrees north)."""
+    return -90.0 <= lat_deg <= 90.0 and -180.0 <= lon_deg <= 180.0
+
+
 @dataclass(frozen=True, slots=True)
 class MissionProgress:
     """From ``MISSION_CURRENT``: the active item, the mission size (0 if the vehicle does not say) and whether
@@ -65,6 +70,8 @@ class TelemetryIn:
         kind = msg.get_type()
         if kind == "GLOBAL_POSITION_INT":
             pos = codec.position_from_wire(msg)
+            if not _on_earth(pos.lat_deg, pos.lon_deg):
+                return [], []  # a corrupt or hostile position: not a place, not kept
             self.positions[sysid] = pos
             if self.grid is None:
                 return [], []
@@ -111,7 +118,8 @@ class TelemetryIn:
             self._seen[sysid] = {s for s in seen if s >= cutoff}
         row, col = det.row, det.col
         if row < 0 or col < 0 or (self.grid is not None and not self.grid.contains(row, col)):
-            cell = self.grid.cell_of(det.lat_deg, det.lon_deg) if self.grid is not None else None
+            cell = self.grid.cell_of(det.lat_deg, det.lon_deg) \
+                if self.grid is not None and _on_earth(det.lat_deg, det.lon_deg) else None
             if cell is None:
                 log.warning("detection %d of vehicle %d is off the grid: acknowledged and dropped", det.seq, sysid)
                 return [], [ack]
