@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeAlias
 
 from mavlink_io.dialect import mars as mavlink
 from mavlink_io.items import MissionItem
@@ -26,7 +26,9 @@ from mavlink_io.items import MissionItem
 GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 
-Message = mavlink.MAVLink_message
+#: A decoded or to-be-packed pymavlink message. Typed ``Any`` because the generated classes carry their fields
+#: as dynamic attributes (``msg.seq``, ``msg.lat``) that a type checker cannot see.
+Message: TypeAlias = Any
 
 
 # --- unit helpers -------------------------------------------------------------------------------------------
@@ -246,7 +248,8 @@ def detection_from_wire(msg: Message) -> Detection:
     return Detection(
         seq=int(msg.seq), time_s=usec_to_s(msg.time_usec), lat_deg=e7_to_deg(msg.lat), lon_deg=e7_to_deg(msg.lon),
         alt_m=mm_to_m(msg.alt), row=int(msg.row), col=int(msg.col),
-        present=msg.result == mavlink.MARS_DETECTION_RESULT_PRESENT, confidence=msg.confidence / 100.0,
+        present=msg.result == mavlink.MARS_DETECTION_RESULT_PRESENT,
+        confidence=min(int(msg.confidence), 100) / 100.0,  # the field is 0-100 %; more is a corrupt sender
     )
 
 
@@ -300,12 +303,12 @@ class Battery:
 def battery_from_wire(msg: Message) -> Battery:
     """From ``SYS_STATUS`` (battery_remaining %, voltage_battery mV) or ``BATTERY_STATUS`` (voltages mV)."""
     name = msg.get_type()
-    if name == "SYS_STATUS":
-        pct = math.nan if msg.battery_remaining < 0 else float(msg.battery_remaining)
+    if name == "SYS_STATUS":  # battery_remaining: -1 unknown, 0-100 %; anything else is not a percentage
+        pct = float(msg.battery_remaining) if 0 <= msg.battery_remaining <= 100 else math.nan
         volt = math.nan if msg.voltage_battery == 65535 else msg.voltage_battery / 1000.0
         return Battery(pct, volt)
     if name == "BATTERY_STATUS":
-        pct = math.nan if msg.battery_remaining < 0 else float(msg.battery_remaining)
+        pct = float(msg.battery_remaining) if 0 <= msg.battery_remaining <= 100 else math.nan
         cells = [v for v in msg.voltages if v != 65535]
         volt = sum(cells) / 1000.0 if cells else math.nan
         return Battery(pct, volt)
