@@ -19,11 +19,11 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 from mavlink_io import codec
+from mavlink_io.codec import Message
 from mavlink_io.dialect import mars as mavlink
 from mavlink_io.errors import CommandRejectedError, CommandResult, CommandTimeoutError
 from mavlink_io.items import Frame
 
-Message = mavlink.MAVLink_message
 NAN = math.nan
 
 

@@ -25,12 +25,12 @@ from enum import Enum
 from typing import Any
 
 from mavlink_io import codec
+from mavlink_io.codec import Message
 from mavlink_io.dialect import mars as mavlink
 from mavlink_io.errors import MissionRejectedError, MissionResult, MissionTimeoutError
 from mavlink_io.items import MissionItem, MissionType
 
 log = logging.getLogger(__name__)
-Message = mavlink.MAVLink_message
 _ROUND_MIN = 4  # resent requests needed to judge whether the vehicle serves out of order
 
 
