@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
 def _run_one(name: str, args: argparse.Namespace) -> dict[str, Any]:
     t0 = time.perf_counter()
     print(f"bench {name}: running...", file=sys.stderr, flush=True)
-    result = _module(name).run(args)
+    result: dict[str, Any] = _module(name).run(args)
     validate_result(result)
     print(f"bench {name}: done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
     return result

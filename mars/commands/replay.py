@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 from mars.cli import CliError
 from mission import EventStore, StoreError, compute_metrics, replay
@@ -31,14 +32,14 @@ def run(args: argparse.Namespace) -> int:
         ids = [args.mission] if args.mission else store.missions()
         if args.mission and args.mission not in store.missions():
             raise CliError(f"no mission {args.mission!r} in {args.db} (has: {', '.join(store.missions()) or 'none'})")
-        out = []
+        out: list[dict[str, Any]] = []
         for mission_id in ids:
             events = store.load(mission_id)
             state = replay(events)
             metrics = compute_metrics(events)
             pmf = state.pmf()
             row, col = divmod(int(pmf.argmax()), pmf.shape[1])
-            summary = {
+            summary: dict[str, Any] = {
                 "mission_id": mission_id, "events": len(events), "ended": state.ended, "end_reason": state.end_reason,
                 "person": state.person, "drones": {str(k): v for k, v in state.drones.items()},
                 "goals_left": state.goals_left, "entropy_bits": state.belief.entropy_bits(),
