@@ -186,3 +186,26 @@ def test_an_oversized_or_junk_stream_message_costs_only_its_sender(serve: ServeP
         while (msg := json.loads(bystander.recv(timeout=10)))["type"] != "mission":
             pass  # the bystander still gets its updates
     assert serve.http.get("/api/v1/health").json()["status"] == "ok"
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(("query", "code"), [
+    ("since=abc", 4400), ("since=1e3", 4400), ("condition=evil", 4400), ("condition=", 4400),
+], ids=["since-not-int", "since-float", "unknown-condition", "empty-condition"])
+def test_a_bad_stream_query_is_refused_with_a_reason(serve: ServeProcess, query: str, code: int) -> None:
+    with connect(f"{serve.ws_base}/api/v1/missions/m1/stream?token={VIEWER}&{query}") as ws:
+        assert _closed_code(ws) == code
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("since", ["-5", str(10**30), "0", "999999999"])
+def test_an_absurd_resume_point_gets_a_snapshot(serve: ServeProcess, since: str) -> None:
+    with connect(f"{serve.ws_base}/api/v1/missions/m1/stream?token={VIEWER}&since={since}") as ws:
+        first = json.loads(ws.recv(timeout=10))
+        assert first["type"] == "snapshot" or first["seq"] > int(since), first["type"]
+
+
+@pytest.mark.integration
+def test_the_stream_of_an_unknown_mission_is_4404(serve: ServeProcess) -> None:
+    with connect(f"{serve.ws_base}/api/v1/missions/nope/stream?token={VIEWER}") as ws:
+        assert _closed_code(ws) == 4404
