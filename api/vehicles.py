@@ -43,6 +43,7 @@ from starlette.routing import Mount
 
 from api.deps import ViewerDep
 from api.errors import MissionEnded
+from api.hub import ALL_CONDITIONS
 from api.planning import PlanView
 from api.service import MissionRuntime, MissionService
 from mavlink_io.client import MavlinkClient
@@ -86,6 +87,16 @@ def _now() -> float:
 def _field(msg: Message, name: str) -> Any:
     """A message field (pymavlink's message classes are not typed); 0 when this version of it lacks one."""
     return getattr(msg, name, 0)
+
+
+class VehicleUnavailable(Exception):
+    """A vehicle that cannot fly legs now (it refuses to arm, e.g. on a low battery): it is released from the
+    mission's turns until it reboots or reconnects."""
+
+    def __init__(self, system_id: int, reason: str) -> None:
+        super().__init__(f"vehicle {system_id} cannot fly: {reason}")
+        self.system_id = system_id
+        self.reason = reason
 
 
 @dataclass(eq=False)
@@ -157,6 +168,7 @@ class Drone:
         self.current: tuple[int, int, int] | None = None  # its (seq, total, mission_state)
         self.reboots = 0
         self.losses = 0
+        self.unavailable: str | None = None  # why the vehicle cannot fly legs now
 
     @property
     def link_state(self) -> LinkState:
@@ -225,7 +237,7 @@ class VehicleAdapter:
     def __init__(self, service: MissionService, urls: Sequence[str], *, id_map: Mapping[int, int] | None = None,
                  leg_timeout_s: float = 120.0, takeoff_timeout_s: float = 60.0, hold_s: float = DEFAULT_HOLD_S,
                  command_timeout_s: float = 1.0, lost_after_s: float = 3.0, start_check_s: float = 2.5,
-                 timeouts: Timeouts | None = None) -> None:
+                 timeouts: Timeouts | None = None, arm_timeout_s: float = 10.0) -> None:
         if not urls:
             raise ValueError("a vehicle adapter needs at least one connection URL")
         self.service = service
@@ -238,6 +250,7 @@ class VehicleAdapter:
         self.lost_after_s = lost_after_s
         self.start_check_s = start_check_s
         self.timeouts = timeouts
+        self.arm_timeout_s = arm_timeout_s
         self.links: list[Link] = []
         self.drones: dict[int, Drone] = {}  # by MAVLink system id
         self.missions: dict[str, MissionLink] = {}
@@ -246,7 +259,7 @@ class VehicleAdapter:
         self._seen: dict[int, set[int]] = {}  # drone id -> detection seqs in the store
         self._closed = False
         self.stats = {"readings": 0, "duplicates": 0, "dropped_readings": 0, "uploads": 0, "upload_errors": 0,
-                      "reboots": 0, "losses": 0, "legs": 0, "turns": 0, "leg_timeouts": 0, "restarts": 0}
+                      "reboots": 0, "losses": 0, "legs": 0, "turns": 0, "leg_timeouts": 0, "restarts": 0, "released": 0}
 
     # -- lifecycle --------------------------------------------------------------------------------------------
     async def __aenter__(self) -> Self:
@@ -388,6 +401,10 @@ class VehicleAdapter:
             leg.done.set()
             return leg
         d = next((d for d in m.drones() if d.drone_id == did), None)
+        if d is not None and d.unavailable is not None:
+            leg.timed_out = True  # released: the turn does not wait for it
+            leg.done.set()
+            return leg
         if d is not None and d.online:
             d.fly(leg)
         if m.pacing == "live":
@@ -469,7 +486,7 @@ class VehicleAdapter:
             "person_actions": runtime.state.moves + runtime.state.acts,
             "legs": {str(did): leg.to_dict() for did, leg in sorted(m.legs.items())} if m is not None else {},
             "vehicles": {str(did): {"system_id": d.system_id, "link": d.link_state.value, "reboots": d.reboots,
-                                    "losses": d.losses}
+                                    "losses": d.losses, "unavailable": d.unavailable}
                          for did, d in sorted(drones.items())},
         }
 
@@ -498,6 +515,8 @@ class VehicleAdapter:
             self._bind(d, announce=False)
         elif d.link is not link:
             return
+        if state is LinkState.RECONNECTED:
+            d.unavailable = None
         if state is LinkState.LOST:
             d.losses += 1
             self.stats["losses"] += 1
@@ -518,6 +537,11 @@ class VehicleAdapter:
                 return
             return
         t_s = _now()
+        leg = d.leg
+        if (leg is not None and leg.started and not leg.done.is_set() and not d.interrupted.is_set()
+                and not link.vehicles[sid].armed):
+            log.warning("vehicle %d disarmed during its leg", sid)
+            d.interrupt()  # landed on its own (failsafe) or rebooted: its flight starts over
         if kind in _BOOT_TYPES:
             await self._check_boot(d, int(_field(msg, "time_boot_ms")))
             return
@@ -573,6 +597,7 @@ class VehicleAdapter:
         if last is None or not (boot_ms + _REBOOT_MARGIN_MS < last and boot_ms < last // 2):
             return
         d.reboots += 1
+        d.unavailable = None
         self.stats["reboots"] += 1
         log.warning("vehicle %d rebooted (boot time %d ms after %d ms)", d.system_id, boot_ms, last)
         d.interrupt()
@@ -625,7 +650,10 @@ class VehicleAdapter:
             try:
                 if d.interrupted.is_set() or not d.online:
                     await self._wait_back(d)
+                    if leg.done.is_set():  # finished while out of contact
+                        break
                 d.interrupted.clear()
+                leg.started = False  # until the next upload is verified, nothing the vehicle says is about it
                 await self._ensure_airborne(d, cfg.survey_alt_m)
                 if leg.resumed and leg.uploads == 0:
                     await self._settle(d, since=0.0)
@@ -654,10 +682,28 @@ class VehicleAdapter:
                 await _first(leg.done.wait(), d.interrupted.wait())
             except asyncio.CancelledError:
                 raise
+            except VehicleUnavailable as exc:
+                await self._release(d, leg, exc.reason)
+                return
             except (MavlinkIoError, TimeoutError) as exc:
                 self.stats["upload_errors"] += 1
                 log.warning("vehicle %d: leg %s: %s; trying again", d.system_id, leg.cells, exc)
                 await asyncio.sleep(0.3)
+
+    async def _release(self, d: Drone, leg: Leg, reason: str) -> None:
+        """``d`` cannot fly: its leg ends unflown (the turn goes on), the mission records and shows why."""
+        log.warning("vehicle %d cannot fly (%s): released from its legs until it reboots or reconnects",
+                    d.system_id, reason)
+        d.unavailable = reason
+        self.stats["released"] += 1
+        leg.timed_out = True
+        leg.done.set()
+        m = d.mission
+        if m is not None:
+            cell = m.runtime.state.drones.get(d.drone_id, (0, 0))
+            m.runtime.hub.publish("alert", {"kind": "vehicle-unavailable", "cell": list(cell), "probability": 0.0,
+                                            "cause": f"drone {d.drone_id}: {reason}"}, ALL_CONDITIONS)
+            await self._submit(m, [LinkStateChanged(_now(), d.drone_id, "unavailable")], replan=False)
 
     @staticmethod
     def _skip_to_vehicle(d: Drone, leg: Leg) -> None:
@@ -705,16 +751,17 @@ class VehicleAdapter:
     async def _ensure_airborne(self, d: Drone, alt_m: float) -> None:
         if d.airborne(alt_m):
             return
-        for attempt in range(10):
+        loop = asyncio.get_running_loop()
+        give_up = loop.time() + self.arm_timeout_s
+        while True:
             try:
                 await d.client.arm()
                 break
-            except CommandRejectedError:
-                if attempt == 9:
-                    raise
+            except CommandRejectedError as exc:  # e.g. still booting; "battery too low" does not pass
+                if loop.time() > give_up:
+                    raise VehicleUnavailable(d.system_id, f"it refuses to arm ({exc})") from exc
                 await asyncio.sleep(0.3)
         await d.client.takeoff(alt_m)
-        loop = asyncio.get_running_loop()
         deadline = loop.time() + self.takeoff_timeout_s
         while True:
             pos = d.tel.positions.get(d.system_id)

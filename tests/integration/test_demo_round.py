@@ -193,3 +193,26 @@ def test_turns_complete_over_a_lossy_link() -> None:
 
     result = asyncio.run(asyncio.wait_for(main(), 60))
     assert result.ended or len(result.turns) == 3
+
+
+def test_a_vehicle_that_cannot_fly_is_released_and_the_turns_go_on() -> None:
+    async def flat_battery(run: DemoRun, turn: int) -> None:
+        if turn == 2:
+            run.fleet.low_battery(1, 3.0)  # below the emergency level: it lands, and then refuses to arm
+
+    async def main() -> Any:
+        opts = DemoOptions(seed=9, speedup=20.0, drones=1, cols=5, rows=3, targets=2, max_turns=5)
+        async with DemoRun(opts) as run:
+            run.adapter.arm_timeout_s = 2.0
+            result = await run.play(out=lambda _l: None, on_action=flat_battery)
+            states = [e.state for _, e in run.store.events(run.mission_id) if isinstance(e, LinkStateChanged)]
+            assert "unavailable" in states
+            assert run.adapter.stats["released"] == 1 and run.adapter.stats["leg_timeouts"] == 0
+            view = run.adapter.turn_view(run.mission_id)
+            assert "arm" in view["vehicles"]["1"]["unavailable"]
+            return result
+
+    result = asyncio.run(asyncio.wait_for(main(), 60))
+    assert len(result.turns) == 5 or result.ended  # the person kept playing: no turn waited for the drone
+    # no turn waited for the leg timeout (30 s here): the drone was released within the arm timeout
+    assert max(t.wall_s - (result.turns[i - 1].wall_s if i else 0.0) for i, t in enumerate(result.turns)) < 15
