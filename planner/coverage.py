@@ -21,8 +21,18 @@ WINDOW_ABOVE_CELLS = 32 * 32
 WINDOW_RADIUS = 12
 
 
-def _window_leg(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], here: Cell, cfg: PlannerConfig,
-                sens: SensorModel) -> tuple[Cell, ...]:
+#: ... and follows one window solve for this many legs (the immediate values updated after each leg, the solved
+#: values as the tail) before solving again, warm-started from the previous window's policy, shifted.
+LEGS_PER_SOLVE = 4
+#: ... and values every unvisited cell at least this (bits), so cells the prior calls nearly certain get covered too
+COVER_FLOOR = 0.05
+
+
+def _window_legs(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], here: Cell, cfg: PlannerConfig,
+                 sens: SensorModel, warm: tuple[Cell, npt.NDArray[np.int64]] | None,
+                 ) -> tuple[list[Cell], tuple[Cell, npt.NDArray[np.int64]] | None]:
+    """Up to ``LEGS_PER_SOLVE`` legs from one solve on the window around ``here``; marks them visited and read
+    (negative) in ``visited`` and ``p``. Returns the cells and the window's ``(origin, policy)``."""
     rows, cols = p.shape
     r0, r1 = max(0, here[0] - WINDOW_RADIUS), min(rows, here[0] + WINDOW_RADIUS + 1)
     c0, c1 = max(0, here[1] - WINDOW_RADIUS), min(cols, here[1] + WINDOW_RADIUS + 1)
@@ -30,13 +40,52 @@ def _window_leg(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], here
     if seen.all():  # nothing new nearby: head for the nearest unvisited cell
         rr, cc = np.nonzero(~visited)
         k = int(np.argmin(np.abs(rr - here[0]) + np.abs(cc - here[1])))
-        return tuple(walk_to(here, (int(rr[k]), int(cc[k])))[: cfg.cells_per_leg])
-    value = information_gain(p[r0:r1, c0:c1], sens.fp_rate, sens.fn_rate)
-    value[seen] *= 0.1
-    sol = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype), solver=cfg.solver, tol=cfg.tol)
-    leg = best_leg(value, sol.values.reshape(value.shape), (here[0] - r0, here[1] - c0), cfg.cells_per_leg,
-                   cfg.leg_gamma)
-    return tuple((r + r0, c + c0) for r, c in leg)
+        leg = walk_to(here, (int(rr[k]), int(cc[k])))[: cfg.cells_per_leg]
+        _read(p, visited, leg, sens)
+        return leg, warm
+    value = _value(p[r0:r1, c0:c1], seen, sens, floor=COVER_FLOOR)
+    mdp = cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype)
+    guess = None
+    if warm is not None:  # policies are translation invariant: shift the previous window's onto this one
+        (orow, ocol), old = warm
+        pol = np.argmax(mdp.allowed, axis=0).reshape(value.shape)
+        gr0, gr1 = max(r0, orow), min(r1, orow + old.shape[0])
+        gc0, gc1 = max(c0, ocol), min(c1, ocol + old.shape[1])
+        if gr0 < gr1 and gc0 < gc1:
+            pol[gr0 - r0:gr1 - r0, gc0 - c0:gc1 - c0] = old[gr0 - orow:gr1 - orow, gc0 - ocol:gc1 - ocol]
+        guess = Solution(values=np.zeros(value.size, dtype=mdp.reward.dtype), policy=pol.ravel(), iterations=0,
+                         sweeps=0)
+    sol = solve(mdp, solver=cfg.solver, warm=guess, tol=cfg.tol)
+    tail = sol.values.reshape(value.shape)
+    out: list[Cell] = []
+    pos = (here[0] - r0, here[1] - c0)
+    for i in range(LEGS_PER_SOLVE):
+        if i:  # the readings of the previous legs, the same tail
+            value = _value(p[r0:r1, c0:c1], visited[r0:r1, c0:c1], sens, floor=COVER_FLOOR)
+            if visited[r0:r1, c0:c1].all():
+                break
+        leg = [(r + r0, c + c0) for r, c in best_leg(value, tail, pos, cfg.cells_per_leg, cfg.leg_gamma)]
+        if not leg:
+            break
+        _read(p, visited, leg, sens)
+        out.extend(leg)
+        pos = (leg[-1][0] - r0, leg[-1][1] - c0)
+    return out, ((r0, c0), sol.policy.reshape(value.shape))
+
+
+def _value(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], sens: SensorModel, *,
+           floor: float = 0.0) -> npt.NDArray[np.floating]:
+    value = information_gain(p, sens.fp_rate, sens.fn_rate)
+    value[visited] *= 0.1  # cover first: a visited cell is worth little until the rest is seen
+    if floor:  # every unvisited cell is worth visiting, even one the prior calls nearly certain
+        value[~visited] = np.maximum(value[~visited], floor)
+    return value
+
+
+def _read(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], cells: list[Cell], sens: SensorModel) -> None:
+    for cell in cells:
+        visited[cell] = True
+        p[cell] = posterior(p[cell], False, sens)
 
 
 def coverage_path(shape: tuple[int, int], start: Cell, *, method: str = "lawnmower",
@@ -78,15 +127,19 @@ def coverage_path(shape: tuple[int, int], start: Cell, *, method: str = "lawnmow
     cap = limit if limit is not None else 4 * rows * cols
     sol: Solution | None = None
     windowed = rows * cols > WINDOW_ABOVE_CELLS
+    warm: tuple[Cell, npt.NDArray[np.int64]] | None = None
     while len(out) < cap and not visited.all():
         if windowed:
-            leg = _window_leg(p, visited, here, cfg, sens)
-        else:
-            value = information_gain(p, sens.fp_rate, sens.fn_rate)
-            value[visited] *= 0.1  # cover first: a visited cell is worth little until the rest is seen
-            sol = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype), solver=cfg.solver, warm=sol,
-                        tol=cfg.tol)
-            leg = best_leg(value, sol.values.reshape(shape), here, cfg.cells_per_leg, cfg.leg_gamma)
+            cells, warm = _window_legs(p, visited, here, cfg, sens, warm)
+            if not cells:
+                break
+            out.extend(cells[: cap - len(out)])
+            here = out[-1]
+            continue
+        value = _value(p, visited, sens)
+        sol = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype), solver=cfg.solver, warm=sol,
+                    tol=cfg.tol)
+        leg = best_leg(value, sol.values.reshape(shape), here, cfg.cells_per_leg, cfg.leg_gamma)
         if not leg:
             break
         for cell in leg:

@@ -16,6 +16,7 @@ cell is read, so one solve makes a drone hover on a cell; see docs/planner.md).
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Sequence
 
@@ -211,33 +212,52 @@ def _h(p: FloatArray) -> FloatArray:
     return np.where((p <= 0) | (p >= 1), 0.0, out)
 
 
+@functools.lru_cache(maxsize=8)
+def _sequences(steps: int) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
+    """The ``4^steps`` move sequences in ``itertools.product`` order: the cell offsets from the start
+    ``(S, steps, 2)``, and ``(S, steps)`` masks of each cell's first visit within its sequence."""
+    seqs = np.array(list(itertools.product(range(4), repeat=steps)), dtype=np.int64).reshape(-1, steps)
+    offsets = np.cumsum(np.array(MOVE_DELTAS, dtype=np.int64)[seqs], axis=1)
+    first = np.ones(seqs.shape, dtype=np.bool_)
+    for t in range(1, steps):
+        first[:, t] = ~np.all(offsets[:, :t, :] == offsets[:, t:t + 1, :], axis=2).any(axis=1)
+    offsets.setflags(write=False)
+    first.setflags(write=False)
+    return offsets, first
+
+
 def best_leg(value: FloatArray, tail: FloatArray, start: Cell, steps: int, gamma: float) -> tuple[Cell, ...]:
     """The ``steps``-cell leg from ``start`` maximizing ``sum_t gamma^t value(cell_t) + gamma^steps tail(end)``.
 
     ``value`` and ``tail`` are ``(rows, cols)``; a cell read twice in one leg counts once. Exhaustive over the
-    ``4^steps`` move sequences for ``steps <= 5``, then greedy one cell at a time beyond.
+    ``4^steps`` move sequences for ``steps <= 5`` (vectorized over the sequences, summed in the same order as
+    one sequence at a time; the first sequence better by more than 1e-12 wins), then greedy one cell at a time.
     """
     rows, cols = int(value.shape[0]), int(value.shape[1])
     exhaustive = min(steps, 5)
+    offsets, first = _sequences(exhaustive)
+    r_all = start[0] + offsets[:, :, 0]
+    c_all = start[1] + offsets[:, :, 1]
+    valid = np.all((r_all >= 0) & (r_all < rows) & (c_all >= 0) & (c_all < cols), axis=1)
     best: tuple[float, tuple[Cell, ...]] | None = None
-    for seq in itertools.product(range(4), repeat=exhaustive):
-        r, c = start
-        seen: set[Cell] = set()
-        cells: list[Cell] = []
-        score, g = 0.0, 1.0
-        for a in seq:
-            r, c = r + MOVE_DELTAS[a][0], c + MOVE_DELTAS[a][1]
-            if not (0 <= r < rows and 0 <= c < cols):
-                break
-            if (r, c) not in seen:
-                score += g * float(value[r, c])
-                seen.add((r, c))
+    if valid.any():
+        rv, cv, fv = r_all[valid], c_all[valid], first[valid]
+        val = np.asarray(value, dtype=np.float64)
+        score = np.zeros(rv.shape[0], dtype=np.float64)
+        g = 1.0
+        for t in range(exhaustive):
+            score = score + np.where(fv[:, t], g * val[rv[:, t], cv[:, t]], 0.0)
             g *= gamma
-            cells.append((r, c))
-        else:
-            score += g * float(tail[r, c])
-            if best is None or score > best[0] + 1e-12:
-                best = (score, tuple(cells))
+        score = score + g * np.asarray(tail, dtype=np.float64)[rv[:, -1], cv[:, -1]]
+        pick = int(np.argmax(score))
+        top = float(score[pick])
+        if int(np.count_nonzero(score >= top - 2e-12)) > 1:  # near-ties: the rule of a loop over the sequences
+            pick, top = 0, float(score[0])
+            for i in range(1, score.shape[0]):
+                s = float(score[i])
+                if s > top + 1e-12:
+                    pick, top = i, s
+        best = (top, tuple((int(r), int(c)) for r, c in zip(rv[pick], cv[pick])))
     if best is None:  # a 1x1 grid: nowhere to go
         return ()
     leg = list(best[1])

@@ -70,3 +70,15 @@ def test_n_cells_limits_the_path_and_random_is_seeded() -> None:
     a = coverage_path((5, 9), (0, 0), method="random", n_cells=20, rng=3)
     assert a == coverage_path((5, 9), (0, 0), method="random", n_cells=20, rng=3)
     _check_walk(a, (0, 0), (5, 9))
+
+
+def test_large_mars_survey_covers_cells_the_prior_calls_nearly_empty() -> None:
+    # beyond 32 x 32 the survey plans on windows and follows each solve for several legs; cells whose prior is
+    # near 0 carry almost no information, yet a survey must still fly over them (it used to wander until the cap)
+    pmf = np.random.default_rng(5).beta(0.5, 3, size=(40, 40))
+    path = coverage_path((40, 40), (3, 5), method="mars", pmf=pmf)
+    _check_walk(path, (3, 5), (40, 40))
+    assert {(3, 5), *path} == {(r, c) for r in range(40) for c in range(40)}
+    assert len(path) < 2 * 40 * 40
+    uniform = coverage_path((40, 40), (0, 0), method="mars")
+    assert len(uniform) < 1.1 * 40 * 40 and len(set(uniform)) == 40 * 40 - 1
