@@ -10,6 +10,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import httpx
 import pytest
 
 from mars.commands.demo import DemoOptions, DemoRun, metrics_table
@@ -47,6 +48,14 @@ def test_demo_round_flies_the_vehicles_and_stores_every_detection_once() -> None
             await asyncio.sleep(0.3)  # let the last resends and acks settle
             _assert_each_detection_stored_once(run)
             assert len(lines) == len(result.turns)
+            async with httpx.AsyncClient(base_url=run.base_url) as http:
+                url = f"/api/v1/missions/{run.mission_id}/turn"
+                assert (await http.get(url)).status_code == 401
+                view = (await http.get(url, params={"token": run.settings.viewer_token})).json()
+                assert view["phase"] == "person" and view["status"] == "ended"
+                assert view["turns_flown"] == len([t for t in result.turns if t.legs])
+                assert (await http.get("/api/v1/missions/nope/turn", params={"token": run.settings.viewer_token})
+                        ).status_code == 404
             return result, run.adapter.stats["uploads"]
 
     result, uploads = asyncio.run(asyncio.wait_for(main(), 80))
