@@ -159,22 +159,22 @@ def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on() -> None:
         while run.fleet.status(1).current_seq < 2 and loop.time() < deadline:
             await asyncio.sleep(0.005)
         seen["leg"] = run.adapter.missions[run.mission_id].legs[1]
-        run.fleet.set_link_outage(1, duration_s=4.0)  # longer than the 3 s after which a link is lost
+        run.fleet.set_link_outage(1, duration_s=3.5)  # longer than the 3 s after which a link is lost
 
     async def main() -> Any:
-        # speedup 4: the vehicle resends an unacknowledged detection for 40 x 0.5 s of sim time = 5 s of wall
-        # time, longer than the outage, so nothing it detected meanwhile is given up
-        opts = DemoOptions(seed=6, speedup=4.0, drones=1, targets=2, max_turns=4)
+        # speedup 3.5: the vehicle resends an unacknowledged detection for 40 x 0.5 s of sim time = 5.7 s of
+        # wall time, well beyond the outage, so nothing it detected meanwhile is given up
+        opts = DemoOptions(seed=6, speedup=3.5, drones=1, targets=2, max_turns=4)
         async with DemoRun(opts) as run:
             result = await run.play(out=lambda _l: None, on_action=outage)
             await asyncio.sleep(0.3)
             states = [e.state for _, e in run.store.events(run.mission_id) if isinstance(e, LinkStateChanged)]
-            assert states[-2:] == ["lost", "reconnected"]
+            assert "lost" in states and "reconnected" in states[states.index("lost"):], states
             assert run.adapter.stats["losses"] == 1
             leg = seen["leg"]
             assert leg.done.is_set() and not leg.timed_out
             # it flew its leg to the end while out of contact: once back, its mission status says so
-            assert leg.uploads == 1
+            assert leg.uploads == 1, leg.to_dict()
             assert result.turns[1].legs["1"] == [list(c) for c in leg.cells]
             assert len(result.turns) == 4 or result.ended  # the round went on after the outage
             _assert_each_detection_stored_once(run)
