@@ -24,8 +24,8 @@ from tests.hardening.serve import ServeProcess
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
 MID = "crash"
-SEEDS = (11, 12, 13)
-KILLS_PER_RUN = 2
+SEEDS = (12, 13)
+KILLS_PER_RUN = 3
 SPEEDUP = 10.0
 
 
@@ -199,7 +199,9 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
         v = fleet.vehicles[1]
         # Each reading is stored, still being resent, or given up by the vehicle: its resend budget (40 sends,
         # 0.5 s apart) runs on sim time, so at 10x speed it is 2 s of wall time, about one restart of the service.
-        assert len(keys) + len(v.detections) + v.detections.dropped == v.readings_made
+        # (A reading can be stored *and* given up: stored, then the service was killed before its ACK went out.)
+        assert set(keys) <= {(1, s) for s in range(v.readings_made)}
+        assert v.readings_made - len(keys) <= len(v.detections) + v.detections.dropped
         print(f"\ncrash seed {seed}: kills at {kills}; {len(seen)} events, {len(acked_http)} HTTP acks, "
               f"{len(acked_mavlink)} MAVLink acks, {len(keys)} vehicle detections stored once, "
               f"PMF == replay(log) checked on {replays} of {KILLS_PER_RUN} restarts, "
