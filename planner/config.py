@@ -61,6 +61,10 @@ class PlannerConfig:
     route_weight: float = 1.0
     near_goal_weight: float = 0.0
     hole_weight: float = 0.0
+    #: with at most ``endgame_goals`` targets left, the drone's reward is also weighted by
+    #: ``1 + endgame_far_weight * distance to the person / (rows + cols - 2)``
+    endgame_goals: int = 0
+    endgame_far_weight: float = 0.0
     #: large grids (more than ``local_above_cells`` cells): each drone solves its MDP on a window of this many
     #: cells around it (0: always the whole grid)
     local_radius: int = 64

@@ -80,7 +80,8 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
     solutions: dict[str, object] = dict(mem.solutions)
     guidance, route, last_move, switchbacks = _guidance(plan_pmf, pmf, resolved, person, goals_left, mem, config,
                                                          new_events, solutions)
-    legs = _legs(pmf, plan_pmf, drones if robots else {}, person, route, fp_rate, fn_rate, mem, config, solutions)
+    legs = _legs(pmf, plan_pmf, drones if robots else {}, person, route, fp_rate, fn_rate, mem, config, solutions,
+                 goals_left)
     new_sweeps = dict(mem.sweeps)
     for sid, rest in legs.sweeps.items():
         new_sweeps[sid] = rest
@@ -159,7 +160,8 @@ class _Legs:
 
 
 def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: Route | None, fp_rate: float,
-          fn_rate: float, mem: GuidanceMemory, config: PlannerConfig, solutions: dict[str, object]) -> _Legs:
+          fn_rate: float, mem: GuidanceMemory, config: PlannerConfig, solutions: dict[str, object],
+          goals_left: float | None = None) -> _Legs:
     shape = (int(pmf.shape[0]), int(pmf.shape[1]))
     k = config.cells_per_leg
     kind = config.drones
@@ -175,7 +177,7 @@ def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person
         solutions.update({f"robot{sid}": s for sid, s in sols.items()})
         return _Legs(legs, {})
     if kind == "mars":
-        return _Legs(_mars_legs(plan_pmf, drones, person, route, fp_rate, fn_rate, config, solutions), {})
+        return _Legs(_mars_legs(plan_pmf, drones, person, route, fp_rate, fn_rate, config, solutions, goals_left), {})
     if kind == "random":
         rng = np.random.default_rng([config.seed, mem.turn, len(drones)])
         return _Legs({sid: random_leg(shape, drones[sid], k, rng) for sid in sorted(drones)}, {})
@@ -208,7 +210,7 @@ def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person
 
 
 def mars_value(pmf: FloatArray, person: Cell | None, route: Route | None, fp_rate: float, fn_rate: float,
-               config: PlannerConfig) -> FloatArray:
+               config: PlannerConfig, goals_left: float | None = None) -> FloatArray:
     """The ``"mars"`` drones' per-cell value ``(rows, cols)``: the information a reading brings, weighted up near
     the person and on the person's recommended route (the cells they are about to step on)."""
     shape = (int(pmf.shape[0]), int(pmf.shape[1]))
@@ -217,6 +219,12 @@ def mars_value(pmf: FloatArray, person: Cell | None, route: Route | None, fp_rat
     if person is not None and config.near_person_weight:
         dist = manhattan_sum(shape, [person])
         weight += config.near_person_weight * np.exp(-dist / max(config.near_person_scale, 1e-9))
+    if person is not None and config.endgame_far_weight and goals_left is not None \
+            and goals_left <= config.endgame_goals:
+        # few targets left: a cell far from the person that turns out to hold one costs the walk back; read far
+        # cells while the person still works near
+        dist = manhattan_sum(shape, [person])
+        weight += config.endgame_far_weight * dist / max(shape[0] + shape[1] - 2, 1)
     if config.hole_weight:
         # an unread cell among read ones is a hole the drone would have to come back for: fill it while near
         known = (gain < 0.5 * gain.max()).astype(np.float64) if gain.size else np.zeros(shape)
@@ -234,8 +242,8 @@ def mars_value(pmf: FloatArray, person: Cell | None, route: Route | None, fp_rat
 
 def _mars_legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: Route | None,
                fp_rate: float, fn_rate: float, config: PlannerConfig,
-               solutions: dict[str, object]) -> dict[int, tuple[Cell, ...]]:
-    value = mars_value(pmf, person, route, fp_rate, fn_rate, config)
+               solutions: dict[str, object], goals_left: float | None = None) -> dict[int, tuple[Cell, ...]]:
+    value = mars_value(pmf, person, route, fp_rate, fn_rate, config, goals_left)
     legs: dict[int, tuple[Cell, ...]] = {}
     if config.local_radius and value.size > config.local_above_cells:
         for sid in sorted(drones):

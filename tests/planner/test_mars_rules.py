@@ -91,3 +91,17 @@ def test_a_local_window_gives_the_same_legs_as_the_whole_grid_nearby() -> None:
                         **common)  # type: ignore[arg-type]
     assert local.robot_legs == full.robot_legs
     assert local.guidance.actions == full.guidance.actions
+
+
+def test_endgame_weight_sends_the_drone_to_far_cells_only_when_few_targets_are_left() -> None:
+    from planner.step import mars_value
+
+    pmf = np.full((5, 9), 0.3)
+    cfg = PlannerConfig(endgame_goals=1, endgame_far_weight=40.0)
+    person = (0, 0)
+    early = mars_value(pmf, person, None, 0.1, 0.01, cfg, goals_left=3)
+    late = mars_value(pmf, person, None, 0.1, 0.01, cfg, goals_left=1)
+    assert np.array_equal(early, mars_value(pmf, person, None, 0.1, 0.01, PlannerConfig(), goals_left=1))
+    assert early[4, 8] < early[0, 3]  # the drone stays near the person ...
+    assert late[4, 8] > late[0, 3] and late[4, 8] > early[4, 8]  # ... until one target is left
+    assert late[0, 0] == pytest.approx(early[0, 0])  # no extra weight where the person stands
