@@ -84,11 +84,18 @@ class _Pending:
 
 
 class DetectionOutbox:
-    """Readings waiting for a ``MARS_DETECTION_ACK``: resent every ``resend_s`` (sim time), at most
-    ``max_sends`` times each; at most ``capacity`` outstanding (the oldest is dropped beyond that)."""
+    """Readings waiting for a ``MARS_DETECTION_ACK``.
 
-    def __init__(self, *, resend_s: float = 0.5, max_sends: int = 20, capacity: int = 1024) -> None:
+    A reading is resent after ``resend_s`` (sim time), the interval doubling on each resend up to
+    ``max_interval_s``, until it is acknowledged: a long link outage delays readings but loses none. At most
+    ``capacity`` are outstanding (beyond that the oldest is dropped and counted); ``max_sends`` (default: no
+    limit) gives up on a reading after that many sends.
+    """
+
+    def __init__(self, *, resend_s: float = 0.5, max_sends: int | None = None, capacity: int = 4096,
+                 max_interval_s: float = 4.0) -> None:
         self.resend_s = resend_s
+        self.max_interval_s = max(max_interval_s, resend_s)
         self.max_sends = max_sends
         self.capacity = capacity
         self._pending: dict[int, _Pending] = {}
@@ -122,12 +129,13 @@ class DetectionOutbox:
             p = self._pending[seq]
             if now_s + 1e-9 < p.next_send_s:
                 continue
-            if p.sends >= self.max_sends:
+            if self.max_sends is not None and p.sends >= self.max_sends:
                 del self._pending[seq]
                 self.dropped += 1
                 continue
             p.sends += 1
-            p.next_send_s = now_s + self.resend_s
+            backoff = self.resend_s * 2.0 ** max(0, min(p.sends - 1, 16))
+            p.next_send_s = now_s + min(backoff, self.max_interval_s)
             out.append(p.reading)
         return out
 

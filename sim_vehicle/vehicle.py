@@ -96,7 +96,7 @@ class VehicleConfig:
     alt_tol_m: float = 2.0
     boot_s: float = 1.0  # wall seconds of silence after a reboot
     detection_resend_s: float = 0.5  # sim seconds between resends of an unacknowledged detection
-    detection_max_sends: int = 40
+    detection_max_sends: int | None = None  # None: resend (with back-off) until acknowledged
 
 
 @dataclass(frozen=True, slots=True)
