@@ -36,6 +36,11 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+# settings fields that have a flag here: errors name the flag the user typed
+_FLAGS = {"port": "--port", "host": "--host", "db_path": "--db", "operator_token": "--operator-token",
+          "viewer_token": "--viewer-token"}
+
+
 def _vehicle_extension(urls: list[str]) -> Any:
     try:
         adapter = importlib.import_module("api.vehicle_adapter")
@@ -51,18 +56,33 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from api.app import create_app
+    from api.errors import SettingsError
     from api.service import MissionService
     from api.settings import Settings
+    from mavlink_io.errors import UrlError
+    from mavlink_io.urls import parse_url
     from mission import EventStore
+    from mission.errors import StoreError
 
     given = {k: os.environ.get(v) for k, v in (("op", "MARS_OPERATOR_TOKEN"), ("view", "MARS_VIEWER_TOKEN"))}
     try:
         settings = Settings.from_env(operator_token=args.operator_token, viewer_token=args.viewer_token,
                                      db_path=args.db, host=args.host, port=args.port)
+    except SettingsError as exc:
+        flag = _FLAGS.get(exc.field)
+        raise CliError(f"{flag}{str(exc)[len(exc.field):]}" if flag else str(exc)) from None
     except ValueError as exc:
         raise CliError(str(exc)) from None
+    for url in args.vehicle:  # a bad URL is refused before anything starts, not as a traceback from the lifespan
+        try:
+            parse_url(url)
+        except UrlError as exc:
+            raise CliError(f"--vehicle: {exc}") from None
     extensions = [_vehicle_extension(args.vehicle)] if args.vehicle else []
-    store = EventStore(settings.db_path)
+    try:
+        store = EventStore(settings.db_path)
+    except StoreError as exc:
+        raise CliError(str(exc)) from None
     service = MissionService(store, queue_size=settings.ws_queue_size, history=settings.ws_history,
                              drone_source="vehicles" if args.vehicle else "simulated",
                              live_speedup=settings.live_speedup)

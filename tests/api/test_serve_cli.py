@@ -37,7 +37,7 @@ def test_bad_settings_are_one_clear_line(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-m", "mars", "serve", "--operator-token", "same-token-1",
                            "--viewer-token", "same-token-1", "--db", str(tmp_path / "x.db")],
                           cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=60, check=False)
-    assert proc.returncode == 2 and "viewer_token: must differ from operator_token" in proc.stderr
+    assert proc.returncode == 2 and "--viewer-token: must differ from operator_token" in proc.stderr
 
 
 def test_without_tokens_it_makes_them_up_and_prints_them(tmp_path: Path) -> None:
