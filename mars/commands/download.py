@@ -34,6 +34,8 @@ def run(args: argparse.Namespace) -> int:
         format_of(args.output)
     except MissionFileError as exc:
         raise CliError(str(exc)) from None
+    if not args.output.parent.is_dir():  # before the transfer, not after it
+        raise CliError(f"cannot write {args.output}: {args.output.parent} is not a directory")
 
     async def job(client: Any) -> tuple[Any, int]:
         mission = await client.download(MissionType.MISSION)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -52,6 +53,9 @@ def run(args: argparse.Namespace) -> int:
     if not plan.mission:
         raise CliError(f"{args.file} has no mission items to fly")
     alt_m = _takeoff_alt(plan, args.alt)
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        # checked before connecting: a bad value must not arm the vehicle and then give up
+        raise CliError(f"--timeout must be a positive number of seconds, got {args.timeout}")
     timeout_s = args.timeout if args.timeout is not None else 3.0 * summarize(plan).flight_time_s + 60.0
     tty = sys.stderr.isatty()
 

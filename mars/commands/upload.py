@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import math
 import sys
 from collections.abc import Awaitable, Callable
 from pathlib import Path
@@ -59,6 +60,10 @@ def run_vehicle(args: argparse.Namespace, job: Callable[[Any], Awaitable[T]]) ->
         parse_url(args.url)
     except UrlError as exc:
         raise CliError(str(exc)) from None
+    if not (math.isfinite(args.connect_timeout) and args.connect_timeout > 0):
+        raise CliError(f"--connect-timeout must be a positive number of seconds, got {args.connect_timeout}")
+    if args.system_id is not None and not 1 <= args.system_id <= 255:
+        raise CliError(f"--system-id must be in 1..255, got {args.system_id}")
 
     async def main() -> T:
         client = await connect(args.url, backend=args.backend, system_id=args.system_id,
