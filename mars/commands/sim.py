@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import math
 import signal
 import sys
 from pathlib import Path
@@ -37,18 +38,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
+_FLAGS = {"n": "--vehicles", "speedup": "--speedup", "flavour": "--flavour", "loss": "--loss",
+          "duplicate": "--duplicate", "delay_ms": "--delay-ms", "reorder": "--reorder"}
+
+
 def run(args: argparse.Namespace) -> int:
     from mavlink_io.errors import UrlError
     from mission.errors import SpecError
     from mission.scenario import Scenario
     from sim_vehicle import LinkFaults, SimConfigError, SimFleet
 
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise CliError(f"--duration must be a positive number of seconds, got {args.duration}")
     try:
         scenario = Scenario.load(args.scenario) if args.scenario else None
         faults = LinkFaults(loss=args.loss, duplicate=args.duplicate, delay_ms=args.delay_ms, reorder=args.reorder)
         fleet = SimFleet(scenario, args.url, args.vehicles, speedup=args.speedup, flavour=args.flavour,
                          seed=args.seed, faults=faults)
-    except (SpecError, SimConfigError, UrlError) as exc:
+    except SimConfigError as exc:  # name the flag the user typed, not the constructor's parameter
+        flag = _FLAGS.get(exc.field)
+        raise CliError(f"{flag}{str(exc)[len(exc.field):]}" if flag else str(exc)) from None
+    except (SpecError, UrlError) as exc:
         raise CliError(str(exc)) from None
     if args.export_scenario:
         try:

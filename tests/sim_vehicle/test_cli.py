@@ -66,4 +66,4 @@ async def test_mars_sim_rejects_bad_arguments_with_one_line() -> None:
     proc = await _start("--loss", "1.5")
     _, err = await asyncio.wait_for(proc.communicate(), 20)
     assert proc.returncode == 2
-    assert err.decode().strip().splitlines() == ["mars sim: error: loss: must be a probability in [0, 1), got 1.5"]
+    assert err.decode().strip().splitlines() == ["mars sim: error: --loss: must be a probability in [0, 1), got 1.5"]
