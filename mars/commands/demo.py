@@ -374,6 +374,10 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--loss: expected a probability below 0.9, got {args.loss}")
     if not 0.1 <= args.speedup <= 200:
         raise CliError(f"--speedup: expected 0.1 to 200, got {args.speedup}")
+    if args.port is not None and not 0 <= args.port <= 65535:
+        raise CliError(f"--port: expected 0 to 65535, got {args.port}")
+    if args.max_turns < 1:
+        raise CliError(f"--max-turns: expected at least 1, got {args.max_turns}")
     try:
         Person(args.human)
     except ValueError as exc:
@@ -381,10 +385,14 @@ def run(args: argparse.Namespace) -> int:
     opts = DemoOptions(seed=args.seed, speedup=args.speedup, drones=args.drones, cols=cols, rows=rows,
                        targets=args.targets, human=args.human, port=args.port, db=args.db, max_turns=args.max_turns,
                        loss=args.loss)
+    from mission.errors import StoreError
+
     try:
         asyncio.run(_main(opts, once=args.once))
     except KeyboardInterrupt:
         pass
+    except StoreError as exc:
+        raise CliError(str(exc)) from None
     return 0
 
 
@@ -397,7 +405,13 @@ async def _main(opts: DemoOptions, *, once: bool) -> None:
               f"service on {demo.base_url}, store {demo.db_path}", file=sys.stderr)
         print(f"mars demo: {opts.cols}x{opts.rows} grid, {opts.targets} hidden targets, person {opts.human}, "
               "turns pacing", file=sys.stderr, flush=True)
-        result = await demo.play(out=lambda line: print(line, flush=True))
+        try:
+            result = await demo.play(out=lambda line: print(line, flush=True))
+        except Exception:
+            if demo.server is not None and demo.server.should_exit:  # Ctrl-C mid-round: uvicorn stopped serving
+                print("mars demo: interrupted during the round", file=sys.stderr)
+                return
+            raise
         m = result.mission
         print(f"\nround {'ended: ' + str(m['ended_reason']) if result.ended else 'stopped after the turn limit'} "
               f"in {result.wall_s:.1f} s wall, {len(result.turns)} turns, {m['readings']} readings "
