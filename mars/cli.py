@@ -8,11 +8,14 @@ Modules are discovered, so a new subcommand is one new file.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import logging
+import os
 import pkgutil
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from mars import __version__
 from mars import commands as _commands
@@ -22,8 +25,18 @@ class CliError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr (exit 2) that points at ``--help``.
+
+    Subcommand parsers inherit the class, so every ``mars`` command reports a bad argument the same way.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="mars",
         description=(
             "MARS field mission planner: plans drones and a person on foot over a probability map, "
@@ -54,6 +67,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # stdout closed early (mars replay DB --json | head): not an error worth a line
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit's flush
+        return 141
     except CliError as exc:
         print(f"mars {args.command}: error: {exc}", file=sys.stderr)
         return 2
