@@ -14,9 +14,22 @@ import numpy as np
 from mission import Belief, Grid, GridSpec, SensorModel
 
 
+def _at_least(low: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {value}")
+        return value
+
+    return parse
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--size", type=int, default=512, help="grid side in cells (default 512)")
-    parser.add_argument("--repeats", type=int, default=5, help="timed repetitions (median reported)")
+    parser.add_argument("--size", type=_at_least(2), default=512, help="grid side in cells (default 512)")
+    parser.add_argument("--repeats", type=_at_least(1), default=5, help="timed repetitions (median reported)")
 
 
 def _median_time(fn: Callable[[], Any], repeats: int) -> float:

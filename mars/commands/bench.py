@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import pkgutil
 import sys
 import time
@@ -14,7 +15,7 @@ from typing import Any
 
 import bench
 from bench.report import render_report, render_table, validate_result
-from mars.cli import CliError
+from mars.cli import CliError, OneLineParser
 
 ORDER = ("core", "planner", "sim", "upload", "api")
 
@@ -42,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def _parser_for(name: str) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=f"mars bench {name}")
+    parser = OneLineParser(prog=f"mars bench {name}")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the result as JSON")
     parser.add_argument("--quick", action="store_true", help="a short run (seconds) for smoke tests")
     if name == "all":
@@ -56,6 +57,10 @@ def _parser_for(name: str) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     sub_args = _parser_for(args.bench_name).parse_args(args.bench_args)
+    if sub_args.json is not None:  # checked before the run: a bad path must not throw minutes of work away
+        folder = sub_args.json.parent
+        if not folder.is_dir() or not os.access(folder, os.W_OK):
+            raise CliError(f"--json: cannot write {sub_args.json}: {folder} is not a writable directory")
     if args.bench_name == "all":
         return run_all(sub_args)
     return run_single(args.bench_name, sub_args)
