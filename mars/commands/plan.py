@@ -134,7 +134,9 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(_option_message(exc, _OPTIONS)) from None
     try:
         written = write_mission(args.output, plan)
-    except (MissionFileError, OSError) as exc:
+    except OSError as exc:
+        raise CliError(f"cannot write {args.output}: {exc.strerror or exc}") from None
+    except MissionFileError as exc:
         raise CliError(f"cannot write {args.output}: {exc}") from None
     s = summarize(plan)
     print(f"wrote {', '.join(str(p) for p in written)} ({FORMAT_NAMES[fmt]}, {plan.flavour.value})", file=sys.stderr)
