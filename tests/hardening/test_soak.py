@@ -30,6 +30,7 @@ SPEEDUP = 100.0
 FLIGHT_S = 3600.0  # sim seconds of flight
 WARMUP_WALL_S = 6.0  # the first plans, first snapshots, imports: not a leak
 MAX_GROWTH_BYTES = 10 << 20
+CHURN_MAX = 400  # short-lived extra clients, one after the other
 
 
 @pytest.fixture(scope="module")
@@ -52,11 +53,34 @@ class Streams:
         self.open = 0
         self.stop = asyncio.Event()
         self.tasks: list[asyncio.Task[None]] = []
+        self.churned = 0
+        self.stop_churn = asyncio.Event()
+        self.churn_task: asyncio.Task[None] | None = None
+
+    async def end_churn(self) -> None:
+        self.stop_churn.set()
+        if self.churn_task is not None:
+            await self.churn_task
+        await asyncio.sleep(0.3)  # the server notices the last close and detaches it
 
     async def start(self) -> None:
         self.stop = asyncio.Event()
+        self.stop_churn = asyncio.Event()
         self.tasks = [asyncio.create_task(self._client(i)) for i in range(CLIENTS)]
         while self.open < CLIENTS and not self.errors:
+            await asyncio.sleep(0.05)
+        self.churn_task = asyncio.create_task(self._churn())
+
+    async def _churn(self) -> None:
+        """Clients that come and go all along (headsets waking up, browsers reloading): the hub must forget them."""
+        while not self.stop_churn.is_set() and self.churned < CHURN_MAX:
+            try:
+                async with connect(self.url, open_timeout=20) as ws:
+                    await asyncio.wait_for(ws.recv(), 10)  # the snapshot
+                    self.churned += 1
+            except Exception as exc:  # noqa: BLE001 - reported by the test
+                self.errors.append(f"churn: {exc!r}")
+                return
             await asyncio.sleep(0.05)
 
     async def _client(self, i: int) -> None:
@@ -114,6 +138,7 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
             samples.append((time.monotonic() - t0, sim_s, proc.memory_info().rss))
             time.sleep(0.5)
         wall_s = time.monotonic() - t0
+        loop.run(streams.end_churn(), timeout_s=20)
         health = serve.http.get("/api/v1/health").json()
         mission = serve.http.get(f"/api/v1/missions/{MID}").json()
         vehicles = serve.http.get(f"/api/v1/missions/{MID}/vehicles").json()["items"]
@@ -132,12 +157,13 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
     airborne = [fleet.status(s).in_air for s in fleet.vehicles]
     print(f"\nsoak: {FLIGHT_S:.0f} sim s x {VEHICLES} vehicles in {wall_s:.1f} s wall (speedup {SPEEDUP:g}), "
           f"{CLIENTS} clients, {events} events, {mission['readings']} readings stored of {made} made "
-          f"({given_up} given up by the vehicles), {moves} person moves; "
+          f"({given_up} given up by the vehicles), {moves} person moves, {streams.churned} short-lived clients; "
           f"messages per client min {min(streams.messages.values())} max {max(streams.messages.values())}, "
           f"types {dict(streams.types)}; RSS at {after_warmup[0][0]:.0f} s {start_rss / 2**20:.1f} MiB, "
           f"end {end_rss / 2**20:.1f} MiB, peak {peak_rss / 2**20:.1f} MiB, first sample {samples[0][2] / 2**20:.1f} MiB")
     assert not streams.errors, streams.errors[:5]
     assert len(streams.messages) == CLIENTS and min(streams.messages.values()) > 100  # every client kept streaming
+    assert streams.churned > 50 and health["stream_clients"] == CLIENTS  # the hub forgot every one that left
     assert health["status"] == "ok" and all(v["link_state"] in ("connected", "reconnected") for v in vehicles)
     assert mission["status"] == "running" and mission["readings"] > 500
     assert all(airborne)  # an hour in the air, all four
