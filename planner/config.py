@@ -58,7 +58,7 @@ class PlannerConfig:
     leg_gamma: float = 0.85
     near_person_weight: float = 16.0
     near_person_scale: float = 1.5
-    route_weight: float = 1.0
+    route_weight: float = 0.5
     near_goal_weight: float = 0.0
     hole_weight: float = 0.0
     #: with at most ``endgame_goals`` targets left, the drone's reward is also weighted by
