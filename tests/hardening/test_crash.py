@@ -197,11 +197,11 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
         assert readings and max(keys.values()) == 1, "a detection was stored twice"
         assert acked_mavlink <= set(keys)
         v = fleet.vehicles[1]
-        # Each reading is stored, still being resent, or given up by the vehicle: its resend budget (40 sends,
-        # 0.5 s apart) runs on sim time, so at 10x speed it is 2 s of wall time, about one restart of the service.
-        # (A reading can be stored *and* given up: stored, then the service was killed before its ACK went out.)
+        # Each reading is stored or still being resent: the vehicle resends until acknowledged (since the sim's
+        # 6c0c7c5; before, it gave up after 40 sends on sim time, 2 s of wall time at 10x: less than a restart).
         assert set(keys) <= {(1, s) for s in range(v.readings_made)}
-        assert v.readings_made - len(keys) <= len(v.detections) + v.detections.dropped
+        assert v.detections.dropped == 0
+        assert v.readings_made - len(keys) <= len(v.detections)
         print(f"\ncrash seed {seed}: kills at {kills}; {len(seen)} events, {len(acked_http)} HTTP acks, "
               f"{len(acked_mavlink)} MAVLink acks, {len(keys)} vehicle detections stored once, "
               f"PMF == replay(log) checked on {replays} of {KILLS_PER_RUN} restarts, "
