@@ -9,8 +9,10 @@ the vehicle integration's hook ``api.vehicle_adapter.attach(service, urls)`` ret
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import logging
+import signal
 import socket
 import sys
 from typing import Any
@@ -39,6 +41,10 @@ def register(subparsers: Any) -> None:
 # settings fields that have a flag here: errors name the flag the user typed
 _FLAGS = {"port": "--port", "host": "--host", "db_path": "--db", "operator_token": "--operator-token",
           "viewer_token": "--viewer-token"}
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def _vehicle_extension(urls: list[str]) -> Any:
@@ -101,22 +107,26 @@ def run(args: argparse.Namespace) -> int:
     port = sock.getsockname()[1]
     host = f"[{settings.host}]" if family == socket.AF_INET6 else settings.host
     base = f"http://{host}:{port}"
-    print(f"mars serve: listening on {base} (store {settings.db_path})", file=sys.stderr)
-    if settings.host not in ("127.0.0.1", "::1", "localhost"):
-        print(f"mars serve: warning: {settings.host} is reachable from the network and this server speaks plain "
-              "HTTP: tokens and guidance travel unencrypted (put a TLS proxy in front)", file=sys.stderr)
-    if not args.operator_token and not given["op"]:
-        print(f"mars serve: operator token {settings.operator_token}", file=sys.stderr)
-    if not args.viewer_token and not given["view"]:
-        print(f"mars serve: viewer token {settings.viewer_token}", file=sys.stderr)
-    print(f"mars serve: viewer {base}/?token=<token>; API docs {base}/docs", file=sys.stderr)
-    sys.stderr.flush()
-    # no per-message deflate: every message goes to many clients, compressing it once per client costs more
-    # CPU than the loopback or Wi-Fi bytes it saves
-    config = uvicorn.Config(app, log_level="warning", ws_per_message_deflate=False, ws_ping_interval=settings.ws_ping_interval_s,
-                            ws_ping_timeout=settings.ws_ping_interval_s, lifespan="on", ws_max_size=1 << 16)
-    server = uvicorn.Server(config)
+    # SIGTERM (systemd, docker stop) stops like Ctrl-C: uvicorn shuts down, re-raises the signal, and this handler
+    # turns it into the KeyboardInterrupt below, so the store is closed and "stopped" printed (was: exit 143)
+    with contextlib.suppress(ValueError):  # not the main thread: leave signals alone
+        signal.signal(signal.SIGTERM, _interrupt)
     try:
+        print(f"mars serve: listening on {base} (store {settings.db_path})", file=sys.stderr)
+        if settings.host not in ("127.0.0.1", "::1", "localhost"):
+            print(f"mars serve: warning: {settings.host} is reachable from the network and this server speaks plain "
+                  "HTTP: tokens and guidance travel unencrypted (put a TLS proxy in front)", file=sys.stderr)
+        if not args.operator_token and not given["op"]:
+            print(f"mars serve: operator token {settings.operator_token}", file=sys.stderr)
+        if not args.viewer_token and not given["view"]:
+            print(f"mars serve: viewer token {settings.viewer_token}", file=sys.stderr)
+        print(f"mars serve: viewer {base}/?token=<token>; API docs {base}/docs", file=sys.stderr)
+        sys.stderr.flush()
+        # no per-message deflate: every message goes to many clients, compressing it once per client costs more
+        # CPU than the loopback or Wi-Fi bytes it saves
+        config = uvicorn.Config(app, log_level="warning", ws_per_message_deflate=False, ws_ping_interval=settings.ws_ping_interval_s,
+                                ws_ping_timeout=settings.ws_ping_interval_s, lifespan="on", ws_max_size=1 << 16)
+        server = uvicorn.Server(config)
         server.run(sockets=[sock])
     except KeyboardInterrupt:  # uvicorn shuts down cleanly, then re-raises the Ctrl-C: stopping is not an error
         pass

@@ -195,17 +195,33 @@ def test_ctrl_c_mid_demo_round_exits_cleanly(tmp_path: Path) -> None:
     # SIGINT back to its default in the child (a background shell may have set it to ignored)
     child = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
              "from mars.cli import main; sys.exit(main(sys.argv[1:]))")
-    proc = subprocess.Popen([sys.executable, "-c", child,
-                             "demo", "--port", "0", "--speedup", "2", "--db", str(tmp_path / "d.db")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    assert proc.stdout is not None
-    try:
-        line = proc.stdout.readline()  # the first turn: the round is under way
-        assert line.startswith("turn"), line
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        proc.kill()
+    with subprocess.Popen([sys.executable, "-c", child,
+                           "demo", "--port", "0", "--speedup", "2", "--db", str(tmp_path / "d.db")],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env) as proc:
+        assert proc.stdout is not None
+        try:
+            line = proc.stdout.readline()  # the first turn: the round is under way
+            assert line.startswith("turn"), line
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate(timeout=30)
+        finally:
+            proc.kill()
     assert proc.returncode == 0, err
     assert "Traceback" not in err and "error" not in err, err
     assert err.splitlines()[-1] == "mars demo: interrupted during the round"
+
+
+@pytest.mark.integration
+def test_sigterm_stops_serve_like_ctrl_c(tmp_path: Path) -> None:
+    with subprocess.Popen([sys.executable, "-m", "mars", "serve", "--db", str(tmp_path / "s.db"), "--port", "0"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) as proc:
+        assert proc.stderr is not None
+        try:
+            assert "listening on" in proc.stderr.readline()
+            proc.send_signal(signal.SIGTERM)
+            err = proc.stderr.read()
+            proc.wait(30)
+        finally:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert err.splitlines()[-1] == "mars serve: stopped" and "Traceback" not in err
