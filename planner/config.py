@@ -46,7 +46,7 @@ class PlannerConfig:
     detonation_cost: float = 50.0
     act_reward: float = 40.0
     false_act_cost: float = 0.0
-    human_stages: int = 2
+    human_stages: int = 3
     #: "mars" only: the person never steps off an unresolved cell above this probability without acting on it
     #: (1.0 disables the rule)
     safe_leave_p: float = 0.05
@@ -55,7 +55,7 @@ class PlannerConfig:
     #: "mars" only: when the number of targets is known, plan on the PMF held to it (planner/count.py)
     count_conditioning: bool = True
     # -- "mars" only: the drone's leg search
-    leg_gamma: float = 0.85
+    leg_gamma: float = 0.8
     near_person_weight: float = 16.0
     near_person_scale: float = 1.5
     route_weight: float = 0.5
