@@ -99,7 +99,9 @@ class TelemetryIn:
                     (math.isnan(last[1]) and math.isnan(key[1])) or abs(last[1] - key[1]) < 0.1):
                 return [], []
             self._battery[sysid] = key
-            return [BatteryStatus(t_s, sysid, bat.remaining_pct, bat.voltage_v)], []
+            pct = None if math.isnan(bat.remaining_pct) else bat.remaining_pct  # unknown is None in the log
+            volt = None if math.isnan(bat.voltage_v) else bat.voltage_v
+            return [BatteryStatus(t_s, sysid, pct, volt)], []
         if kind == "MARS_DETECTION":
             return self._detection(msg, sysid, t_s)
         return [], []

@@ -104,10 +104,12 @@ class ItemReached:
 
 @dataclass(frozen=True, slots=True)
 class BatteryStatus:
+    """A vehicle's battery; ``None`` where the vehicle reports the value as unknown."""
+
     t_s: float
     system_id: int
-    remaining_pct: float
-    voltage_v: float
+    remaining_pct: float | None
+    voltage_v: float | None
 
 
 @dataclass(frozen=True, slots=True)

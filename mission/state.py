@@ -199,7 +199,8 @@ def _apply(state: MissionState, event: Event) -> MissionState:  # noqa: C901 - o
         if isinstance(event, ItemReached):
             status = rep(status, last_item_reached=event.seq)
         elif isinstance(event, BatteryStatus):
-            status = rep(status, battery_pct=float(event.remaining_pct))
+            pct = event.remaining_pct
+            status = rep(status, battery_pct=None if pct is None else float(pct))
         else:
             status = rep(status, link=event.state)
         return rep(state, vehicles={**state.vehicles, event.system_id: status})

@@ -191,3 +191,17 @@ def test_study_metrics_from_a_log() -> None:
     assert m.compliance_rate == pytest.approx(3 / 5)
     assert m.defuse_independent_compliance_rate == pytest.approx(3 / 4)
     assert (m.targets_found, m.false_acts, m.detonations) == (1, 1, 1)
+
+
+def test_an_unknown_battery_level_is_stored_as_none(tmp_path: Path) -> None:
+    from mission import BatteryStatus
+
+    created = _created()
+    with EventStore(tmp_path / "b.db") as store:
+        store.create_mission(created)
+        store.append("m1", BatteryStatus(101.0, 1, None, None))
+        store.append("m1", BatteryStatus(102.0, 1, 87.5, 15.9))
+        s = replay(store.load("m1"))
+    assert s.vehicles[1].battery_pct == 87.5
+    s2 = apply(initial_state(created), BatteryStatus(101.0, 1, None, None))
+    assert s2.vehicles[1].battery_pct is None
