@@ -1,7 +1,8 @@
 """Study measures (paper section 5.6) computed from a mission's event log.
 
 - total moves: the person's actions, steps and acts ("the total number of moves needed to solve the puzzle");
-- total time: seconds from mission creation to its last event;
+- total time: seconds from mission creation to the last game event (a person's action, a detonation or the
+  end), so telemetry arriving after the round does not lengthen it;
 - time per move: total time / total moves;
 - compliance rate: the share of actions that matched the recommendation shown at that moment (actions with no
   recommendation shown are not counted);
@@ -16,7 +17,7 @@ from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from mission.events import Detonation, Event, MissionCreated, PersonActed, PersonMoved, Reading
+from mission.events import Detonation, Event, MissionCreated, MissionEnded, PersonActed, PersonMoved, Reading
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,9 +47,10 @@ def compute_metrics(events: Iterable[Event]) -> Metrics:
     for e in events:
         if isinstance(e, MissionCreated):
             t0 = e.t_s
-        t_last = max(t_last, e.t_s)
         if t0 is None:
             t0 = e.t_s
+        if isinstance(e, (PersonMoved, PersonActed, Detonation, MissionEnded)):
+            t_last = max(t_last, e.t_s)
         if isinstance(e, Reading):
             readings += 1
         elif isinstance(e, Detonation):
@@ -70,7 +72,7 @@ def compute_metrics(events: Iterable[Event]) -> Metrics:
                     di_shown += 1
                     di_followed += int(action == e.recommended)
     total = steps + acts
-    total_time = (t_last - t0) if t0 is not None else 0.0
+    total_time = max(0.0, t_last - t0) if t0 is not None else 0.0
     return Metrics(
         total_moves=total, steps=steps, acts=acts, total_time_s=total_time,
         time_per_move_s=total_time / total if total else None,

@@ -184,6 +184,7 @@ def test_study_metrics_from_a_log() -> None:
         PersonActed(140.0, 1, 1, "empty", recommended="S"),  # an unrecommended ("conservative") act
         PersonMoved(150.0, "S", 2, 1, recommended="S"),
         Detonation(151.0, 2, 2),
+        Reading(170.0, 4, 4, False),  # telemetry after the last game event does not lengthen the round
     ]
     m = compute_metrics(log)
     assert m.total_moves == 5 and m.steps == 3 and m.acts == 2
