@@ -93,6 +93,10 @@ def run(args: argparse.Namespace) -> int:
                              drone_source="vehicles" if args.vehicle else "simulated",
                              live_speedup=settings.live_speedup)
     app = create_app(settings, service=service, extensions=extensions)
+    if args.vehicle:  # the headsets' "whose turn is it" view of a mission flown by vehicles
+        from api.vehicles import install_turn_route
+
+        install_turn_route(app)
     family = socket.AF_INET6 if ":" in settings.host else socket.AF_INET
     # proto=IPPROTO_TCP matters: asyncio sets TCP_NODELAY only on sockets that say they are TCP, and without it
     # every response waits ~40 ms for a delayed ACK (Nagle)

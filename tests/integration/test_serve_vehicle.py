@@ -103,6 +103,8 @@ async def _client(serve: Serve) -> httpx.AsyncClient:
 
 
 async def _act(http: httpx.AsyncClient) -> int:
+    turn = await http.get(f"/api/v1/missions/{MID}/turn")  # mars serve --vehicle serves the turn phase
+    assert turn.status_code == 200 and turn.json()["phase"] in ("person", "drones"), turn.text
     guidance = (await http.get(f"/api/v1/missions/{MID}/guidance")).json()
     r = await http.post(f"/api/v1/missions/{MID}/actions", json={"action": guidance["next_action"]})
     assert r.status_code == 200, r.text
