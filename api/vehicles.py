@@ -405,7 +405,7 @@ class VehicleAdapter:
             leg.timed_out = True  # released: the turn does not wait for it
             leg.done.set()
             return leg
-        if d is not None and d.online:
+        if d is not None:  # an offline vehicle's leg waits for it to be back (a task flying its last leg ends)
             d.fly(leg)
         if m.pacing == "live":
             self._spawn(self._live_leg_end(m, leg), f"mars-leg-end-{did}")
@@ -525,7 +525,8 @@ class VehicleAdapter:
             await self._submit(d.mission, [LinkStateChanged(_now(), d.drone_id, state.value)], replan=False)
             if state in (LinkState.CONNECTED, LinkState.RECONNECTED):
                 owed = d.mission.legs.get(d.drone_id)
-                if owed is not None and not owed.done.is_set() and (d.task is None or d.task.done()):
+                idle = d.task is None or d.task.done() or d.leg is not owed  # a task may still fly its last leg
+                if owed is not None and not owed.done.is_set() and idle:
                     d.fly(owed)
 
     async def _on_message(self, link: Link, msg: Message) -> None:

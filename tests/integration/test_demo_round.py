@@ -225,3 +225,39 @@ def test_a_vehicle_that_cannot_fly_is_released_and_the_turns_go_on() -> None:
     assert len(result.turns) == 5 or result.ended  # the person kept playing: no turn waited for the drone
     # no turn waited for the leg timeout (30 s here): the drone was released within the arm timeout
     assert max(t.wall_s - (result.turns[i - 1].wall_s if i else 0.0) for i, t in enumerate(result.turns)) < 15
+
+
+def test_a_vehicle_lost_past_the_leg_timeout_flies_the_next_turns_leg_once_it_is_back() -> None:
+    """The turn whose vehicle stays out of contact ends by the leg timeout; the person acts again while the vehicle
+    is still lost, and once it is back it flies that new leg (not the rest of the abandoned one)."""
+    seen: dict[str, Any] = {}
+
+    async def outage(run: DemoRun, turn: int) -> None:
+        if turn not in (2, 3):
+            return
+        m = run.adapter.missions[run.mission_id]
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + 10
+        while m.turns < turn and loop.time() < deadline:  # until this turn's leg is owed
+            await asyncio.sleep(0.005)
+        if turn == 2:
+            seen["lost_leg"] = m.legs[1]
+            run.fleet.set_link_outage(1)  # until cleared
+        else:
+            assert not run.adapter.drones[1].online  # the new leg is owed while the vehicle is still lost
+            seen["next_leg"] = m.legs[1]
+            run.fleet.set_link_outage(1, active=False)
+
+    async def main() -> Any:
+        opts = DemoOptions(seed=6, speedup=10.0, drones=1, targets=2, max_turns=3, leg_timeout_s=6.0)
+        async with DemoRun(opts) as run:
+            result = await run.play(out=lambda _l: None, on_action=outage)
+            assert run.adapter.stats["leg_timeouts"] == 1
+            lost, nxt = seen["lost_leg"], seen["next_leg"]
+            assert lost.timed_out and not lost.done.is_set()
+            assert nxt.done.is_set() and not nxt.timed_out and nxt.uploads >= 1, nxt.to_dict()
+            assert result.turns[2].legs["1"] == [list(c) for c in nxt.cells]
+            return result
+
+    result = asyncio.run(asyncio.wait_for(main(), 60))
+    assert len(result.turns) == 3 or result.ended
