@@ -22,7 +22,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "eval", help="Monte Carlo evaluation of planners (the paper's study game by default)",
         description="Plays the study game (paper 5.3) many times with each drone planner and person model and "
-                    "prints mean and 95%% interval of total moves, moves over the exact oracle, detonations, false "
+                    "prints mean and 95% interval of total moves, moves over the exact oracle, detonations, false "
                     "acts, compliance and switchbacks per round.")
     p.add_argument("--episodes", type=int, default=200, help="maps per configuration (default 200)")
     p.add_argument("--seed", type=int, default=0, help="seed of the maps and of the noise (default 0)")
@@ -127,6 +127,10 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--drones must be in [1, 64], got {args.drones}")
     if args.targets > 16:
         raise CliError("--targets: the exact oracle handles at most 16 targets")
+    if args.cells_per_leg < 1:
+        raise CliError(f"--cells-per-leg must be >= 1, got {args.cells_per_leg}")
+    if args.max_turns is not None and args.max_turns < 1:
+        raise CliError(f"--max-turns must be >= 1, got {args.max_turns}")
     for name in ("fp", "fn"):
         value = getattr(args, name)
         if not 0.0 <= value < 0.5:
@@ -138,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         humans = [HumanModel.parse(h) for h in _split(args.human, DEFAULT_HUMANS)]
     except PlannerError as exc:
-        raise CliError(str(exc)) from None
+        raise CliError(f"--human: {str(exc).removeprefix('human: ')}") from None
     setup = EvalSetup(cols=cols, rows=rows, targets=args.targets, drones=args.drones, fp=args.fp, fn=args.fn,
                       episodes=args.episodes, seed=args.seed, cells_per_leg=args.cells_per_leg,
                       max_turns=args.max_turns)

@@ -105,6 +105,9 @@ CASES: list[tuple[list[str], str]] = [
     (["demo", "--once", "--loss", "nan"], "--loss"),
     # eval
     (["eval", "--episodes", "0"], "--episodes"),
+    (["eval", "--cells-per-leg", "0"], "--cells-per-leg"),
+    (["eval", "--max-turns", "-1"], "--max-turns"),
+    (["eval", "--human", "foo"], "--human"),
     (["eval", "--grid", "9by5"], "--grid"),
     (["eval", "--fp", "nan"], "--fp"),
     # bench
