@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import asyncio
 import logging
-import math
 import socket
 from collections.abc import Iterator
 from pathlib import Path
@@ -111,8 +110,10 @@ def test_absurd_telemetry_from_a_vehicle_changes_nothing_it_should_not(loop: Loo
         assert all(GRID.contains(e.row, e.col) for e in [*readings, *moved])
         assert all(0.0 <= e.confidence <= 1.0 for e in readings), sorted({e.confidence for e in readings})[-3:]
         assert np.all(np.isfinite(pmf)) and np.all((pmf >= 0) & (pmf <= 1))
-        assert all(math.isnan(b.remaining_pct) or 0 <= b.remaining_pct <= 100 for b in battery), \
-            sorted({b.remaining_pct for b in battery})[-3:]
+        # an out-of-range level is "unknown", which the log records as None
+        assert battery and all(b.remaining_pct is None or 0 <= b.remaining_pct <= 100 for b in battery), \
+            sorted({b.remaining_pct for b in battery if b.remaining_pct is not None})[-3:]
+        assert any(b.remaining_pct is None for b in battery)
         seqs = loop.run(runtime.person_action("S"))  # the mission still works
         assert seqs
         failures = [r for r in caplog.records if r.levelno >= logging.ERROR]
