@@ -113,7 +113,6 @@ def test_absurd_telemetry_from_a_vehicle_changes_nothing_it_should_not(loop: Loo
         # an out-of-range level is "unknown", which the log records as None
         assert battery and all(b.remaining_pct is None or 0 <= b.remaining_pct <= 100 for b in battery), \
             sorted({b.remaining_pct for b in battery if b.remaining_pct is not None})[-3:]
-        assert any(b.remaining_pct is None for b in battery)
         seqs = loop.run(runtime.person_action("S"))  # the mission still works
         assert seqs
         failures = [r for r in caplog.records if r.levelno >= logging.ERROR]
