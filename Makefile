@@ -5,6 +5,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TEST_ARGS ?=
+# Most integration tests wait on sockets and simulated flight, not on the CPU: three workers on two cores
+# halve the wall time (`make test PYTEST_WORKERS=0` runs everything in one process).
+PYTEST_WORKERS ?= 3
 
 .PHONY: demo test bench lint typecheck clean browser
 
@@ -27,7 +30,7 @@ demo: $(STAMP)
 	$(BIN)/mars demo
 
 test: $(STAMP) browser
-	@$(BIN)/python -m pytest $(TEST_ARGS); rc=$$?; \
+	@$(BIN)/python -m pytest -n $(PYTEST_WORKERS) $(TEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
 bench: $(STAMP)
