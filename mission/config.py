@@ -8,7 +8,7 @@ from typing import Any, Literal
 
 from mission.errors import SpecError
 from mission.grid import GridSpec
-from mission.scenario import Cell, Scenario, default_starts
+from mission.scenario import Cell, Scenario
 from mission.sensor import SensorModel
 
 Pacing = Literal["turns", "live"]
@@ -99,10 +99,6 @@ class MissionConfig:
         return cls(mission_id=mission_id, grid=scenario.grid, sensor=scenario.sensor,
                    drone_starts=scenario.drone_starts, person_start=scenario.person_start,
                    survey_alt_m=scenario.survey_alt_m, scenario=scenario, **kwargs)
-
-    @classmethod
-    def default_starts(cls, grid: GridSpec, n_drones: int) -> tuple[Cell, tuple[Cell, ...]]:
-        return default_starts(grid, n_drones)
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -140,7 +140,7 @@ def apply(state: MissionState, event: Event) -> MissionState:
     return dataclasses.replace(s, t_s=max(state.t_s, float(event.t_s)), n_events=state.n_events + 1)
 
 
-def _apply(state: MissionState, event: Event) -> MissionState:  # noqa: C901 - one branch per event type
+def _apply(state: MissionState, event: Event) -> MissionState:
     rep = dataclasses.replace
     if isinstance(event, Reading):
         _require_running(state, "Reading")

@@ -15,6 +15,7 @@ import pytest
 from api.app import create_app
 from api.settings import Settings
 from tests.api.conftest import LiveServer
+from tests.hardening.loop import LoopThread
 
 OPERATOR = "op-hardening-7f3c9a1e5b2d"
 VIEWER = "view-hardening-0c4e8d2a6f1b"
@@ -51,3 +52,13 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
         yield server
     finally:
         server.stop()
+
+
+@pytest.fixture(scope="module")
+def loop() -> Iterator[LoopThread]:
+    """An asyncio loop on a background thread, for tests that drive the fleet and the service from sync code."""
+    lt = LoopThread()
+    try:
+        yield lt
+    finally:
+        lt.close()

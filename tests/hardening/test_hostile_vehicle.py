@@ -7,7 +7,6 @@ from __future__ import annotations
 import asyncio
 import logging
 import socket
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -46,14 +45,6 @@ HOSTILE = st.one_of(
     st.builds(m.system_time_encode, st.integers(0, 2**64 - 1), u32),
 )
 
-
-@pytest.fixture
-def loop() -> Iterator[LoopThread]:
-    lt = LoopThread()
-    try:
-        yield lt
-    finally:
-        lt.close()
 
 
 def test_absurd_telemetry_from_a_vehicle_changes_nothing_it_should_not(loop: LoopThread, tmp_path: Path,

@@ -9,7 +9,6 @@ import asyncio
 import logging
 import socket
 import struct
-from collections.abc import Iterator
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -32,14 +31,6 @@ pytestmark = pytest.mark.integration
 FUZZ_EXAMPLES = 150
 SIM_EXAMPLES = 80
 
-
-@pytest.fixture(scope="module")
-def loop() -> Iterator[LoopThread]:
-    lt = LoopThread()
-    try:
-        yield lt
-    finally:
-        lt.close()
 
 
 # -- frames ----------------------------------------------------------------------------------------------------

@@ -8,7 +8,6 @@ import asyncio
 import json
 import time
 from collections import Counter
-from collections.abc import Iterator
 from pathlib import Path
 
 import psutil
@@ -32,14 +31,6 @@ WARMUP_WALL_S = 6.0  # the first plans, first snapshots, imports: not a leak
 MAX_GROWTH_BYTES = 10 << 20
 CHURN_MAX = 400  # short-lived extra clients, one after the other
 
-
-@pytest.fixture(scope="module")
-def loop() -> Iterator[LoopThread]:
-    lt = LoopThread()
-    try:
-        yield lt
-    finally:
-        lt.close()
 
 
 class Streams:
