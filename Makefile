@@ -20,11 +20,13 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --no-deps mavproxy
 	@touch $(STAMP)
 
+# The viewer tests drive /usr/bin/chromium; a missing browser is an error, not a skip (tests/skip_policy.py).
 browser:
-	@test -x /usr/bin/chromium || { command -v apt-get >/dev/null && \
-	  (apt-get install -y --no-install-recommends chromium >/dev/null 2>&1 || \
-	   (apt-get update >/dev/null 2>&1 && apt-get install -y --no-install-recommends chromium >/dev/null 2>&1)) || \
-	  echo "warning: could not install chromium; browser tests will be skipped" >&2; }
+	@test -x /usr/bin/chromium || { command -v apt-get >/dev/null 2>&1 || \
+	  { echo "error: /usr/bin/chromium is missing and apt-get is not available to install it; install Chromium (the viewer tests need it)" >&2; exit 1; }; \
+	  apt-get install -y --no-install-recommends chromium >/dev/null 2>&1 || \
+	  (apt-get update >/dev/null 2>&1 && apt-get install -y --no-install-recommends chromium >/dev/null 2>&1) || \
+	  { echo "error: could not install chromium with apt-get (offline, or not root?); the viewer tests need /usr/bin/chromium" >&2; exit 1; }; }
 
 demo: $(STAMP)
 	$(BIN)/mars demo

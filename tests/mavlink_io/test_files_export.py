@@ -67,7 +67,7 @@ def test_geojson_has_no_nan(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("end", ["rtl", "land"])
 def test_kml_parses_with_lxml_and_carries_the_path(tmp_path: Path, end: str) -> None:
-    etree = pytest.importorskip("lxml.etree")
+    from lxml import etree
     plan = _plan(end=end)
     write_mission(tmp_path / "m.kml", plan)
     root = etree.parse(str(tmp_path / "m.kml")).getroot()

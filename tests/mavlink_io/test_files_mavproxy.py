@@ -72,7 +72,7 @@ def _as_items(received: Any) -> list[MissionItem]:
 @pytest.mark.timeout(90)
 @pytest.mark.skipif(not MAVPROXY.exists(), reason="mavproxy.py is not installed in this environment")
 def test_mavproxy_wp_load_uploads_our_wpl_item_for_item(tmp_path: Path) -> None:
-    mavsdk = pytest.importorskip("mavsdk")
+    import mavsdk
     from mavsdk.plugins.mission_raw_server.mission_raw_server import MissionRawServer
 
     plans = {flavour: build_plan(GRID, snake(3, 4), alt_m=15, speed_m_s=4, flavour=flavour, end=end)

@@ -57,7 +57,7 @@ def mavsdk_importer() -> Iterator[Any]:
     The plugin needs a System, so a system must have been discovered; import_qgroundcontrol_mission itself sends
     nothing. A ``raw://`` connection and one HEARTBEAT passed in as bytes make a system appear without a socket.
     """
-    mavsdk = pytest.importorskip("mavsdk")
+    import mavsdk
     from mavsdk.plugins.mission_raw.mission_raw import MissionRaw
     from pymavlink.dialects.v20 import common as mav
 

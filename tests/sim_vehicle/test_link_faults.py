@@ -88,7 +88,6 @@ async def test_reboot_is_seen_as_a_silent_gap_then_an_empty_vehicle() -> None:
 
 
 async def test_mavsdk_upload_with_duplication_delay_and_reordering() -> None:
-    pytest.importorskip("mavsdk")
     from mavsdk.asyncio.plugins.mission import MissionAsync, MissionPlan
     from mavsdk.asyncio.plugins.mission import MissionItem as MItem
 

@@ -8,18 +8,16 @@ import math
 from pathlib import Path
 
 import pytest
-
-from sim_vehicle import LinkFaults, SimFleet
-from tests.sim_vehicle.conftest import mavsdk_gcs
-
-pytest.importorskip("mavsdk")
-pytestmark = [pytest.mark.integration, pytest.mark.anyio, pytest.mark.timeout(60)]
-
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from mavsdk.plugins.mission_raw import MissionItem as RawItem
+
+from sim_vehicle import LinkFaults, SimFleet
+from tests.sim_vehicle.conftest import mavsdk_gcs
+
+pytestmark = [pytest.mark.integration, pytest.mark.anyio, pytest.mark.timeout(60)]
 
 
 def _plan_items(lat: float, lon: float, n: int = 4, step_deg: float = 0.0002) -> list[MissionItem]:

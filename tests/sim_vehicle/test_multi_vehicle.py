@@ -23,7 +23,6 @@ def _raw_items(lat: float, lon: float, n: int):  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("n", [2, 5])
 async def test_mavsdk_sees_every_vehicle_and_each_keeps_its_own_mission(n: int) -> None:
-    pytest.importorskip("mavsdk")
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 
