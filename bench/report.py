@@ -52,13 +52,26 @@ def _fmt(value: Any) -> str:
 
 
 def validate_result(result: dict[str, Any]) -> None:
-    """A benchmark result is ``{"name": str, "rows": [row, ...]}`` with every row key present."""
-    if not isinstance(result.get("name"), str) or not isinstance(result.get("rows"), list):
-        raise ValueError("a benchmark result needs a 'name' and a list of 'rows'")
+    """A benchmark result is ``{"name": str, "rows": [row, ...]}``, each row with every key of ``ROW_KEYS``:
+    ``value`` a number, ``baseline_value`` and ``ratio`` a number or None, ``met`` a bool or None."""
+    if not isinstance(result.get("name"), str) or not isinstance(result.get("rows"), list) or not result["rows"]:
+        raise ValueError("a benchmark result needs a 'name' and a non-empty list of 'rows'")
     for row in result["rows"]:
-        missing = [k for k in ("figure", "value", "unit") if k not in row]
+        missing = [k for k in ROW_KEYS if k not in row]
         if missing:
             raise ValueError(f"benchmark {result['name']}: a row lacks {', '.join(missing)}")
+        where = f"benchmark {result['name']}, {row['figure']!r}"
+        if not _is_number(row["value"]):
+            raise ValueError(f"{where}: value must be a number, got {row['value']!r}")
+        for key in ("baseline_value", "ratio"):
+            if row[key] is not None and not _is_number(row[key]):
+                raise ValueError(f"{where}: {key} must be a number or None, got {row[key]!r}")
+        if row["met"] is not None and not isinstance(row["met"], bool):
+            raise ValueError(f"{where}: met must be true, false or None, got {row['met']!r}")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def render_table(results: Sequence[dict[str, Any]]) -> str:

@@ -105,6 +105,8 @@ def _measure(n: int, window_s: float, warmup_s: float) -> dict[str, Any]:
         except subprocess.TimeoutExpired:
             child.kill()
             child.wait()
+        if child.stdout is not None:
+            child.stdout.close()
         rx.close()
     deviations = [abs((b - a) - 1.0) for ts in beats.values() for a, b in itertools.pairwise(ts)]
     missing = n - sum(1 for sid in range(1, n + 1) if len(beats.get(sid, [])) >= 2)
