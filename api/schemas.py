@@ -76,6 +76,17 @@ class MissionCreate(BaseModel):
     cells_per_leg: int = Field(3, ge=1, le=1000, description="cells each drone flies per turn")
     survey_alt_m: float = Field(10.0, ge=1, le=500)
     simulation: SimulationIn | None = Field(None, description="present for a simulated mission")
+    area: dict[str, Any] | str | None = Field(
+        None, description="the search area: a GeoJSON Polygon/MultiPolygon (holes honoured), Feature or "
+                          "FeatureCollection, a QGC .plan object (its Survey polygon), or KML text. Without `grid`, "
+                          "a grid of `cell_size_m` cells is laid over it; cells whose centre is outside are outside")
+    no_go: list[dict[str, Any]] | None = Field(
+        None, max_length=256, description="zones neither drone nor person may enter: GeoJSON polygons or "
+                                          "{\"circle\": {\"lat_deg\", \"lon_deg\", \"radius_m\"}}")
+    cell_size_m: float | None = Field(None, gt=0, le=10_000, description="with `area` and no `grid`: cell side "
+                                                                          "(default 10 m)")
+    heading_deg: float | None = Field(None, description="with `area` and no `grid`: grid heading (default: the "
+                                                        "area's minimum-area bounding rectangle's)")
 
 
 class CellOut(BaseModel):

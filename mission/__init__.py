@@ -3,6 +3,7 @@
 Pure and synchronous: no sockets, no asyncio, no web framework, no MAVLink.
 """
 
+from mission.area import AreaSpec, NoGoZone, SearchArea, lay_grid
 from mission.belief import Belief, binary_entropy_bits, posterior
 from mission.config import CONDITIONS, PACINGS, PLANNERS, MissionConfig
 from mission.errors import EventError, MissionError, OutsideGridError, SpecError, StoreError
@@ -32,6 +33,7 @@ from mission.state import MissionState, VehicleStatus, apply, initial_state, rep
 from mission.store import EventStore
 
 __all__ = [
+    "AreaSpec", "NoGoZone", "SearchArea", "lay_grid",
     "CONDITIONS", "DIRECTIONS", "PACINGS", "PLANNERS", "STUDY_GRID",
     "BatteryStatus", "Belief", "Cell", "Detonation", "DroneMoved", "Event", "EventError", "EventStore", "Grid",
     "GridSpec", "ItemReached", "LegAssigned", "LinkStateChanged", "Metrics", "MissionConfig", "MissionCreated",

@@ -74,20 +74,29 @@ class Belief:
 
     # -- construction ---------------------------------------------------------------------------------------
     @classmethod
-    def uniform(cls, shape: tuple[int, int], expected_targets: float, sensor: SensorModel) -> Belief:
-        """Every cell at ``expected_targets / (rows * cols)``."""
+    def uniform(cls, shape: tuple[int, int], expected_targets: float, sensor: SensorModel, *,
+                walls: BoolArray | None = None) -> Belief:
+        """Every open cell at ``expected_targets / open cells``; ``walls`` ``(rows, cols)`` (outside the area or
+        no-go) hold no mass: they start resolved, at probability 0."""
         rows, cols = shape
-        n = rows * cols
+        open_ = np.ones(shape, dtype=bool) if walls is None else ~np.asarray(walls, dtype=bool)
+        n = int(open_.sum())
         if not np.isfinite(expected_targets) or not 0 < expected_targets < n:
-            raise SpecError("expected_targets", f"must be in (0, {n}) for a {rows}x{cols} grid, got {expected_targets!r}")
-        return cls.from_prior(np.full(shape, expected_targets / n, dtype=np.float64), sensor)
+            raise SpecError("expected_targets", f"must be in (0, {n}) for {n} open cells of a {rows}x{cols} grid, "
+                                                f"got {expected_targets!r}")
+        return cls.from_prior(np.where(open_, expected_targets / n, 0.5), sensor, walls=walls)
 
     @classmethod
-    def from_prior(cls, prior: npt.ArrayLike, sensor: SensorModel) -> Belief:
-        """From an explicit ``(rows, cols)`` grid of probabilities, each in (0, 1)."""
+    def from_prior(cls, prior: npt.ArrayLike, sensor: SensorModel, *, walls: BoolArray | None = None) -> Belief:
+        """From an explicit ``(rows, cols)`` grid of probabilities, each in (0, 1) off ``walls`` (cells there are
+        resolved from the start, whatever their value)."""
         p = np.array(prior, dtype=np.float64)
         if p.ndim != 2 or 0 in p.shape:
             raise SpecError("prior", f"must be a non-empty 2-D grid, got shape {p.shape}")
+        wall = np.zeros(p.shape, dtype=bool) if walls is None else np.array(walls, dtype=bool)
+        if wall.shape != p.shape:
+            raise SpecError("prior", f"walls of shape {wall.shape} do not fit the prior's {p.shape}")
+        p = np.where(wall, 0.5, p)
         if not np.all(np.isfinite(p)) or np.any(p <= 0) or np.any(p >= 1):
             raise SpecError("prior", "every cell must be a probability strictly between 0 and 1")
         zeros = np.zeros(p.shape, dtype=np.int64)
@@ -96,7 +105,7 @@ class Belief:
             prior_logodds=_readonly(logit(p)),
             n_present=_readonly(zeros),
             n_absent=_readonly(zeros.copy()),
-            resolved=_readonly(np.zeros(p.shape, dtype=bool)),
+            resolved=_readonly(wall),
         )
 
     @property

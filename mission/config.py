@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Literal
 
+import numpy as np
+import numpy.typing as npt
+
+from mission.area import SearchArea, everything_open
 from mission.errors import SpecError
 from mission.grid import GridSpec
-from mission.scenario import Cell, Scenario
+from mission.scenario import Cell, Scenario, check_start
 from mission.sensor import SensorModel
 
 Pacing = Literal["turns", "live"]
@@ -26,7 +31,8 @@ class MissionConfig:
     ``expected_targets`` seeds the uniform prior (``prior``, a ``(rows, cols)`` nested tuple, overrides it);
     when ``targets_known`` the mission ends once that many targets were found or detonated (the study's rule).
     ``drone_ids`` are MAVLink system ids, one per entry of ``drone_starts``. ``scenario`` is the hidden ground
-    truth of a simulated mission (``None`` in the field).
+    truth of a simulated mission (``None`` in the field). ``area`` is the polygon searched and its no-go zones
+    (``None``: the whole grid); its masks are :attr:`inside`, :attr:`blocked`, :attr:`walkable`, :attr:`walls`.
     """
 
     mission_id: str
@@ -47,16 +53,20 @@ class MissionConfig:
     cruise_speed_m_s: float = 3.0
     name: str = ""
     scenario: Scenario | None = None
+    area: SearchArea | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.mission_id, str) or not self.mission_id or len(self.mission_id) > 64 or not all(
             ch.isalnum() or ch in "-_" for ch in self.mission_id
         ):
             raise SpecError("mission_id", "must be 1-64 characters of letters, digits, '-' or '_'")
-        n = self.grid.n_cells
+        if self.area is not None and self.area.grid != self.grid:
+            raise SpecError("area", "the area's grid differs from the mission's grid")
+        n = int(self.walkable.sum())
         et = float(self.expected_targets)
         if not math.isfinite(et) or not 0 < et < n:
-            raise SpecError("expected_targets", f"must be in (0, {n}) for this grid, got {self.expected_targets!r}")
+            where = "open cells of this area" if self.area is not None else "this grid"
+            raise SpecError("expected_targets", f"must be in (0, {n}) for {where}, got {self.expected_targets!r}")
         object.__setattr__(self, "expected_targets", et)
         if self.pacing not in PACINGS:
             raise SpecError("pacing", f"must be one of {', '.join(PACINGS)}, got {self.pacing!r}")
@@ -76,6 +86,7 @@ class MissionConfig:
             r, c = cell
             if not self.grid.shape[0] > r >= 0 or not self.grid.shape[1] > c >= 0:
                 raise SpecError(name, f"cell ({r}, {c}) is outside the {self.grid.rows}x{self.grid.cols} grid")
+            check_start(name, (r, c), self.area)
         if not 1 <= int(self.cells_per_leg) <= 1000:
             raise SpecError("cells_per_leg", f"must be in [1, 1000], got {self.cells_per_leg}")
         if not 1.0 <= float(self.survey_alt_m) <= 500.0:
@@ -90,6 +101,37 @@ class MissionConfig:
         if self.scenario is not None and self.scenario.grid != self.grid:
             raise SpecError("scenario", "the scenario's grid differs from the mission's grid")
 
+    # -- masks, each (rows, cols) bool, read-only ---------------------------------------------------------------
+    @cached_property
+    def _masks(self) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+        if self.area is None:
+            return everything_open(self.grid.shape)
+        return self.area.inside, self.area.blocked
+
+    @property
+    def inside(self) -> npt.NDArray[np.bool_]:
+        """``(rows, cols)``: True where the cell's centre is inside the area (all True without an area)."""
+        return self._masks[0]
+
+    @property
+    def blocked(self) -> npt.NDArray[np.bool_]:
+        """``(rows, cols)``: True where the cell touches a no-go zone (all False without an area)."""
+        return self._masks[1]
+
+    @cached_property
+    def walkable(self) -> npt.NDArray[np.bool_]:
+        """``(rows, cols)``: ``inside & ~blocked``, where drones and the person may be."""
+        out = self.inside & ~self.blocked
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def walls(self) -> npt.NDArray[np.bool_]:
+        """``(rows, cols)``: ``~walkable``, what every planner treats as walls."""
+        out = ~self.walkable
+        out.setflags(write=False)
+        return out
+
     @classmethod
     def for_scenario(cls, mission_id: str, scenario: Scenario, **kwargs: Any) -> MissionConfig:
         """A simulated mission on a scenario: its grid, sensor, starts and (known) number of targets."""
@@ -98,7 +140,7 @@ class MissionConfig:
         kwargs.setdefault("drone_ids", tuple(range(1, n + 1)))
         return cls(mission_id=mission_id, grid=scenario.grid, sensor=scenario.sensor,
                    drone_starts=scenario.drone_starts, person_start=scenario.person_start,
-                   survey_alt_m=scenario.survey_alt_m, scenario=scenario, **kwargs)
+                   survey_alt_m=scenario.survey_alt_m, scenario=scenario, area=scenario.area, **kwargs)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -121,6 +163,7 @@ class MissionConfig:
             "cruise_speed_m_s": self.cruise_speed_m_s,
             "name": self.name,
             "scenario": self.scenario.to_dict() if self.scenario is not None else None,
+            "area": self.area.to_dict() if self.area is not None else None,
         }
 
     @classmethod
@@ -128,6 +171,7 @@ class MissionConfig:
         grid = GridSpec.from_dict(data["grid"])
         prior = data.get("prior")
         scenario = data.get("scenario")
+        area = data.get("area")
         return cls(
             mission_id=data["mission_id"],
             grid=grid,
@@ -147,4 +191,5 @@ class MissionConfig:
             cruise_speed_m_s=float(data.get("cruise_speed_m_s", 3.0)),
             name=str(data.get("name", "")),
             scenario=Scenario.from_dict(scenario) if scenario is not None else None,
+            area=SearchArea.from_dict(area, grid) if area is not None else None,
         )

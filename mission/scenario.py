@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from mission.area import SearchArea
 from mission.errors import SpecError
 from mission.grid import GridSpec
 from mission.sensor import SensorModel
@@ -34,12 +35,42 @@ def _cell(name: str, value: Any, grid: GridSpec) -> Cell:
     return (r, c)
 
 
-def default_starts(grid: GridSpec, n_drones: int) -> tuple[Cell, tuple[Cell, ...]]:
-    """The person in the north-west corner, drones from the opposite corner on (then the other corners)."""
+def check_start(name: str, cell: Cell, area: SearchArea | None) -> None:
+    """Refuse a start cell outside the area, in a no-go zone, or walled in (no open neighbour to move to)."""
+    if area is None:
+        return
+    r, c = cell
+    if area.blocked[r, c]:
+        raise SpecError(name, f"cell ({r}, {c}) is in a no-go zone")
+    if not area.inside[r, c]:
+        raise SpecError(name, f"cell ({r}, {c}) is outside the search area")
+    open_ = area.walkable
+    rows, cols = open_.shape
+    if not any(0 <= r + dr < rows and 0 <= c + dc < cols and open_[r + dr, c + dc]
+               for dr, dc in ((-1, 0), (1, 0), (0, 1), (0, -1))) and open_.sum() > 1:
+        raise SpecError(name, f"cell ({r}, {c}) has no open neighbour: it is walled in by no-go or outside cells")
+
+
+def _nearest_open(open_: np.ndarray, target: Cell) -> Cell:
+    """The open cell nearest ``target`` (Manhattan; ties by row, then column), or ``target`` without one."""
+    rr, cc = np.nonzero(open_)
+    if rr.size == 0:
+        return target
+    k = int(np.argmin(np.abs(rr - target[0]) + np.abs(cc - target[1])))
+    return (int(rr[k]), int(cc[k]))
+
+
+def default_starts(grid: GridSpec, n_drones: int,
+                   area: SearchArea | None = None) -> tuple[Cell, tuple[Cell, ...]]:
+    """The person in the north-west corner, drones from the opposite corner on (then the other corners); with
+    an area, the open cells nearest those corners."""
     last_r, last_c = grid.rows - 1, grid.cols - 1
     corners = [(last_r, last_c), (0, last_c), (last_r, 0), (0, 0)]
     drones = tuple(corners[i % len(corners)] for i in range(n_drones))
-    return (0, 0), drones
+    if area is None:
+        return (0, 0), drones
+    open_ = np.asarray(area.walkable)
+    return _nearest_open(open_, (0, 0)), tuple(_nearest_open(open_, d) for d in drones)
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +79,7 @@ class Scenario:
 
     ``targets`` are distinct ``(row, col)`` cells; ``person_start`` and ``drone_starts`` (one per drone, system
     ids 1..N in order) are cells; ``survey_alt_m`` is the height above home the drones read cells from.
+    ``area`` (optional) masks the grid: targets and starts lie on its open cells.
     """
 
     grid: GridSpec
@@ -56,14 +88,24 @@ class Scenario:
     person_start: Cell = (0, 0)
     drone_starts: tuple[Cell, ...] = ((4, 8),)
     survey_alt_m: float = 10.0
+    area: SearchArea | None = None
 
     def __post_init__(self) -> None:
+        if self.area is not None and self.area.grid != self.grid:
+            raise SpecError("area", "the area's grid differs from the scenario's grid")
         targets = tuple(_cell("targets", t, self.grid) for t in self.targets)
         if len(set(targets)) != len(targets):
             raise SpecError("targets", "cells must be distinct")
+        if self.area is not None:
+            for r, c in targets:
+                if not self.area.walkable[r, c]:
+                    raise SpecError("targets", f"cell ({r}, {c}) is outside the area or in a no-go zone")
         object.__setattr__(self, "targets", tuple(sorted(targets)))
         object.__setattr__(self, "person_start", _cell("person_start", self.person_start, self.grid))
+        check_start("person_start", self.person_start, self.area)
         starts = tuple(_cell("drone_starts", d, self.grid) for d in self.drone_starts)
+        for d in starts:
+            check_start("drone_starts", d, self.area)
         if not starts:
             raise SpecError("drone_starts", "at least one drone start is needed")
         object.__setattr__(self, "drone_starts", starts)
@@ -74,16 +116,19 @@ class Scenario:
 
     @classmethod
     def random(cls, grid: GridSpec, n_targets: int, rng: np.random.Generator | int | None = None, *,
-               sensor: SensorModel | None = None, n_drones: int = 1, survey_alt_m: float = 10.0) -> Scenario:
-        """Targets placed uniformly at random (without replacement); default corner starts."""
+               sensor: SensorModel | None = None, n_drones: int = 1, survey_alt_m: float = 10.0,
+               area: SearchArea | None = None) -> Scenario:
+        """Targets placed uniformly at random (without replacement) on the open cells; default corner starts."""
         gen = np.random.default_rng(rng)
-        if not 0 < n_targets < grid.n_cells:
-            raise SpecError("n_targets", f"must be in [1, {grid.n_cells - 1}], got {n_targets}")
-        flat = gen.choice(grid.n_cells, size=n_targets, replace=False)
+        cells = np.arange(grid.n_cells) if area is None else np.flatnonzero(area.walkable.ravel())
+        if not 0 < n_targets < cells.size:
+            raise SpecError("n_targets", f"must be in [1, {cells.size - 1}], got {n_targets}")
+        flat = cells[gen.choice(cells.size, size=n_targets, replace=False)] if area is not None else \
+            gen.choice(grid.n_cells, size=n_targets, replace=False)
         targets = tuple((int(i) // grid.cols, int(i) % grid.cols) for i in flat)
-        person, drones = default_starts(grid, n_drones)
+        person, drones = default_starts(grid, n_drones, area)
         return cls(grid=grid, targets=targets, sensor=sensor or SensorModel(), person_start=person,
-                   drone_starts=drones, survey_alt_m=survey_alt_m)
+                   drone_starts=drones, survey_alt_m=survey_alt_m, area=area)
 
     def truth(self) -> np.ndarray:
         """``(rows, cols)`` bool array, True where a target is."""
@@ -111,6 +156,7 @@ class Scenario:
             "person_start": list(self.person_start),
             "drone_starts": [list(d) for d in self.drone_starts],
             "survey_alt_m": self.survey_alt_m,
+            **({"area": self.area.to_dict()} if self.area is not None else {}),
         }
 
     @classmethod
@@ -120,7 +166,8 @@ class Scenario:
         if "grid" not in data or not isinstance(data["grid"], dict):
             raise SpecError("grid", "is required (an object with rows, cols, cell_size_m, origin_lat_deg, origin_lon_deg)")
         grid = GridSpec.from_dict(data["grid"])
-        person, drones = default_starts(grid, 1)
+        area = SearchArea.from_dict(data["area"], grid) if data.get("area") is not None else None
+        person, drones = default_starts(grid, 1, area)
         return cls(
             grid=grid,
             targets=tuple(tuple(t) for t in data.get("targets", ())),
@@ -128,6 +175,7 @@ class Scenario:
             person_start=tuple(data.get("person_start", person)),
             drone_starts=tuple(tuple(d) for d in data.get("drone_starts", drones)),
             survey_alt_m=float(data.get("survey_alt_m", 10.0)),
+            area=area,
         )
 
     def save(self, path: str | Path) -> None:

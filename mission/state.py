@@ -93,10 +93,11 @@ class MissionState:
 def initial_state(event: MissionCreated) -> MissionState:
     """The state right after a mission's first event."""
     cfg = event.config
+    walls = cfg.walls if cfg.area is not None else None
     if cfg.prior is not None:
-        belief = Belief.from_prior(np.array(cfg.prior, dtype=np.float64), cfg.sensor)
+        belief = Belief.from_prior(np.array(cfg.prior, dtype=np.float64), cfg.sensor, walls=walls)
     else:
-        belief = Belief.uniform(cfg.grid.shape, cfg.expected_targets, cfg.sensor)
+        belief = Belief.uniform(cfg.grid.shape, cfg.expected_targets, cfg.sensor, walls=walls)
     drones = {sid: start for sid, start in zip(cfg.drone_ids, cfg.drone_starts)}
     return MissionState(
         config=cfg, belief=belief, person=cfg.person_start, drones=drones,
@@ -159,6 +160,9 @@ def _apply(state: MissionState, event: Event) -> MissionState:
             raise EventError(f"PersonMoved: expected {event.direction} from {state.person} to reach {target}, "
                              f"got ({event.row}, {event.col})")
         _on_grid(state, event.row, event.col, "PersonMoved")
+        if state.config.walls[target]:
+            raise EventError(f"PersonMoved: expected an open cell, got {target} "
+                             f"({'in a no-go zone' if state.config.blocked[target] else 'outside the search area'})")
         return rep(state, person=target, moves=state.moves + 1)
     if isinstance(event, PersonActed):
         _require_running(state, "PersonActed")

@@ -14,7 +14,9 @@ from api.errors import InvalidRequest
 from api.routes._common import READ_ERRORS, WRITE_ERRORS
 from api.schemas import CommandIn, EndIn, MissionCreate, MissionList, MissionOut, SetCondition
 from api.service import MissionService
-from mission import STUDY_GRID, GridSpec, MissionConfig, Scenario, SensorModel, SpecError
+from mission import (STUDY_GRID, AreaSpec, GridSpec, MissionConfig, Scenario, SearchArea, SensorModel, SpecError,
+                     lay_grid)
+from mission.area_formats import parse_area
 from mission import MissionEnded as MissionEndedEvent
 from mission.scenario import default_starts
 
@@ -37,8 +39,11 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
     if body.grid is not None:
         _check_size(body.grid.rows, body.grid.cols, "grid", max_cells)
     grid = GridSpec(**body.grid.model_dump()) if body.grid is not None else STUDY_GRID
+    area = _area(body, grid, max_cells)
+    if area is not None:
+        grid = area.grid
     sensor = SensorModel(body.fp_rate, body.fn_rate)
-    person, drones = default_starts(grid, body.drones)
+    person, drones = default_starts(grid, body.drones, area)
     if body.person_start is not None:
         person = (body.person_start[0], body.person_start[1])
     if body.drone_starts is not None:
@@ -52,7 +57,8 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
     sim = body.simulation
     if sim is None:
         return MissionConfig(mission_id=mission_id, grid=grid, sensor=sensor, drone_ids=tuple(range(1, body.drones + 1)),
-                             drone_starts=drones, person_start=person, survey_alt_m=body.survey_alt_m, **common)
+                             drone_starts=drones, person_start=person, survey_alt_m=body.survey_alt_m, area=area,
+                             **common)
     given = [name for name in ("seed", "targets", "scenario") if getattr(sim, name) is not None]
     if len(given) > 1:
         raise InvalidRequest("simulation", f"give one of seed, targets or scenario, not {' and '.join(given)}")
@@ -66,14 +72,16 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
         _check_size(scenario.grid.rows, scenario.grid.cols, "simulation.scenario", max_cells)
         if body.grid is not None and scenario.grid != grid:
             raise InvalidRequest("grid", "differs from the scenario's grid; omit it to use the scenario's")
+        if area is not None:
+            raise InvalidRequest("area", "give the area inside the scenario, not beside it")
     else:
         if sim.targets is not None:
             targets = tuple((t[0], t[1]) for t in sim.targets)
         else:
             n = sim.n_targets if sim.n_targets is not None else round(body.expected_targets)
-            targets = Scenario.random(grid, n, sim.seed, sensor=sensor).targets
+            targets = Scenario.random(grid, n, sim.seed, sensor=sensor, area=area).targets
         scenario = Scenario(grid=grid, targets=targets, sensor=sensor, person_start=person, drone_starts=drones,
-                            survey_alt_m=body.survey_alt_m)
+                            survey_alt_m=body.survey_alt_m, area=area)
     if body.person_start is not None:
         scenario = dataclasses.replace(scenario, person_start=person)
     if body.drone_starts is not None:
@@ -81,6 +89,22 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
     if "expected_targets" not in body.model_fields_set:
         common["expected_targets"] = float(len(scenario.targets))
     return MissionConfig.for_scenario(mission_id, scenario, **common)
+
+
+def _area(body: MissionCreate, grid: GridSpec, max_cells: int) -> SearchArea | None:
+    """The mission's search area: masks on the given grid, or a grid laid over the area."""
+    if body.area is None:
+        if body.no_go:
+            raise InvalidRequest("no_go", "no-go zones need an `area` (the polygon searched)")
+        return None
+    geometry, doc_no_go = parse_area(body.area)
+    spec = AreaSpec.parse(geometry, [*doc_no_go, *(body.no_go or [])], body.heading_deg)
+    if body.grid is not None:
+        return SearchArea.on(spec, grid)
+    cell = body.cell_size_m if body.cell_size_m is not None else 10.0
+    laid = lay_grid(spec, cell)
+    _check_size(laid.rows, laid.cols, "area", max_cells)
+    return SearchArea.on(spec, laid)
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=MissionOut, responses=WRITE_ERRORS,

@@ -1,0 +1,73 @@
+"""Missions on a polygon area: the grid laid over it, outside cells without mass, no-go zones as walls (422s)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+from mission import Grid, GridSpec
+from tests.api.conftest import OP, VIEW
+
+pytestmark = pytest.mark.anyio
+
+BASE = GridSpec(rows=1, cols=1, cell_size_m=10.0, origin_lat_deg=47.3977, origin_lon_deg=8.5456)
+
+
+def ring(uv: list[tuple[float, float]]) -> list[list[float]]:
+    lat, lon = Grid(BASE).uv_to_latlon(np.array([p[0] for p in uv]), np.array([p[1] for p in uv]))
+    out = [[float(b), float(a)] for a, b in zip(lat, lon)]
+    return [*out, out[0]]
+
+
+# an L of 120 x 80 m (concave), and a pond in its long arm
+AREA = {"type": "Polygon", "coordinates": [ring([(0, 0), (120, 0), (120, 40), (40, 40), (40, 80), (0, 80)])]}
+POND = {"type": "Polygon", "coordinates": [ring([(62, 2), (78, 2), (78, 38), (62, 38)])]}
+
+
+async def create(client: httpx.AsyncClient, **body: Any) -> httpx.Response:
+    return await client.post("/api/v1/missions", json={"area": AREA, "no_go": [POND], "cell_size_m": 10.0,
+                                                       "heading_deg": 0.0, "expected_targets": 2,
+                                                       "simulation": {"seed": 3}, **body}, headers=OP)
+
+
+async def test_a_mission_on_an_area_lays_its_grid_and_leaves_outside_and_no_go_cells_empty(
+        client: httpx.AsyncClient) -> None:
+    r = await create(client)
+    assert r.status_code == 201, r.text
+    m = r.json()
+    assert (m["grid"]["rows"], m["grid"]["cols"]) == (8, 12)
+    pmf = np.array((await client.get(f"/api/v1/missions/{m['mission_id']}/pmf", headers=VIEW)).json()["p"])
+    assert pmf.shape == (8, 12)
+    assert np.all(pmf[4:, 4:] == 0.0)  # outside the L
+    assert np.all(pmf[0:4, 6:8] == 0.0)  # the pond
+    assert pmf.sum() == pytest.approx(2.0)
+    assert m["person"]["row"] == 0 and m["person"]["col"] == 0
+
+
+async def test_starting_in_a_no_go_zone_is_a_422_naming_the_field(client: httpx.AsyncClient) -> None:
+    r = await create(client, person_start=[1, 6])
+    assert r.status_code == 422
+    assert "person_start" in r.text and "no-go" in r.text
+    r = await create(client, drone_starts=[[6, 8]])
+    assert r.status_code == 422 and "outside the search area" in r.text
+
+
+async def test_bad_areas_are_422s(client: httpx.AsyncClient) -> None:
+    crossing = {"type": "Polygon", "coordinates": [[[179.9, 1], [-179.9, 1], [-179.9, 1.1], [179.9, 1]]]}
+    r = await create(client, area=crossing, no_go=[])
+    assert r.status_code == 422 and "antimeridian" in r.text
+    r = await client.post("/api/v1/missions", json={"no_go": [POND]}, headers=OP)
+    assert r.status_code == 422 and "no_go" in r.text
+
+
+async def test_the_person_cannot_walk_into_the_pond(client: httpx.AsyncClient) -> None:
+    r = await create(client, person_start=[0, 5], simulation={"targets": [[7, 0], [0, 11]]})
+    assert r.status_code == 201, r.text
+    mid = r.json()["mission_id"]
+    r = await client.post(f"/api/v1/missions/{mid}/actions", json={"action": "E"}, headers=OP)
+    assert r.status_code == 422 and "no-go" in r.text
+    r = await client.post(f"/api/v1/missions/{mid}/actions", json={"action": "W"}, headers=OP)
+    assert r.status_code == 200, r.text
