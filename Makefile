@@ -9,7 +9,10 @@ TEST_ARGS ?=
 # halve the wall time (`make test PYTEST_WORKERS=0` runs everything in one process).
 PYTEST_WORKERS ?= 3
 
-.PHONY: demo test bench lint typecheck clean browser
+.PHONY: demo test bench lint typecheck clean browser assets
+# The browser pages' npm packages (package.json, pinned by package-lock.json), copied into the Python package's
+# static files: the installed package serves them itself, nothing is fetched from the network at run time.
+ASSETS := api/static/vendor/.built
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (MARS needs Python >= 3.11); run 'make PYTHON=python3.X ...'" >&2; exit 1; }
@@ -28,14 +31,24 @@ browser:
 	  (apt-get update >/dev/null 2>&1 && apt-get install -y --no-install-recommends chromium >/dev/null 2>&1) || \
 	  { echo "error: could not install chromium with apt-get (offline, or not root?); the viewer tests need /usr/bin/chromium" >&2; exit 1; }; }
 
-demo: $(STAMP)
+$(ASSETS): package.json package-lock.json
+	@command -v npm >/dev/null 2>&1 || { echo "error: npm not found (the headset page /xr needs three.js from npm); install Node.js >= 18 with npm" >&2; exit 1; }
+	npm ci --no-audit --no-fund --loglevel=error
+	@rm -rf api/static/vendor && mkdir -p api/static/vendor/three
+	cp node_modules/three/build/three.module.js node_modules/three/build/three.core.js node_modules/three/LICENSE \
+	  api/static/vendor/three/
+	@touch $@
+
+assets: $(ASSETS)
+
+demo: $(STAMP) $(ASSETS)
 	$(BIN)/mars demo
 
-test: $(STAMP) browser
+test: $(STAMP) browser $(ASSETS)
 	@$(BIN)/python -m pytest -n $(PYTEST_WORKERS) $(TEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
-bench: $(STAMP)
+bench: $(STAMP) $(ASSETS)
 	$(BIN)/mars bench all --report docs/benchmarks.md
 
 lint: $(STAMP)
@@ -45,4 +58,4 @@ typecheck: $(STAMP)
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis
+	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis node_modules api/static/vendor

@@ -419,6 +419,7 @@ async def _main(opts: DemoOptions, *, once: bool) -> None:
               f"{demo.adapter.stats['duplicates']} duplicate detections dropped)\n")
         print(metrics_table(result.metrics))
         print(f"\nviewer: {demo.viewer_url}", flush=True)
+        print(f"headset (WebXR): {demo.viewer_url.replace('/?', '/xr/?', 1)}", flush=True)
         if once:
             return
         print("serving the viewer; Ctrl-C to stop", file=sys.stderr, flush=True)

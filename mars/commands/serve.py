@@ -124,7 +124,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"mars serve: operator token {settings.operator_token}", file=sys.stderr)
         if not args.viewer_token and not given["view"]:
             print(f"mars serve: viewer token {settings.viewer_token}", file=sys.stderr)
-        print(f"mars serve: viewer {base}/?token=<token>; API docs {base}/docs", file=sys.stderr)
+        print(f"mars serve: viewer {base}/?token=<token>; headset (WebXR) {base}/xr/?token=<token>; API docs "
+              f"{base}/docs", file=sys.stderr)
         sys.stderr.flush()
         # no per-message deflate: every message goes to many clients, compressing it once per client costs more
         # CPU than the loopback or Wi-Fi bytes it saves

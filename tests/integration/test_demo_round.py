@@ -120,6 +120,7 @@ def test_mars_demo_once_prints_turns_metrics_and_viewer_url(tmp_path: Path) -> N
     assert int(turns[-1][2]) + int(turns[-1][3]) == 2
     assert re.search(rf"^total moves +{len(turns)}$", out, re.MULTILINE)
     assert re.search(r"^viewer: http://127\.0\.0\.1:\d+/\?mission=demo-2-\d+&token=\S+$", out, re.MULTILINE)
+    assert re.search(r"^headset \(WebXR\): http://127\.0\.0\.1:\d+/xr/\?mission=demo-2-\d+&token=\S+$", out, re.MULTILINE)
     assert db.exists()
 
 
