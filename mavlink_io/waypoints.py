@@ -215,10 +215,12 @@ def build_plan(grid: Grid, path: Iterable[tuple[int, int]], *, alt_m: float, spe
                home: Home | None = None, flavour: Flavour | str = Flavour.PX4,
                end: EndAction | str = EndAction.RTL, hold_s: float = DEFAULT_HOLD_S,
                acceptance_m: float | None = None, fence_margin_m: float = DEFAULT_FENCE_MARGIN_M,
-               rally_alt_m: float | None = None) -> MissionPlan:
+               rally_alt_m: float | None = None, fence: Sequence[MissionItem] | None = None) -> MissionPlan:
     """The survey mission over ``path`` (cells ``(row, col)`` in flight order), its fence and rally point.
 
-    ``home`` defaults to the centre of the first cell at the grid's origin altitude. Raises
+    ``fence`` replaces the grid's outline fence (e.g. a search area's, :func:`mavlink_io.geofence.area_fence_items`;
+    the caller then checks home against it). ``home`` defaults to the centre of the first cell at the grid's
+    origin altitude. Raises
     :class:`WaypointError` for an empty path, a cell off the grid, a non-finite or out-of-range number, an
     acceptance radius of half a cell or more, or a home outside the fence.
     """
@@ -229,12 +231,13 @@ def build_plan(grid: Grid, path: Iterable[tuple[int, int]], *, alt_m: float, spe
     if not math.isfinite(hold_s) or hold_s < 0:
         raise WaypointError("hold_s", f"must be a non-negative number, got {hold_s!r}")
     home = home if home is not None else default_home(grid, cells[0])
-    fence = fence_items(grid, fence_margin_m)
-    _check_home_in_fence(grid, home, fence_margin_m)
+    if fence is None:
+        fence = fence_items(grid, fence_margin_m)
+        _check_home_in_fence(grid, home, fence_margin_m)
     mission = _nav_items(grid, cells, alt_m=alt_m, speed_m_s=speed_m_s, home=home, flavour=flavour, takeoff=True,
                          end=end, hold_s=float(hold_s), acceptance_m=_acceptance(grid, acceptance_m))
     rally = rally_items(home, alt_m if rally_alt_m is None else _positive("rally_alt_m", rally_alt_m, MAX_ALT_M))
-    return MissionPlan(mission=mission, fence=fence, rally=rally, home=home, cruise_speed_m_s=speed_m_s,
+    return MissionPlan(mission=mission, fence=tuple(fence), rally=rally, home=home, cruise_speed_m_s=speed_m_s,
                        flavour=flavour)
 
 

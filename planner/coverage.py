@@ -11,9 +11,11 @@ from planner.baselines import lawnmower_path, random_leg, walk_to
 from planner.config import PlannerConfig
 from planner.errors import PlanningError
 from planner.mdp import Solution
+from planner.reach import unreachable
 from planner.robot import best_leg, cell_reward_mdp, information_gain, solve
 
 Cell = tuple[int, int]
+BoolArray = npt.NDArray[np.bool_]
 METHODS = ("lawnmower", "mars", "random")
 #: Beyond this many cells the "mars" survey plans each leg on a window around the drone (radius below), and
 #: flies straight to the nearest unvisited cell when its window is all visited.
@@ -29,7 +31,7 @@ COVER_FLOOR = 0.05
 
 
 def _window_legs(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], here: Cell, cfg: PlannerConfig,
-                 sens: SensorModel, warm: tuple[Cell, npt.NDArray[np.int64]] | None,
+                 sens: SensorModel, warm: tuple[Cell, npt.NDArray[np.int64]] | None, walls: BoolArray | None,
                  ) -> tuple[list[Cell], tuple[Cell, npt.NDArray[np.int64]] | None]:
     """Up to ``LEGS_PER_SOLVE`` legs from one solve on the window around ``here``; marks them visited and read
     (negative) in ``visited`` and ``p``. Returns the cells and the window's ``(origin, policy)``."""
@@ -40,11 +42,12 @@ def _window_legs(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], her
     if seen.all():  # nothing new nearby: head for the nearest unvisited cell
         rr, cc = np.nonzero(~visited)
         k = int(np.argmin(np.abs(rr - here[0]) + np.abs(cc - here[1])))
-        leg = walk_to(here, (int(rr[k]), int(cc[k])))[: cfg.cells_per_leg]
+        leg = walk_to(here, (int(rr[k]), int(cc[k])), walls)[: cfg.cells_per_leg]
         _read(p, visited, leg, sens)
         return leg, warm
     value = _value(p[r0:r1, c0:c1], seen, sens, floor=COVER_FLOOR)
-    mdp = cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype)
+    sub_walls = walls[r0:r1, c0:c1] if walls is not None else None
+    mdp = cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype, walls=sub_walls)
     guess = None
     if warm is not None:  # policies are translation invariant: shift the previous window's onto this one
         (orow, ocol), old = warm
@@ -64,7 +67,8 @@ def _window_legs(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], her
             value = _value(p[r0:r1, c0:c1], visited[r0:r1, c0:c1], sens, floor=COVER_FLOOR)
             if visited[r0:r1, c0:c1].all():
                 break
-        leg = [(r + r0, c + c0) for r, c in best_leg(value, tail, pos, cfg.cells_per_leg, cfg.leg_gamma)]
+        leg = [(r + r0, c + c0) for r, c in best_leg(value, tail, pos, cfg.cells_per_leg, cfg.leg_gamma,
+                                                      walls=sub_walls)]
         if not leg:
             break
         _read(p, visited, leg, sens)
@@ -91,8 +95,11 @@ def _read(p: npt.NDArray[np.float64], visited: npt.NDArray[np.bool_], cells: lis
 def coverage_path(shape: tuple[int, int], start: Cell, *, method: str = "lawnmower",
                   pmf: npt.ArrayLike | None = None, n_cells: int | None = None,
                   rng: np.random.Generator | int | None = None, config: PlannerConfig | None = None,
-                  sensor: SensorModel | None = None) -> list[Cell]:
+                  sensor: SensorModel | None = None, walls: BoolArray | None = None) -> list[Cell]:
     """The cells a drone flies from ``start`` (not included), one N/S/E/W step apart.
+
+    ``walls`` ``(rows, cols)`` (outside the area, no-go) are never entered; every method covers only the open
+    cells ``start`` can reach (:func:`planner.reach.unreachable` names the others) and ends when those are done.
 
     - ``"lawnmower"``: boustrophedon along rows from the nearest corner, every cell once;
     - ``"mars"``: repeatedly the robot MDP's leg (``config.cells_per_leg`` cells) on ``pmf`` (``(rows, cols)``,
@@ -105,13 +112,21 @@ def coverage_path(shape: tuple[int, int], start: Cell, *, method: str = "lawnmow
         raise PlanningError(f"an empty grid {shape}")
     if not (0 <= start[0] < rows and 0 <= start[1] < cols):
         raise PlanningError(f"start {start} is outside the {rows}x{cols} grid")
+    if walls is not None:
+        walls = np.asarray(walls, dtype=np.bool_)
+        if walls.shape != shape:
+            raise PlanningError(f"walls have shape {walls.shape}, expected {shape}")
+        if walls[start]:
+            raise PlanningError(f"start {start} is outside the search area or in a no-go zone")
+        if not walls.any():
+            walls = None
     limit = n_cells if n_cells is not None else None
     if method == "lawnmower":
-        path = lawnmower_path(shape, start)
+        path = lawnmower_path(shape, start, walls=walls)
         return path if limit is None else path[:limit]
     if method == "random":
         gen = np.random.default_rng(rng)
-        return list(random_leg(shape, start, rows * cols if limit is None else limit, gen))
+        return list(random_leg(shape, start, rows * cols if limit is None else limit, gen, walls=walls))
     if method != "mars":
         raise PlanningError(f"unknown coverage method {method!r}; expected one of {', '.join(METHODS)}")
     cfg = config or PlannerConfig()
@@ -119,7 +134,7 @@ def coverage_path(shape: tuple[int, int], start: Cell, *, method: str = "lawnmow
     p = np.full(shape, 0.5) if pmf is None else np.array(pmf, dtype=np.float64)
     if p.shape != shape:
         raise PlanningError(f"pmf has shape {p.shape}, expected {shape}")
-    visited = np.zeros(shape, dtype=bool)
+    visited = np.zeros(shape, dtype=bool) if walls is None else walls | unreachable(walls, start)
     visited[start] = True
     p[start] = posterior(p[start], False, sens)
     here = start
@@ -130,16 +145,16 @@ def coverage_path(shape: tuple[int, int], start: Cell, *, method: str = "lawnmow
     warm: tuple[Cell, npt.NDArray[np.int64]] | None = None
     while len(out) < cap and not visited.all():
         if windowed:
-            cells, warm = _window_legs(p, visited, here, cfg, sens, warm)
+            cells, warm = _window_legs(p, visited, here, cfg, sens, warm, walls)
             if not cells:
                 break
             out.extend(cells[: cap - len(out)])
             here = out[-1]
             continue
         value = _value(p, visited, sens)
-        sol = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype), solver=cfg.solver, warm=sol,
-                    tol=cfg.tol)
-        leg = best_leg(value, sol.values.reshape(shape), here, cfg.cells_per_leg, cfg.leg_gamma)
+        sol = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype, walls=walls), solver=cfg.solver,
+                    warm=sol, tol=cfg.tol)
+        leg = best_leg(value, sol.values.reshape(shape), here, cfg.cells_per_leg, cfg.leg_gamma, walls=walls)
         if not leg:
             break
         for cell in leg:

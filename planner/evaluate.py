@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from mission.area import SearchArea
 from mission.config import MissionConfig
 from mission.events import Detonation, DroneMoved, Event, MissionCreated, PersonActed, PersonMoved, Reading
 from mission.grid import GridSpec
@@ -25,6 +26,7 @@ from mission.scenario import Scenario
 from mission.sensor import SensorModel
 from mission.state import MissionState, apply, initial_state
 from planner.baselines import walk_to
+from planner.reach import reachable
 from planner.config import PlannerConfig
 from planner.errors import ConfigError
 from planner.guidance import GuidanceMemory
@@ -64,7 +66,9 @@ def _valid_actions(state: MissionState) -> list[str]:
     assert state.person is not None
     r, c = state.person
     rows, cols = state.grid.shape
-    out = [d for d, (dr, dc) in _DELTA.items() if 0 <= r + dr < rows and 0 <= c + dc < cols]
+    walls = state.config.walls
+    out = [d for d, (dr, dc) in _DELTA.items()
+           if 0 <= r + dr < rows and 0 <= c + dc < cols and not walls[r + dr, c + dc]]
     if not state.belief.resolved[r, c]:
         out.append("act")
     return out
@@ -77,12 +81,18 @@ def _greedy_action(state: MissionState) -> str:
     here = state.person
     rr, cc = np.indices(pmf.shape)
     dist = np.abs(rr - here[0]) + np.abs(cc - here[1])
+    walls = state.config.walls if state.config.area is not None else None
     score = np.where(state.belief.resolved, -1.0, pmf * 0.9 ** dist)
+    if walls is not None:
+        score = np.where(reachable(walls, here), score, -2.0)
     flat = int(np.argmax(score))
     goal = (flat // pmf.shape[1], flat % pmf.shape[1])
-    if goal == here:
-        return "act" if not state.belief.resolved[here] else ("S" if here[0] + 1 < pmf.shape[0] else "N")
-    nxt = walk_to(here, goal)[0]
+    if goal == here or score[goal] < 0:
+        if not state.belief.resolved[here]:
+            return "act"
+        valid = _valid_actions(state)
+        return "S" if "S" in valid else valid[0]
+    nxt = walk_to(here, goal, walls)[0]
     return {v: k for k, v in _DELTA.items()}[(nxt[0] - here[0], nxt[1] - here[1])]
 
 
@@ -161,7 +171,9 @@ def run_episode(scenario: Scenario, config: PlannerConfig, human: HumanModel, rn
             break
     m = compute_metrics(log)
     return Episode(
-        total_moves=m.total_moves, oracle_moves=oracle_moves(scenario.person_start, scenario.targets),
+        total_moves=m.total_moves,
+        oracle_moves=oracle_moves(scenario.person_start, scenario.targets,
+                                  walls=None if scenario.area is None else scenario.area.walls),
         detonations=m.detonations, false_acts=m.false_acts, compliance=m.compliance_rate,
         defuse_independent_compliance=m.defuse_independent_compliance_rate,
         switchbacks=plan.guidance.switchbacks if plan is not None else 0, finished=state.ended,
@@ -182,16 +194,24 @@ class EvalSetup:
     seed: int = 0
     cells_per_leg: int = 3
     max_turns: int | None = None
+    #: a masked map (``mars eval --area``): its grid replaces ``cols x rows``; targets on its open cells
+    area: SearchArea | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"grid": f"{self.cols}x{self.rows}", "targets": self.targets, "drones": self.drones, "fp": self.fp,
-                "fn": self.fn, "episodes": self.episodes, "seed": self.seed, "cells_per_leg": self.cells_per_leg}
+        out = {"grid": f"{self.cols}x{self.rows}", "targets": self.targets, "drones": self.drones, "fp": self.fp,
+               "fn": self.fn, "episodes": self.episodes, "seed": self.seed, "cells_per_leg": self.cells_per_leg}
+        if self.area is not None:
+            g = self.area.grid
+            out["grid"] = f"{g.cols}x{g.rows}"
+            out["open_cells"] = int(self.area.walkable.sum())
+            out["area_m2"] = round(self.area.spec.area_m2, 1)
+        return out
 
     def scenario(self, i: int) -> Scenario:
         grid = GridSpec(rows=self.rows, cols=self.cols, cell_size_m=4.0, origin_lat_deg=47.397742,
-                        origin_lon_deg=8.545594)
+                        origin_lon_deg=8.545594) if self.area is None else self.area.grid
         return Scenario.random(grid, self.targets, np.random.default_rng([self.seed, i]),
-                               sensor=SensorModel(self.fp, self.fn), n_drones=self.drones)
+                               sensor=SensorModel(self.fp, self.fn), n_drones=self.drones, area=self.area)
 
 
 def _mean_ci(values: Sequence[float]) -> tuple[float, float]:

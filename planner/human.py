@@ -61,10 +61,12 @@ def human_rewards(pmf: FloatArray, *, config: PlannerConfig, goals_left: float) 
     return move, act
 
 
-def human_mdp(pmf: FloatArray, resolved: BoolArray, *, config: PlannerConfig, goals_left: float) -> GridMDP:
-    """The person's MDP on ``pmf`` ``(rows, cols)``; ``resolved`` ``(rows, cols)`` forbids acting there."""
+def human_mdp(pmf: FloatArray, resolved: BoolArray, *, config: PlannerConfig, goals_left: float,
+              walls: BoolArray | None = None) -> GridMDP:
+    """The person's MDP on ``pmf`` ``(rows, cols)``; ``resolved`` ``(rows, cols)`` forbids acting there, ``walls``
+    ``(rows, cols)`` (outside the area, no-go) forbids walking there."""
     shape = (int(pmf.shape[0]), int(pmf.shape[1]))
-    nxt, ok = move_table(shape)
+    nxt, ok = move_table(shape, walls)
     move, act = human_rewards(pmf, config=config, goals_left=goals_left)
     n = shape[0] * shape[1]
     dtype = config.dtype
@@ -75,7 +77,7 @@ def human_mdp(pmf: FloatArray, resolved: BoolArray, *, config: PlannerConfig, go
     allowed = np.concatenate([ok, open_cell[None, :]])
     reward = np.concatenate([move, act[None, :]]).astype(dtype)
     return GridMDP(next_state=next_state, reward=reward, allowed=allowed, terminal=(False,) * 4 + (True,),
-                   gamma=config.human_gamma, grid_shape=shape)
+                   gamma=config.human_gamma, grid_shape=shape, walls=walls)
 
 
 #: Exact ties are broken in this order: act first (a sure act beats an equal walk), then N, S, E, W.
@@ -113,9 +115,9 @@ def solve_human(mdp: GridMDP, *, config: PlannerConfig, warm: Solution | None = 
     p = np.asarray(pmf, dtype=np.float64).ravel()
     base_act = mdp.reward[ACT_INDEX].astype(np.float64)
     assert mdp.grid_shape is not None
-    nxt, on_grid = move_table(mdp.grid_shape)
+    nxt, on_grid = move_table(mdp.grid_shape, mdp.walls)
     for stage in range(1, config.human_stages):
-        # once acted on, the cell is resolved: every on-grid move is allowed and leaving it risks nothing
+        # once acted on, the cell is resolved: every open move is allowed and leaving it risks nothing
         q = mdp.reward[:ACT_INDEX].astype(np.float64) + mdp.gamma * sol.values.astype(np.float64)[nxt]
         q[~on_grid] = -np.inf
         after = q.max(axis=0) + config.detonation_cost * p

@@ -39,10 +39,13 @@ IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
 
 
-def move_table(shape: tuple[int, int]) -> tuple[IntArray, BoolArray]:
+def move_table(shape: tuple[int, int], walls: BoolArray | None = None) -> tuple[IntArray, BoolArray]:
     """``(next_state, allowed)`` for the four moves on a grid of ``shape = (rows, cols)``: arrays ``(4, n)``.
 
-    A move off the grid is not allowed (its ``next_state`` is the cell itself).
+    A move off the grid is not allowed (its ``next_state`` is the cell itself). ``walls`` ``(rows, cols)`` (cells
+    outside the search area or in a no-go zone) may not be entered from an open cell. A wall cell, and an open
+    cell with no open neighbour, keep their on-grid moves (every state needs an allowed action; no open cell
+    leads to them, so they never change an open cell's value).
     """
     rows, cols = shape
     r, c = np.divmod(np.arange(rows * cols, dtype=np.int64), cols)
@@ -53,6 +56,13 @@ def move_table(shape: tuple[int, int]) -> tuple[IntArray, BoolArray]:
         inside = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
         ok[i] = inside
         nxt[i] = np.where(inside, rr * cols + cc, r * cols + c)
+    if walls is not None:
+        wall = np.asarray(walls, dtype=np.bool_).ravel()
+        if wall.size != rows * cols:
+            raise PlanningError(f"walls of {wall.size} cells do not fit the {rows}x{cols} grid")
+        open_moves = ok & ~wall[nxt]
+        keep = wall | ~open_moves.any(axis=0)  # states that keep their on-grid moves
+        ok = np.where(keep[None, :], ok, open_moves)
     return nxt, ok
 
 
@@ -67,6 +77,8 @@ class GridMDP:
     gamma: float
     #: ``(rows, cols)`` when actions 0-3 are exactly :func:`move_table`'s moves: backups then use array shifts.
     grid_shape: tuple[int, int] | None = None
+    #: ``(rows, cols)`` cells the moves never enter (outside the search area, no-go), when there are any.
+    walls: BoolArray | None = None
 
     def __post_init__(self) -> None:
         a, n = self.reward.shape

@@ -27,6 +27,7 @@ from planner.mdp import MOVE_DELTAS, GridMDP, Solution, move_table, policy_itera
 
 Cell = tuple[int, int]
 FloatArray = npt.NDArray[np.floating]
+BoolArray = npt.NDArray[np.bool_]
 
 
 def uncertainty(pmf: FloatArray) -> FloatArray:
@@ -55,10 +56,12 @@ def paper_cell_reward(pmf: FloatArray, others: Sequence[Cell], *, alpha: float, 
     return out
 
 
-def cell_reward_mdp(cell_reward: FloatArray, *, gamma: float, dtype: str = "float32") -> GridMDP:
-    """A move-only MDP whose reward for entering ``s'`` is ``cell_reward[s']`` (``(rows, cols)``)."""
+def cell_reward_mdp(cell_reward: FloatArray, *, gamma: float, dtype: str = "float32",
+                    walls: BoolArray | None = None) -> GridMDP:
+    """A move-only MDP whose reward for entering ``s'`` is ``cell_reward[s']`` (``(rows, cols)``); ``walls``
+    ``(rows, cols)`` are never entered (see :func:`planner.mdp.move_table`)."""
     shape = (int(cell_reward.shape[0]), int(cell_reward.shape[1]))
-    nxt, ok = move_table(shape)
+    nxt, ok = move_table(shape, walls)
     flat = np.asarray(cell_reward, dtype=dtype).ravel()
     return GridMDP(next_state=nxt, reward=flat[nxt], allowed=ok, terminal=(False,) * 4, gamma=gamma,
                    grid_shape=shape)
@@ -87,8 +90,10 @@ def follow(shape: tuple[int, int], policy: npt.NDArray[np.int64], start: Cell, s
 
 def paper_legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, *, alpha: float, beta: float,
                gamma: float, steps: int, dtype: str = "float32", solver: str = "policy", tol: float = 1e-6,
-               warm: dict[int, Solution] | None = None) -> tuple[dict[int, tuple[Cell, ...]], dict[int, Solution]]:
-    """Literal eq. 1, decentralized: each drone (in id order) solves its MDP and follows its policy ``steps`` cells."""
+               warm: dict[int, Solution] | None = None,
+               walls: BoolArray | None = None) -> tuple[dict[int, tuple[Cell, ...]], dict[int, Solution]]:
+    """Literal eq. 1, decentralized: each drone (in id order) solves its MDP and follows its policy ``steps`` cells
+    (never into ``walls``)."""
     shape = (int(pmf.shape[0]), int(pmf.shape[1]))
     legs: dict[int, tuple[Cell, ...]] = {}
     sols: dict[int, Solution] = {}
@@ -97,7 +102,7 @@ def paper_legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, *,
         if person is not None:
             others.append(person)
         reward = paper_cell_reward(pmf, others, alpha=alpha, beta=beta)
-        mdp = cell_reward_mdp(reward, gamma=gamma, dtype=dtype)
+        mdp = cell_reward_mdp(reward, gamma=gamma, dtype=dtype, walls=walls)
         sol = solve(mdp, solver=solver, warm=(warm or {}).get(sid), tol=tol)
         sols[sid] = sol
         legs[sid] = follow(shape, sol.policy, drones[sid], steps)
@@ -226,19 +231,25 @@ def _sequences(steps: int) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]
     return offsets, first
 
 
-def best_leg(value: FloatArray, tail: FloatArray, start: Cell, steps: int, gamma: float) -> tuple[Cell, ...]:
+def best_leg(value: FloatArray, tail: FloatArray, start: Cell, steps: int, gamma: float, *,
+             walls: BoolArray | None = None) -> tuple[Cell, ...]:
     """The ``steps``-cell leg from ``start`` maximizing ``sum_t gamma^t value(cell_t) + gamma^steps tail(end)``.
 
     ``value`` and ``tail`` are ``(rows, cols)``; a cell read twice in one leg counts once. Exhaustive over the
     ``4^steps`` move sequences for ``steps <= 5`` (vectorized over the sequences, summed in the same order as
     one sequence at a time; the first sequence better by more than 1e-12 wins), then greedy one cell at a time.
+    No leg enters ``walls`` ``(rows, cols)``; from a cell with no open neighbour the leg is empty.
     """
     rows, cols = int(value.shape[0]), int(value.shape[1])
     exhaustive = min(steps, 5)
     offsets, first = _sequences(exhaustive)
     r_all = start[0] + offsets[:, :, 0]
     c_all = start[1] + offsets[:, :, 1]
-    valid = np.all((r_all >= 0) & (r_all < rows) & (c_all >= 0) & (c_all < cols), axis=1)
+    on_grid = (r_all >= 0) & (r_all < rows) & (c_all >= 0) & (c_all < cols)
+    if walls is not None:
+        wall = np.asarray(walls, dtype=np.bool_)
+        on_grid &= ~wall[np.clip(r_all, 0, rows - 1), np.clip(c_all, 0, cols - 1)]
+    valid = np.all(on_grid, axis=1)
     best: tuple[float, tuple[Cell, ...]] | None = None
     if valid.any():
         rv, cv, fv = r_all[valid], c_all[valid], first[valid]
@@ -258,7 +269,7 @@ def best_leg(value: FloatArray, tail: FloatArray, start: Cell, steps: int, gamma
                 if s > top + 1e-12:
                     pick, top = i, s
         best = (top, tuple((int(r), int(c)) for r, c in zip(rv[pick], cv[pick])))
-    if best is None:  # a 1x1 grid: nowhere to go
+    if best is None:  # a 1x1 grid, or walled in: nowhere to go
         return ()
     leg = list(best[1])
     visited = {start, *leg}
@@ -267,7 +278,7 @@ def best_leg(value: FloatArray, tail: FloatArray, start: Cell, steps: int, gamma
         options = []
         for a, (dr, dc) in enumerate(MOVE_DELTAS):
             nr, nc = r + dr, c + dc
-            if 0 <= nr < rows and 0 <= nc < cols:
+            if 0 <= nr < rows and 0 <= nc < cols and (walls is None or not walls[nr, nc]):
                 v = (0.0 if (nr, nc) in visited else float(value[nr, nc])) + gamma * float(tail[nr, nc])
                 options.append((v, -a, (nr, nc)))
         cell = max(options)[2]

@@ -48,15 +48,18 @@ def plan_step(state: MissionState, memory: GuidanceMemory | None, config: Planne
         state.belief.pmf(), state.belief.resolved, person=state.person, drones=dict(state.drones),
         goals_left=state.goals_left, fp_rate=state.sensor.fp_rate, fn_rate=state.sensor.fn_rate,
         memory=memory, config=config, new_events=new_events, robots=robots,
-        targets_known=state.config.targets_known,
+        targets_known=state.config.targets_known, walls=state.config.walls if state.config.area is not None else None,
     )
 
 
 def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, drones: dict[int, Cell],
                 goals_left: float, fp_rate: float, fn_rate: float, memory: GuidanceMemory | None,
                 config: PlannerConfig, new_events: Sequence[Event] = (), robots: bool = True,
-                targets_known: bool = False) -> Plan:
+                targets_known: bool = False, walls: BoolArray | None = None) -> Plan:
     """:func:`plan_step` on plain arrays: ``pmf`` and ``resolved`` are ``(rows, cols)``.
+
+    ``walls`` ``(rows, cols)`` (the mission's :attr:`~mission.MissionConfig.walls`: outside the area, no-go) are
+    cells no drone leg and no recommended route enters.
 
     ``targets_known``: ``goals_left`` is the exact number of targets left (the study's rule); the ``"mars"``
     variant then plans on the PMF held to that number (the shown PMF and the explanations stay on ``pmf``).
@@ -79,9 +82,9 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
                     memory=dataclasses.replace(mem, pmf=pmf.copy(), person=person, turn=mem.turn + 1))
     solutions: dict[str, object] = dict(mem.solutions)
     guidance, route, last_move, switchbacks = _guidance(plan_pmf, pmf, resolved, person, goals_left, mem, config,
-                                                         new_events, solutions)
+                                                         new_events, solutions, walls)
     legs = _legs(pmf, plan_pmf, drones if robots else {}, person, route, fp_rate, fn_rate, mem, config, solutions,
-                 goals_left)
+                 goals_left, walls)
     new_sweeps = dict(mem.sweeps)
     for sid, rest in legs.sweeps.items():
         new_sweeps[sid] = rest
@@ -94,7 +97,8 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
 def _guidance(plan_pmf: FloatArray, pmf: FloatArray, resolved: BoolArray, person: Cell | None, goals_left: float,
               mem: GuidanceMemory,
               config: PlannerConfig, events: Sequence[Event],
-              solutions: dict[str, object]) -> tuple[Guidance, Route | None, str | None, int]:
+              solutions: dict[str, object],
+              walls: BoolArray | None = None) -> tuple[Guidance, Route | None, str | None, int]:
     if person is None:
         return Guidance(path=(), actions=(), act_cell=None, explanation=("No person on the grid.",)), None, None, 0
     rows, cols = pmf.shape
@@ -107,7 +111,8 @@ def _guidance(plan_pmf: FloatArray, pmf: FloatArray, resolved: BoolArray, person
         r0, r1, c0, c1 = _window((rows, cols), person, config.local_radius)
     w_pmf, w_res = plan_pmf[r0:r1, c0:c1], resolved[r0:r1, c0:c1]
     w_cols = c1 - c0
-    mdp = human_mdp(w_pmf, w_res, config=config, goals_left=goals_left)
+    w_walls = walls[r0:r1, c0:c1] if walls is not None else None
+    mdp = human_mdp(w_pmf, w_res, config=config, goals_left=goals_left, walls=w_walls)
     # each stage warm-starts from the same stage last turn (windows shifted)
     guesses = [_guess(solutions.get(f"human{i}"), (r0, c0), w_pmf.shape, mdp) for i in range(config.human_stages)]
     stages: list[Solution] = []
@@ -161,7 +166,7 @@ class _Legs:
 
 def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: Route | None, fp_rate: float,
           fn_rate: float, mem: GuidanceMemory, config: PlannerConfig, solutions: dict[str, object],
-          goals_left: float | None = None) -> _Legs:
+          goals_left: float | None = None, walls: BoolArray | None = None) -> _Legs:
     shape = (int(pmf.shape[0]), int(pmf.shape[1]))
     k = config.cells_per_leg
     kind = config.drones
@@ -173,19 +178,20 @@ def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person
         warm = {sid: s for sid in drones if isinstance(s := solutions.get(f"robot{sid}"), Solution)}
         legs, sols = paper_legs(pmf, drones, person, alpha=config.robot_alpha, beta=config.robot_beta,
                                 gamma=config.gamma, steps=k, dtype=config.dtype, solver=config.solver, tol=config.tol,
-                                warm=warm)
+                                warm=warm, walls=walls)
         solutions.update({f"robot{sid}": s for sid, s in sols.items()})
         return _Legs(legs, {})
     if kind == "mars":
-        return _Legs(_mars_legs(plan_pmf, drones, person, route, fp_rate, fn_rate, config, solutions, goals_left), {})
+        return _Legs(_mars_legs(plan_pmf, drones, person, route, fp_rate, fn_rate, config, solutions, goals_left,
+                                walls), {})
     if kind == "random":
         rng = np.random.default_rng([config.seed, mem.turn, len(drones)])
-        return _Legs({sid: random_leg(shape, drones[sid], k, rng) for sid in sorted(drones)}, {})
+        return _Legs({sid: random_leg(shape, drones[sid], k, rng, walls=walls) for sid in sorted(drones)}, {})
     if kind == "greedy":
         out: dict[int, tuple[Cell, ...]] = {}
         for sid in sorted(drones):
             claimed = [c for leg in out.values() for c in leg]
-            out[sid] = greedy_leg(pmf, drones[sid], k, avoid=claimed)
+            out[sid] = greedy_leg(pmf, drones[sid], k, avoid=claimed, walls=walls)
         return _Legs(out, {})
     # lawnmower: each drone sweeps its own band of rows, boustrophedon, and starts over when done
     legs_out: dict[int, tuple[Cell, ...]] = {}
@@ -195,11 +201,11 @@ def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person
         rest = list(mem.sweeps.get(sid, ()))
         here = drones[sid]
         if not rest or abs(rest[0][0] - here[0]) + abs(rest[0][1] - here[1]) != 1:
-            rest = lawnmower_path(shape, here, rows=band(shape[0], i, len(ids)))
+            rest = lawnmower_path(shape, here, rows=band(shape[0], i, len(ids)), walls=walls)
         leg = rest[:k]
         rest = rest[k:]
         while len(leg) < k:  # the sweep ended inside this leg: start the next one from where it ended
-            rest = lawnmower_path(shape, leg[-1] if leg else here, rows=band(shape[0], i, len(ids)))
+            rest = lawnmower_path(shape, leg[-1] if leg else here, rows=band(shape[0], i, len(ids)), walls=walls)
             if not rest:
                 break
             take = k - len(leg)
@@ -242,12 +248,13 @@ def mars_value(pmf: FloatArray, person: Cell | None, route: Route | None, fp_rat
 
 def _mars_legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: Route | None,
                fp_rate: float, fn_rate: float, config: PlannerConfig,
-               solutions: dict[str, object], goals_left: float | None = None) -> dict[int, tuple[Cell, ...]]:
+               solutions: dict[str, object], goals_left: float | None = None,
+               walls: BoolArray | None = None) -> dict[int, tuple[Cell, ...]]:
     value = mars_value(pmf, person, route, fp_rate, fn_rate, config, goals_left)
     legs: dict[int, tuple[Cell, ...]] = {}
     if config.local_radius and value.size > config.local_above_cells:
         for sid in sorted(drones):
-            legs[sid] = _local_leg(value, drones[sid], sid, config, solutions)
+            legs[sid] = _local_leg(value, drones[sid], sid, config, solutions, walls)
             value = value.copy()
             for cell in legs[sid]:
                 value[cell] = 0.0
@@ -255,12 +262,12 @@ def _mars_legs(pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, ro
     warm = solutions.get("robot")
     sol = warm if isinstance(warm, Solution) else None
     for sid in sorted(drones):
-        mdp = cell_reward_mdp(value, gamma=config.leg_gamma, dtype=config.dtype)
+        mdp = cell_reward_mdp(value, gamma=config.leg_gamma, dtype=config.dtype, walls=walls)
         sol = solve(mdp, solver=config.solver, warm=sol, tol=config.tol, policy_stop=config.policy_stop)
         if sid == min(drones):
             solutions["robot"] = sol
         tail = sol.values.reshape(value.shape)
-        legs[sid] = best_leg(value, tail, drones[sid], config.cells_per_leg, config.leg_gamma)
+        legs[sid] = best_leg(value, tail, drones[sid], config.cells_per_leg, config.leg_gamma, walls=walls)
         value = value.copy()
         for cell in legs[sid]:
             value[cell] = 0.0  # read by this drone: the next drones look elsewhere
@@ -308,7 +315,7 @@ def _shift_route(route: Route, dr: int, dc: int) -> Route:
 
 
 def _local_leg(value: FloatArray, here: Cell, sid: int, config: PlannerConfig,
-               solutions: dict[str, object]) -> tuple[Cell, ...]:
+               solutions: dict[str, object], walls: BoolArray | None = None) -> tuple[Cell, ...]:
     """The leg from the robot MDP on a window of ``config.local_radius`` cells around the drone (large grids).
 
     Values more than ``R`` cells away weigh ``gamma^R`` or less in the drone's next cells; the window's policy is
@@ -316,13 +323,14 @@ def _local_leg(value: FloatArray, here: Cell, sid: int, config: PlannerConfig,
     """
     r0, r1, c0, c1 = _window(value.shape, here, config.local_radius)
     sub = value[r0:r1, c0:c1]
-    mdp = cell_reward_mdp(sub, gamma=config.leg_gamma, dtype=config.dtype)
+    sub_walls = walls[r0:r1, c0:c1] if walls is not None else None
+    mdp = cell_reward_mdp(sub, gamma=config.leg_gamma, dtype=config.dtype, walls=sub_walls)
     guess = _guess(solutions.get(f"robot{sid}"), (r0, c0), sub.shape, mdp)
     sol = solve(mdp, solver=config.solver, warm=guess, tol=config.tol, policy_stop=config.policy_stop)
     solutions[f"robot{sid}"] = _LocalSolution(origin=(r0, c0), policy=sol.policy.reshape(sub.shape),
                                               values=sol.values)
     leg = best_leg(sub, sol.values.reshape(sub.shape), (here[0] - r0, here[1] - c0), config.cells_per_leg,
-                   config.leg_gamma)
+                   config.leg_gamma, walls=sub_walls)
     return tuple((r + r0, c + c0) for r, c in leg)
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from mars.cli import CliError
+from mars.commands._area import add_area_options, load_search_area
 from planner.config import DRONE_PLANNERS, VARIANTS
 from planner.errors import PlannerError
 from planner.evaluate import EvalSetup, HumanModel, evaluate
@@ -38,6 +39,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--fn", type=float, default=0.01, help="sensor false-negative rate (default 0.01)")
     p.add_argument("--cells-per-leg", type=int, default=3, help="cells each drone flies per turn (default 3)")
     p.add_argument("--max-turns", type=int, default=None, help="stop a round after this many turns")
+    add_area_options(p)
+    p.add_argument("--cell-size", type=float, default=4.0, metavar="M",
+                   help="with --area: cell side in metres (default 4, the study's)")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the results as JSON")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run)
@@ -119,6 +123,14 @@ def format_table(results: list[dict[str, Any]]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     cols, rows = _parse_grid(args.grid)
+    area = load_search_area(args, args.cell_size)
+    if area is not None:
+        rows, cols = area.grid.shape
+        if args.grid != "9x5":
+            raise CliError("--grid and --area exclude each other: the area's grid is laid over its polygon")
+        if not 1 <= args.targets < int(area.walkable.sum()):
+            raise CliError(f"--targets must be in [1, {int(area.walkable.sum()) - 1}] for the area's open cells, "
+                           f"got {args.targets}")
     if args.episodes < 1:
         raise CliError(f"--episodes must be >= 1, got {args.episodes}")
     if not 1 <= args.targets < cols * rows:
@@ -145,7 +157,11 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--human: {str(exc).removeprefix('human: ')}") from None
     setup = EvalSetup(cols=cols, rows=rows, targets=args.targets, drones=args.drones, fp=args.fp, fn=args.fn,
                       episodes=args.episodes, seed=args.seed, cells_per_leg=args.cells_per_leg,
-                      max_turns=args.max_turns)
+                      max_turns=args.max_turns, area=area)
+    if area is not None:
+        print(f"area: {area.spec.area_m2:.0f} m2, grid {cols}x{rows} of {args.cell_size:g} m cells, "
+              f"{int(area.walkable.sum())} open, {int((~area.inside).sum())} outside, "
+              f"{int((area.inside & area.blocked).sum())} no-go", file=sys.stderr)
     progress = None if args.no_progress else _Progress(sys.stderr.isatty())
     results = evaluate(setup, planners, humans, guidance=args.guidance, progress=progress)
     print(format_table(results))

@@ -51,9 +51,13 @@ def cruise_speed_of(items: Sequence[MissionItem], fallback: float = DEFAULT_CRUI
 
 def fence_rings(plan: MissionPlan) -> list[tuple[bool, list[tuple[float, float]]]]:
     """Fence polygons as ``(inclusion, [(lat_deg, lon_deg)])``, from consecutive vertex items."""
+    return polygon_rings(plan.fence)
+
+
+def polygon_rings(fence: Sequence[MissionItem]) -> list[tuple[bool, list[tuple[float, float]]]]:
+    """:func:`fence_rings` of a list of fence items."""
     rings: list[tuple[bool, list[tuple[float, float]]]] = []
     i = 0
-    fence = plan.fence
     while i < len(fence):
         it = fence[i]
         if it.command in (Cmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION, Cmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION):
