@@ -20,7 +20,7 @@ from api.limits import BodySizeLimit
 from api.routes import ROUTERS
 from api.service import MissionService
 from api.settings import Settings
-from mission import EventError, EventStore, OutsideGridError, SpecError, StoreError
+from mission import EventError, EventStore, OutsideGridError, SpecError, StoreError, StoreUnavailableError
 
 log = logging.getLogger(__name__)
 STATIC_DIR = Path(__file__).with_name("static")
@@ -71,6 +71,10 @@ def _install_handlers(app: FastAPI) -> None:
         return JSONResponse({"detail": f"not possible now: {exc}"}, 422)
 
     async def store_error(_: Request, exc: Exception) -> JSONResponse:
+        if isinstance(exc, StoreUnavailableError):
+            log.error("%s", exc)
+            return JSONResponse({"detail": f"{exc}. Nothing of this request was stored; retry once GET "
+                                           "/api/v1/health reports ok"}, 503, headers={"Retry-After": "5"})
         if "already exists" in str(exc):
             return JSONResponse({"detail": str(exc)}, 409)
         log.error("event store: %s", exc)

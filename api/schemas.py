@@ -348,7 +348,9 @@ class VehicleList(BaseModel):
 class HealthOut(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [{"status": "ok", "version": "0.1.0", "missions": 2,
                                                                "stream_clients": 3, "planner": "mars"}]})
-    status: Literal["ok"]
+    status: Literal["ok", "degraded"]
+    #: why the service is degraded (e.g. the event store cannot make writes durable); absent when ok
+    reason: str | None = None
     version: str
     missions: int
     stream_clients: int

@@ -34,6 +34,7 @@ import numpy as np
 from api.errors import InvalidRequest, MissionEnded, MissionNotFound
 from api.hub import ALL_CONDITIONS, Client, Hub, encode
 from api.planning import AlertView, PlanView, default_config, make_plan
+from api.snapshots import capture, newest_image, restore
 from api.views import (
     PATH_CONDITIONS,
     PMF_CONDITIONS,
@@ -50,7 +51,6 @@ from mission import (
     Detonation,
     DroneMoved,
     Event,
-    EventStore,
     Grid,
     ItemReached,
     LegAssigned,
@@ -62,6 +62,8 @@ from mission import (
     PersonActed,
     PersonMoved,
     Reading,
+    Store,
+    StoreError,
     apply,
     initial_state,
 )
@@ -79,6 +81,8 @@ _VEHICLE_EVENTS = (DroneMoved, LegAssigned, ItemReached, BatteryStatus, LinkStat
 _AFTER_END = (DroneMoved, ItemReached, BatteryStatus, LinkStateChanged)
 #: Inputs that are always followed by a plan; a restart that finds one of them after the last plan re-plans.
 _PLANNED_INPUTS = (Reading, PersonMoved, PersonActed, Detonation)
+#: Events between snapshots: a restart replays at most about this many (~1 ms each) after loading the newest.
+SNAPSHOT_EVERY = 500
 
 
 def _fold(state: MissionState, events: Sequence[Event]) -> MissionState:
@@ -111,6 +115,7 @@ class MissionRuntime:
         self.hub.reset(last_event_seq * SEQ_PER_EVENT)
         self.lock = asyncio.Lock()
         self._listeners: list[PlanListener] = []
+        self.snapshot_seq = last_event_seq  # the event of the newest snapshot (or the start)
 
     # -- views ------------------------------------------------------------------------------------------------
     def mission_view(self) -> dict[str, Any]:
@@ -203,7 +208,21 @@ class MissionRuntime:
         self.state = after
         self.last_event_seq = seqs[-1] if seqs else self.last_event_seq
         self._adopt(plan)
+        await self._snapshot_if_due(in_marks=bool(marks))
         return frozenset(sid for sid in state.drones if old.get(sid) != after.vehicles[sid].leg)
+
+    async def _snapshot_if_due(self, *, in_marks: bool) -> None:
+        """Right after a plan, every ``snapshot_every`` events: save the runtime (a failure only costs restart time)."""
+        every = self.service.snapshot_every
+        if not every or self.last_event_seq - self.snapshot_seq < every:
+            return
+        seq = self.last_event_seq
+        try:
+            await anyio.to_thread.run_sync(lambda: self.service.store.save_snapshot(capture(self, in_marks=in_marks)))
+        except StoreError as exc:
+            log.warning("mission %s: no snapshot at event %d: %s", self.mission_id, seq, exc)
+        else:
+            self.snapshot_seq = seq
 
     def _adopt(self, plan: PlanView) -> None:
         self.plan = plan
@@ -318,9 +337,12 @@ class MissionRuntime:
 class MissionService:
     """All missions of one store. ``start()`` rebuilds them; ``create()`` adds one."""
 
-    def __init__(self, store: EventStore, *, queue_size: int = 64, history: int = 1024,
-                 drone_source: DroneSource = "simulated", live_speedup: float = 1.0) -> None:
+    def __init__(self, store: Store, *, queue_size: int = 64, history: int = 1024,
+                 drone_source: DroneSource = "simulated", live_speedup: float = 1.0,
+                 snapshot_every: int = SNAPSHOT_EVERY) -> None:
         self.store = store
+        #: events between snapshots of a mission (0: none, every restart replays the whole log)
+        self.snapshot_every = snapshot_every
         self.queue_size = queue_size
         self.history = history
         self.drone_source: DroneSource = drone_source
@@ -355,13 +377,20 @@ class MissionService:
             log.info("rebuilt mission %s at event %d", mission_id, runtime.last_event_seq)
 
     def _rebuild(self, mission_id: str) -> MissionRuntime:
-        pairs = self.store.events(mission_id)
+        """Replay a mission's log from its newest usable snapshot (or from the start), re-planning where it planned."""
+        pairs = self.store.events(mission_id, limit=1)
         first = pairs[0][1]
         if not isinstance(first, MissionCreated):
             raise InvalidRequest("mission_id", f"mission {mission_id!r} does not start with MissionCreated")
         runtime = MissionRuntime(self, initial_state(first), last_event_seq=pairs[0][0], drone_source=self.drone_source)
         in_marks = False
-        for seq, event in pairs[1:]:
+        image = None
+        if self.snapshot_every:
+            image = newest_image(self.store, mission_id, last_seq=self.store.last_seq(mission_id))
+        if image is not None:
+            restore(runtime, image)
+            in_marks = image.in_marks
+        for seq, event in self.store.iter_events(mission_id, since=runtime.last_event_seq):
             if isinstance(event, LegAssigned) and not in_marks:
                 plan = make_plan(runtime.state, runtime.memory, runtime.planner_config, tuple(runtime.pending))
                 if tuple(plan.robot_legs.get(event.system_id, ())) != event.cells:

@@ -6,7 +6,15 @@ Pure and synchronous: no sockets, no asyncio, no web framework, no MAVLink.
 from mission.area import AreaSpec, NoGoZone, SearchArea, lay_grid
 from mission.belief import Belief, binary_entropy_bits, posterior
 from mission.config import CONDITIONS, PACINGS, PLANNERS, MissionConfig
-from mission.errors import EventError, MissionError, OutsideGridError, SpecError, StoreError
+from mission.errors import (
+    EventError,
+    MissionError,
+    OutsideGridError,
+    SpecError,
+    StoreBusyError,
+    StoreError,
+    StoreUnavailableError,
+)
 from mission.events import (
     DIRECTIONS,
     BatteryStatus,
@@ -30,6 +38,7 @@ from mission.metrics import Metrics, compute_metrics
 from mission.scenario import STUDY_GRID, Cell, Scenario
 from mission.sensor import SensorModel
 from mission.state import MissionState, VehicleStatus, apply, initial_state, replay
+from mission.storage import Snapshot, Store
 from mission.store import EventStore
 
 __all__ = [
@@ -38,7 +47,8 @@ __all__ = [
     "BatteryStatus", "Belief", "Cell", "Detonation", "DroneMoved", "Event", "EventError", "EventStore", "Grid",
     "GridSpec", "ItemReached", "LegAssigned", "LinkStateChanged", "Metrics", "MissionConfig", "MissionCreated",
     "MissionEnded", "MissionError", "MissionState", "OperatorCommand", "OutsideGridError", "PersonActed",
-    "PersonMoved", "Reading", "Scenario", "SensorModel", "SpecError", "StoreError", "VehicleStatus", "apply",
+    "PersonMoved", "Reading", "Scenario", "SensorModel", "Snapshot", "SpecError", "Store", "StoreBusyError", "StoreError",
+    "StoreUnavailableError", "VehicleStatus", "apply",
     "binary_entropy_bits", "compute_metrics", "event_from_dict", "event_to_dict", "geodesic_distance_m",
     "initial_state", "posterior", "replay",
 ]

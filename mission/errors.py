@@ -7,6 +7,8 @@ Hierarchy::
      +-- OutsideGridError   a position or cell that is not on the grid
      +-- EventError         an event that cannot be applied to the state (``expected``/``got``)
      +-- StoreError         the event store is unusable (wrong schema, closed, corrupt row)
+          +-- StoreBusyError         another writer holds the store (one writer per store)
+          +-- StoreUnavailableError  a write could not be made durable (disk full, file deleted); ``reason``
 """
 
 from __future__ import annotations
@@ -34,3 +36,15 @@ class EventError(MissionError, ValueError):
 
 class StoreError(MissionError):
     """The event store cannot be used."""
+
+
+class StoreBusyError(StoreError):
+    """Another process already writes to this store."""
+
+
+class StoreUnavailableError(StoreError):
+    """A write could not be made durable; nothing of it was acknowledged. ``reason`` says why."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(f"event store unavailable: {reason}")
+        self.reason = reason

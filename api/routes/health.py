@@ -5,6 +5,7 @@ from __future__ import annotations
 from importlib import metadata
 from typing import Any
 
+import anyio
 from fastapi import APIRouter
 
 from api.deps import ServiceDep, ViewerDep
@@ -21,11 +22,14 @@ def _version() -> str:
         return "unknown"
 
 
-@router.get("/health", response_model=HealthOut, summary="Is the service up")
+@router.get("/health", response_model=HealthOut, summary="Is the service up, and can it store what it is sent",
+            response_model_exclude_none=True)
 async def health(service: ServiceDep) -> dict[str, Any]:
     missions = service.missions()
+    problem = await anyio.to_thread.run_sync(service.store.health)  # may probe the disk with a tiny write
     return {
-        "status": "ok",
+        "status": "ok" if problem is None else "degraded",
+        "reason": problem,
         "version": _version(),
         "missions": len(missions),
         "stream_clients": sum(m.hub.clients for m in missions),

@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.db.exists():
         raise CliError(f"no such event store: {args.db}")
     try:
-        store = EventStore(args.db)
+        store = EventStore(args.db, writer=False)  # beside a running mars serve too
     except StoreError as exc:
         raise CliError(str(exc)) from None
     with store:

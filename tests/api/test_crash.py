@@ -158,7 +158,7 @@ def test_kill_9_while_requests_are_in_flight(db: Path) -> None:
         log = second.http.get("/api/v1/missions/inflight/events?limit=1000").json()
         assert max(acked) <= log["last_seq"]  # every acknowledged detection is in the store
         pmf = np.array(second.http.get("/api/v1/missions/inflight/pmf").json()["p"])
-        with EventStore(db) as store:
+        with EventStore(db, writer=False) as store:
             expected = replay(store.load("inflight")).pmf()
         assert np.array_equal(pmf, expected)  # the rebuilt state is the replay of what was stored
         g = second.http.get("/api/v1/missions/inflight/guidance").json()

@@ -114,7 +114,7 @@ def _check_restart(serve: ServeProcess, db: Path, seen: list[dict[str, Any]], ac
         assert by_seq[seq]["type"] == kind, (seq, kind)
     stored = {(e["system_id"], e["seq"]) for e in by_seq.values() if e["type"] == "Reading" and e["seq"] is not None}
     assert acked_mavlink <= stored, f"acknowledged detections lost: {sorted(acked_mavlink - stored)}"
-    with EventStore(db) as store:  # the rebuilt state is the replay of what was stored
+    with EventStore(db, writer=False) as store:  # the rebuilt state is the replay of what was stored
         events = store.load(MID)
     pmf = np.array(serve.http.get(f"/api/v1/missions/{MID}/pmf").json()["p"])
     quiet = len(events) == len(_events(serve.http))  # nothing arrived meanwhile

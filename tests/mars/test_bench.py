@@ -39,3 +39,13 @@ def test_unknown_benchmark_is_a_clear_error() -> None:
     with pytest.raises(SystemExit) as info:
         main(["bench", "warp-drive"])
     assert info.value.code == 2
+
+
+def test_restart_benchmark_compares_the_snapshot_restart_with_a_full_replay(tmp_path: Path) -> None:
+    out = tmp_path / "restart.json"
+    assert main(["bench", "restart", "--quick", "--every", "100", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert [row["baseline"] for row in result["rows"]] == ["full replay, same store"] * 2
+    for n, row in zip((300, 1500), result["rows"]):
+        assert result["extra"][f"events_at_{n}"] >= n
+        assert 0 <= result["extra"][f"replayed_after_snapshot_{n}"] < 100 + 20  # one interval and one turn at most

@@ -1,0 +1,99 @@
+"""Snapshots of a running mission, so a restart replays only the tail of its log (docs/hardening.md, "Restarts").
+
+A snapshot is everything :meth:`api.service.MissionService._rebuild` would have after folding the log up to
+event ``seq``: the state (PMF counts, counters), the plan and the planner's memory (warm starts, hysteresis), the
+events since that plan, the found and detonated cells and the recent alerts. Restoring one and replaying the
+events after it gives the same runtime as replaying the whole log (tests/api/test_snapshots.py).
+
+A snapshot is only used by the code that wrote it: its format names a fingerprint of the source of the packages
+whose objects it holds (``mission``, ``planner``, ``api.planning``). After an upgrade the first restart replays
+the whole log and writes new snapshots. The payload is a pickle: the store is trusted like the code (whoever can
+write the database file can already rewrite the mission), and nothing else reads it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import pickle
+from collections import deque
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from api.planning import AlertView, PlanView
+from mission import Event, MissionState, Snapshot, Store
+from mission.scenario import Cell
+
+if TYPE_CHECKING:
+    from api.service import MissionRuntime
+
+log = logging.getLogger(__name__)
+_FINGERPRINTED = ("mission", "planner", "api/planning.py", "api/snapshots.py")
+
+
+@cache
+def snapshot_format() -> str:
+    """``"runtime-1/<sha256 prefix of the source the snapshot's objects come from>"``."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for name in _FINGERPRINTED:
+        base = root / name
+        for path in sorted(base.rglob("*.py")) if base.is_dir() else [base]:
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(path.read_bytes())
+    return f"runtime-1/{digest.hexdigest()[:16]}"
+
+
+@dataclass(frozen=True, slots=True)
+class RuntimeImage:
+    """What a runtime holds after event ``seq``; ``in_marks``: that event was a ``LegAssigned`` of a plan."""
+
+    mission_id: str
+    seq: int
+    in_marks: bool
+    state: MissionState
+    plan: PlanView | None
+    memory: Any
+    pending: tuple[Event, ...]
+    found: tuple[Cell, ...]
+    detonated: tuple[Cell, ...]
+    alerts: tuple[AlertView, ...]
+
+
+def capture(runtime: MissionRuntime, *, in_marks: bool) -> Snapshot:
+    """The runtime as it is now, as a :class:`mission.Snapshot` (call it with the runtime's lock held)."""
+    image = RuntimeImage(runtime.mission_id, runtime.last_event_seq, in_marks, runtime.state, runtime.plan,
+                         runtime.memory, tuple(runtime.pending), tuple(runtime.found), tuple(runtime.detonated),
+                         tuple(runtime.alerts))
+    return Snapshot(runtime.mission_id, runtime.last_event_seq, snapshot_format(),
+                    pickle.dumps(image, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def newest_image(store: Store, mission_id: str, *, last_seq: int) -> RuntimeImage | None:
+    """The newest snapshot of ``mission_id`` this code can use, or ``None`` (then replay the whole log)."""
+    for snap in store.snapshots(mission_id):
+        if snap.format != snapshot_format() or snap.seq > last_seq:
+            continue
+        try:
+            image = pickle.loads(snap.payload)
+        except Exception as exc:  # noqa: BLE001 -- a damaged payload: fall back to an older one, or the log
+            log.warning("mission %s: snapshot at event %d is unusable (%s)", mission_id, snap.seq, exc)
+            continue
+        if isinstance(image, RuntimeImage) and image.mission_id == mission_id and image.seq == snap.seq:
+            return image
+    return None
+
+
+def restore(runtime: MissionRuntime, image: RuntimeImage) -> None:
+    """Put ``image`` into a fresh ``runtime``."""
+    runtime.state = image.state
+    runtime.plan = image.plan
+    runtime.memory = image.memory
+    runtime.pending = list(image.pending)
+    runtime.found = list(image.found)
+    runtime.detonated = list(image.detonated)
+    runtime.alerts = deque(image.alerts, maxlen=runtime.alerts.maxlen)
+    runtime.last_event_seq = image.seq
+    runtime.snapshot_seq = image.seq
