@@ -69,7 +69,11 @@ class MissionCreate(BaseModel):
     fn_rate: float = Field(0.01, ge=0, lt=0.5, description="P(reads absent | target)")
     pacing: Literal["turns", "live"] = "turns"
     condition: Condition = "combined"
-    guidance: Literal["mars", "mars-paper"] = "mars"
+    guidance: Literal["mars", "mars-paper", "hindsight"] = Field(
+        "mars", description="the person's planner: mars (tuned MDP), mars-paper (the paper's), hindsight (belief "
+                            "sampling)")
+    drone_planner: Literal["mars", "mars-paper", "lookahead", "lawnmower", "greedy", "random", "none"] | None = Field(
+        None, description="the drones' planner; default: the guidance's own (mars, mars-paper, lookahead)")
     drones: int = Field(1, ge=1, le=64, description="number of drones (MAVLink system ids 1..N)")
     drone_starts: list[CellPair] | None = Field(None, description="default: the corners opposite the person")
     person_start: CellPair | None = Field(None, description="default: (0, 0), the north-west corner")

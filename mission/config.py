@@ -20,7 +20,9 @@ Pacing = Literal["turns", "live"]
 Condition = Literal["arrow", "heatmap", "combined"]
 PACINGS: tuple[str, ...] = ("turns", "live")
 CONDITIONS: tuple[str, ...] = ("arrow", "heatmap", "combined")
-PLANNERS: tuple[str, ...] = ("mars", "mars-paper", "lawnmower", "greedy", "random", "none")
+PLANNERS: tuple[str, ...] = ("mars", "mars-paper", "lookahead", "lawnmower", "greedy", "random", "none")
+#: The person's planners (planner.VARIANTS): the tuned MDP, the paper's MDP, belief sampling.
+GUIDANCES: tuple[str, ...] = ("mars", "mars-paper", "hindsight")
 MAX_DRONES = 64
 
 
@@ -74,8 +76,8 @@ class MissionConfig:
             raise SpecError("condition", f"must be one of {', '.join(CONDITIONS)}, got {self.condition!r}")
         if self.drone_planner not in PLANNERS:
             raise SpecError("drone_planner", f"must be one of {', '.join(PLANNERS)}, got {self.drone_planner!r}")
-        if self.guidance not in ("mars", "mars-paper"):
-            raise SpecError("guidance", f"must be 'mars' or 'mars-paper', got {self.guidance!r}")
+        if self.guidance not in GUIDANCES:
+            raise SpecError("guidance", f"must be one of {', '.join(GUIDANCES)}, got {self.guidance!r}")
         if len(self.drone_ids) != len(self.drone_starts):
             raise SpecError("drone_starts", f"need one start per drone ({len(self.drone_ids)}), got {len(self.drone_starts)}")
         if len(self.drone_ids) > MAX_DRONES:

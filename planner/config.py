@@ -8,10 +8,13 @@ from typing import Any, Literal
 
 from planner.errors import ConfigError
 
-Variant = Literal["mars", "mars-paper"]
-VARIANTS: tuple[str, ...] = ("mars", "mars-paper")
-#: Drone planners: the two MDP variants and the baselines.
-DRONE_PLANNERS: tuple[str, ...] = ("mars", "mars-paper", "lawnmower", "random", "greedy", "none")
+Variant = Literal["mars", "mars-paper", "hindsight"]
+#: Person planners: the paper's MDP (``mars-paper``), the tuned MDP (``mars``), belief sampling (``hindsight``).
+VARIANTS: tuple[str, ...] = ("mars", "mars-paper", "hindsight")
+#: Drone planners: the two MDP variants, the look-ahead leg search and the baselines.
+DRONE_PLANNERS: tuple[str, ...] = ("mars", "mars-paper", "lookahead", "lawnmower", "random", "greedy", "none")
+#: Each person planner's own drone planner (used when ``drone_planner`` is None).
+DEFAULT_DRONES: dict[str, str] = {"mars": "mars", "mars-paper": "mars-paper", "hindsight": "lookahead"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -19,7 +22,9 @@ class PlannerConfig:
     """Everything :func:`planner.plan_step` needs besides the state.
 
     ``variant``: ``"mars-paper"`` is eqs. 1-5 of the paper as written; ``"mars"`` keeps their structure (a robot
-    MDP over the PMF, a person MDP with a rollout to the first act) with the changes of docs/planner.md.
+    MDP over the PMF, a person MDP with a rollout to the first act) with the changes of docs/planner.md;
+    ``"hindsight"`` samples target layouts from the belief and recommends the action of least mean cost over
+    them (planner/hindsight.py), with the ``"lookahead"`` drones (planner/lookahead.py).
     """
 
     variant: Variant = "mars"
@@ -67,6 +72,18 @@ class PlannerConfig:
     endgame_far_weight: float = 0.0
     #: large grids (more than ``local_above_cells`` cells): each drone solves its MDP on a window of this many
     #: cells around it (0: always the whole grid)
+    # -- "hindsight" (person) and "lookahead" (drones)
+    #: target layouts drawn per plan (fewer when many targets make the tour tables large)
+    samples: int = 256
+    #: actions a detonation costs in the layouts' walks
+    sample_detonation_cost: float = 20.0
+    #: actions charged, in the layouts without a target there, for stepping onto a cell likely enough that the
+    #: person must act on it before leaving (a wasted act)
+    sample_enter_cost: float = 0.0
+    #: the look-ahead drone's discount of its second leg (squared for the third)
+    lookahead_gamma: float = 0.8
+    #: weight of the discounted best cell anywhere at the end of the second leg
+    lookahead_tail: float = 1.0
     local_radius: int = 64
     local_above_cells: int = 128 * 128
     # -- guidance: hysteresis and alerts
@@ -99,13 +116,19 @@ class PlannerConfig:
             v = getattr(self, f.name)
             if isinstance(v, float) and not math.isfinite(v):
                 raise ConfigError(f.name, f"must be finite, got {v}")
+        if not 1 <= self.samples <= 100_000:
+            raise ConfigError("samples", f"must be in [1, 100000], got {self.samples}")
+        if self.sample_detonation_cost < 0:
+            raise ConfigError("sample_detonation_cost", f"must be >= 0, got {self.sample_detonation_cost}")
+        if not 0.0 <= self.lookahead_gamma < 1.0:
+            raise ConfigError("lookahead_gamma", f"must be in [0, 1), got {self.lookahead_gamma}")
         if self.hysteresis_margin < 0:
             raise ConfigError("hysteresis_margin", f"must be >= 0, got {self.hysteresis_margin}")
 
     @property
     def drones(self) -> str:
         """The effective drone planner."""
-        return self.drone_planner or self.variant
+        return self.drone_planner or DEFAULT_DRONES[self.variant]
 
     def with_(self, **changes: Any) -> PlannerConfig:
         """A copy with ``changes`` (validated)."""

@@ -147,11 +147,16 @@ def find_alerts(before: FloatArray | None, after: FloatArray, events: Sequence[E
 
 
 def explain(*, route_actions: Sequence[str], path: Sequence[Cell], act_cell: Cell | None, pmf: FloatArray,
-            changed: bool, kept: bool, old_act_cell: Cell | None, changes: Sequence[CellChange]) -> tuple[str, ...]:
-    """Human-readable lines: where to go and why, and (on a change) which readings moved which cells."""
+            changed: bool, kept: bool, old_act_cell: Cell | None, changes: Sequence[CellChange],
+            headline: str | None = None, kept_line: str | None = None) -> tuple[str, ...]:
+    """Human-readable lines: where to go and why, and (on a change) which readings moved which cells.
+
+    ``headline`` replaces the first line (where to go and why), ``kept_line`` the note on a kept route."""
     lines: list[str] = []
     steps = sum(1 for a in route_actions if a != "act")
-    if act_cell is not None:
+    if headline is not None:
+        lines.append(headline)
+    elif act_cell is not None:
         lines.append(f"Go to {_fmt(act_cell)} ({steps} steps) and act there: p = {pmf[act_cell]:.2f}.")
     elif route_actions:
         lines.append(f"Move {' '.join(route_actions[:6])}: no cell is worth acting on yet.")
@@ -162,7 +167,7 @@ def explain(*, route_actions: Sequence[str], path: Sequence[Cell], act_cell: Cel
     elif changed and old_act_cell is not None:
         lines.append("Same goal, a better way there.")
     if kept:
-        lines.append("Route kept: the alternative was not better by the margin.")
+        lines.append(kept_line or "Route kept: the alternative was not better by the margin.")
     for ch in changes:
         lines.append(f"{_fmt(ch.cell)} {ch.before:.2f} -> {ch.after:.2f}: {ch.cause}.")
     if path and len(path) > 1:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -16,7 +17,9 @@ from planner.config import PlannerConfig
 from planner.count import condition_on_count
 from planner.errors import PlanningError
 from planner.guidance import Guidance, GuidanceMemory, cell_changes, explain, find_alerts
+from planner.hindsight import choose
 from planner.human import Route, human_mdp, rollout_route, route_value, solve_human
+from planner.lookahead import lookahead_legs
 from planner.mdp import GridMDP, Solution
 from planner.robot import best_leg, cell_reward_mdp, information_gain, manhattan_sum, paper_legs, solve
 
@@ -49,25 +52,28 @@ def plan_step(state: MissionState, memory: GuidanceMemory | None, config: Planne
         goals_left=state.goals_left, fp_rate=state.sensor.fp_rate, fn_rate=state.sensor.fn_rate,
         memory=memory, config=config, new_events=new_events, robots=robots,
         targets_known=state.config.targets_known, walls=state.config.walls if state.config.area is not None else None,
+        sample_seed=(zlib.crc32(state.config.mission_id.encode()), state.n_events),
     )
 
 
 def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, drones: dict[int, Cell],
                 goals_left: float, fp_rate: float, fn_rate: float, memory: GuidanceMemory | None,
                 config: PlannerConfig, new_events: Sequence[Event] = (), robots: bool = True,
-                targets_known: bool = False, walls: BoolArray | None = None) -> Plan:
+                targets_known: bool = False, walls: BoolArray | None = None, sample_seed: Sequence[int] = ()) -> Plan:
     """:func:`plan_step` on plain arrays: ``pmf`` and ``resolved`` are ``(rows, cols)``.
 
     ``walls`` ``(rows, cols)`` (the mission's :attr:`~mission.MissionConfig.walls`: outside the area, no-go) are
     cells no drone leg and no recommended route enters.
 
     ``targets_known``: ``goals_left`` is the exact number of targets left (the study's rule); the ``"mars"``
-    variant then plans on the PMF held to that number (the shown PMF and the explanations stay on ``pmf``).
+    and ``"hindsight"`` variants then plan on the PMF held to that number (the shown PMF and the explanations
+    stay on ``pmf``). ``sample_seed`` (with ``config.seed``) seeds the ``"hindsight"`` layouts; :func:`plan_step`
+    passes the mission id and event count, so a restart replays to the same recommendation.
     """
     pmf = np.asarray(pmf, dtype=np.float64)
     plan_pmf = pmf
     k = round(goals_left)
-    if config.variant == "mars" and config.count_conditioning and targets_known and abs(goals_left - k) < 1e-6:
+    if config.variant != "mars-paper" and config.count_conditioning and targets_known and abs(goals_left - k) < 1e-6:
         plan_pmf = condition_on_count(np.where(resolved, 0.0, pmf), k)
     shape = (int(pmf.shape[0]), int(pmf.shape[1]))
     for cell in [*drones.values(), *([person] if person is not None else [])]:
@@ -81,8 +87,10 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
         return Plan(robot_legs={sid: () for sid in drones}, guidance=guidance,
                     memory=dataclasses.replace(mem, pmf=pmf.copy(), person=person, turn=mem.turn + 1))
     solutions: dict[str, object] = dict(mem.solutions)
+    count = k if targets_known and abs(goals_left - k) < 1e-6 else None
+    rng = np.random.default_rng([config.seed, *[int(x) & 0xFFFFFFFF for x in sample_seed]])
     guidance, route, last_move, switchbacks = _guidance(plan_pmf, pmf, resolved, person, goals_left, mem, config,
-                                                         new_events, solutions, walls)
+                                                         new_events, solutions, _Sampling(count, rng), walls)
     legs = _legs(pmf, plan_pmf, drones if robots else {}, person, route, fp_rate, fn_rate, mem, config, solutions,
                  goals_left, walls)
     new_sweeps = dict(mem.sweeps)
@@ -94,17 +102,57 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
 
 
 # -- the person ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class _Sampling:
+    """What the ``"hindsight"`` person planner draws its layouts with: the count left (None: unknown)."""
+
+    count: int | None
+    rng: np.random.Generator
+
+
 def _guidance(plan_pmf: FloatArray, pmf: FloatArray, resolved: BoolArray, person: Cell | None, goals_left: float,
               mem: GuidanceMemory,
               config: PlannerConfig, events: Sequence[Event],
-              solutions: dict[str, object],
+              solutions: dict[str, object], sampling: _Sampling,
               walls: BoolArray | None = None) -> tuple[Guidance, Route | None, str | None, int]:
     if person is None:
         return Guidance(path=(), actions=(), act_cell=None, explanation=("No person on the grid.",)), None, None, 0
-    rows, cols = pmf.shape
     last_move = mem.last_move
     if mem.person is not None and mem.person != person:
         last_move = _DIRECTION.get((person[0] - mem.person[0], person[1] - mem.person[1]), last_move)
+    old_full = mem.route if isinstance(mem.route, Route) else None
+    headline: str | None = None
+    kept_line: str | None = None
+    if config.variant == "hindsight":
+        choice = choose(pmf, resolved, person, count=sampling.count,
+                        old=old_full.after_move(person) if old_full is not None else None, config=config,
+                        rng=sampling.rng, walls=walls)
+        route, old, kept, headline, kept_line = choice.route, choice.old, choice.kept, choice.headline, \
+            choice.kept_line
+    else:
+        route, old, kept = _mdp_route(plan_pmf, resolved, person, goals_left, old_full, config, solutions, walls)
+    changed = old is None or route.actions != old.actions
+    switchbacks = mem.switchbacks
+    if changed and old is not None and route.actions and last_move is not None \
+            and route.actions[0] == OPPOSITE[last_move]:
+        switchbacks += 1
+    changes = cell_changes(mem.pmf, pmf, events, threshold=config.change_threshold, limit=config.max_explained_changes)
+    alerts = find_alerts(mem.pmf, pmf, events, likely_p=config.likely_target_p, confident_p=config.confident_p,
+                         drop_to_p=config.drop_to_p)
+    lines = explain(route_actions=route.actions, path=route.path, act_cell=route.act_cell, pmf=pmf, changed=changed,
+                    kept=kept, old_act_cell=old.act_cell if old is not None else None,
+                    changes=changes if changed or alerts else (), headline=headline, kept_line=kept_line)
+    guidance = Guidance(path=route.path, actions=route.actions, act_cell=route.act_cell, explanation=lines,
+                        changes=changes, alerts=alerts, changed=changed, switchbacks=switchbacks)
+    return guidance, route, last_move, switchbacks
+
+
+def _mdp_route(plan_pmf: FloatArray, resolved: BoolArray, person: Cell, goals_left: float, old_full: Route | None,
+               config: PlannerConfig, solutions: dict[str, object],
+               walls: BoolArray | None) -> tuple[Route, Route | None, bool]:
+    """The MDP variants' route (the person's MDP solved, rolled out to the first act), the previous route's
+    remainder (None when gone) and whether the hysteresis kept it."""
+    rows, cols = plan_pmf.shape
     # large grids: the person's MDP on a window around them (see _LocalSolution)
     r0, r1, c0, c1 = 0, rows, 0, cols
     if config.local_radius and rows * cols > config.local_above_cells:
@@ -122,7 +170,6 @@ def _guidance(plan_pmf: FloatArray, pmf: FloatArray, resolved: BoolArray, person
                                                 values=s.values)
     max_steps = config.max_rollout or (r1 - r0) * w_cols
     new = _shift_route(rollout_route(mdp, sol.policy, (person[0] - r0, person[1] - c0), w_cols, max_steps), r0, c0)
-    old_full = mem.route if isinstance(mem.route, Route) else None
     old = old_full.after_move(person) if old_full is not None else None
     if old is not None and not all(r0 <= r < r1 and c0 <= c < c1 for r, c in old.path):
         old = None  # it left the window
@@ -141,20 +188,7 @@ def _guidance(plan_pmf: FloatArray, pmf: FloatArray, resolved: BoolArray, person
             route, kept = old, True
     elif old is not None:
         route = old
-    changed = old is None or route.actions != old.actions
-    switchbacks = mem.switchbacks
-    if changed and old is not None and route.actions and last_move is not None \
-            and route.actions[0] == OPPOSITE[last_move]:
-        switchbacks += 1
-    changes = cell_changes(mem.pmf, pmf, events, threshold=config.change_threshold, limit=config.max_explained_changes)
-    alerts = find_alerts(mem.pmf, pmf, events, likely_p=config.likely_target_p, confident_p=config.confident_p,
-                         drop_to_p=config.drop_to_p)
-    lines = explain(route_actions=route.actions, path=route.path, act_cell=route.act_cell, pmf=pmf, changed=changed,
-                    kept=kept, old_act_cell=old.act_cell if old is not None else None,
-                    changes=changes if changed or alerts else ())
-    guidance = Guidance(path=route.path, actions=route.actions, act_cell=route.act_cell, explanation=lines,
-                        changes=changes, alerts=alerts, changed=changed, switchbacks=switchbacks)
-    return guidance, route, last_move, switchbacks
+    return route, old, kept
 
 
 # -- the drones ----------------------------------------------------------------------------------------------
@@ -184,6 +218,10 @@ def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person
     if kind == "mars":
         return _Legs(_mars_legs(plan_pmf, drones, person, route, fp_rate, fn_rate, config, solutions, goals_left,
                                 walls), {})
+    if kind == "lookahead":
+        value = mars_value(plan_pmf, person, route, fp_rate, fn_rate, config, goals_left)
+        return _Legs(lookahead_legs(value, drones, k, config.lookahead_gamma, tail_weight=config.lookahead_tail,
+                                    walls=walls), {})
     if kind == "random":
         rng = np.random.default_rng([config.seed, mem.turn, len(drones)])
         return _Legs({sid: random_leg(shape, drones[sid], k, rng, walls=walls) for sid in sorted(drones)}, {})

@@ -19,6 +19,7 @@ from mission import (STUDY_GRID, AreaSpec, GridSpec, MissionConfig, Scenario, Se
 from mission.area_formats import parse_area
 from mission import MissionEnded as MissionEndedEvent
 from mission.scenario import default_starts
+from planner.config import DEFAULT_DRONES
 
 router = APIRouter(prefix="/missions", tags=["missions"])
 
@@ -53,6 +54,7 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
     common: dict[str, Any] = {
         "expected_targets": body.expected_targets, "targets_known": body.targets_known, "pacing": body.pacing,
         "condition": body.condition, "guidance": body.guidance, "cells_per_leg": body.cells_per_leg, "name": body.name,
+        "drone_planner": body.drone_planner or DEFAULT_DRONES[body.guidance],
     }
     sim = body.simulation
     if sim is None:

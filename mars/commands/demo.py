@@ -26,6 +26,7 @@ from typing import Any, Self
 import numpy as np
 
 from mars.cli import CliError
+from planner.config import DRONE_PLANNERS, VARIANTS
 
 DEFAULT_PORT = 8000
 ORIGIN = (47.397742, 8.545594, 488.0)  # the study grid's origin (lat, lon, alt AMSL)
@@ -47,6 +48,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--human", default="compliant", metavar="MODEL",
                    help="the simulated person: compliant (default), compliant:P (follows with probability P), "
                         "greedy (walks to the most likely cell) or random")
+    p.add_argument("--guidance", default="mars", choices=VARIANTS, help="the person's planner (default mars)")
+    p.add_argument("--drone-planner", default=None, choices=DRONE_PLANNERS,
+                   help="the drones' planner (default: the guidance's own)")
     p.add_argument("--port", type=int, default=None,
                    help=f"HTTP port (default {DEFAULT_PORT}, or a free one if it is busy; 0: a free one)")
     p.add_argument("--db", type=Path, default=None, help="SQLite event store (default: a file in a new temp dir)")
@@ -129,7 +133,9 @@ class DemoOptions:
     reorder: float = 0.0
     delay_ms: float = 0.0
     pacing: str = "turns"
-    live_step_s: float = 0.3  # live pacing: wall seconds between the person's actions
+    live_step_s: float = 0.3
+    guidance: str = "mars"
+    drone_planner: str | None = None  # live pacing: wall seconds between the person's actions
 
 
 @dataclass
@@ -277,7 +283,8 @@ class DemoRun:
         base = f"/api/v1/missions/{self.mission_id}"
         async with httpx.AsyncClient(base_url=self.base_url, headers=headers, timeout=30.0) as http:
             body = {"mission_id": self.mission_id, "name": f"demo seed {opts.seed}", "pacing": opts.pacing,
-                    "condition": "combined", "drones": opts.drones,
+                    "condition": "combined", "drones": opts.drones, "guidance": opts.guidance,
+                    "drone_planner": opts.drone_planner,
                     "simulation": {"scenario": self.scenario.to_dict()}}
             r = await http.post("/api/v1/missions", json=body)
             r.raise_for_status()
@@ -384,7 +391,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     opts = DemoOptions(seed=args.seed, speedup=args.speedup, drones=args.drones, cols=cols, rows=rows,
                        targets=args.targets, human=args.human, port=args.port, db=args.db, max_turns=args.max_turns,
-                       loss=args.loss)
+                       loss=args.loss, guidance=args.guidance, drone_planner=args.drone_planner)
     from mission.errors import StoreError
 
     try:

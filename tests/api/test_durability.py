@@ -23,9 +23,11 @@ async def _run(tmp_path: Path, script: list[tuple[str, str, dict[str, object] | 
     return out
 
 
-async def test_a_restart_replays_the_store_to_the_same_pmf_and_guidance(tmp_path: Path) -> None:
+@pytest.mark.parametrize("guidance", ["mars", "hindsight"])
+async def test_a_restart_replays_the_store_to_the_same_pmf_and_guidance(tmp_path: Path, guidance: str) -> None:
     created = (await _run(tmp_path, [("POST", "/api/v1/missions",
-                                      {"mission_id": "durable", "simulation": {"targets": [[1, 3], [4, 4]]}})]))[0]
+                                      {"mission_id": "durable", "guidance": guidance,
+                                       "simulation": {"targets": [[1, 3], [4, 4]]}})]))[0]
     assert created.status_code == 201
     base = "/api/v1/missions/durable"
     steps: list[tuple[str, str, dict[str, object] | None]] = []
@@ -42,6 +44,8 @@ async def test_a_restart_replays_the_store_to_the_same_pmf_and_guidance(tmp_path
     assert after[1].json() == before[-3].json()  # same guidance, explanation and hysteresis state
     assert after[2].json() == before[-2].json()
     assert after[3].json() == before[-1].json()
+    if guidance == "hindsight":  # the belief-sampling planner explains itself by its layouts
+        assert "of the likely layouts" in after[1].json()["explanation"][0]
     # and the mission goes on from there
     more = await _run(tmp_path, [("POST", f"{base}/actions", {"action": "N"}), ("GET", f"{base}/events?limit=1000", None)])
     assert more[0].status_code == 200

@@ -1,0 +1,298 @@
+"""The ``hindsight`` person planner: belief sampling and hindsight optimisation.
+
+A few hundred target layouts are drawn from the belief (:mod:`planner.sampling`: exactly the targets left when
+their number is known, else the count drawn too). In each layout the rest of the round is a known problem: one
+action per step, one act per target left, the shortest walk through them (:mod:`planner.tour`), and
+``detonation_cost`` for every target the person steps off without acting. An action's cost is its mean over the
+layouts, and the recommendation is the action of least mean cost. The same layouts score every action (a paired
+comparison), so small differences are real differences of the plans, not sampling noise.
+
+The route shown (up to and including the first act) follows the least-cost action from each cell in turn, on the
+same layouts, never stepping back onto a cell already on it, never acting where no layout has a target.
+Hysteresis: the previous route's remainder is kept unless the new route costs less, on the same layouts, by
+``hysteresis_margin`` actions plus twice the standard error of the paired difference (so a new draw of layouts
+alone does not flip the route).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.config import PlannerConfig
+from planner.human import Route
+from planner.mdp import MOVE_DELTAS, MOVES
+from planner.sampling import sample_any_count, sample_exact
+from planner.tour import TourTable
+
+Cell = tuple[int, int]
+FloatArray = npt.NDArray[np.floating]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+#: Held-Karp tables are capped at about this many entries (layouts x subsets x targets): fewer layouts for
+#: many targets.
+TABLE_BUDGET = 4_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class _Group:
+    """Layouts with the same number of targets: their cells ``(M, k)`` (flat indices) and their walks."""
+
+    cells: IntArray
+    table: TourTable
+
+
+@dataclass(eq=False)
+class _Walker:
+    """The person part-way along a candidate route, in every layout at once: targets still to resolve (bit
+    masks per group), detonations so far, actions so far."""
+
+    cell: Cell
+    masks: list[IntArray]
+    detonated: list[IntArray]
+    actions: int = 0
+    extra: list[FloatArray] | None = None
+
+
+def _popcount(x: IntArray, k: int) -> IntArray:
+    out: IntArray = ((x[:, None] >> np.arange(max(k, 1))[None, :]) & 1).sum(axis=1)
+    return out
+
+
+class Layouts:
+    """Sampled target layouts and the hindsight cost of a route in each."""
+
+    def __init__(self, groups: Sequence[_Group], shape: tuple[int, int], *, detonation_cost: float,
+                 pmf: FloatArray | None = None, enter_cost: float = 0.0) -> None:
+        self.groups = tuple(groups)
+        self.shape = shape
+        self.detonation_cost = detonation_cost
+        self.size = sum(int(g.cells.shape[0]) for g in self.groups)
+        # stepping onto a cell this likely commits the person to act there (leaving would cost more)
+        self.commits = (np.asarray(pmf, dtype=np.float64) > 1.0 / (1.0 + detonation_cost)) if pmf is not None \
+            else np.zeros(shape, dtype=np.bool_)
+        self.enter_cost = enter_cost
+
+    @classmethod
+    def draw(cls, pmf: FloatArray, *, count: int | None, n_samples: int, rng: np.random.Generator,
+             person: Cell, detonation_cost: float, enter_cost: float = 0.0) -> Layouts:
+        """``count`` targets left (None: unknown, drawn too) on the live cells of ``pmf`` ``(rows, cols)``."""
+        shape = (int(pmf.shape[0]), int(pmf.shape[1]))
+        flat = np.asarray(pmf, dtype=np.float64).ravel()
+        live = int(np.count_nonzero(flat > 0))
+        if count is not None:
+            k = min(count, live)
+            n = _budget(n_samples, k)
+            by_count = {k: sample_exact(flat, k, n, rng)}
+        else:
+            by_count = sample_any_count(flat, n_samples, rng)
+        groups = []
+        for k, cells in sorted(by_count.items()):
+            cells = cells[:_budget(cells.shape[0], k)]
+            rc = np.stack([cells // shape[1], cells % shape[1]], axis=-1)
+            groups.append(_Group(cells=cells, table=TourTable(rc, start=person)))
+        return cls(groups, shape, detonation_cost=detonation_cost, pmf=np.asarray(pmf).reshape(shape),
+                   enter_cost=enter_cost)
+
+    # -- the walker -------------------------------------------------------------------------------------------
+    def start(self, cell: Cell) -> _Walker:
+        return _Walker(cell=cell, masks=[np.full(g.cells.shape[0], g.table.full, dtype=np.int64) for g in self.groups],
+                       detonated=[np.zeros(g.cells.shape[0], dtype=np.int64) for g in self.groups])
+
+    def _bit(self, g: _Group, cell: Cell) -> IntArray:
+        flat = cell[0] * self.shape[1] + cell[1]
+        hit = g.cells == flat
+        out: IntArray = (hit.astype(np.int64) << np.arange(g.cells.shape[1], dtype=np.int64)[None, :]).sum(axis=1)
+        return out
+
+    def moved(self, w: _Walker, to: Cell) -> _Walker:
+        """Step from ``w.cell`` to ``to``: a target left behind unacted detonates."""
+        masks, det, extra = [], [], []
+        commit = self.enter_cost > 0 and bool(self.commits[to])
+        for i, (g, m, d) in enumerate(zip(self.groups, w.masks, w.detonated, strict=True)):
+            boom = self._bit(g, w.cell) & m
+            masks.append(m & ~boom)
+            det.append(d + _popcount(boom, g.table.k))
+            e = w.extra[i] if w.extra is not None else np.zeros(m.shape[0])
+            if commit:  # where no target is there, the act the person is committed to is wasted
+                e = e + self.enter_cost * ((self._bit(g, to) & m) == 0)
+            extra.append(e)
+        return _Walker(cell=to, masks=masks, detonated=det, actions=w.actions + 1, extra=extra)
+
+    def acted(self, w: _Walker) -> _Walker:
+        masks = [m & ~self._bit(g, w.cell) for g, m in zip(self.groups, w.masks, strict=True)]
+        return _Walker(cell=w.cell, masks=masks, detonated=list(w.detonated), actions=w.actions + 1, extra=w.extra)
+
+    def costs(self, w: _Walker) -> FloatArray:
+        """``(layouts,)``: actions so far, detonation costs, one act per target left and the walk through them."""
+        parts = []
+        start = np.asarray(w.cell, dtype=np.int64)
+        for i, (g, m, d) in enumerate(zip(self.groups, w.masks, w.detonated, strict=True)):
+            cost = w.actions + self.detonation_cost * d + _popcount(m, g.table.k) + g.table.walk(start, m)
+            parts.append(cost + w.extra[i] if w.extra is not None else cost)
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def share(self, cell: Cell, w: _Walker | None = None) -> float:
+        """The share of the layouts with a target still on ``cell`` (given the walker's progress)."""
+        if not self.size:
+            return 0.0
+        hits = 0
+        for i, g in enumerate(self.groups):
+            bit = self._bit(g, cell)
+            if w is not None:
+                bit = bit & w.masks[i]
+            hits += int(np.count_nonzero(bit))
+        return hits / self.size
+
+    def anything_left(self, w: _Walker) -> bool:
+        return any(bool(np.any(m)) for m in w.masks)
+
+
+def _budget(n: int, k: int) -> int:
+    return max(1, min(n, TABLE_BUDGET // max(1, (1 << k) * max(k, 1)))) if k else n
+
+
+def _moves_from(shape: tuple[int, int], cell: Cell, walls: BoolArray | None) -> list[tuple[str, Cell]]:
+    out = []
+    for name, (dr, dc) in zip(MOVES, MOVE_DELTAS, strict=True):
+        r, c = cell[0] + dr, cell[1] + dc
+        if 0 <= r < shape[0] and 0 <= c < shape[1] and (walls is None or not walls[r, c]):
+            out.append((name, (r, c)))
+    return out
+
+
+def plan_route(layouts: Layouts, start: Cell, open_cells: BoolArray, *, max_steps: int,
+               walker: _Walker | None = None, walls: BoolArray | None = None) -> tuple[Route, float]:
+    """The least-cost route from ``start`` up to and including its first act, and its mean cost.
+
+    ``open_cells`` ``(rows, cols)``: where an act is allowed (unresolved cells). At each cell: act (if open and
+    not yet left on this route) or one of the moves onto a cell not yet on the route, whichever has the least
+    mean cost; exact ties go to act, then N, S, E, W. No move enters ``walls`` ``(rows, cols)``.
+    """
+    w = walker or layouts.start(start)
+    if not layouts.anything_left(w):
+        return Route(start=start, actions=(), path=(start,)), float(np.mean(layouts.costs(w))) if layouts.size else 0.0
+    actions: list[str] = []
+    path: list[Cell] = [start]
+    best_cost = float(np.mean(layouts.costs(w)))
+    for _ in range(max_steps):
+        options: list[tuple[str, _Walker]] = []
+        if open_cells[w.cell] and w.cell not in path[:-1] and layouts.share(w.cell, w) > 0:
+            options.append(("act", layouts.acted(w)))
+        for name, to in _moves_from(layouts.shape, w.cell, walls):
+            if to not in path:
+                options.append((name, layouts.moved(w, to)))
+        if not options:
+            break
+        scored = [float(np.mean(layouts.costs(nw))) for _, nw in options]
+        lowest = min(scored)
+        pick = next(i for i, sc in enumerate(scored) if sc <= lowest + 1e-9)
+        name, w = options[pick]
+        best_cost = scored[pick]
+        actions.append(name)
+        if name == "act":
+            break
+        path.append(w.cell)
+    return Route(start=start, actions=tuple(actions), path=tuple(path)), best_cost
+
+
+def _follow(layouts: Layouts, route: Route) -> _Walker:
+    w = layouts.start(route.start)
+    step = 1
+    for name in route.actions:
+        if name == "act":
+            w = layouts.acted(w)
+        else:
+            w = layouts.moved(w, route.path[step])
+            step += 1
+    return w
+
+
+def route_costs(layouts: Layouts, route: Route) -> FloatArray:
+    """``(layouts,)``: the cost of following ``route`` (then the best walk on) in each layout."""
+    return layouts.costs(_follow(layouts, route))
+
+
+def next_act(layouts: Layouts, route: Route, open_cells: BoolArray, max_steps: int,
+             walls: BoolArray | None = None) -> Cell | None:
+    """Where the person acts after ``route``'s act, in the layouts with a target at its act cell."""
+    if route.act_cell is None:
+        return None
+    w = _follow(layouts, route)
+    if not layouts.anything_left(w):
+        return None
+    after = open_cells.copy()
+    after[route.act_cell] = False
+    then, _ = plan_route(layouts, route.act_cell, after, max_steps=max_steps, walker=w, walls=walls)
+    return then.act_cell
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The ``hindsight`` recommendation: ``route``; ``kept`` when it is the previous route's remainder, kept by
+    the hysteresis; ``headline`` and ``kept_line`` for the explanation."""
+
+    route: Route
+    old: Route | None
+    kept: bool
+    headline: str
+    kept_line: str | None
+
+
+def _fmt(cell: Cell) -> str:
+    return f"({cell[0]}, {cell[1]})"
+
+
+def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | None, old: Route | None,
+           config: PlannerConfig, rng: np.random.Generator, walls: BoolArray | None = None) -> Choice:
+    """The person's route on ``pmf`` (the belief's own PMF, ``(rows, cols)``) with ``count`` targets left
+    (None: unknown); ``old`` is the previous route's remainder from ``person`` (or None). The route never
+    enters ``walls`` (outside the area, no-go) and no layout puts a target there; the walks between targets
+    are Manhattan distances (a wall in the way makes them an underestimate)."""
+    shape = (int(pmf.shape[0]), int(pmf.shape[1]))
+    live = np.where(resolved, 0.0, np.clip(np.asarray(pmf, dtype=np.float64), 0.0, 1.0))
+    open_cells = ~np.asarray(resolved, dtype=np.bool_)
+    if walls is not None:
+        wall = np.asarray(walls, dtype=np.bool_)
+        live = np.where(wall, 0.0, live)
+        open_cells = open_cells & ~wall
+    max_steps = config.max_rollout or shape[0] * shape[1]
+    layouts = Layouts.draw(live, count=count, n_samples=config.samples, rng=rng, person=person,
+                           detonation_cost=config.sample_detonation_cost, enter_cost=config.sample_enter_cost)
+    new, _ = plan_route(layouts, person, open_cells, max_steps=max_steps, walls=walls)
+    if old is not None and (old.start != person or (old.act_cell is not None and not open_cells[old.act_cell])
+                            or not all(0 <= r < shape[0] and 0 <= c < shape[1] for r, c in old.path)
+                            or (walls is not None and any(bool(walls[c]) for c in old.path[1:]))
+                            or not old.actions):
+        old = None
+    route, kept, kept_line = new, False, None
+    if old is not None and old.actions != new.actions:
+        # paired: the same layouts price both routes; switch only when the new one is shorter by the margin
+        # and by more than twice the standard error of the difference (no flips on sampling noise)
+        diff = route_costs(layouts, old) - route_costs(layouts, new)
+        gain = float(diff.mean()) if diff.size else 0.0
+        noise = 2.0 * float(diff.std(ddof=1)) / np.sqrt(diff.size) if diff.size > 1 else 0.0
+        if gain <= config.hysteresis_margin + noise:
+            route, kept = old, True
+            kept_line = (f"Route kept: the new one was only {max(gain, 0.0):.2f} actions shorter in the same "
+                         f"{layouts.size} layouts (margin {config.hysteresis_margin + noise:.2f}).")
+    elif old is not None:
+        route = old
+    a = route.act_cell
+    if a is not None:
+        steps = sum(1 for x in route.actions if x != "act")
+        where = "here" if steps == 0 else f"in {steps} step{'s' if steps != 1 else ''}"
+        then = next_act(layouts, route, open_cells, max_steps, walls)
+        headline = (f"Act at {_fmt(a)} ({where}): a target there in {layouts.share(a):.0%} of the likely layouts"
+                    f" (p = {pmf[a]:.2f})" + (f"; then {_fmt(then)}." if then is not None else "."))
+    elif route.actions:
+        headline = f"Move {' '.join(route.actions[:6])}: no cell is worth acting on yet."
+    else:
+        headline = "Nothing left to do: no target in the likely layouts."
+    return Choice(route=route, old=old, kept=kept, headline=headline, kept_line=kept_line)
+
+
+__all__ = ["Choice", "Layouts", "choose", "next_act", "plan_route", "route_costs"]

@@ -1,0 +1,164 @@
+"""The ``hindsight`` person planner: routes on known layouts equal the brute-force optimum, determinism and
+restart equality, explanations, hysteresis and alerts."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mission import STUDY_GRID, MissionConfig, MissionCreated, Reading, Scenario, apply, initial_state
+from mission.events import Event, PersonMoved
+from mission.state import MissionState
+from planner import GuidanceMemory, PlannerConfig, plan_arrays, plan_step
+from tests.planner.test_tour import brute_walk
+
+Cell = tuple[int, int]
+HS = PlannerConfig(variant="hindsight")
+
+
+def _plan(pmf: np.ndarray, person: Cell, goals: int, *, memory: GuidanceMemory | None = None,
+          seed: tuple[int, ...] = (1, 2), known: bool = True, config: PlannerConfig = HS):
+    return plan_arrays(pmf, pmf == 0, person=person, drones={1: (4, 8)}, goals_left=goals, fp_rate=0.1,
+                       fn_rate=0.01, memory=memory, config=config, targets_known=known, sample_seed=seed)
+
+
+@settings(max_examples=25, deadline=None)
+@given(targets=st.lists(st.tuples(st.integers(0, 4), st.integers(0, 8)), min_size=1, max_size=4, unique=True),
+       person=st.tuples(st.integers(0, 4), st.integers(0, 8)))
+def test_with_known_targets_the_route_starts_an_optimal_tour(targets: list[Cell], person: Cell) -> None:
+    pmf = np.zeros((5, 9))
+    for t in targets:
+        pmf[t] = 1.0
+    g = _plan(pmf, person, len(targets)).guidance
+    assert g.act_cell in targets
+    steps = len(g.actions) - 1
+    assert steps == abs(g.act_cell[0] - person[0]) + abs(g.act_cell[1] - person[1])  # straight there
+    rest = [t for t in targets if t != g.act_cell]
+    assert steps + brute_walk(g.act_cell, rest) == brute_walk(person, targets)
+    assert "a target there in 100% of the likely layouts" in g.explanation[0]
+
+
+def test_on_a_likely_cell_it_acts_and_off_unlikely_cells_it_walks() -> None:
+    pmf = np.full((5, 9), 0.002)
+    pmf[0, 0] = 0.7
+    pmf[3, 6] = 0.95
+    g = _plan(pmf, (0, 0), 2).guidance
+    assert g.actions == ("act",)
+    assert g.explanation[0].startswith("Act at (0, 0) (here): a target there in ")
+    assert g.explanation[0].endswith("; then (3, 6).")
+    pmf[0, 0] = 0.0005
+    g = _plan(pmf, (0, 0), 2).guidance
+    assert g.act_cell != (0, 0) and g.actions[0] != "act"
+
+
+def test_explanation_names_the_share_of_layouts() -> None:
+    pmf = np.full((5, 9), 0.01)
+    pmf[2, 4] = 0.9
+    g = _plan(pmf, (2, 2), 1).guidance
+    assert g.act_cell == (2, 4)
+    share = int(g.explanation[0].split("a target there in ")[1].split("%")[0])
+    cond = 0.9 / 0.1 / (0.9 / 0.1 + 44 * 0.01 / 0.99)  # exactly one target: P(it is at (2, 4))
+    assert abs(share / 100 - cond) < 0.08
+    assert g.explanation[0].startswith("Act at (2, 4) (in 2 steps)")
+
+
+def test_same_seed_same_recommendation_other_seed_still_valid() -> None:
+    pmf = np.random.default_rng(4).uniform(0.02, 0.3, size=(5, 9))
+    a = _plan(pmf, (0, 0), 4, seed=(7, 11)).guidance
+    b = _plan(pmf, (0, 0), 4, seed=(7, 11)).guidance
+    assert (a.path, a.actions, a.explanation) == (b.path, b.actions, b.explanation)
+    c = _plan(pmf, (0, 0), 4, seed=(7, 12)).guidance
+    assert c.actions and c.path[0] == (0, 0)
+
+
+def _state() -> MissionState:
+    scenario = Scenario(grid=STUDY_GRID, targets=((2, 4), (3, 1), (0, 7), (4, 4)), drone_starts=((4, 8),))
+    return initial_state(MissionCreated(t_s=0.0, config=MissionConfig.for_scenario("hs", scenario)))
+
+
+def _play(turns: int) -> tuple[list[Event], list[tuple]]:
+    """A few turns: the drones fly and read (fixed readings), the person follows the guidance."""
+    state = _state()
+    log: list[Event] = []
+    out = []
+    memory = None
+    rng = np.random.default_rng(0)
+    for _ in range(turns):
+        plan = plan_step(state, memory, HS)
+        pending: list[Event] = []
+        for sid, leg in plan.robot_legs.items():
+            for cell in leg:
+                ev = Reading(t_s=1.0, row=cell[0], col=cell[1], present=bool(rng.random() < 0.2), source="sim",
+                             system_id=sid)
+                state = apply(state, ev)
+                pending.append(ev)
+        plan = plan_step(state, plan.memory, HS, new_events=pending, robots=False)
+        memory = plan.memory
+        out.append((plan.guidance.path, plan.guidance.actions, plan.guidance.explanation))
+        log.extend(pending)
+        a = plan.guidance.actions[0]
+        if a == "act":
+            break
+        here = state.person
+        assert here is not None
+        d = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1)}[a]
+        ev = PersonMoved(t_s=2.0, direction=a, row=here[0] + d[0], col=here[1] + d[1], recommended=a)
+        state = apply(state, ev)
+        log.append(ev)
+    return log, out
+
+
+def test_replaying_the_same_events_gives_the_same_guidance() -> None:
+    _, first = _play(6)
+    _, again = _play(6)
+    assert first == again
+
+
+def test_hysteresis_keeps_the_route_on_a_tie_and_switches_on_a_clear_gain() -> None:
+    pmf = np.full((5, 9), 0.001)
+    pmf[0, 4] = 0.9
+    pmf[4, 0] = 0.9
+    plan = _plan(pmf, (0, 0), 1)
+    first = plan.guidance.act_cell
+    assert first in {(0, 4), (4, 0)}
+    other = (4, 0) if first == (0, 4) else (0, 4)
+    # new layouts (another event seq) and a little noise on the other cell: not better by the margin -> kept
+    for seq in range(3, 9):
+        pmf2 = pmf.copy()
+        pmf2[other] = 0.9 + 0.001 * seq
+        kept = _plan(pmf2, (0, 0), 1, memory=plan.memory, seed=(1, seq)).guidance
+        assert kept.act_cell == first and not kept.changed
+    # the first goal nearly ruled out -> switch, and the explanation says from where
+    pmf3 = pmf.copy()
+    pmf3[first] = 0.01
+    moved = _plan(pmf3, (0, 0), 1, memory=plan.memory, seed=(1, 4)).guidance
+    assert moved.act_cell == other and moved.changed
+    assert any(line.startswith(f"Changed from ({first[0]}, {first[1]})") for line in moved.explanation)
+
+
+def test_unknown_count_and_many_targets_still_give_a_route() -> None:
+    pmf = np.full((12, 12), 0.1)
+    g = _plan(pmf, (0, 0), 14, known=True, config=HS.with_(samples=32)).guidance
+    assert g.actions and g.path[0] == (0, 0)
+    g = _plan(pmf, (0, 0), 14, known=False).guidance
+    assert g.actions and g.path[0] == (0, 0)
+    empty = np.full((5, 9), 0.0)
+    g = _plan(empty, (0, 0), 0, known=False).guidance
+    assert g.actions == () and g.explanation[0].startswith("Nothing left to do")
+
+
+def test_alerts_are_the_same_as_the_mdp_planners() -> None:
+    pmf = np.full((5, 9), 0.05)
+    before = _plan(pmf, (0, 0), 2)
+    mars_before = _plan(pmf, (0, 0), 2, config=PlannerConfig())
+    after = pmf.copy()
+    after[2, 2] = 0.85
+    ev = [Reading(t_s=1.0, row=2, col=2, present=True, source="sim", system_id=1)]
+    hs = plan_arrays(after, after == 0, person=(0, 0), drones={1: (4, 8)}, goals_left=2, fp_rate=0.1, fn_rate=0.01,
+                     memory=before.memory, config=HS, targets_known=True, new_events=ev, sample_seed=(1, 2))
+    mdp = plan_arrays(after, after == 0, person=(0, 0), drones={1: (4, 8)}, goals_left=2, fp_rate=0.1,
+                      fn_rate=0.01, memory=mars_before.memory, config=PlannerConfig(), targets_known=True,
+                      new_events=ev)
+    assert hs.guidance.alerts == mdp.guidance.alerts
+    assert [a.kind for a in hs.guidance.alerts] == ["likely_target"]
