@@ -162,3 +162,19 @@ def test_alerts_are_the_same_as_the_mdp_planners() -> None:
                       new_events=ev)
     assert hs.guidance.alerts == mdp.guidance.alerts
     assert [a.kind for a in hs.guidance.alerts] == ["likely_target"]
+
+
+def test_the_route_never_enters_walls() -> None:
+    pmf = np.full((5, 9), 0.01)
+    pmf[0, 8] = 0.95
+    walls = np.zeros((5, 9), dtype=bool)
+    walls[0:4, 4] = True  # a no-go wall with a gap in the last row
+    walls[2, 8] = True
+    pmf[walls] = 0.0
+    plan = plan_arrays(pmf, np.zeros((5, 9), dtype=bool), person=(0, 0), drones={1: (4, 8)}, goals_left=1,
+                       fp_rate=0.1, fn_rate=0.01, memory=None, config=HS, targets_known=True, walls=walls,
+                       sample_seed=(1, 1))
+    g = plan.guidance
+    assert not any(walls[c] for c in g.path)
+    assert g.path[0] == (0, 0) and all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(g.path, g.path[1:]))
+    assert not any(walls[c] for leg in plan.robot_legs.values() for c in leg)

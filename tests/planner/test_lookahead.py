@@ -106,3 +106,17 @@ def test_longer_legs_are_extended_greedily_and_stay_on_the_grid() -> None:
     for a, b in itertools.pairwise(((5, 5), *leg)):
         assert abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1
     assert all(0 <= r < 6 and 0 <= c < 6 for r, c in leg)
+
+
+def test_legs_never_enter_walls() -> None:
+    value = np.random.default_rng(2).random((5, 9))
+    walls = np.zeros((5, 9), dtype=bool)
+    walls[:, 4] = True  # a no-go column
+    walls[2, 4] = False  # one gap
+    value[:, 5:] += 5.0  # the valuable side is beyond the wall
+    for here in [(0, 3), (2, 3), (4, 0)]:
+        leg = best_two_leg(value, here, 3, 0.8, walls=walls)
+        assert len(leg) == 3 and not any(walls[c] for c in leg)
+    boxed = np.ones((5, 9), dtype=bool)
+    boxed[0, 0] = False
+    assert best_two_leg(value, (0, 0), 3, 0.8, walls=boxed) == ()
