@@ -31,13 +31,8 @@ browser:
 	  (apt-get update >/dev/null 2>&1 && apt-get install -y --no-install-recommends chromium >/dev/null 2>&1) || \
 	  { echo "error: could not install chromium with apt-get (offline, or not root?); the viewer tests need /usr/bin/chromium" >&2; exit 1; }; }
 
-$(ASSETS): package.json package-lock.json
-	@command -v npm >/dev/null 2>&1 || { echo "error: npm not found (the headset page /xr needs three.js from npm); install Node.js >= 18 with npm" >&2; exit 1; }
-	npm ci --no-audit --no-fund --loglevel=error
-	@rm -rf api/static/vendor && mkdir -p api/static/vendor/three
-	cp node_modules/three/build/three.module.js node_modules/three/build/three.core.js node_modules/three/LICENSE \
-	  api/static/vendor/three/
-	@touch $@
+$(ASSETS): package.json package-lock.json tools/assets.py
+	$(PYTHON) tools/assets.py
 
 assets: $(ASSETS)
 

@@ -172,3 +172,14 @@ def place_grid(page: Any, cell_m: float) -> None:
     set_head(page, 3 * cell_m, 0.0)
     select(page)
     page.wait_for_function("window.marsXr.placement.placed", timeout=10000)
+
+
+def aim_at_cell(page: Any, row: int, col: int, *, height: float = 0.3) -> None:
+    """Hold the right controller ``height`` metres above a cell's centre, pointing straight down."""
+    page.evaluate(
+        """([row, col, h]) => { const [x, y, z] = window.marsXr.cellWorld(row, col);
+            const c = window.xrDevice.controllers.right; c.position.set(x, y + h, z);
+            const a = -Math.PI / 4; c.quaternion.set(Math.sin(a), 0, 0, Math.cos(a)); }""",
+        [row, col, height],
+    )
+    wait_frames(page)

@@ -15,6 +15,7 @@
     messages: 0, renders: 0,
   };
   window.marsViewer = view; // for tests and for the curious
+  view.render = () => render(); // mars bench xr times one full redraw, the 2D frame the headset is compared with
 
   function headers() { return token ? { "Authorization": "Bearer " + token } : {}; }
   function showError(text) { $("error").textContent = text || ""; }

@@ -16,6 +16,7 @@ import pytest
 from api.heatmap import colours
 from bench._xrpage import (
     MarsServe,
+    aim_at_cell,
     browser,
     enter_session,
     free_port,
@@ -291,3 +292,29 @@ def test_a_killed_and_restarted_server_is_resumed_with_since(tmp_path: Path, chr
         assert _close(_pixel(page, 1, 7), tuple(int(v) for v in colours(p)))
     finally:
         srv.stop()
+
+
+def test_table_top_mode_moves_and_acts_by_pointing_at_cells(server: MarsServe, chromium: Any) -> None:
+    mid = _mission(server)
+    page = headset_page(chromium, f"{server.url}/xr/?mission={mid}&token={OPERATOR}")
+    page.wait_for_function("!document.getElementById('enter').disabled", timeout=20000)
+    page.select_option("#mode", "table")
+    enter_session(page)
+    page.wait_for_function("window.marsXr.stream.state !== null", timeout=15000)
+    set_head(page, 0.0, 0.0, pitch_deg=-40.0)
+    select(page)  # one select puts the scaled-down grid on the "table" in front
+    assert page.evaluate("window.marsXr.placement.placed && window.marsXr.placement.mode") == "table"
+    scale = page.evaluate("window.marsXr.grid.root.scale.x")
+    assert abs(scale * 9 * CELL - 0.8) < 1e-6  # the whole 36 m grid is 0.8 m across
+    aim_at_cell(page, 0, 1)
+    select(page)  # a neighbouring cell: move there
+    _wait_person(page, (0, 1))
+    aim_at_cell(page, 2, 3)
+    select(page)  # not next to the person: nothing posted
+    assert page.evaluate("window.marsXr.notice").startswith("Select the ringed cell")
+    aim_at_cell(page, 0, 1)
+    select(page)  # the person's own cell: act
+    page.wait_for_function("window.marsXr.stream.state.mission.acts === 1", timeout=15000)
+    assert page.evaluate("window.marsXr.poster.posted") == ["E", "act"]
+    assert _person(server, mid) == (0, 1)
+    assert page.errors == []

@@ -192,6 +192,11 @@ xr.frameStats = (n) => {
   const q = (f) => a[Math.min(a.length - 1, Math.floor(f * a.length))];
   return { frames: a.length, median_ms: q(0.5), p99_ms: q(0.99), max_ms: a[a.length - 1] };
 };
+// The world position (floor frame, metres) of a point of a cell: where a controller is aimed in the tests.
+xr.cellWorld = (row, col, fr = 0.5, fc = 0.5) => {
+  const s = grid.dims.size;
+  return grid.root.localToWorld(new THREE.Vector3((col + fc) * s, 0, (row + fr) * s)).toArray();
+};
 // Where a point of a cell (row + fr, col + fc) is on the page, in CSS pixels (for the tests' pixel checks).
 xr.project = (row, col, fr = 0.5, fc = 0.5) => {
   const cam = renderer.xr.isPresenting ? renderer.xr.getCamera().cameras[0] : camera;
