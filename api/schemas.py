@@ -91,6 +91,11 @@ class MissionCreate(BaseModel):
                                                                           "(default 10 m)")
     heading_deg: float | None = Field(None, description="with `area` and no `grid`: grid heading (default: the "
                                                         "area's minimum-area bounding rectangle's)")
+    prior: dict[str, Any] | None = Field(
+        None, description="prior layer: {\"kind\": \"uniform\"}, {\"kind\": \"regions\", \"features\": "
+                          "FeatureCollection with a `weight` property each, \"background\": w}, or {\"kind\": \"lkp\", "
+                          "\"lat_deg\", \"lon_deg\", \"rings_m\": [r1..rk], \"percentiles\": [25, 50, 75, 95]}; "
+                          "normalised to expected_targets over the open cells")
 
 
 class CellOut(BaseModel):

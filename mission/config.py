@@ -13,6 +13,7 @@ import numpy.typing as npt
 from mission.area import SearchArea, everything_open
 from mission.errors import SpecError
 from mission.grid import GridSpec
+from mission.prior import PriorLayer
 from mission.scenario import Cell, Scenario, check_start
 from mission.sensor import SensorModel
 
@@ -35,6 +36,7 @@ class MissionConfig:
     ``drone_ids`` are MAVLink system ids, one per entry of ``drone_starts``. ``scenario`` is the hidden ground
     truth of a simulated mission (``None`` in the field). ``area`` is the polygon searched and its no-go zones
     (``None``: the whole grid); its masks are :attr:`inside`, :attr:`blocked`, :attr:`walkable`, :attr:`walls`.
+    ``prior_layer`` (uniform, regions, lkp; :mod:`mission.prior`) builds the prior when ``prior`` is None.
     """
 
     mission_id: str
@@ -56,6 +58,7 @@ class MissionConfig:
     name: str = ""
     scenario: Scenario | None = None
     area: SearchArea | None = None
+    prior_layer: PriorLayer | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.mission_id, str) or not self.mission_id or len(self.mission_id) > 64 or not all(
@@ -102,6 +105,8 @@ class MissionConfig:
                 raise SpecError("prior", "every cell must be a probability strictly between 0 and 1")
         if self.scenario is not None and self.scenario.grid != self.grid:
             raise SpecError("scenario", "the scenario's grid differs from the mission's grid")
+        if self.prior is not None and self.prior_layer is not None:
+            raise SpecError("prior", "give an explicit prior grid or a prior layer, not both")
 
     # -- masks, each (rows, cols) bool, read-only ---------------------------------------------------------------
     @cached_property
@@ -166,6 +171,7 @@ class MissionConfig:
             "name": self.name,
             "scenario": self.scenario.to_dict() if self.scenario is not None else None,
             "area": self.area.to_dict() if self.area is not None else None,
+            "prior_layer": self.prior_layer.to_dict() if self.prior_layer is not None else None,
         }
 
     @classmethod
@@ -194,4 +200,5 @@ class MissionConfig:
             name=str(data.get("name", "")),
             scenario=Scenario.from_dict(scenario) if scenario is not None else None,
             area=SearchArea.from_dict(area, grid) if area is not None else None,
+            prior_layer=PriorLayer.parse(data["prior_layer"]) if data.get("prior_layer") is not None else None,
         )

@@ -31,6 +31,7 @@ from mission.events import (
     Reading,
 )
 from mission.grid import GridSpec
+from mission.prior import prior_pmf
 from mission.scenario import Cell
 from mission.sensor import SensorModel
 
@@ -96,6 +97,9 @@ def initial_state(event: MissionCreated) -> MissionState:
     walls = cfg.walls if cfg.area is not None else None
     if cfg.prior is not None:
         belief = Belief.from_prior(np.array(cfg.prior, dtype=np.float64), cfg.sensor, walls=walls)
+    elif cfg.prior_layer is not None and cfg.prior_layer.kind != "uniform":
+        p = prior_pmf(cfg.prior_layer, cfg.grid, cfg.walkable, cfg.expected_targets)
+        belief = Belief.from_prior(p, cfg.sensor, walls=cfg.walls)
     else:
         belief = Belief.uniform(cfg.grid.shape, cfg.expected_targets, cfg.sensor, walls=walls)
     drones = {sid: start for sid, start in zip(cfg.drone_ids, cfg.drone_starts)}

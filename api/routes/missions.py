@@ -7,6 +7,7 @@ import secrets
 import time
 from typing import Annotated, Any
 
+import numpy as np
 from fastapi import APIRouter, Body, status
 
 from api.deps import OperatorDep, ServiceDep, SettingsDep, ViewerDep
@@ -17,6 +18,7 @@ from api.service import MissionService
 from mission import (STUDY_GRID, AreaSpec, GridSpec, MissionConfig, Scenario, SearchArea, SensorModel, SpecError,
                      lay_grid)
 from mission.area_formats import parse_area
+from mission.prior import PriorLayer, prior_pmf
 from mission import MissionEnded as MissionEndedEvent
 from mission.scenario import default_starts
 from planner.config import DEFAULT_DRONES
@@ -55,6 +57,7 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
         "expected_targets": body.expected_targets, "targets_known": body.targets_known, "pacing": body.pacing,
         "condition": body.condition, "guidance": body.guidance, "cells_per_leg": body.cells_per_leg, "name": body.name,
         "drone_planner": body.drone_planner or DEFAULT_DRONES[body.guidance],
+        "prior_layer": _prior(body, grid, area),
     }
     sim = body.simulation
     if sim is None:
@@ -91,6 +94,16 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
     if "expected_targets" not in body.model_fields_set:
         common["expected_targets"] = float(len(scenario.targets))
     return MissionConfig.for_scenario(mission_id, scenario, **common)
+
+
+def _prior(body: MissionCreate, grid: GridSpec, area: SearchArea | None) -> PriorLayer | None:
+    """The prior layer, checked on the mission's open cells (a layer with no weight there is a 422)."""
+    if body.prior is None:
+        return None
+    layer = PriorLayer.parse(body.prior)
+    open_cells = area.walkable if area is not None else np.ones(grid.shape, dtype=bool)
+    prior_pmf(layer, grid, open_cells, body.expected_targets)
+    return layer
 
 
 def _area(body: MissionCreate, grid: GridSpec, max_cells: int) -> SearchArea | None:

@@ -71,3 +71,18 @@ async def test_the_person_cannot_walk_into_the_pond(client: httpx.AsyncClient) -
     assert r.status_code == 422 and "no-go" in r.text
     r = await client.post(f"/api/v1/missions/{mid}/actions", json={"action": "W"}, headers=OP)
     assert r.status_code == 200, r.text
+
+
+async def test_a_last_known_point_prior_is_served_as_the_pmf(client: httpx.AsyncClient) -> None:
+    lat, lon = Grid(BASE).uv_to_latlon(15.0, 15.0)
+    prior = {"kind": "lkp", "lat_deg": float(lat), "lon_deg": float(lon), "rings_m": [12, 30, 60],
+             "percentiles": [50, 80, 95]}
+    r = await create(client, prior=prior)
+    assert r.status_code == 201, r.text
+    pmf = np.array((await client.get(f"/api/v1/missions/{r.json()['mission_id']}/pmf", headers=VIEW)).json()["p"])
+    assert pmf.sum() == pytest.approx(2.0)
+    assert np.unravel_index(int(np.argmax(pmf)), pmf.shape) in {(0, 0), (0, 1), (1, 0), (1, 1), (2, 1), (1, 2)}
+    assert pmf[1, 1] > 10 * pmf[0, 11] > 0 and pmf[7, 11] == 0.0
+    bad = await create(client, prior={"kind": "lkp", "lat_deg": float(lat), "lon_deg": float(lon),
+                                      "rings_m": [5], "percentiles": [150]})
+    assert bad.status_code == 422 and "percentiles" in bad.text
