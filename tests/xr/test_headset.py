@@ -196,6 +196,12 @@ def test_a_posted_detection_changes_the_drawn_colour_within_a_few_frames(server:
     assert all(0 < u["changed"] < 45 for u in updates)  # only the changed cells' texels were written
     after = _pixel(page, 4, 8)
     assert after != before and _close(after, tuple(int(v) for v in colours(p48)))
+    # the alert (T3) shows head-locked in front of the eyes, then fades out
+    page.wait_for_function("(window.marsXr.hud.alert.lines[0] || '').startsWith('Likely target at (4, 8)')",
+                           timeout=15000)
+    assert page.evaluate("window.marsXr.hud.alert.mesh.parent.type") == "PerspectiveCamera"
+    page.wait_for_function("window.marsXr.hud.alert.opacity === 0 && !window.marsXr.hud.alert.mesh.visible",
+                           timeout=20000)
 
 
 def test_each_condition_hides_what_it_should(server: MarsServe, chromium: Any) -> None:
@@ -318,3 +324,27 @@ def test_table_top_mode_moves_and_acts_by_pointing_at_cells(server: MarsServe, c
     assert page.evaluate("window.marsXr.poster.posted") == ["E", "act"]
     assert _person(server, mid) == (0, 1)
     assert page.errors == []
+
+
+def test_the_dial_turns_the_grid_and_squeeze_starts_the_placement_over(server: MarsServe, chromium: Any) -> None:
+    mid = _mission(server)
+    page = _open(chromium, server, mid)
+    place_grid(page, CELL)
+    x, _, z = page.evaluate("window.marsXr.cellWorld(0, 2)")
+    assert abs(x - 2.5 * CELL) < 1e-6 and abs(z - 0.5 * CELL) < 1e-6  # row 0 along +x, as placed
+    page.evaluate("window.marsXr.setDial(90)")  # a quarter turn anticlockwise seen from above, about the origin
+    x, _, z = page.evaluate("window.marsXr.cellWorld(0, 2)")
+    assert abs(x - 0.5 * CELL) < 1e-6 and abs(z + 2.5 * CELL) < 1e-6
+    page.evaluate("window.xrDevice.controllers.right.updateButtonValue('squeeze', 1)")
+    wait_frames(page)
+    page.evaluate("window.xrDevice.controllers.right.updateButtonValue('squeeze', 0)")
+    page.wait_for_function("window.marsXr.placement.phase === 'origin' && !window.marsXr.grid.root.visible")
+    assert page.evaluate("window.marsXr.hud.notice.lines")[0].startswith("Stand on (or look at) the grid's origin")
+
+
+def test_an_operator_monitor_may_view_another_condition(server: MarsServe, chromium: Any) -> None:
+    mid = _mission(server)  # the mission's condition: combined
+    page = headset_page(chromium, f"{server.url}/xr/?mission={mid}&token={OPERATOR}&condition=heatmap")
+    page.wait_for_function("window.marsXr.condition === 'heatmap'", timeout=15000)
+    assert "&condition=heatmap" in page.evaluate("window.marsXr.stream.lastUrl")
+    assert page.evaluate("window.marsXr.stream.state.guidance") is None

@@ -266,6 +266,7 @@ async function start() {
   });
   if (!xr.mayWrite) notice("Watching only: this page was opened with the viewer token");
   xr.stream = new MissionStream(xr.missionId, token, handlers);
+  xr.stream.condition = params.get("condition");
   xr.stream.connect();
   setInterval(() => xr.stream.send({ type: "ping", t_s: Date.now() / 1000 }), 15000);
   xr.sessionMode = await sessionMode();

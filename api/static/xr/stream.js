@@ -18,6 +18,7 @@ export class MissionStream {
     let url = proto + "//" + location.host + "/api/v1/missions/" + encodeURIComponent(this.missionId) +
       "/stream?token=" + encodeURIComponent(this.token);
     if (this.state && this.seq) url += "&since=" + this.seq;
+    if (this.condition) url += "&condition=" + encodeURIComponent(this.condition); // an operator's monitor
     return url;
   }
 
