@@ -17,6 +17,7 @@ import pytest
 from websockets.sync.client import connect
 
 from tests.api.conftest import OPERATOR, VIEWER
+from tests.waiting import wait_until
 
 pytestmark = pytest.mark.integration
 ROOT = Path(__file__).resolve().parents[2]
@@ -147,7 +148,7 @@ def test_kill_9_while_requests_are_in_flight(db: Path) -> None:
         assert first.http.post("/api/v1/missions", json={"mission_id": "inflight"}).status_code == 201
         worker = threading.Thread(target=hammer)
         worker.start()
-        time.sleep(0.8)
+        wait_until(lambda: len(acked) >= 5, "five acknowledged detections")  # then kill it mid-stream
     finally:
         first.kill9()
         stop.set()

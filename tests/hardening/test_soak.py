@@ -5,6 +5,7 @@ its stream (strictly increasing ``seq``) to the end, and the service still answe
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import time
 from collections import Counter
@@ -20,16 +21,19 @@ from sim_vehicle.flight import Settings as FlightSettings
 from tests.hardening.conftest import VIEWER
 from tests.hardening.loop import LoopThread
 from tests.hardening.serve import ServeProcess
+from tests.waiting import wait_until
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(480)]
 MID = "soak"
 VEHICLES = 4
 CLIENTS = 50
 SPEEDUP = 100.0
-FLIGHT_S = 3600.0  # sim seconds of flight
+FLIGHT_S = 3600.0  # sim seconds of flight, at least
+MIN_READINGS = 100  # and at least this many readings stored: a starved service flies on until it has them
+DEADLINE_WALL_S = 240.0  # a bound on a hang, not a speed: on an idle machine the hour takes ~35 s
 WARMUP_WALL_S = 6.0  # the first plans, first snapshots, imports: not a leak
 MAX_GROWTH_BYTES = 10 << 20
-CHURN_MAX = 400  # short-lived extra clients, one after the other
+CHURN = 60  # short-lived extra clients, one after the other (a count, not as many as the machine manages)
 
 
 
@@ -45,18 +49,15 @@ class Streams:
         self.stop = asyncio.Event()
         self.tasks: list[asyncio.Task[None]] = []
         self.churned = 0
-        self.stop_churn = asyncio.Event()
         self.churn_task: asyncio.Task[None] | None = None
 
     async def end_churn(self) -> None:
-        self.stop_churn.set()
+        """Wait for every short-lived client to have come and gone."""
         if self.churn_task is not None:
             await self.churn_task
-        await asyncio.sleep(0.3)  # the server notices the last close and detaches it
 
     async def start(self) -> None:
         self.stop = asyncio.Event()
-        self.stop_churn = asyncio.Event()
         self.tasks = [asyncio.create_task(self._client(i)) for i in range(CLIENTS)]
         while self.open < CLIENTS and not self.errors:
             await asyncio.sleep(0.05)
@@ -64,9 +65,9 @@ class Streams:
 
     async def _churn(self) -> None:
         """Clients that come and go all along (headsets waking up, browsers reloading): the hub must forget them."""
-        while not self.stop_churn.is_set() and self.churned < CHURN_MAX:
+        while self.churned < CHURN:
             try:
-                async with connect(self.url, open_timeout=20) as ws:
+                async with connect(self.url, open_timeout=60, ping_interval=None) as ws:
                     await asyncio.wait_for(ws.recv(), 10)  # the snapshot
                     self.churned += 1
             except Exception as exc:  # noqa: BLE001 - reported by the test
@@ -76,7 +77,9 @@ class Streams:
 
     async def _client(self, i: int) -> None:
         try:
-            async with connect(self.url, max_size=None, open_timeout=20) as ws:
+            # the server pings its clients itself (application "ping" messages); the library's own keepalive
+            # would only measure how starved this test process is
+            async with connect(self.url, max_size=None, open_timeout=60, ping_interval=None) as ws:
                 self.open += 1
                 last = 0
                 while not self.stop.is_set():
@@ -103,7 +106,7 @@ class Streams:
 
 def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loop: LoopThread, tmp_path: Path) -> None:
     scenario = Scenario.random(STUDY_GRID, 3, 21, n_drones=VEHICLES)
-    settings = FlightSettings(takeoff_alt_m=scenario.survey_alt_m, battery_endurance_s=2 * FLIGHT_S)
+    settings = FlightSettings(takeoff_alt_m=scenario.survey_alt_m, battery_endurance_s=20 * FLIGHT_S)
     fleet = SimFleet(scenario, "udpin://127.0.0.1:0", VEHICLES, speedup=SPEEDUP, seed=21, settings=settings)
     loop.run(fleet.start())
     serve = ServeProcess(tmp_path / "soak.db", tmp_path / "serve.log", vehicles=(fleet.gcs_url(),))
@@ -115,13 +118,15 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
             "mission_id": MID, "pacing": "live", "drones": VEHICLES, "targets_known": False,
             "simulation": {"scenario": scenario.to_dict()}})
         assert r.status_code == 201, r.text
-        loop.run(streams.start(), timeout_s=30)
+        loop.run(streams.start(), timeout_s=120)
         assert not streams.errors and streams.open == CLIENTS
         t0 = time.monotonic()
         here = (0, 0)
         moves = 0
-        while (sim_s := min(fleet.status(s).sim_time_s for s in fleet.vehicles)) < FLIGHT_S:
-            assert time.monotonic() - t0 < 90, f"only {sim_s:.0f} sim s flown"
+        stored = 0
+        while (sim_s := min(fleet.status(s).sim_time_s for s in fleet.vehicles)) < FLIGHT_S or stored < MIN_READINGS:
+            assert time.monotonic() - t0 < DEADLINE_WALL_S, f"only {sim_s:.0f} sim s flown, {stored} readings stored"
+            stored = serve.http.get(f"/api/v1/missions/{MID}").json()["readings"]
             step = "S" if moves % 8 < 4 else "N"  # the person walks up and down the west column
             if serve.http.post(f"/api/v1/missions/{MID}/actions", json={"action": step}).status_code == 200:
                 here = (here[0] + (1 if step == "S" else -1), here[1])
@@ -129,16 +134,21 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
             samples.append((time.monotonic() - t0, sim_s, proc.memory_info().rss))
             time.sleep(0.5)
         wall_s = time.monotonic() - t0
-        loop.run(streams.end_churn(), timeout_s=20)
+        loop.run(streams.end_churn(), timeout_s=120)
+        # the server notices the last close and detaches the client: wait for the hub to count only the 50
+        counted: list[int] = []
+        with contextlib.suppress(AssertionError):  # reported below, with the errors of the clients
+            wait_until(lambda: counted.append(serve.http.get("/api/v1/health").json()["stream_clients"])
+                       or counted[-1] == CLIENTS, "the hub to forget every short-lived client", timeout_s=30)
         health = serve.http.get("/api/v1/health").json()
         mission = serve.http.get(f"/api/v1/missions/{MID}").json()
         vehicles = serve.http.get(f"/api/v1/missions/{MID}/vehicles").json()["items"]
         events = serve.http.get(f"/api/v1/missions/{MID}/events", params={"limit": 1}).json()["last_seq"]
         made = sum(v.readings_made for v in fleet.vehicles.values())  # at the same moment as the mission view
-        loop.run(streams.close(), timeout_s=20)
+        loop.run(streams.close(), timeout_s=120)
     finally:
         serve.stop()
-        loop.run(fleet.stop())
+        loop.run(fleet.stop(), timeout_s=60)
 
     after_warmup = [s for s in samples if s[0] >= WARMUP_WALL_S]
     assert len(after_warmup) >= 10
@@ -154,7 +164,8 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
           f"end {end_rss / 2**20:.1f} MiB, peak {peak_rss / 2**20:.1f} MiB, first sample {samples[0][2] / 2**20:.1f} MiB")
     assert not streams.errors, streams.errors[:5]
     assert len(streams.messages) == CLIENTS and min(streams.messages.values()) > 100  # every client kept streaming
-    assert streams.churned > 50 and health["stream_clients"] == CLIENTS  # the hub forgot every one that left
+    assert streams.churned == CHURN  # every short-lived client came, took its snapshot and left
+    assert health["stream_clients"] == CLIENTS, (counted[-5:], streams.open)  # and the hub forgot each one
     assert health["status"] == "ok" and all(v["link_state"] in ("connected", "reconnected") for v in vehicles)
     # Readings are re-planned one by one, so under CPU load the service falls behind the vehicles; they keep
     # unacknowledged readings and resend them, so nothing is lost, only delayed: ask for steady intake, none given up.

@@ -21,6 +21,7 @@ import pytest
 
 from mission import STUDY_GRID, Scenario
 from sim_vehicle import SimFleet
+from tests.waiting import until
 
 pytestmark = pytest.mark.integration
 ROOT = Path(__file__).resolve().parents[2]
@@ -147,7 +148,8 @@ def test_kill9_mid_flight_and_between_turns_resumes_with_the_vehicle(tmp_path: P
                 assert after[: len(before)] == before, "an acknowledged event was lost or changed"
                 resumed = await _until(lambda ev: _turn_over(ev) and _link_back(ev), http, before[-1]["seq"], 40)
                 assert any(e["event"]["type"] == "ItemReached" for e in resumed)
-                await asyncio.sleep(0.5)
+                # quiet: the turn is over and the vehicle has every detection acknowledged (so stored)
+                await until(lambda: len(fleet.vehicles[1].detections) == 0, "the last detections acknowledged")
                 quiet = await _view(http)
                 before = await _events(http)
             await serve.kill9()
@@ -160,9 +162,9 @@ def test_kill9_mid_flight_and_between_turns_resumes_with_the_vehicle(tmp_path: P
                 await _until(_link_back, http, before[-1]["seq"])
                 last = await _act(http)  # turn 3 after two crashes: the drone flies again
                 await _until(_turn_over, http, last, 40)
+                await until(lambda: len(fleet.vehicles[1].detections) == 0, "the last detections acknowledged")
                 events = await _events(http)
             await serve.kill9()
-            await asyncio.sleep(0.2)
             readings = [e["event"] for e in events if e["event"]["type"] == "Reading"]
             keys = Counter((r["system_id"], r["seq"]) for r in readings)
             assert max(keys.values()) == 1, "a detection was stored twice"

@@ -22,6 +22,7 @@ from mission.scenario import STUDY_GRID
 from sim_vehicle import LinkFaults, SimFleet
 from tests.mavlink_io.lossy_proxy import LossyProxy
 from tests.mavlink_io.test_against_mavsdk import survey
+from tests.waiting import until
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(90)]
 GRID = Grid(STUDY_GRID)
@@ -94,8 +95,9 @@ def test_fly_to_the_end_with_telemetry_events() -> None:
                 progress.append(prog)
                 if prog.complete:
                     break
-            await asyncio.sleep(0.3)
-            unacked = len(fleet.vehicle(1).detections)  # every reading the vehicle sent was acknowledged
+            # every reading the vehicle sent is acknowledged (the last acks may still be on their way)
+            await until(lambda: len(fleet.vehicle(1).detections) == 0, "every detection acknowledged")
+            unacked = len(fleet.vehicle(1).detections)
             task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await task

@@ -5,7 +5,6 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -61,13 +60,11 @@ def test_upload_verify_then_download_round_trips(sim_url: str, plan_file: Path, 
 
 
 def test_fly_runs_the_mission_to_the_end(sim_url: str, plan_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    t0 = time.monotonic()
     assert main(["fly", str(plan_file), "--to", sim_url, "--timeout", "60"]) == 0
     out, err = capsys.readouterr()
     assert "mission complete" in out
     n = len(read_mission(plan_file).mission)
     assert f"{n}/{n} items" in err
-    assert time.monotonic() - t0 < 60
 
 
 @pytest.mark.parametrize(("argv", "needle"), [

@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import itertools
 import socket
+import struct
 import time
 
 import pytest
@@ -14,6 +15,9 @@ from mavlink_io.codec import Codec
 from mavlink_io.dialect import mars as mavlink
 from mavlink_io.errors import LinkError, VehicleNotFoundError
 from mavlink_io.link import Link, LinkMonitor, LinkState
+from tests.waiting import until
+
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)  # the Linux value: not every Python build exports it
 
 
 def test_link_state_machine() -> None:
@@ -28,6 +32,13 @@ def test_link_state_machine() -> None:
     assert mon.tick(13.0) == [(1, LinkState.LOST)]
     with pytest.raises(RuntimeError, match="expected one of \\['reconnected'\\], got connected"):
         mon.vehicles[1].transition(LinkState.CONNECTED)
+
+
+def _drain(queue: asyncio.Queue[mavlink.MAVLink_message]) -> list[mavlink.MAVLink_message]:
+    out = []
+    while not queue.empty():
+        out.append(queue.get_nowait())
+    return out
 
 
 class RawVehicle:
@@ -55,33 +66,52 @@ class RawVehicle:
                 return out
             out += Codec.parse(data)
 
+    def received_stamped(self) -> list[tuple[float, mavlink.MAVLink_message]]:
+        """What arrived, each with the kernel's receive time (``SO_TIMESTAMPNS``; only differences are used)."""
+        out = []
+        while True:
+            try:
+                data, anc, _, _ = self.sock.recvmsg(65535, 64)
+            except BlockingIOError:
+                return out
+            stamp = next((float(sec) + nsec * 1e-9 for level, kind, payload in anc
+                          if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS
+                          for sec, nsec in [struct.unpack("qq", payload[:16])]), time.time())
+            out += [(stamp, m) for m in Codec.parse(data)]
+
     def close(self) -> None:
         self.sock.close()
 
 
 @pytest.mark.integration
-def test_heartbeat_identity_and_rate() -> None:
-    peer = RawVehicle(1)
+def test_heartbeat_identity_and_period() -> None:
+    """The link heartbeats as system 250 / component 190, a GCS, one per ``heartbeat_period_s`` and no faster.
 
-    async def go() -> list[tuple[float, mavlink.MAVLink_message]]:
+    Waits for three heartbeats (a deadline, not a counting window). The sender sleeps a whole period between two,
+    so a loaded machine can only stretch the spacing: the kernel's receive times are checked against a lower
+    bound only (a burst of heartbeats fails; a slow machine does not)."""
+    peer = RawVehicle(1)
+    peer.sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+
+    async def go() -> tuple[float, list[tuple[float, mavlink.MAVLink_message]]]:
         link = await Link.open(f"udpout://127.0.0.1:{peer.sock.getsockname()[1]}")
-        got: list[tuple[float, mavlink.MAVLink_message]] = []
-        t_end = time.monotonic() + 2.3
+        hbs: list[tuple[float, mavlink.MAVLink_message]] = []
+
+        def collect() -> bool:
+            hbs.extend((t, m) for t, m in peer.received_stamped() if m.get_type() == "HEARTBEAT")
+            return len(hbs) >= 3
         try:
-            while time.monotonic() < t_end:
-                await asyncio.sleep(0.02)
-                got += [(time.monotonic(), m) for m in peer.received()]
+            await until(collect, "three heartbeats")
         finally:
             await link.close()
-        return got
+        return link.heartbeat_period_s, hbs
 
-    got = asyncio.run(go())
+    period, hbs = asyncio.run(go())
     peer.close()
-    hbs = [(t, m) for t, m in got if m.get_type() == "HEARTBEAT"]
-    assert len(hbs) == 3
+    assert period == 1.0
     assert all((m.get_srcSystem(), m.get_srcComponent(), m.type) == (250, 190, mavlink.MAV_TYPE_GCS) for _, m in hbs)
-    gaps = [b[0] - a[0] for a, b in itertools.pairwise(hbs)]
-    assert all(0.85 < g < 1.2 for g in gaps)
+    gaps = [b[0] - a[0] for a, b in itertools.pairwise(hbs[:3])]
+    assert all(g > 0.9 * period for g in gaps), gaps
 
 
 @pytest.mark.integration
@@ -106,14 +136,25 @@ def test_discovery_filtering_and_addressing_with_two_vehicles_on_one_port() -> N
             for target in (250, 99, 0):
                 v1.send(v1.codec.mav.command_ack_encode(400, 0, 0, 0, target, 0), addr)
             v1.send(v1.codec.mav.command_ack_encode(400, 0, 0, 0, 250, 77), addr)  # another component of ours
-            await asyncio.sleep(0.2)
-            acks = []
-            while not sub.queue.empty():
-                acks.append(f"{sub.queue.get_nowait().target_system}")
+            # A last ack (command 401) to us: one socket, in order, so once it is through every ack before it was
+            # either delivered or filtered out.
+            v1.send(v1.codec.mav.command_ack_encode(401, 0, 0, 0, 250, 0), addr)
+            got: list[mavlink.MAVLink_message] = []
+            await until(lambda: got.extend(_drain(sub.queue)) or any(m.command == 401 for m in got), "the last ack")
+            acks = [f"{m.target_system}" for m in got if m.command == 400]
             link.send(link.codec.mav.command_long_encode(2, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
-            await asyncio.sleep(0.2)
-            return sorted(link.vehicles), acks, [m.get_type() for m in v1.received()], [
-                m.get_type() for m in v2.received()]
+            link.send(link.codec.mav.command_long_encode(1, 1, 401, 0, 1, 0, 0, 0, 0, 0, 0))  # after it, to 1
+            at1: list[mavlink.MAVLink_message] = []
+            at2: list[mavlink.MAVLink_message] = []
+
+            def commands_arrived() -> bool:
+                at1.extend(v1.received())
+                at2.extend(v2.received())
+                return any(m.get_type() == "COMMAND_LONG" for m in at2) and any(
+                    m.get_type() == "COMMAND_LONG" and m.command == 401 for m in at1)
+            await until(commands_arrived, "the commands at vehicles 2 and 1")
+            return sorted(link.vehicles), acks, [f"{m.get_type()} {getattr(m, 'command', '')}" for m in at1], [
+                m.get_type() for m in at2]
         finally:
             await link.close()
 
@@ -122,4 +163,4 @@ def test_discovery_filtering_and_addressing_with_two_vehicles_on_one_port() -> N
         v.close()
     assert vehicles == [1, 2]           # neither a GCS heartbeat nor a camera's counts as a vehicle
     assert acks == ["250", "0"]         # addressed to us or broadcast; not to system 99, not to component 77
-    assert "COMMAND_LONG" in at2 and "COMMAND_LONG" not in at1  # sent to the vehicle it targets only
+    assert "COMMAND_LONG" in at2 and "COMMAND_LONG 400" not in at1  # sent to the vehicle it targets only

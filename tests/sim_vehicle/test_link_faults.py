@@ -11,6 +11,7 @@ from mavlink_io.items import MissionItem
 from sim_vehicle import LinkFaults, SimFleet
 from tests.sim_vehicle.conftest import mavsdk_gcs
 from tests.sim_vehicle.rawgcs import RawGcs
+from tests.waiting import until
 
 pytestmark = [pytest.mark.integration, pytest.mark.anyio, pytest.mark.timeout(60)]
 
@@ -61,8 +62,9 @@ async def test_link_outage_silences_one_vehicle_only_and_then_it_returns() -> No
         await gcs.wait("HEARTBEAT", system_id=1)
         fleet.set_link_outage(1, duration_s=1.5)
         t0 = time.monotonic()
-        await asyncio.sleep(1.2)
-        assert gcs.of("HEARTBEAT", 1, since=t0 + 0.05) == []
+        await asyncio.sleep(1.2)  # an observation interval inside the 1.5 s outage, not a synchronisation
+        heard = [t for t, _, m in gcs.received if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 1]
+        assert [t for t in heard if t0 + 0.05 <= t < t0 + 1.4] == []  # a late wake-up must not count the return
         assert gcs.of("HEARTBEAT", 2, since=t0)
         gcs.command(1, 400, 1)
         await asyncio.sleep(0.1)
@@ -133,8 +135,7 @@ async def test_garbage_on_the_link_is_counted_and_the_vehicles_keep_answering() 
         gcs.send(gcs.mav.param_request_read_encode(2, 1, b"\xff" * 16, 30000))
         gcs.send(gcs.mav.mars_detection_ack_encode(2, 1, 2**32 - 1))
         gcs.send(gcs.mav.file_transfer_protocol_encode(0, 2, 1, [255] * 251))
-        await asyncio.sleep(0.3)
-        assert fleet.bad_datagrams >= 200
+        await until(lambda: fleet.bad_datagrams >= 200, "the bad datagrams counted")
         t0 = time.monotonic()
         gcs.send(gcs.mav.command_long_encode(2, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0))
         ack = await gcs.wait("COMMAND_ACK", system_id=2, since=t0, where=lambda m: m.command == 512)

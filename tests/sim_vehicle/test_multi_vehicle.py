@@ -10,6 +10,7 @@ import pytest
 from sim_vehicle import SimFleet
 from tests.sim_vehicle.conftest import mavsdk_gcs
 from tests.sim_vehicle.rawgcs import RawGcs
+from tests.waiting import until
 
 pytestmark = [pytest.mark.integration, pytest.mark.anyio, pytest.mark.timeout(60)]
 
@@ -52,16 +53,22 @@ async def test_five_vehicles_answer_only_for_themselves_and_to_the_sender() -> N
         t0 = time.monotonic()
         gcs.command(3, 512, 148)  # REQUEST_MESSAGE AUTOPILOT_VERSION to vehicle 3 only
         ack = await gcs.wait("COMMAND_ACK", since=t0)
-        await asyncio.sleep(0.3)
+        # The fleet reads one socket in order: once vehicle 3 has answered a second command (a barrier), any
+        # other vehicle that took the first one as its own would have answered it too.
+        gcs.command(3, 512, 245)  # REQUEST_MESSAGE EXTENDED_SYS_STATE
+        await gcs.wait("COMMAND_ACK", since=t0, where=lambda m: m.command == 512 and m is not ack)
         acks = gcs.of("COMMAND_ACK", since=t0)
-        assert [a.get_srcSystem() for a in acks] == [3]
+        assert [a.get_srcSystem() for a in acks] == [3, 3]
         assert (ack.target_system, ack.target_component, ack.result) == (246, 191, 0)
         versions = gcs.of("AUTOPILOT_VERSION", since=t0)
         assert [v.get_srcSystem() for v in versions] == [3]
         # A broadcast read is answered by everyone, each with its own id.
         t1 = time.monotonic()
         gcs.send(gcs.mav.param_request_read_encode(0, 0, b"MAV_SYS_ID", -1))
-        await asyncio.sleep(0.3)
+        await until(lambda: len(gcs.of("PARAM_VALUE", since=t1)) >= 5, "five answers to the broadcast")
+        t2 = time.monotonic()
+        gcs.command(1, 512, 245)  # a barrier, as above: any extra answer would be in before its ack
+        await gcs.wait("COMMAND_ACK", system_id=1, since=t2)
         values = gcs.of("PARAM_VALUE", since=t1)
         import struct
         got = sorted((v.get_srcSystem(), struct.unpack("<i", struct.pack("<f", v.param_value))[0]) for v in values)
