@@ -9,7 +9,7 @@ TEST_ARGS ?=
 # halve the wall time (`make test PYTEST_WORKERS=0` runs everything in one process).
 PYTEST_WORKERS ?= 3
 
-.PHONY: demo test bench lint typecheck clean browser assets
+.PHONY: demo test bench lint typecheck clean browser assets mutate
 # The browser pages' npm packages (package.json, pinned by package-lock.json), copied into the Python package's
 # static files: the installed package serves them itself, nothing is fetched from the network at run time.
 ASSETS := api/static/vendor/.built
@@ -46,6 +46,16 @@ test: $(STAMP) browser $(ASSETS)
 bench: $(STAMP) $(ASSETS)
 	$(BIN)/mars bench all --report docs/benchmarks.md
 
+# Mutation testing of the pure core (mutmut; what is mutated and which fast unit tests run: pyproject.toml
+# [tool.mutmut]), then the score per module and every surviving mutant (tests/mutation_score.py). About 7,600
+# mutants in all, hours on two shared cores: scope it, e.g. `make mutate MUTATE='api.hub* mavlink_io.command*'`.
+# Results stay in mutants/; a re-run skips what was already tried (delete mutants/ after changing tests).
+MUTATE ?=
+MUTATE_JOBS ?= 1
+mutate: $(STAMP)
+	nice -n 10 $(BIN)/mutmut run --max-children $(MUTATE_JOBS) $(MUTATE)
+	@$(BIN)/python -m tests.mutation_score $(patsubst %*,%,$(MUTATE))
+
 lint: $(STAMP)
 	$(BIN)/ruff check mission planner mavlink_io api sim_vehicle mars bench tests
 
@@ -53,4 +63,4 @@ typecheck: $(STAMP)
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis node_modules api/static/vendor
+	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis node_modules api/static/vendor mutants

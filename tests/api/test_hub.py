@@ -8,6 +8,7 @@ import json
 import pytest
 
 from api.hub import ClientState, Hub, pump
+from tests.waiting import until
 
 pytestmark = pytest.mark.anyio
 
@@ -68,9 +69,9 @@ async def test_pump_sends_a_snapshot_on_resync_and_skips_what_it_covers() -> Non
     for i in range(6):
         hub.publish("pmf", {"i": i})  # overflows: resync pending
     task = asyncio.create_task(pump(client, send, snapshot))
-    await asyncio.sleep(0.01)
+    await until(lambda: len(sent) == 1, "the resync snapshot")
     hub.publish("pmf", {"i": 6})
-    await asyncio.sleep(0.01)
+    await until(lambda: len(sent) == 2, "the message after the snapshot")
     hub.detach(client)
     client.queue.put_nowait(None)
     await asyncio.wait_for(task, 1)
@@ -92,3 +93,35 @@ def test_a_resume_across_a_condition_switch_is_a_snapshot() -> None:
     assert hub.since(before, "arrow") is None
     later = hub.publish("guidance", {})
     assert hub.since(first_after.seq, "arrow") == [later]  # resuming after the switch works as usual
+
+
+def test_advance_never_moves_the_numbering_back() -> None:
+    hub = Hub("m")
+    hub.reset(3000)
+    hub.publish("pmf", {})
+    hub.advance(2000)  # a lower seq (an older event's): ignored
+    assert hub.last_seq == 3001 and hub.publish("pmf", {}).seq == 3002
+    hub.advance(3002)  # the current one: nothing skipped
+    assert hub.publish("pmf", {}).seq == 3003
+    hub.advance(5000)
+    assert hub.publish("pmf", {}).seq == 5001
+
+
+async def test_pump_sends_nothing_a_snapshot_already_covered() -> None:
+    """A message numbered at or below the client's snapshot is not sent again; the next one is."""
+    hub = Hub("m", queue_size=8)
+    client = hub.attach("combined")
+    covered = [hub.publish("pmf", {"i": i}) for i in range(3)]  # 1, 2, 3 queued for the client
+    client.last_seq = covered[-1].seq  # as if a snapshot at seq 3 had been sent meanwhile
+    fresh = hub.publish("pmf", {"i": 3})
+    sent: list[str] = []
+
+    async def send(text: str) -> None:
+        sent.append(text)
+
+    task = asyncio.create_task(pump(client, send, lambda c: "snapshot"))
+    await until(lambda: len(sent) >= 1, "the fresh message")
+    hub.detach(client)
+    client.queue.put_nowait(None)
+    await asyncio.wait_for(task, 1)
+    assert [json.loads(t)["seq"] for t in sent] == [fresh.seq] and client.last_seq == fresh.seq

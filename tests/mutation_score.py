@@ -1,0 +1,83 @@
+"""The mutation score of ``make mutate``: reads mutmut's results (``mutants/**/*.meta``) and prints, per module,
+killed / survived / untested mutants and the score, then every surviving mutant (``mutmut show NAME`` shows it).
+
+Score = killed / (killed + survived + untested), with the mutants listed in :data:`EQUIVALENT` left out (a mutant
+that no test can tell apart from the original: same behaviour by construction). A timeout counts as killed (the
+mutant made the tests hang). Run as ``python -m tests.mutation_score [MODULE_PREFIX ...]``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections import Counter
+from pathlib import Path
+
+from mutmut.stats import status_by_exit_code
+
+#: mutant name -> why it is equivalent (docs/hardening.md lists them too)
+EQUIVALENT: dict[str, str] = {}
+
+KILLED = {"killed", "timeout", "caught by type check", "segfault"}
+
+
+def results(root: Path = Path("mutants")) -> dict[str, str]:
+    """Every mutant tried so far -> its status ("killed", "survived", "no tests", "not checked", ...)."""
+    out: dict[str, str] = {}
+    for meta in sorted(root.rglob("*.py.meta")):
+        data = json.loads(meta.read_text(encoding="utf-8"))
+        for name, code in data.get("exit_code_by_key", {}).items():
+            out[name] = status_by_exit_code[code]
+    return out
+
+
+def module_of(mutant: str) -> str:
+    """``planner.step.x_plan_step__mutmut_3`` -> ``planner.step``."""
+    head = mutant.split("__mutmut_")[0]
+    parts = head.split(".")
+    return ".".join(p for p in parts if not p.startswith(("x_", "x\u01c1")))
+
+
+def main(argv: list[str]) -> int:
+    prefixes = tuple(argv) or ("",)
+    statuses = {k: v for k, v in results().items() if k.startswith(prefixes) and v != "not checked"}
+    if not statuses:
+        print("no mutation results yet: run `make mutate` first", file=sys.stderr)
+        return 1
+    per_module: dict[str, Counter[str]] = {}
+    survivors: list[str] = []
+    for name, status in sorted(statuses.items()):
+        counts = per_module.setdefault(module_of(name), Counter())
+        if name in EQUIVALENT:
+            counts["equivalent"] += 1
+        elif status in KILLED:
+            counts["killed"] += 1
+        elif status == "survived":
+            counts["survived"] += 1
+            survivors.append(name)
+        elif status == "no tests":
+            counts["untested"] += 1
+            survivors.append(name)
+        else:
+            counts[status] += 1
+    total: Counter[str] = Counter()
+    print(f"{'module':32} {'killed':>7} {'survived':>9} {'untested':>9} {'equiv.':>7} {'score':>7}")
+    for module, counts in sorted(per_module.items()):
+        total.update(counts)
+        print(_line(module, counts))
+    print(_line("all", total))
+    if survivors:
+        print(f"\n{len(survivors)} mutants not killed (`mutmut show NAME` prints the change):")
+        for name in survivors:
+            print(f"  {name}  [{statuses[name]}]")
+    return 0
+
+
+def _line(label: str, c: Counter[str]) -> str:
+    tried = c["killed"] + c["survived"] + c["untested"]
+    score = f"{100 * c['killed'] / tried:.1f}%" if tried else "-"
+    return f"{label:32} {c['killed']:7d} {c['survived']:9d} {c['untested']:9d} {c['equivalent']:7d} {score:>7}"
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
