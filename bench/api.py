@@ -4,7 +4,8 @@ Figures: the latency from a detection POST until *every* client holds the new gu
 actions per second through POST, and the server's resident memory with the clients connected. Baselines, measured
 in the same run on the same server: the same POST with no client connected (its HTTP round trip, which already
 includes storing the event and re-planning), actions per second with no client, and the server's memory before
-the clients connect.
+the clients connect. Both phases post the same detections (the same cells and outcomes, in the same order) to the
+same kind of mission (a field mission on the study grid). A p99 is reported only from at least 1000 samples.
 """
 
 from __future__ import annotations
@@ -29,12 +30,22 @@ from websockets.frames import Frame, Opcode
 from websockets.uri import parse_uri
 
 _SEQ = re.compile(rb'^\{"type":"(\w+)","seq":(\d+)')
+MIN_P99_SAMPLES = 1000
+
+
+def detection(i: int) -> dict[str, Any]:
+    """The ``i``-th detection posted, with or without clients: the same cells and outcomes in both phases."""
+    return {"row": i % 5, "col": (2 * i) % 9, "present": i % 4 == 0}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--clients", type=int, default=200, help="WebSocket clients on the mission (default 200)")
-    parser.add_argument("--detections", type=int, default=100, help="timed detection POSTs (default 100)")
+    parser.add_argument("--detections", type=int, default=MIN_P99_SAMPLES,
+                        help=f"timed detection POSTs per phase (default {MIN_P99_SAMPLES}: a p99 needs that many)")
     parser.add_argument("--actions", type=int, default=200, help="timed action POSTs per phase (default 200)")
+
+
+WARMUP = 3  # detections posted before the timed ones, in each phase
 
 
 def _pct(values: list[float], q: float) -> float:
@@ -154,6 +165,8 @@ class _Bench:
 async def _measure(args: argparse.Namespace, server: _Server, operator: str, viewer: str) -> dict[str, Any]:
     n_clients = args.clients
     n_det = 10 if args.quick else args.detections
+    if n_det < 1:
+        raise ValueError(f"--detections must be >= 1, got {n_det}")
     n_act = 30 if args.quick else args.actions
     out: dict[str, Any] = {}
     headers = {"Authorization": f"Bearer {operator}"}
@@ -167,8 +180,7 @@ async def _measure(args: argparse.Namespace, server: _Server, operator: str, vie
             done = []
             for i in range(count):
                 t0 = time.perf_counter()
-                r = await http.post(f"/api/v1/missions/{mid}/detections",
-                                    json={"row": i % 5, "col": (2 * i) % 9, "present": i % 4 == 0})
+                r = await http.post(f"/api/v1/missions/{mid}/detections", json=detection(i))
                 r.raise_for_status()
                 done.append((t0, int(r.json()["last_seq"])))
                 await asyncio.sleep(0.002)
@@ -181,12 +193,11 @@ async def _measure(args: argparse.Namespace, server: _Server, operator: str, vie
             return count / (time.perf_counter() - t0)
 
         # baselines: no client connected
-        await detections("bench-alone", 5)  # warm-up
+        await detections("bench-alone", WARMUP)
         rtts = []
-        for i in range(n_det):
+        for i in range(WARMUP, WARMUP + n_det):
             t0 = time.perf_counter()
-            (await http.post("/api/v1/missions/bench-alone/detections",
-                             json={"row": i % 5, "col": i % 9, "present": i % 3 == 0})).raise_for_status()
+            (await http.post("/api/v1/missions/bench-alone/detections", json=detection(i))).raise_for_status()
             rtts.append((time.perf_counter() - t0) * 1e3)
         out["rtt_ms"] = rtts
         out["aps_alone"] = await actions("bench-alone", n_act)
@@ -206,15 +217,14 @@ async def _measure(args: argparse.Namespace, server: _Server, operator: str, vie
         out["connect_s"] = time.perf_counter() - t_conn
         try:
             await asyncio.sleep(0.5)
-            await detections("bench-crowd", 3)  # warm-up
+            await detections("bench-crowd", WARMUP)
             await asyncio.sleep(0.2)
             all_ms, each_ms, missed = [], [], 0
-            for i in range(n_det):
+            for i in range(WARMUP, WARMUP + n_det):
                 t0 = time.perf_counter()
                 # the guidance this POST causes is numbered above every message sent so far
                 bench.round = _Round(0, n_clients)
-                r = await http.post("/api/v1/missions/bench-crowd/detections",
-                                    json={"row": i % 5, "col": (2 * i) % 9, "present": i % 4 == 0})
+                r = await http.post("/api/v1/missions/bench-crowd/detections", json=detection(i))
                 r.raise_for_status()
                 seq = int(r.json()["last_seq"]) * 1000
                 early = bench.round
@@ -252,14 +262,19 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     n = args.clients
     rtt50, rtt99 = statistics.median(m["rtt_ms"]), _pct(m["rtt_ms"], 0.99)
     p50, p99 = statistics.median(m["all_ms"]) if m["all_ms"] else float("nan"), _pct(m["all_ms"], 0.99)
-    base = "same POST, 0 clients (HTTP round trip: store + re-plan)"
+    base = "same POSTs, same kind of mission, 0 clients (HTTP round trip: store + re-plan)"
     rows = [
         {"figure": f"detection POST -> new guidance at all {n} clients, p50", "value": p50, "unit": "ms",
          "baseline": base + ", p50", "baseline_value": rtt50, "ratio": p50 / rtt50 if rtt50 else None,
          "goal": None, "met": None},
-        {"figure": f"detection POST -> new guidance at all {n} clients, p99", "value": p99, "unit": "ms",
-         "baseline": base + ", p99", "baseline_value": rtt99, "ratio": p99 / rtt99 if rtt99 else None,
-         "goal": "<= 50 ms", "met": bool(p99 <= 50.0 and m["missed"] == 0)},
+    ]
+    if min(len(m["all_ms"]), len(m["rtt_ms"])) >= MIN_P99_SAMPLES:  # else a p99 is one or two samples: not shown
+        rows.append(
+            {"figure": f"detection POST -> new guidance at all {n} clients, p99 ({len(m['all_ms'])} samples)",
+             "value": p99, "unit": "ms", "baseline": base + f", p99 ({len(m['rtt_ms'])} samples)",
+             "baseline_value": rtt99, "ratio": p99 / rtt99 if rtt99 else None,
+             "goal": "<= 50 ms", "met": bool(p99 <= 50.0 and m["missed"] == 0)})
+    rows += [
         {"figure": f"person actions through POST, {n} clients watching", "value": m["aps_crowd"], "unit": "actions/s",
          "baseline": "same, 0 clients", "baseline_value": m["aps_alone"],
          "ratio": m["aps_crowd"] / m["aps_alone"], "goal": None, "met": None},
@@ -270,9 +285,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     extra = {
         "clients": n,
         "detections_timed": len(m["all_ms"]),
+        "baseline_detections_timed": len(m["rtt_ms"]),
         "detections_missed": m["missed"],
         "per_client_latency_ms_p50": statistics.median(m["each_ms"]) if m["each_ms"] else None,
-        "per_client_latency_ms_p99": _pct(m["each_ms"], 0.99),
+        "per_client_latency_ms_p99": _pct(m["each_ms"], 0.99) if len(m["each_ms"]) >= MIN_P99_SAMPLES else None,
         "all_clients_latency_ms_max": max(m["all_ms"]) if m["all_ms"] else None,
         "connect_all_s": m["connect_s"],
         "rss_after_actions_mb": m["rss_after_mb"],

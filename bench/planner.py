@@ -1,5 +1,13 @@
-"""Planner: one full MARS step (drones' legs and the person's guidance) per grid size, against a cold float64
-value-iteration baseline timed in the same run; peak memory of the largest case."""
+"""Planner: one full MARS step (drones' legs and the person's guidance) per grid size, timed in the same run as
+
+* a cold float64 value-iteration baseline on the same windows (like for like: both solve the same local
+  windows on large grids);
+* the fastest configuration we have, float32 value iteration warm-started from the previous turn, with the share
+  of steps where it gives the same plans as the default beside it;
+* on 512x512 only, cold value iteration on the whole grid, labelled as such (not like for like: the default
+  solves windows), with the plan agreement beside it;
+
+and the peak memory of the largest case."""
 
 from __future__ import annotations
 
@@ -160,24 +168,35 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         med_b = statistics.median(t_base) * 1e3
         med_vi = statistics.median(t_vi) * 1e3
         agree = _same(p_fast[: len(p_base)], p_base)
+        vi_agree = _same(p_vi, p_fast)  # same seeds, same states while the plans agree
         case = {"grid": label, "drones": drones, "median_ms": med, "baseline_median_ms": med_b,
                 "same_plans": agree, "repeats": repeats, "warm_value_iteration_ms": med_vi,
-                "warm_value_iteration_same_plans": _same(p_vi[: len(p_base)], p_base)}
+                "warm_value_iteration_same_plans": _same(p_vi[: len(p_base)], p_base),
+                "warm_value_iteration_same_plans_as_default": vi_agree}
+        rows_out.append({"figure": f"one MARS step {label}, {drones} drone(s)", "value": med, "unit": "ms",
+                         "baseline": "cold float64 value iteration, same windows", "baseline_value": med_b,
+                         "ratio": med / med_b if med_b else None, "goal": f"<= {goal:g} ms", "met": med <= goal})
+        rows_out.append({"figure": f"one MARS step {label}, default against the fastest configuration",
+                         "value": med, "unit": "ms", "baseline": "float32 value iteration warm-started, same windows",
+                         "baseline_value": med_vi, "ratio": med / med_vi if med_vi else None, "goal": None,
+                         "met": None})
+        rows_out.append({"figure": f"plans of the fastest configuration equal to the default's, {label}",
+                         "value": 100 * vi_agree, "unit": f"% of {len(p_vi)} steps", "baseline": None,
+                         "baseline_value": None, "ratio": None, "goal": None, "met": None})
         if big:
             t_full, p_full = _time_steps(state, full, 1, cold=True, seed=2)
+            full_agree = _same(p_fast[:1], p_full)
             case["full_grid_baseline_ms"] = t_full[0] * 1e3
-            case["same_plans_as_full_grid"] = _same(p_fast[:1], p_full)
-            rows_out.append({"figure": "one MARS step 512x512, 4 drones, against whole-grid solves", "value": med,
-                             "unit": "ms", "baseline": "cold float64 value iteration on the whole grid",
+            case["same_plans_as_full_grid"] = full_agree
+            rows_out.append({"figure": "whole-grid comparison (not like for like): one MARS step 512x512, 4 drones, "
+                                       "windowed", "value": med, "unit": "ms",
+                             "baseline": "cold float64 value iteration on the whole grid",
                              "baseline_value": t_full[0] * 1e3, "ratio": med / (t_full[0] * 1e3), "goal": None,
                              "met": None})
+            rows_out.append({"figure": "plans of the windowed step equal to the whole-grid solve's, 512x512",
+                             "value": 100 * full_agree, "unit": f"% of {len(p_full)} step", "baseline": None,
+                             "baseline_value": None, "ratio": None, "goal": None, "met": None})
         cases.append(case)
-        rows_out.append({"figure": f"one MARS step {label}, {drones} drone(s)", "value": med, "unit": "ms",
-                         "baseline": "cold float64 value iteration", "baseline_value": med_b,
-                         "ratio": med / med_b if med_b else None, "goal": f"<= {goal:g} ms", "met": med <= goal})
-        rows_out.append({"figure": f"same step {label}, float32 value iteration warm-started", "value": med_vi,
-                         "unit": "ms", "baseline": "cold float64 value iteration", "baseline_value": med_b,
-                         "ratio": med_vi / med_b if med_b else None, "goal": None, "met": None})
     if peak_mb is not None:
         rows_out.append({"figure": "peak traced memory, 512x512 step", "value": peak_mb, "unit": "MB",
                          "baseline": None, "baseline_value": None, "ratio": None,

@@ -140,15 +140,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     rows = [
         {"figure": "vehicles in one process, 10 Hz position, heartbeat jitter <= 100 ms"
                    + (" (largest size tried)" if capped else ""),
-         "value": n_max, "unit": "vehicles", "baseline": f"goal {GOAL_VEHICLES}", "baseline_value": float(GOAL_VEHICLES),
-         "ratio": n_max / GOAL_VEHICLES, "goal": f">= {GOAL_VEHICLES}", "met": n_max >= GOAL_VEHICLES if not quick else None},
+         "value": n_max, "unit": "vehicles", "baseline": None, "baseline_value": None,  # a goal, not a baseline
+         "ratio": None, "goal": f">= {GOAL_VEHICLES}", "met": n_max >= GOAL_VEHICLES if not quick else None},
         {"figure": f"CPU per vehicle at {int(n_max)} vehicles", "value": best["cpu_per_vehicle_pct"] if best else float("nan"),
          "unit": "% of a core", "baseline": "", "baseline_value": None, "ratio": None, "goal": None, "met": None},
     ]
     if at_goal is not None:
         rows.append({"figure": f"heartbeat jitter at {GOAL_VEHICLES} vehicles", "value": at_goal["jitter_ms"],
-                     "unit": "ms", "baseline": "limit", "baseline_value": JITTER_LIMIT_S * 1000.0,
-                     "ratio": at_goal["jitter_ms"] / (JITTER_LIMIT_S * 1000.0), "goal": "<= 100",
+                     "unit": "ms", "baseline": None, "baseline_value": None, "ratio": None, "goal": "<= 100",
                      "met": at_goal["jitter_ms"] <= JITTER_LIMIT_S * 1000.0})
     return {"name": "sim", "rows": rows, "extra": {"steps": results, "window_s": window, "quick": quick,
                                                     "cpu_count": os.cpu_count()}}

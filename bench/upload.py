@@ -7,6 +7,9 @@ their defaults: ours the spec timeouts (1.5 s steps, 250 ms item re-requests, 8 
 MAVSDK its own. Without loss the runs go one at a time, alternating the clients; with loss the time is spent
 waiting on timeouts, not CPU, so all runs of both clients go at once (one vehicle each) to keep the benchmark
 short. A run fails on any error, on a verify mismatch, or after ``--run-timeout`` seconds.
+
+The same two clients are also timed against MAVSDK's own vehicle side (``MissionRawServer`` of a MAVSDK instance
+acting as the autopilot, in this process), without loss: a peer that is not our simulator.
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--run-timeout", type=float, default=300.0, help="seconds before a run counts as failed")
     parser.add_argument("--seed", type=int, default=1, help="simulator seed (link faults)")
     parser.add_argument("--losses", type=str, default="0,10", help="comma-separated loss percentages (default 0,10)")
+    parser.add_argument("--no-mavsdk-vehicle", action="store_true",
+                        help="skip the runs against MAVSDK's MissionRawServer vehicle")
 
 
 def mission(n: int) -> list[Any]:
@@ -73,6 +78,32 @@ def _sim(vehicles: int, loss: float, seed: int) -> Any:
                 proc.wait(5)
 
 
+@contextlib.contextmanager
+def _mavsdk_vehicle() -> Any:
+    """A MAVSDK autopilot (system 1) with ``MissionRawServer`` on a loopback port; yields the URL to reach it."""
+    import socket
+
+    from mavsdk import ComponentType, Configuration, Mavsdk, log_subscribe
+    from mavsdk.plugins.mission_raw_server.mission_raw_server import MissionRawServer
+
+    log_subscribe(lambda level, message, file, line: True)  # MAVSDK's console log stays out of the report
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:  # MAVSDK cannot bind port 0 itself
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    vehicle = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
+    try:
+        if int(vehicle.add_any_connection(f"udpin://127.0.0.1:{port}")) != 0:
+            raise RuntimeError(f"MAVSDK vehicle could not listen on port {port}")
+        server = MissionRawServer(vehicle.server_component())
+        server.subscribe_incoming_mission(lambda result, plan, _ud: None)
+        try:
+            yield f"udpout://127.0.0.1:{port}"
+        finally:
+            server.destroy()
+    finally:
+        vehicle.destroy()
+
+
 @contextlib.asynccontextmanager
 async def _clients(url: str, ours_ids: list[int], mavsdk_ids: list[int]) -> AsyncIterator[tuple[list[Any], list[Any]]]:
     from mavlink_io.client import MavlinkClient
@@ -103,14 +134,16 @@ async def _timed(who: str, job: Callable[[], Awaitable[None]], timeout_s: float)
     return time.perf_counter() - t0
 
 
-async def _measure(url: str, items: list[Any], runs: int, parallel: bool, timeout_s: float
-                   ) -> dict[str, list[float | None]]:
+async def _measure(url: str, items: list[Any], runs: int, parallel: bool, timeout_s: float, *,
+                   mavsdk_ids: list[int] | None = None) -> dict[str, list[float | None]]:
+    """Time ``runs`` uploads+verifies of each client. By default each client has its own vehicles (ids
+    ``1..n`` ours, ``n+1..2n`` MAVSDK's); ``mavsdk_ids`` gives MAVSDK the same vehicles as ours instead."""
     n = runs if parallel else 1
     # MAVSDK's asyncio wrapper runs each blocking call in the default executor: give every concurrent run its
     # own thread, or MAVSDK's runs would queue behind each other and be timed waiting.
     asyncio.get_running_loop().set_default_executor(ThreadPoolExecutor(max_workers=2 * n + 8))
     ours_ids = list(range(1, n + 1))
-    mavsdk_ids = list(range(n + 1, 2 * n + 1))
+    mavsdk_ids = mavsdk_ids or list(range(n + 1, 2 * n + 1))
     async with _clients(url, ours_ids, mavsdk_ids) as (ours, theirs):
         await asyncio.sleep(1.0)  # let MAVSDK finish its start-up requests (AUTOPILOT_VERSION, home)
         if parallel:
@@ -128,6 +161,21 @@ async def _measure(url: str, items: list[Any], runs: int, parallel: bool, timeou
 def _summary(times: list[float | None]) -> tuple[float, float | None]:
     ok = [t for t in times if t is not None]
     return len(ok) / len(times), (statistics.median(ok) if ok else None)
+
+
+def _rows(label: str, times: dict[str, list[float | None]]) -> list[dict[str, Any]]:
+    """Median time and success rate of our client beside MAVSDK's MissionRaw, on the same vehicle."""
+    ours_ok, ours_med = _summary(times["ours"])
+    peer_ok, peer_med = _summary(times["mavsdk"])
+    ratio = ours_med / peer_med if ours_med is not None and peer_med is not None else None
+    print(f"bench upload: {label}: ours {ours_ok:.0%} ok, median {ours_med}; "
+          f"MAVSDK {peer_ok:.0%} ok, median {peer_med}", file=sys.stderr)
+    return [{"figure": f"{label}: median time", "value": ours_med if ours_med is not None else float("nan"),
+             "unit": "s", "baseline": "MAVSDK MissionRaw upload+download", "baseline_value": peer_med,
+             "ratio": ratio, "goal": "ratio <= 1.0", "met": None if ratio is None else bool(ratio <= 1.0)},
+            {"figure": f"{label}: success rate", "value": 100.0 * ours_ok, "unit": "%",
+             "baseline": "MAVSDK MissionRaw upload+download", "baseline_value": 100.0 * peer_ok,
+             "ratio": None, "goal": "100%", "met": bool(ours_ok == 1.0)}]
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
@@ -152,17 +200,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         with _sim(2 * (runs if parallel else 1), loss, args.seed) as url:
             times = asyncio.run(_measure(url, items, runs, parallel, args.run_timeout))
         extra["raw_s"][f"{loss:.0%}"] = times
-        ours_ok, ours_med = _summary(times["ours"])
-        peer_ok, peer_med = _summary(times["mavsdk"])
-        ratio = ours_med / peer_med if ours_med is not None and peer_med is not None else None
-        label = f"{n_items}-item upload+verify, {loss:.0%} loss"
-        rows.append({"figure": f"{label}: median time", "value": ours_med if ours_med is not None else float("nan"),
-                     "unit": "s", "baseline": "MAVSDK MissionRaw upload+download", "baseline_value": peer_med,
-                     "ratio": ratio, "goal": "ratio <= 1.0",
-                     "met": None if ratio is None else bool(ratio <= 1.0)})
-        rows.append({"figure": f"{label}: success rate", "value": 100.0 * ours_ok, "unit": "%",
-                     "baseline": "MAVSDK MissionRaw upload+download", "baseline_value": 100.0 * peer_ok,
-                     "ratio": None, "goal": "100%", "met": bool(ours_ok == 1.0)})
-        print(f"bench upload: {loss:.0%} loss: ours {ours_ok:.0%} ok, median {ours_med}; "
-              f"MAVSDK {peer_ok:.0%} ok, median {peer_med}", file=sys.stderr)
+        rows += _rows(f"{n_items}-item upload+verify, {loss:.0%} loss", times)
+    if not getattr(args, "no_mavsdk_vehicle", False):
+        with _mavsdk_vehicle() as url:
+            times = asyncio.run(_measure(url, items, runs, False, args.run_timeout, mavsdk_ids=[1]))
+        extra["raw_s"]["MissionRawServer"] = times
+        rows += _rows(f"{n_items}-item upload+verify to MAVSDK MissionRawServer, 0% loss", times)
     return {"name": "upload", "rows": rows, "extra": extra}

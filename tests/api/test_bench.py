@@ -20,10 +20,15 @@ def test_quick_api_benchmark_reports_latency_throughput_and_memory() -> None:
     args = parser.parse_args(["--quick", "--clients", "40"])
     result = bench_api.run(args)
     validate_result(result)
-    assert result["name"] == "api" and len(result["rows"]) == 4
+    assert result["name"] == "api"
+    # 10 timed detections: too few for a p99, so none is reported (the full run times 1000 per phase)
+    assert [r["figure"].split(",")[-1].strip() for r in result["rows"]][:1] == ["p50"] and len(result["rows"]) == 3
+    assert not any("p99" in r["figure"] for r in result["rows"])
     for row in result["rows"]:
         assert math.isfinite(row["value"]) and row["value"] > 0, row
         assert row["baseline"] and row["baseline_value"] > 0, row
-    assert result["extra"]["detections_missed"] == 0 and result["extra"]["clients"] == 40, result
-    p50, p99 = result["rows"][0]["value"], result["rows"][1]["value"]
-    assert p50 <= p99
+    extra = result["extra"]
+    assert extra["detections_missed"] == 0 and extra["clients"] == 40, result
+    assert extra["detections_timed"] == extra["baseline_detections_timed"] == 10  # the same POSTs, both phases
+    assert extra["per_client_latency_ms_p99"] is None  # 10 x 40 = 400 samples
+    assert extra["per_client_latency_ms_p50"] <= extra["all_clients_latency_ms_max"]

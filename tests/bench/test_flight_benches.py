@@ -24,16 +24,18 @@ def test_sim_bench_three_vehicles(tmp_path: Path) -> None:
 
 
 def test_upload_bench_against_mavsdk_with_and_without_loss(tmp_path: Path) -> None:
-    """Two runs at 10% loss go at once: MAVSDK connects to two vehicles (``MavsdkClient.connect_many``)."""
+    """Two runs at 10% loss go at once: MAVSDK connects to two vehicles (``MavsdkClient.connect_many``); then
+    both clients against MAVSDK's own vehicle side (MissionRawServer)."""
     result = run_bench("upload", ["--items", "6", "--runs", "2", "--losses", "0,10", "--run-timeout", "60"],
                        tmp_path)
     rows = rows_by_figure(result)
     assert result["extra"]["items"] == 6 and result["extra"]["runs"] == 2
-    for loss in ("0%", "10%"):
+    for loss, label in (("0%", "6-item upload+verify, 0% loss"), ("10%", "6-item upload+verify, 10% loss"),
+                        ("MissionRawServer", "6-item upload+verify to MAVSDK MissionRawServer, 0% loss")):
         times = result["extra"]["raw_s"][loss]
         assert len(times["ours"]) == len(times["mavsdk"]) == 2
-        ok = rows[f"6-item upload+verify, {loss} loss: success rate"]
+        ok = rows[f"{label}: success rate"]
         assert ok["value"] == 100.0 and ok["baseline_value"] == 100.0, times  # every run of both clients verified
-        med = rows[f"6-item upload+verify, {loss} loss: median time"]
+        med = rows[f"{label}: median time"]
         assert 0 < med["value"] < 60 and 0 < med["baseline_value"] < 60
         assert med["ratio"] == pytest.approx(med["value"] / med["baseline_value"])
