@@ -10,10 +10,11 @@ from pathlib import Path
 from typing import Any
 
 from fastapi import FastAPI, Request
-from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from swagger_ui_bundle import swagger_ui_path
 
 from api.errors import InvalidRequest, MissionEnded, MissionNotFound
 from api.limits import BodySizeLimit
@@ -41,21 +42,60 @@ def _unprocessable(field: str, message: str) -> JSONResponse:
     return JSONResponse({"detail": [{"loc": ["body", field], "msg": message, "type": "value_error"}]}, 422)
 
 
-def _json_safe(value: Any) -> Any:
-    """``value`` with NaN and infinities as strings: a 422 that echoes a NaN input must still render as JSON."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
+#: A 422 names at most this many problems, each input echoed in at most this many characters.
+MAX_ERRORS = 20
+MAX_ECHO_CHARS = 120
+#: Problems with the whole body or a whole list (too many items, wrong type) come before those inside it.
+_FIRST = ("too_long", "too_short", "json_invalid", "model_type", "list_type", "dict_type", "union_tag_invalid",
+          "missing", "extra_forbidden")
+
+
+def _text(value: object) -> str:
+    """``value`` as bounded, valid UTF-8 text (lone surrogates escaped)."""
+    text = value if isinstance(value, str) else repr(value)
+    if len(text) > MAX_ECHO_CHARS:
+        text = text[:MAX_ECHO_CHARS] + f"... ({len(text)} characters)"
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+def _echo(value: Any) -> Any:
+    """A short, flat, JSON-safe echo of an input: never the whole body, never recursive."""
+    if value is None or isinstance(value, bool | int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else str(value)
+    if isinstance(value, str):
+        return _text(value)
     if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
+        return _text(f"an object with keys {', '.join(map(str, list(value)[:8]))}" + (", ..." if len(value) > 8 else ""))
     if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    return value
+        return f"a list of {len(value)} items"
+    return _text(type(value).__name__)
+
+
+def _bounded_errors(errors: Sequence[Any]) -> list[dict[str, Any]]:
+    """Pydantic's errors, the real problem first, at most ``MAX_ERRORS``, each small and valid UTF-8."""
+    def rank(e: Any) -> tuple[int, int]:
+        kind = e.get("type", "")
+        return (_FIRST.index(kind) if kind in _FIRST else len(_FIRST), len(e.get("loc", ())))
+
+    ordered = sorted(errors, key=rank)
+    out: list[dict[str, Any]] = []
+    for e in ordered[:MAX_ERRORS]:
+        item: dict[str, Any] = {"type": _text(e.get("type", "")), "loc": [_echo(x) for x in e.get("loc", ())][:12],
+                                "msg": _text(e.get("msg", ""))}
+        if "input" in e:
+            item["input"] = _echo(e["input"])
+        out.append(item)
+    if len(ordered) > MAX_ERRORS:
+        out.append({"type": "more_errors", "loc": ["body"], "msg": f"and {len(ordered) - MAX_ERRORS} more problems"})
+    return out
 
 
 def _install_handlers(app: FastAPI) -> None:
     async def request_invalid(_: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, RequestValidationError)
-        return JSONResponse({"detail": _json_safe(jsonable_encoder(exc.errors()))}, 422)
+        return JSONResponse({"detail": _bounded_errors(exc.errors())}, 422)
 
     async def not_found(_: Request, exc: Exception) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, 404)
@@ -93,6 +133,19 @@ def _install_handlers(app: FastAPI) -> None:
 Extension = Callable[[MissionService], AbstractAsyncContextManager[object]]
 
 
+def _install_docs(app: FastAPI) -> None:
+    """``/docs``: Swagger UI from the installed ``swagger-ui-bundle`` package, so it works offline (no CDN)."""
+    app.mount("/docs/assets", StaticFiles(directory=swagger_ui_path), name="swagger-ui")
+
+    async def docs() -> HTMLResponse:
+        return get_swagger_ui_html(openapi_url="/openapi.json", title=f"{app.title} - API docs",
+                                   swagger_js_url="/docs/assets/swagger-ui-bundle.js",
+                                   swagger_css_url="/docs/assets/swagger-ui.css", swagger_favicon_url="/favicon.ico",
+                                   swagger_ui_parameters={"validatorUrl": None})  # no badge from an online validator
+
+    app.add_api_route("/docs", docs, methods=["GET"], include_in_schema=False)
+
+
 def create_app(settings: Settings, *, service: MissionService | None = None,
                extensions: Sequence[Extension] = ()) -> FastAPI:
     """The app; its lifespan opens the store at ``settings.db_path`` and rebuilds the missions in it.
@@ -128,13 +181,14 @@ def create_app(settings: Settings, *, service: MissionService | None = None,
         description=DESCRIPTION,
         lifespan=lifespan,
         openapi_url="/openapi.json",
-        docs_url="/docs",
+        docs_url=None,
         redoc_url=None,
     )
     app.state.settings = settings
     _install_handlers(app)
     for router in ROUTERS:
         app.include_router(router, prefix="/api/v1")
+    _install_docs(app)
     app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="viewer")
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     return app

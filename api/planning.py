@@ -6,12 +6,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import planner
-from mission import Event, MissionState
+from mission import Event, MissionState, Reading
 from mission.scenario import Cell
 
 
@@ -94,7 +95,21 @@ def default_config(state: MissionState) -> planner.PlannerConfig:
     return planner.PlannerConfig(variant=variant, drone_planner=cfg.drone_planner, cells_per_leg=cfg.cells_per_leg)
 
 
+def contradiction_lines(events: Sequence[Event]) -> tuple[str, ...]:
+    """One explanation line per reading flagged as contradicting a perfect sensor's proof."""
+    lines = []
+    for e in events:
+        if isinstance(e, Reading) and e.contradicts:
+            who = f"drone {e.system_id}" if e.system_id else "a detector"
+            lines.append(f"Cell ({e.row}, {e.col}): {who} read {'present' if e.present else 'absent'}, the opposite "
+                         "of what the perfect sensor (fp = fn = 0) already proved there; the reading is logged, not "
+                         "counted. Check the sensor or its rates.")
+    return tuple(lines)
+
+
 def make_plan(state: MissionState, memory: Any, config: planner.PlannerConfig,
               new_events: Sequence[Event] = ()) -> PlanView:
     """Plan the next step of ``state`` (synchronous; call it off the event loop)."""
-    return _view(planner.plan_step(state, memory, config, new_events=tuple(new_events)))
+    view = _view(planner.plan_step(state, memory, config, new_events=tuple(new_events)))
+    flagged = contradiction_lines(new_events)
+    return dataclasses.replace(view, explanation=flagged + view.explanation) if flagged else view

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag
 
 
 def _not_bool(value: Any) -> Any:
@@ -13,8 +13,19 @@ def _not_bool(value: Any) -> Any:
     return value
 
 
+def _whole_number(value: Any) -> Any:
+    """For strict models: a JSON integer, or a float that is one (5.0); never a string or a boolean."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"must be an integer, got {type(value).__name__}")  # noqa: TRY004 - see _not_bool
+    return value
+
+
 #: An integer (5 and 5.0 are fine, true is not).
 Index = Annotated[int, BeforeValidator(_not_bool)]
+#: The same in a strict model: "5" is refused too.
+StrictIndex = Annotated[int, BeforeValidator(_whole_number)]
 CellPair = tuple[Index, Index]
 Condition = Literal["arrow", "heatmap", "combined"]
 
@@ -112,7 +123,7 @@ class MissionOut(BaseModel):
         "mission_id": "m-3f2a9c1e", "name": "study round 1", "status": "running", "ended_reason": None,
         "pacing": "turns", "condition": "combined", "simulated": True, "drone_source": "simulated",
         "planner": "mars", "grid": _GRID_EXAMPLE, "fp_rate": 0.1, "fn_rate": 0.01, "expected_targets": 4.0,
-        "cells_per_leg": 3, "turn": 3, "person": {"row": 1, "col": 1, "lat_deg": 47.39771, "lon_deg": 8.54565},
+        "targets_known": True, "targets_left": 3, "cells_per_leg": 3, "turn": 3, "person": {"row": 1, "col": 1, "lat_deg": 47.39771, "lon_deg": 8.54565},
         "actions": 3, "moves": 2, "acts": 1, "targets_found": 1, "false_acts": 0, "detonations": 0, "readings": 12,
         "found": [[1, 1]], "detonations_at": [], "last_event_seq": 31, "t_start_s": 1765612800.0,
         "t_s": 1765612830.5}]})
@@ -129,6 +140,9 @@ class MissionOut(BaseModel):
     fp_rate: float
     fn_rate: float
     expected_targets: float
+    #: the number of targets is known (the study): ``targets_left`` counts those not yet found or detonated
+    targets_known: bool = True
+    targets_left: int | None = None
     cells_per_leg: int
     turn: int
     person: CellOut | None
@@ -209,37 +223,54 @@ class PmfOut(BaseModel):
 
 
 class _Reading(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    """Strict types: a reading from a sensor is never guessed from a string ("row": "1", "present": "yes")."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)
     present: bool = Field(description="the sensor read a target")
-    system_id: int = Field(0, ge=0, le=255, description="reporting drone, 0 for another detector")
+    system_id: StrictIndex = Field(0, ge=0, le=255, description="reporting drone, 0 for another detector")
     confidence: float = Field(1.0, ge=0, le=1)
 
 
 class CellDetection(_Reading):
     """One target-sensor reading of a cell."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [
         {"row": 2, "col": 5, "present": True, "system_id": 1}]})
-    row: Index = Field(ge=0)
-    col: Index = Field(ge=0)
+    row: StrictIndex = Field(ge=0)
+    col: StrictIndex = Field(ge=0)
 
 
 class PositionDetection(_Reading):
     """One target-sensor reading at a WGS84 position (the service finds the cell)."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [
         {"lat_deg": 47.39770, "lon_deg": 8.54580, "present": False}]})
     lat_deg: float = Field(ge=-90, le=90)
     lon_deg: float = Field(ge=-180, le=180)
 
 
-DetectionIn = CellDetection | PositionDetection
+def _detection_kind(value: Any) -> str:
+    """Which model a detection body is meant as, so a 422 names that model's problem and not every model's."""
+    if isinstance(value, dict):
+        if "detections" in value:
+            return "batch"
+        if "lat_deg" in value or "lon_deg" in value:
+            return "position"
+    return "cell"
+
+
+OneDetection = Annotated[Annotated[CellDetection, Tag("cell")] | Annotated[PositionDetection, Tag("position")],
+                         Discriminator(_detection_kind)]
 
 
 class DetectionBatch(BaseModel):
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [
         {"detections": [{"row": 0, "col": 1, "present": False}, {"row": 0, "col": 2, "present": True}]}]})
-    detections: list[CellDetection | PositionDetection] = Field(min_length=1, max_length=10_000)
+    detections: list[OneDetection] = Field(min_length=1, max_length=10_000)
+
+
+DetectionIn = Annotated[Annotated[CellDetection, Tag("cell")] | Annotated[PositionDetection, Tag("position")]
+                        | Annotated[DetectionBatch, Tag("batch")], Discriminator(_detection_kind)]
 
 
 class Accepted(BaseModel):

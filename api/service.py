@@ -65,6 +65,7 @@ from mission import (
     Store,
     StoreError,
     apply,
+    fold_flagging,
     initial_state,
 )
 from mission.scenario import Cell
@@ -169,7 +170,7 @@ class MissionRuntime:
         if self.state.ended and any(not isinstance(e, _AFTER_END) for e in batch):
             raise MissionEnded(self.mission_id, self.state.end_reason or "")
         before = self.state
-        after = _fold(before, batch)  # raises EventError before anything is stored
+        after, batch = fold_flagging(before, batch)  # raises EventError before anything is stored
         seqs = await anyio.to_thread.run_sync(self.service.store.append_many, self.mission_id, batch)
         self._folded(batch, after, seqs[-1] if seqs else self.last_event_seq)
         planned: tuple[PlanView, frozenset[int]] | None = None

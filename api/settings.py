@@ -18,6 +18,7 @@ variable                   meaning                                              
 ``MARS_WS_PING_S``         seconds between server pings on an idle stream              ``20``
 ``MARS_MAX_GRID_CELLS``    largest grid a mission may have (planning time grows with it)  ``65536``
 ``MARS_LIVE_SPEEDUP``      simulated drones of live missions fly this many times faster   ``1``
+``MARS_REQUEST_TIMEOUT_S`` seconds a request may take to arrive whole (then 408, closed)  ``10``
 =========================  ==========================================================  ===============
 """
 
@@ -56,6 +57,8 @@ class Settings:
     max_grid_cells: int = 256 * 256
     #: Live-paced simulated missions: the simulated drones fly this many times faster than cruise speed.
     live_speedup: float = 1.0
+    #: A request that has not arrived whole this long after the connection opened (or the last response) gets 408.
+    request_timeout_s: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("operator_token", "viewer_token"):
@@ -72,6 +75,8 @@ class Settings:
                 raise SettingsError(name, f"must be at least {low}, got {getattr(self, name)}")
         if not 0.01 <= self.live_speedup <= 1000:
             raise SettingsError("live_speedup", f"must be in [0.01, 1000], got {self.live_speedup}")
+        if not 0.05 <= self.request_timeout_s <= 3600:
+            raise SettingsError("request_timeout_s", f"must be in [0.05, 3600], got {self.request_timeout_s}")
         if not self.ws_ping_interval_s > 0:
             raise SettingsError("ws_ping_interval_s", f"must be positive, got {self.ws_ping_interval_s}")
 
@@ -92,6 +97,7 @@ class Settings:
             "ws_ping_interval_s": ("MARS_WS_PING_S", float),
             "max_grid_cells": ("MARS_MAX_GRID_CELLS", int),
             "live_speedup": ("MARS_LIVE_SPEEDUP", float),
+            "request_timeout_s": ("MARS_REQUEST_TIMEOUT_S", float),
         }
         for name, (var, kind) in table.items():
             raw = env.get(var)

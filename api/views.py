@@ -68,6 +68,8 @@ def mission_view(
         "fp_rate": cfg.sensor.fp_rate,
         "fn_rate": cfg.sensor.fn_rate,
         "expected_targets": cfg.expected_targets,
+        "targets_known": cfg.targets_known,
+        "targets_left": round(state.goals_left) if cfg.targets_known else None,
         "cells_per_leg": cfg.cells_per_leg,
         "turn": state.moves + state.acts,
         "person": centres.cell(state.person) if state.person is not None else None,

@@ -37,7 +37,7 @@ from mission.grid import Grid, GridSpec, geodesic_distance_m
 from mission.metrics import Metrics, compute_metrics
 from mission.scenario import STUDY_GRID, Cell, Scenario
 from mission.sensor import SensorModel
-from mission.state import MissionState, VehicleStatus, apply, initial_state, replay
+from mission.state import MissionState, VehicleStatus, apply, fold_flagging, initial_state, replay
 from mission.storage import Snapshot, Store
 from mission.store import EventStore
 
@@ -50,5 +50,5 @@ __all__ = [
     "PersonMoved", "Reading", "Scenario", "SensorModel", "Snapshot", "SpecError", "Store", "StoreBusyError", "StoreError",
     "StoreUnavailableError", "VehicleStatus", "apply",
     "binary_entropy_bits", "compute_metrics", "event_from_dict", "event_to_dict", "geodesic_distance_m",
-    "initial_state", "posterior", "replay",
+    "fold_flagging", "initial_state", "posterior", "replay",
 ]

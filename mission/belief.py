@@ -173,6 +173,19 @@ class Belief:
         res[row, col] = True
         return Belief(self.sensor, self.prior_logodds, self.n_present, self.n_absent, _readonly(res))
 
+    def contradicts(self, row: int, col: int, present: bool) -> bool:
+        """A reading the sensor model calls impossible: with fp = fn = 0 each reading is a proof, and this one
+        proves the opposite of an earlier one on the same unresolved cell. Counting both would cancel them out
+        (the cell silently back at its prior), so the caller flags it instead."""
+        r, c = self.shape
+        if not (isinstance(row, int) and isinstance(col, int)) or not (0 <= row < r and 0 <= col < c):
+            return False  # not a cell: the reducer refuses the reading with its own error
+        if self.resolved[row, col]:
+            return False
+        if self.sensor.fp_rate != 0.0 or self.sensor.fn_rate != 0.0:
+            return False
+        return bool(self.n_absent[row, col] > 0) if present else bool(self.n_present[row, col] > 0)
+
     def same_as(self, other: Belief) -> bool:
         """Bit-identical beliefs."""
         return (

@@ -32,7 +32,9 @@ class MissionCreated:
 @dataclass(frozen=True, slots=True)
 class Reading:
     """One target-sensor reading of cell ``(row, col)``. ``seq`` is the sender's detection sequence number
-    (MAVLink) or ``None``; ``system_id`` is the reporting drone (0 for another detector)."""
+    (MAVLink) or ``None``; ``system_id`` is the reporting drone (0 for another detector). ``contradicts``: with a
+    perfect sensor (fp = fn = 0) this reading says the opposite of what earlier readings proved about the cell
+    (see :meth:`mission.Belief.contradicts`); it is kept in the log but does not move the belief."""
 
     t_s: float
     row: int
@@ -42,6 +44,7 @@ class Reading:
     system_id: int = 0
     seq: int | None = None
     confidence: float = 1.0
+    contradicts: bool = False
 
 
 @dataclass(frozen=True, slots=True)

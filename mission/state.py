@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,7 +53,8 @@ class MissionState:
 
     ``drones`` maps system id to the cell the drone is over; ``goals_left`` is the expected number of targets
     not yet found or detonated. Counters: ``moves`` (person steps), ``acts`` (person act actions),
-    ``targets_found``, ``false_acts`` (acts on an empty cell), ``detonations``, ``readings``.
+    ``targets_found``, ``false_acts`` (acts on an empty cell), ``detonations``, ``readings``, ``contradictions``
+    (readings flagged as contradicting a proof of a perfect sensor; counted in ``readings`` too).
     """
 
     config: MissionConfig
@@ -66,6 +68,7 @@ class MissionState:
     false_acts: int = 0
     detonations: int = 0
     readings: int = 0
+    contradictions: int = 0
     ended: bool = False
     end_reason: str | None = None
     paused: bool = False
@@ -121,6 +124,19 @@ def replay(events: list[Event]) -> MissionState:
     return state
 
 
+def fold_flagging(state: MissionState, events: Sequence[Event]) -> tuple[MissionState, list[Event]]:
+    """Fold ``events`` into ``state``, flagging each :class:`Reading` that contradicts its cell
+    (:meth:`Belief.contradicts`); returns the state and the events as they are to be stored."""
+    out: list[Event] = []
+    for event in events:
+        if (isinstance(event, Reading) and not event.contradicts and not state.ended
+                and state.belief.contradicts(event.row, event.col, bool(event.present))):
+            event = dataclasses.replace(event, contradicts=True)
+        state = apply(state, event)
+        out.append(event)
+    return state, out
+
+
 def _on_grid(state: MissionState, row: int, col: int, what: str) -> None:
     g = state.config.grid
     if not (isinstance(row, int) and isinstance(col, int)) or not (0 <= row < g.rows and 0 <= col < g.cols):
@@ -150,6 +166,8 @@ def _apply(state: MissionState, event: Event) -> MissionState:
     if isinstance(event, Reading):
         _require_running(state, "Reading")
         _on_grid(state, event.row, event.col, "Reading")
+        if event.contradicts:
+            return rep(state, readings=state.readings + 1, contradictions=state.contradictions + 1)
         return rep(state, belief=state.belief.update([event.row], [event.col], [bool(event.present)]),
                    readings=state.readings + 1)
     if isinstance(event, PersonMoved):

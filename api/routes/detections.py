@@ -27,7 +27,7 @@ async def post_detections(
     mission_id: str,
     service: ServiceDep,
     _: OperatorDep,
-    body: Annotated[DetectionIn | DetectionBatch, Body(openapi_examples=_EXAMPLES)],
+    body: Annotated[DetectionIn, Body(openapi_examples=_EXAMPLES)],
 ) -> dict[str, Any]:
     runtime = service.get(mission_id)
     items = body.detections if isinstance(body, DetectionBatch) else [body]

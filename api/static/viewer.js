@@ -19,6 +19,7 @@
 
   function headers() { return token ? { "Authorization": "Bearer " + token } : {}; }
   function showError(text) { $("error").textContent = text || ""; }
+  function badge(text, kind) { const el = $("status"); el.textContent = text; el.className = "badge " + kind; }
 
   // ---- colour scale: the same stops and log range as the PNG (GET /api/v1/colormap) -------------------------
   function colourOf(p) {
@@ -158,7 +159,9 @@
       ["actions", m.actions], ["found", (m.found || []).length + " of " + m.expected_targets],
       ["detonations", (m.detonations_at || []).length], ["false acts", m.false_acts],
     ];
-    if (snap.pmf) facts.push(["expected left", Number(snap.pmf.expected_targets).toFixed(2)]);
+    // the study knows how many targets there are: say how many are left; in the field only the PMF's sum is known
+    if (m.targets_left !== null && m.targets_left !== undefined) facts.push(["targets left", m.targets_left]);
+    else if (snap.pmf) facts.push(["expected left (PMF sum)", Number(snap.pmf.expected_targets).toFixed(2)]);
     if (m.status === "ended") facts.push(["ended", m.ended_reason || ""]);
     $("facts").innerHTML = facts.map(([k, v]) => "<dt>" + k + "</dt><dd>" + esc(v) + "</dd>").join("");
     const g = snap.guidance;
@@ -191,8 +194,11 @@
     ws.onopen = () => { view.retryMs = 500; showError(""); };
     ws.onmessage = (ev) => apply(JSON.parse(ev.data));
     ws.onclose = (ev) => {
-      $("status").textContent = "reconnecting"; $("status").className = "badge lost";
-      if (ev.code === 4401 || ev.code === 4403 || ev.code === 4404) { showError(ev.reason || "stream refused"); return; }
+      if (ev.code === 4401 || ev.code === 4403 || ev.code === 4404) { // refused for good: do not promise a retry
+        badge(ev.code === 4404 ? "no such mission" : "refused", "lost"); showError(ev.reason || "stream refused");
+        return;
+      }
+      badge("reconnecting", "lost");
       setTimeout(connect, view.retryMs); view.retryMs = Math.min(8000, view.retryMs * 2);
     };
   }
@@ -223,6 +229,7 @@
     view.colormap = await (await fetch(api + "/colormap")).json();
     buildLegend();
     const who = await fetch(api + "/whoami", { headers: headers() });
+    if (who.status === 401) badge("refused", "lost");
     view.mayWrite = who.ok && (await who.json()).may_write;
     if (!view.mayWrite) { // a viewer token watches: no moves, no condition switch
       for (const el of document.querySelectorAll("#controls button, #condition")) el.disabled = true;
@@ -230,11 +237,15 @@
     }
     if (!view.missionId) {
       const r = await fetch(api + "/missions", { headers: headers() });
-      if (!r.ok) { const j = await r.json().catch(() => ({})); showError(r.status + ": " + (j.detail || "")); return; }
+      if (!r.ok) {
+        const j = await r.json().catch(() => ({}));
+        badge(r.status === 401 || r.status === 403 ? "refused" : "error", "lost");
+        showError(r.status + ": " + (j.detail || "")); return;
+      }
       const list = (await r.json()).items;
       const running = list.filter((m) => m.status !== "ended");
       const pick = running.length ? running[running.length - 1] : list[list.length - 1];
-      if (!pick) { showError("no missions yet: create one with POST /api/v1/missions"); return; }
+      if (!pick) { badge("no mission", ""); showError("no missions yet: create one with POST /api/v1/missions"); return; }
       view.missionId = pick.mission_id;
     }
     connect();

@@ -62,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from api.app import create_app
+    from api.http_server import uvicorn_config
     from api.errors import SettingsError
     from api.service import MissionService
     from api.settings import Settings
@@ -127,11 +128,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"mars serve: viewer {base}/?token=<token>; headset (WebXR) {base}/xr/?token=<token>; API docs "
               f"{base}/docs", file=sys.stderr)
         sys.stderr.flush()
-        # no per-message deflate: every message goes to many clients, compressing it once per client costs more
-        # CPU than the loopback or Wi-Fi bytes it saves
-        config = uvicorn.Config(app, log_level="warning", ws_per_message_deflate=False, ws_ping_interval=settings.ws_ping_interval_s,
-                                ws_ping_timeout=settings.ws_ping_interval_s, lifespan="on", ws_max_size=1 << 16)
-        server = uvicorn.Server(config)
+        server = uvicorn.Server(uvicorn_config(app, settings))
         server.run(sockets=[sock])
     except KeyboardInterrupt:  # uvicorn shuts down cleanly, then re-raises the Ctrl-C: stopping is not an error
         pass
