@@ -54,6 +54,7 @@ from mavlink_io.items import Cmd, Frame
 from mavlink_io.link import Link, LinkState
 from mavlink_io.mission_protocol import Timeouts
 from mavlink_io.telemetry import TELEMETRY_TYPES, TelemetryIn
+from mavlink_io.geofence import area_fence_items
 from mavlink_io.waypoints import DEFAULT_HOLD_S, Flavour, Home, leg_mission
 from mission import (
     BatteryStatus,
@@ -69,6 +70,7 @@ from mission import (
     Reading,
     StoreError,
 )
+from mission.config import MissionConfig
 from mission.scenario import Cell
 
 log = logging.getLogger(__name__)
@@ -670,7 +672,7 @@ class VehicleAdapter:
                 leg.first_seq = next(i for i, it in enumerate(items)
                                      if it.command == Cmd.NAV_WAYPOINT and it.frame == Frame.GLOBAL_RELATIVE_ALT)
                 t0 = asyncio.get_running_loop().time()
-                await d.client.upload(items, verify=True)
+                await d.client.upload([*items, *_fence(cfg)], verify=True)  # the fence goes first
                 t1 = asyncio.get_running_loop().time()
                 leg.uploads += 1
                 self.stats["uploads"] += 1
@@ -844,3 +846,9 @@ def install_turn_route(app: FastAPI) -> None:
     for r in mounts:
         routes.remove(r)
         routes.append(r)
+
+
+def _fence(cfg: MissionConfig) -> tuple[Any, ...]:
+    """A search area's geofence (inclusion polygon, no-go exclusions), uploaded with every leg (after a reboot
+    the vehicle has lost it); none without an area."""
+    return area_fence_items(cfg.area) if cfg.area is not None else ()

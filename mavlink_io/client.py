@@ -40,11 +40,13 @@ BACKENDS: tuple[str, ...] = ("ours", "mavsdk")
 
 
 def split_by_type(items: Iterable[MissionItem]) -> dict[int, list[MissionItem]]:
-    """Items grouped by mission type, each list renumbered from seq 0 in the given order."""
+    """Items grouped by mission type, each list renumbered from seq 0 in the given order; in upload order:
+    the fence first (a vehicle checks a mission against the fence it has), then the mission, then rally."""
     groups: dict[int, list[MissionItem]] = {}
     for it in items:
         groups.setdefault(int(it.mission_type), []).append(it)
-    return {t: [it.with_seq(i) for i, it in enumerate(lst)] for t, lst in groups.items()}
+    order = sorted(groups, key=lambda t: (t != MissionType.FENCE, t))
+    return {t: [it.with_seq(i) for i, it in enumerate(groups[t])] for t in order}
 
 
 def compare(sent: Sequence[MissionItem], got: Sequence[MissionItem], *, skip_home: bool = False,
@@ -154,7 +156,7 @@ class MavlinkClient(VehicleClient):
         groups = split_by_type(items)
         if not groups:
             groups = {int(MissionType.MISSION): []}
-        for mission_type, lst in sorted(groups.items()):
+        for mission_type, lst in groups.items():
             await self._upload_one(lst, mission_type, verify)
 
     async def download(self, mission_type: int = MissionType.MISSION) -> list[MissionItem]:

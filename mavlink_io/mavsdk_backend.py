@@ -137,7 +137,7 @@ class MavsdkClient(VehicleClient):
 
     async def upload(self, items: Sequence[MissionItem], *, verify: bool = True) -> None:
         groups = split_by_type(items) or {int(MissionType.MISSION): []}
-        for mission_type, lst in sorted(groups.items()):
+        for mission_type, lst in groups.items():
             raw = [to_raw(it) for it in _with_one_current(lst)]
             if mission_type == MissionType.MISSION:
                 await self._call("upload", self.mission_raw.upload_mission(raw))

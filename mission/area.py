@@ -29,6 +29,7 @@ import shapely
 
 from mission.errors import SpecError
 from mission.geometry import (
+    CIRCLE_VERTICES,
     LonLatPolygon,
     cells_touching,
     centres_inside,
@@ -61,10 +62,12 @@ class NoGoZone:
         return self.radius_m is not None
 
     def rings(self) -> list[LonLatPolygon]:
-        """The zone as polygons (a circle as a :data:`~mission.geometry.CIRCLE_VERTICES`-gon)."""
+        """The zone as polygons (a circle as a circumscribed :data:`~mission.geometry.CIRCLE_VERTICES`-gon)."""
         if self.is_circle:
             assert self.center_lat_deg is not None and self.center_lon_deg is not None and self.radius_m is not None
-            return [[circle_ring(self.center_lat_deg, self.center_lon_deg, self.radius_m)]]
+            # circumscribed: the polygon holds the whole circle, so the cells it touches cover the circle
+            grown = self.radius_m / math.cos(math.pi / CIRCLE_VERTICES)
+            return [[circle_ring(self.center_lat_deg, self.center_lon_deg, grown)]]
         return list(self.polygons)
 
     @classmethod

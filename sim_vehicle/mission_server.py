@@ -74,11 +74,14 @@ class MissionServer:
 
     ``on_change(mission_type)`` is called when a list is replaced or cleared. ``home_item`` (ArduPilot
     flavour) returns the item reported at seq 0 of the mission list on download (the vehicle's home).
+    ``check(mission_type, items)`` may refuse a complete upload with a reason (``MAV_MISSION_DENIED``; the
+    list stays as it was), as an autopilot refuses a mission that leaves its geofence.
     """
 
     def __init__(self, mav: mavlink.MAVLink, *, config: ServerConfig = ServerConfig(),
                  on_change: Callable[[int], None] | None = None,
-                 home_item: Callable[[], MissionItem] | None = None) -> None:
+                 home_item: Callable[[], MissionItem] | None = None,
+                 check: Callable[[int, list[MissionItem]], str | None] | None = None) -> None:
         self._mav = mav
         self.config = config
         self._capacity = dict(config.capacity)
@@ -89,6 +92,7 @@ class MissionServer:
         self._last_served: tuple[tuple[int, int, object], str, int, int, float] | None = None
         self._on_change = on_change
         self._home_item = home_item
+        self._check = check
         self.current_seq = 0
 
     # -- state --------------------------------------------------------------------------------------
@@ -225,6 +229,8 @@ class MissionServer:
         if len(up.items) < up.count:
             return [self._request(up, now_s)]
         self._upload = None
+        if self._check is not None and self._check(mtype, up.items) is not None:
+            return [self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype)]
         self._lists[mtype] = [it.with_seq(i) for i, it in enumerate(up.items)]
         self._done = (_key(peer), mtype, up.count)
         if self.config.ack_repeats > 0:

@@ -17,6 +17,7 @@ from typing import Any
 from mavlink_io import codec
 from mavlink_io.dialect import mars as mavlink
 from mavlink_io.items import MissionItem, MissionType
+from sim_vehicle.fence_check import mission_problem
 from sim_vehicle.flight import (
     EventKind,
     FlightController,
@@ -108,6 +109,10 @@ class _Command:
     is_int: bool
 
 
+#: Mission commands whose position the flight passes through (waypoints, loiters, land, takeoff).
+_FENCED_COMMANDS = frozenset({16, 17, 18, 19, 21, 22, 31})
+
+
 class SimVehicle:
     """A MAVLink 2 multicopter autopilot (system ``config.system_id``, component 1)."""
 
@@ -137,7 +142,8 @@ class SimVehicle:
             self.fc.ground_up_m = self._start_state.up_m
         self.params = ParamTable(cfg.flavour, self.fc.settings, system_id=cfg.system_id)
         home_item = self._home_item if cfg.flavour is Flavour.ARDUPILOT else None
-        self.server = MissionServer(self.mav, config=ServerConfig(), on_change=self._list_changed, home_item=home_item)
+        self.server = MissionServer(self.mav, config=ServerConfig(), on_change=self._list_changed, home_item=home_item,
+                                    check=self._refuses)
         self._rates = dict(cfg.rates_s)
         self._next_due = {msg_id: wall_s for msg_id in self._rates}
         self._sim_s = 0.0
@@ -186,6 +192,18 @@ class SimVehicle:
         lat, lon, alt = self.fc.home_position()
         return MissionItem(seq=0, command=16, frame=0, lat_deg=lat, lon_deg=lon, alt_m=alt)
 
+    def _refuses(self, mission_type: int, items: list[MissionItem]) -> str | None:
+        """A mission that leaves the geofence is refused, with a STATUSTEXT saying why (as PX4 does)."""
+        if mission_type != MissionType.MISSION:
+            return None
+        points = [self._frame.to_local(it.lat_deg, it.lon_deg)[:2] for it in items
+                  if it.command in _FENCED_COMMANDS and math.isfinite(it.lat_deg) and math.isfinite(it.lon_deg)
+                  and (it.lat_deg, it.lon_deg) != (0.0, 0.0)]
+        reason = mission_problem(self.fc.fence, self.fc.home[:2], points)
+        if reason is not None:
+            self._pending.append(self._statustext(3, f"Mission rejected: {reason}"))
+        return reason
+
     def _list_changed(self, mission_type: int) -> None:
         items = self.server.items(mission_type)
         if mission_type == MissionType.MISSION:
@@ -212,7 +230,10 @@ class SimVehicle:
             return []
         name = msg.get_type()
         if name.startswith("MISSION_") and name != "MISSION_SET_CURRENT":
-            return self.server.handle(msg, peer, wall_s)
+            out = self.server.handle(msg, peer, wall_s)
+            if self._pending:  # a refusal's STATUSTEXT goes out with its MISSION_ACK
+                out, self._pending = [*out, *self._pending], []
+            return out
         if name in ("COMMAND_LONG", "COMMAND_INT"):
             return self._on_command(_as_command(msg), peer, wall_s)
         if name == "MARS_DETECTION_ACK":

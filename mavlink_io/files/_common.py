@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from mavlink_io.files.errors import MissionFileError
+from mission.geometry import circle_ring
 from mavlink_io.items import Cmd, MissionItem
 from mavlink_io.waypoints import Flavour, MissionPlan
 
@@ -68,3 +69,14 @@ def polygon_rings(fence: Sequence[MissionItem]) -> list[tuple[bool, list[tuple[f
         else:
             i += 1
     return rings
+
+
+def fence_circles(fence: Sequence[MissionItem]) -> list[tuple[bool, float, float, float]]:
+    """Fence circles as ``(inclusion, lat_deg, lon_deg, radius_m)``."""
+    return [(it.command == Cmd.NAV_FENCE_CIRCLE_INCLUSION, it.lat_deg, it.lon_deg, float(it.param1)) for it in fence
+            if it.command in (Cmd.NAV_FENCE_CIRCLE_INCLUSION, Cmd.NAV_FENCE_CIRCLE_EXCLUSION)]
+
+
+def circle_latlon(lat_deg: float, lon_deg: float, radius_m: float) -> list[tuple[float, float]]:
+    """A fence circle as a 64-vertex ring of ``(lat_deg, lon_deg)`` (for formats without circles)."""
+    return [(lat, lon) for lon, lat in circle_ring(lat_deg, lon_deg, radius_m)[:-1]]

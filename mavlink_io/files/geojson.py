@@ -8,7 +8,8 @@ One ``FeatureCollection``; each feature's ``properties.kind`` says what it is:
 - ``home``: a ``Point`` (``alt_amsl_m``);
 - ``waypoint``: a ``Point`` per mission item with a position (``seq``, ``command``, ``index`` among the
   waypoints, ``alt_m``, ``hold_s``, ``acceptance_m``);
-- ``fence``: a ``Polygon`` per fence polygon (``inclusion``), exterior ring counter-clockwise and closed;
+- ``fence``: a ``Polygon`` per fence polygon (``inclusion``), exterior ring counter-clockwise and closed; a fence
+  circle as a 64-vertex ``Polygon`` with ``shape: "circle"``, ``center`` ``[lon, lat]`` and ``radius_m``;
 - ``rally``: a ``Point`` per rally point.
 
 Positions are ``[lon, lat, alt]`` with altitude in metres relative to home (``altitude_reference`` in the
@@ -22,7 +23,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from mavlink_io.files._common import check_writable, fence_rings
+from mavlink_io.files._common import check_writable, circle_latlon, fence_circles, fence_rings
 from mavlink_io.items import Cmd
 from mavlink_io.waypoints import MissionPlan, flight_track, summarize
 
@@ -65,6 +66,10 @@ def plan_to_geojson(plan: MissionPlan, path: str | Path = "<geojson>") -> dict[s
     for inclusion, ring in fence_rings(plan):
         features.append(_feature({"type": "Polygon", "coordinates": [_ccw_ring(ring)]}, kind="fence",
                                  inclusion=inclusion))
+    for inclusion, lat, lon, radius in fence_circles(plan.fence):
+        features.append(_feature({"type": "Polygon", "coordinates": [_ccw_ring(circle_latlon(lat, lon, radius))]},
+                                 kind="fence", inclusion=inclusion, shape="circle", center=[lon, lat],
+                                 radius_m=radius))
     for r in plan.rally:
         features.append(_feature({"type": "Point", "coordinates": [r.lon_deg, r.lat_deg, r.alt_m]}, kind="rally",
                                  seq=r.seq, alt_m=r.alt_m))

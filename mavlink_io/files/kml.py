@@ -2,8 +2,8 @@
 
 A ``Document`` with folders: ``Path`` (one ``LineString`` placemark through home, the waypoints and the end,
 its description holding the summary figures), ``Waypoints`` (a ``Point`` placemark per waypoint, named by seq),
-``Fence`` (a ``Polygon`` per fence polygon) and ``Rally``; plus a ``Home`` placemark. Coordinates are
-``lon,lat,alt`` with ``altitudeMode`` ``relativeToGround`` (altitudes are relative to home).
+``Fence`` (a ``Polygon`` per fence polygon, a 64-gon per fence circle) and ``Rally``; plus a ``Home`` placemark.
+Coordinates are ``lon,lat,alt`` with ``altitudeMode`` ``relativeToGround`` (altitudes are relative to home).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from mavlink_io.files._common import check_writable, fence_rings
+from mavlink_io.files._common import check_writable, circle_latlon, fence_circles, fence_rings
 from mavlink_io.items import Cmd
 from mavlink_io.waypoints import MissionPlan, flight_track, summarize
 
@@ -72,7 +72,8 @@ def plan_to_kml(plan: MissionPlan, path: str | Path = "<kml>") -> bytes:
 
     folder = _sub(doc, "Folder")
     _sub(folder, "name", "Fence")
-    for k, (inclusion, ring) in enumerate(fence_rings(plan)):
+    circles = [(inc, circle_latlon(lat, lon, r)) for inc, lat, lon, r in fence_circles(plan.fence)]
+    for k, (inclusion, ring) in enumerate([*fence_rings(plan), *circles]):
         pm = _placemark(folder, f"Fence {k} ({'inclusion' if inclusion else 'exclusion'})")
         poly = _sub(pm, "Polygon")
         _sub(poly, "altitudeMode", "clampToGround")

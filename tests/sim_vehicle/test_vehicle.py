@@ -305,11 +305,14 @@ def test_geofence_breach_triggers_return() -> None:
     corners = GRID.outline(margin_m=1.0)
     fence = [MissionItem(seq=i, command=5001, frame=6, param1=4, lat_deg=a, lon_deg=b, mission_type=1)
              for i, (a, b) in enumerate(corners)]
-    assert _upload(h, fence, 1) == 0
     lat, lon = (float(v) for v in GRID.cell_center(2, 14))  # well outside the grid
     items = [MissionItem(seq=0, command=22, frame=6, alt_m=SURVEY_ALT),
              MissionItem(seq=1, command=16, frame=6, lat_deg=lat, lon_deg=lon, alt_m=SURVEY_ALT)]
-    _upload(h, items)
+    assert _upload(h, fence, 1) == 0
+    assert _upload(h, items) == mavlink.MAV_MISSION_DENIED  # it leaves the fence: refused, as autopilots do
+    assert _upload(h, [], 1) == 0  # so: the mission first, then a fence it breaks
+    assert _upload(h, items) == 0
+    assert _upload(h, fence, 1) == 0
     h.command(400, 1)
     h.command(300)
     h.run_until(lambda: h.v.fc.mode.value == "rtl", max_wall_s=20)
