@@ -9,7 +9,7 @@ TEST_ARGS ?=
 # halve the wall time (`make test PYTEST_WORKERS=0` runs everything in one process).
 PYTEST_WORKERS ?= 3
 
-.PHONY: demo test bench lint typecheck clean browser assets mutate
+.PHONY: demo test bench lint typecheck clean browser assets mutate crash-loop
 # The browser pages' npm packages (package.json, pinned by package-lock.json), copied into the Python package's
 # static files: the installed package serves them itself, nothing is fetched from the network at run time.
 ASSETS := api/static/vendor/.built
@@ -42,6 +42,11 @@ demo: $(STAMP) $(ASSETS)
 test: $(STAMP) browser $(ASSETS)
 	@$(BIN)/python -m pytest -n $(PYTEST_WORKERS) $(TEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+# The kill -9 crash test over 20 seeds (seeds 12-31; 12 minutes on two workers on a loaded machine): nothing
+# acknowledged may be lost in any of them.
+crash-loop: $(STAMP)
+	MARS_CRASH_RUNS=20 $(BIN)/python -m pytest -n $(PYTEST_WORKERS) -p no:cacheprovider tests/hardening/test_crash.py
 
 bench: $(STAMP) $(ASSETS)
 	$(BIN)/mars bench all --report docs/benchmarks.md

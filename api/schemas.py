@@ -395,6 +395,9 @@ class HealthOut(BaseModel):
     missions: int
     stream_clients: int
     planner: str
+    unstorable_detections: dict[str, int] = Field(
+        default_factory=dict, description="vehicle detections that can never be stored (acknowledged so the "
+        "vehicle stops resending them), by reason: off_grid, no_mission, refused")
 
 
 class WhoAmI(BaseModel):

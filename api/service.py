@@ -64,6 +64,7 @@ from mission import (
     Reading,
     Store,
     StoreError,
+    accepted_after_end,
     apply,
     fold_flagging,
     initial_state,
@@ -79,7 +80,6 @@ PlanListener = Callable[["MissionRuntime", PlanView, frozenset[int]], Awaitable[
 SEQ_PER_EVENT = 1000
 _VEHICLE_EVENTS = (DroneMoved, LegAssigned, ItemReached, BatteryStatus, LinkStateChanged)
 #: What a vehicle may still report after the mission ended (it is still flying home).
-_AFTER_END = (DroneMoved, ItemReached, BatteryStatus, LinkStateChanged)
 #: Inputs that are always followed by a plan; a restart that finds one of them after the last plan re-plans.
 _PLANNED_INPUTS = (Reading, PersonMoved, PersonActed, Detonation)
 #: Events between snapshots: a restart replays at most about this many (~1 ms each) after loading the newest.
@@ -167,7 +167,7 @@ class MissionRuntime:
 
     async def _submit_locked(self, batch: list[Event], *, replan: bool
                              ) -> tuple[list[int], tuple[PlanView, frozenset[int]] | None]:
-        if self.state.ended and any(not isinstance(e, _AFTER_END) for e in batch):
+        if self.state.ended and not all(accepted_after_end(e) for e in batch):
             raise MissionEnded(self.mission_id, self.state.end_reason or "")
         before = self.state
         after, batch = fold_flagging(before, batch)  # raises EventError before anything is stored

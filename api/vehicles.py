@@ -53,8 +53,8 @@ from mavlink_io.errors import CommandRejectedError, MavlinkIoError
 from mavlink_io.items import Cmd, Frame
 from mavlink_io.link import Link, LinkState
 from mavlink_io.mission_protocol import Timeouts
-from mavlink_io.telemetry import TELEMETRY_TYPES, TelemetryIn
 from mavlink_io.geofence import area_fence_items
+from mavlink_io.telemetry import TELEMETRY_TYPES, DetectionIn, TelemetryIn
 from mavlink_io.waypoints import DEFAULT_HOLD_S, Flavour, Home, leg_mission
 from mission import (
     BatteryStatus,
@@ -80,6 +80,8 @@ _BOOT_TYPES = frozenset({"ATTITUDE", "SYSTEM_TIME"})
 _WANTED = TELEMETRY_TYPES | _BOOT_TYPES
 _MISSION_ACTIVE, _MISSION_COMPLETE = 3, 5  # MISSION_STATE
 _REBOOT_MARGIN_MS = 2000
+#: Unstorable detections closer together than this form one burst, logged once per reason.
+_BURST_QUIET_S = 10.0
 
 
 def _now() -> float:
@@ -214,6 +216,11 @@ class MissionLink:
         self.turns = 0
         self.legs: dict[int, Leg] = {}
         self.turn_task: asyncio.Task[None] | None = None
+        #: drone id -> the detection seqs of that drone this mission's store holds (the one de-duplication)
+        self.stored: dict[int, set[int]] = {}
+        for _, event in runtime.service.store.events(runtime.mission_id):
+            if isinstance(event, Reading) and event.source == "mavlink" and event.seq is not None:
+                self.stored.setdefault(event.system_id, set()).add(event.seq)
 
     @property
     def pacing(self) -> str:
@@ -258,7 +265,9 @@ class VehicleAdapter:
         self.missions: dict[str, MissionLink] = {}
         self._queue: asyncio.Queue[tuple[Link, Message | None, int, LinkState | None]] = asyncio.Queue()
         self._tasks: list[asyncio.Task[None]] = []
-        self._seen: dict[int, set[int]] = {}  # drone id -> detection seqs in the store
+        #: detections that can never be stored, by reason (acknowledged, counted, shown in GET /health)
+        self.unstorable: dict[str, int] = {}
+        self._unstorable_at: dict[str, float] = {}
         self._closed = False
         self.stats = {"readings": 0, "duplicates": 0, "dropped_readings": 0, "uploads": 0, "upload_errors": 0,
                       "reboots": 0, "losses": 0, "legs": 0, "turns": 0, "leg_timeouts": 0, "restarts": 0, "released": 0}
@@ -316,15 +325,9 @@ class VehicleAdapter:
         m = self.missions.get(runtime.mission_id)
         if m is None or m.runtime is not runtime:
             m = self.missions[runtime.mission_id] = MissionLink(self, runtime)
-            self._seed_seen(runtime)
             for d in self.drones.values():
                 self._bind(d)
         return m
-
-    def _seed_seen(self, runtime: MissionRuntime) -> None:
-        for _, event in self.service.store.events(runtime.mission_id):
-            if isinstance(event, Reading) and event.source == "mavlink" and event.seq is not None:
-                self._seen.setdefault(event.system_id, set()).add(event.seq)
 
     def _bind(self, d: Drone, *, announce: bool = True) -> None:
         """Join ``d`` to the newest running mission that has its drone id (``announce``: record its link state
@@ -558,42 +561,68 @@ class VehicleAdapter:
             d.current = (int(_field(msg, "seq")), int(_field(msg, "total")), int(_field(msg, "mission_state")))
             self._mission_current(d, msg, t_s)
             return
-        duplicates = d.tel.duplicates
-        events, replies = d.tel.handle(msg, t_s)
-        self.stats["duplicates"] += d.tel.duplicates - duplicates
+        if kind == "MARS_DETECTION":
+            await self._on_detection(d, link, d.tel.detection(msg, t_s))
+            return
+        events, _ = d.tel.handle(msg, t_s)  # telemetry: no replies
         batch: list[Event] = []
         for e in events:
-            if isinstance(e, Reading):
-                seen = self._seen.setdefault(d.drone_id, set())
-                if e.seq is not None and e.seq in seen:
-                    self.stats["duplicates"] += 1
-                    continue
-                batch.append(dataclasses.replace(e, system_id=d.drone_id))
-            elif isinstance(e, DroneMoved):
+            if isinstance(e, DroneMoved):
                 if m is not None and m.runtime.state.drones.get(d.drone_id) != (e.row, e.col):
                     batch.append(dataclasses.replace(e, system_id=d.drone_id))
             elif isinstance(e, BatteryStatus):
                 batch.append(dataclasses.replace(e, system_id=d.drone_id))
-        if batch:
+        if batch and m is not None:
+            await self._submit(m, batch, replan=False)
+
+    async def _on_detection(self, d: Drone, link: Link, det: DetectionIn) -> None:
+        """The one place a detection is acknowledged: once its reading is durable in the store (or was already),
+        or at once when it can never be stored. A reading refused for a passing reason (no vehicle binding yet,
+        the store failing) gets no acknowledgement, so the vehicle resends it until it is stored."""
+        if det.reading is None:
+            self._unstorable(d, det.seq, det.unstorable or "unplaceable")
+        else:
+            m = d.mission
             if m is None:
-                if any(isinstance(e, Reading) for e in batch):
-                    return  # no mission to store it in: do not acknowledge, the vehicle keeps it
-                batch = []
+                if not self._listed(d):
+                    self._unstorable(d, det.seq, "no_mission")
+                    self._ack(link, det)
+                return  # listed by a mission not bound yet: not acknowledged, the vehicle resends it
+            stored = m.stored.setdefault(d.drone_id, set())
+            if det.seq in stored:
+                self.stats["duplicates"] += 1  # stored before (perhaps before a restart): acknowledge again
             else:
-                readings = [e for e in batch if isinstance(e, Reading)]
-                stored = await self._submit(m, batch, replan=bool(readings))
-                if stored is None and readings:
-                    return  # not stored (store failure): no acknowledgement, the vehicle resends
-                for e in readings:
-                    if e.seq is not None:
-                        self._seen.setdefault(d.drone_id, set()).add(e.seq)
-                if stored:
-                    self.stats["readings"] += len(readings)
+                seqs = await self._submit(m, [dataclasses.replace(det.reading, system_id=d.drone_id)], replan=True)
+                if seqs is None:
+                    return  # the store failed: no acknowledgement, the vehicle resends
+                if not seqs:
+                    self._unstorable(d, det.seq, "refused")
                 else:
-                    self.stats["dropped_readings"] += len(readings)
-        for reply in replies:
-            with contextlib.suppress(MavlinkIoError):
-                link.send(reply)
+                    stored.add(det.seq)
+                    self.stats["readings"] += 1
+        self._ack(link, det)
+
+    def _listed(self, d: Drone) -> bool:
+        """Whether a running mission of the service flies drone ``d`` (it may not have been bound to it yet)."""
+        return any(not r.state.ended and r.drone_source == "vehicles" and d.drone_id in r.state.drones
+                   for r in self.service.missions())
+
+    def _unstorable(self, d: Drone, seq: int, reason: str) -> None:
+        """Count a detection that can never be stored (it is acknowledged so it is not resent forever); the
+        first of each burst per reason is logged."""
+        self.unstorable[reason] = self.unstorable.get(reason, 0) + 1
+        self.stats["dropped_readings"] += 1
+        now = asyncio.get_running_loop().time()
+        last = self._unstorable_at.get(reason)
+        self._unstorable_at[reason] = now
+        if last is None or now - last > _BURST_QUIET_S:
+            log.warning("vehicle %d: detection %d can never be stored (%s): acknowledged and dropped; further ones "
+                        "in this burst are only counted (GET /api/v1/health)", d.system_id, seq, reason)
+
+    @staticmethod
+    def _ack(link: Link, det: DetectionIn) -> None:
+        with contextlib.suppress(MavlinkIoError):
+            link.send(det.ack)
 
     async def _check_boot(self, d: Drone, boot_ms: int) -> None:
         last, d.boot_ms = d.boot_ms, boot_ms

@@ -7,13 +7,15 @@
 * ``MISSION_ITEM_REACHED`` -> :class:`~mission.events.ItemReached` (a repeat of the same seq is dropped);
 * ``SYS_STATUS``/``BATTERY_STATUS`` -> :class:`~mission.events.BatteryStatus` when the rounded percentage or the
   voltage (by 0.1 V) changes;
-* ``MARS_DETECTION`` -> :class:`~mission.events.Reading`, and a ``MARS_DETECTION_ACK`` in ``replies`` for every
-  copy (the sender may have missed our first ack); duplicates by (system id, seq) yield no second event.
-  A detection with row/col -1 is placed with the grid; one that cannot be placed is acknowledged and dropped.
+* ``MARS_DETECTION`` -> :class:`~mission.events.Reading`, and its ``MARS_DETECTION_ACK`` in ``replies``, for
+  every copy: :meth:`TelemetryIn.detection` says what a detection is (a reading to store, or one that can never be
+  stored, with the reason) and leaves de-duplication to whoever stores readings, because only the store knows
+  whether a copy was kept (a copy seen but not stored must not make its resend look like a duplicate).
+  A detection with row/col -1 is placed with the grid; one that cannot be placed can never be stored.
 
-Send the replies only after the events are stored: an acknowledged detection must survive a restart.
-:func:`events` does exactly that over a :class:`~mavlink_io.link.Link` (link states become
-:class:`~mission.events.LinkStateChanged` too).
+Send an acknowledgement only after its reading is stored: an acknowledged detection must survive a restart.
+:func:`events` does exactly that over a :class:`~mavlink_io.link.Link` for a consumer that keeps what it is given
+(link states become :class:`~mission.events.LinkStateChanged` too).
 """
 
 from __future__ import annotations
@@ -35,7 +37,6 @@ log = logging.getLogger(__name__)
 
 TELEMETRY_TYPES = frozenset({"GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "SYS_STATUS", "BATTERY_STATUS",
                              "MARS_DETECTION", "MISSION_CURRENT"})
-_SEEN_KEEP = 65536  # detection seqs remembered per vehicle
 
 
 def _on_earth(lat_deg: float, lon_deg: float) -> bool:
@@ -53,6 +54,17 @@ class MissionProgress:
     complete: bool
 
 
+@dataclass(frozen=True, slots=True)
+class DetectionIn:
+    """One received ``MARS_DETECTION``: ``reading`` to store (then send ``ack``), or ``None`` with ``unstorable``
+    naming why it can never be stored (then send ``ack`` at once, so the vehicle stops resending it)."""
+
+    seq: int
+    reading: Reading | None
+    ack: Message
+    unstorable: str | None = None
+
+
 class TelemetryIn:
     def __init__(self, mav: mavlink.MAVLink, *, grid: Grid | None = None) -> None:
         self.mav = mav
@@ -62,8 +74,6 @@ class TelemetryIn:
         self.reached: dict[int, int] = {}
         self._cells: dict[int, tuple[int, int] | None] = {}
         self._battery: dict[int, tuple[int, float]] = {}
-        self._seen: dict[int, set[int]] = {}
-        self.duplicates = 0
 
     def handle(self, msg: Message, t_s: float) -> tuple[list[Event], list[Message]]:
         sysid = msg.get_srcSystem()
@@ -103,32 +113,26 @@ class TelemetryIn:
             volt = None if math.isnan(bat.voltage_v) else bat.voltage_v
             return [BatteryStatus(t_s, sysid, pct, volt)], []
         if kind == "MARS_DETECTION":
-            return self._detection(msg, sysid, t_s)
+            det = self.detection(msg, t_s)
+            return ([det.reading] if det.reading is not None else []), [det.ack]
         return [], []
 
-    def _detection(self, msg: Message, sysid: int, t_s: float) -> tuple[list[Event], list[Message]]:
+    def detection(self, msg: Message, t_s: float) -> DetectionIn:
+        """What one copy of a ``MARS_DETECTION`` is (no de-duplication here: see the module's docstring)."""
+        sysid = msg.get_srcSystem()
         det = codec.detection_from_wire(msg)
         ack = codec.detection_ack_to_wire(self.mav, det.seq, target_system=sysid,
                                           target_component=msg.get_srcComponent())
-        seen = self._seen.setdefault(sysid, set())
-        if det.seq in seen:
-            self.duplicates += 1
-            return [], [ack]
-        seen.add(det.seq)
-        if len(seen) > _SEEN_KEEP:
-            cutoff = max(seen) - _SEEN_KEEP // 2
-            self._seen[sysid] = {s for s in seen if s >= cutoff}
         row, col = det.row, det.col
         if row < 0 or col < 0 or (self.grid is not None and not self.grid.contains(row, col)):
             cell = self.grid.cell_of(det.lat_deg, det.lon_deg) \
                 if self.grid is not None and _on_earth(det.lat_deg, det.lon_deg) else None
             if cell is None:
-                log.warning("detection %d of vehicle %d is off the grid: acknowledged and dropped", det.seq, sysid)
-                return [], [ack]
+                return DetectionIn(det.seq, None, ack, unstorable="off_grid")
             row, col = cell
         reading = Reading(t_s, row, col, det.present, source="mavlink", system_id=sysid, seq=det.seq,
                           confidence=det.confidence)
-        return [reading], [ack]
+        return DetectionIn(det.seq, reading, ack)
 
     @staticmethod
     def link_event(system_id: int, state: LinkState, t_s: float) -> LinkStateChanged:
@@ -142,6 +146,7 @@ async def events(link: Link, telemetry: TelemetryIn, *, system_id: int | None = 
     loop = asyncio.get_running_loop()
     now = clock or loop.time
     pending: asyncio.Queue[Event] = asyncio.Queue()
+    delivered: set[tuple[int, int | None]] = set()  # readings already given to the consumer, which keeps them
 
     def on_state(sysid: int, state: LinkState, _t: float) -> None:
         if system_id is None or sysid == system_id:
@@ -164,6 +169,11 @@ async def events(link: Link, telemetry: TelemetryIn, *, system_id: int | None = 
             if getter in done:
                 evs, replies = telemetry.handle(getter.result(), now())
                 for ev in evs:
+                    if isinstance(ev, Reading):
+                        key = (ev.system_id, ev.seq)
+                        if key in delivered:
+                            continue  # the consumer has it: only the ack is sent again
+                        delivered.add(key)
                     yield ev
                 for reply in replies:
                     link.send(reply)

@@ -37,7 +37,7 @@ from mission.grid import Grid, GridSpec, geodesic_distance_m
 from mission.metrics import Metrics, compute_metrics
 from mission.scenario import STUDY_GRID, Cell, Scenario
 from mission.sensor import SensorModel
-from mission.state import MissionState, VehicleStatus, apply, fold_flagging, initial_state, replay
+from mission.state import MissionState, VehicleStatus, accepted_after_end, apply, fold_flagging, initial_state, replay
 from mission.storage import Snapshot, Store
 from mission.store import EventStore
 
@@ -48,7 +48,7 @@ __all__ = [
     "GridSpec", "ItemReached", "LegAssigned", "LinkStateChanged", "Metrics", "MissionConfig", "MissionCreated",
     "MissionEnded", "MissionError", "MissionState", "OperatorCommand", "OutsideGridError", "PersonActed",
     "PersonMoved", "Reading", "Scenario", "SensorModel", "Snapshot", "SpecError", "Store", "StoreBusyError", "StoreError",
-    "StoreUnavailableError", "VehicleStatus", "apply",
+    "StoreUnavailableError", "VehicleStatus", "accepted_after_end", "apply",
     "binary_entropy_bits", "compute_metrics", "event_from_dict", "event_to_dict", "geodesic_distance_m",
     "fold_flagging", "initial_state", "posterior", "replay",
 ]

@@ -36,6 +36,9 @@ from mission.prior import prior_pmf
 from mission.scenario import Cell
 from mission.sensor import SensorModel
 
+#: What an ended mission still records (and the other side of :func:`accepted_after_end`).
+_AFTER_END = (DroneMoved, ItemReached, BatteryStatus, LinkStateChanged)
+
 
 @dataclass(frozen=True)
 class VehicleStatus:
@@ -53,8 +56,10 @@ class MissionState:
 
     ``drones`` maps system id to the cell the drone is over; ``goals_left`` is the expected number of targets
     not yet found or detonated. Counters: ``moves`` (person steps), ``acts`` (person act actions),
-    ``targets_found``, ``false_acts`` (acts on an empty cell), ``detonations``, ``readings``, ``contradictions``
-    (readings flagged as contradicting a proof of a perfect sensor; counted in ``readings`` too).
+    ``targets_found``, ``false_acts`` (acts on an empty cell), ``detonations``, ``readings`` (every stored
+    reading), ``contradictions`` (readings flagged as contradicting a proof of a perfect sensor; counted in
+    ``readings`` too), ``late_readings`` (vehicle readings stored after the end: kept, as every acknowledged
+    reading is, but the game is over, so they do not change the belief; counted in ``readings`` too).
     """
 
     config: MissionConfig
@@ -69,6 +74,7 @@ class MissionState:
     detonations: int = 0
     readings: int = 0
     contradictions: int = 0
+    late_readings: int = 0
     ended: bool = False
     end_reason: str | None = None
     paused: bool = False
@@ -137,6 +143,13 @@ def fold_flagging(state: MissionState, events: Sequence[Event]) -> tuple[Mission
     return state, out
 
 
+def accepted_after_end(event: Event) -> bool:
+    """Whether a mission that ended still records ``event``: telemetry, and a vehicle's sensor readings (a
+    vehicle resends a reading until it is acknowledged, and it is acknowledged only once it is stored, so a
+    reading taken on the last leg is kept even when the person's last action ended the game meanwhile)."""
+    return isinstance(event, _AFTER_END) or (isinstance(event, Reading) and event.source == "mavlink")
+
+
 def _on_grid(state: MissionState, row: int, col: int, what: str) -> None:
     g = state.config.grid
     if not (isinstance(row, int) and isinstance(col, int)) or not (0 <= row < g.rows and 0 <= col < g.cols):
@@ -164,8 +177,10 @@ def apply(state: MissionState, event: Event) -> MissionState:
 def _apply(state: MissionState, event: Event) -> MissionState:
     rep = dataclasses.replace
     if isinstance(event, Reading):
-        _require_running(state, "Reading")
         _on_grid(state, event.row, event.col, "Reading")
+        if state.ended and accepted_after_end(event):
+            return rep(state, readings=state.readings + 1, late_readings=state.late_readings + 1)
+        _require_running(state, "Reading")
         if event.contradicts:
             return rep(state, readings=state.readings + 1, contradictions=state.contradictions + 1)
         return rep(state, belief=state.belief.update([event.row], [event.col], [bool(event.present)]),

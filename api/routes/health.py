@@ -11,6 +11,7 @@ from fastapi import APIRouter
 from api.deps import ServiceDep, ViewerDep
 from api.heatmap import colormap_spec
 from api.schemas import ErrorOut, HealthOut, WhoAmI
+from api.vehicles import adapter_of
 
 router = APIRouter(tags=["health"])
 
@@ -27,6 +28,7 @@ def _version() -> str:
 async def health(service: ServiceDep) -> dict[str, Any]:
     missions = service.missions()
     problem = await anyio.to_thread.run_sync(service.store.health)  # may probe the disk with a tiny write
+    adapter = adapter_of(service)
     return {
         "status": "ok" if problem is None else "degraded",
         "reason": problem,
@@ -34,6 +36,7 @@ async def health(service: ServiceDep) -> dict[str, Any]:
         "missions": len(missions),
         "stream_clients": sum(m.hub.clients for m in missions),
         "planner": "mars",
+        "unstorable_detections": dict(adapter.unstorable) if adapter is not None else {},
     }
 
 

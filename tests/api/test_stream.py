@@ -68,7 +68,7 @@ def test_snapshot_first_then_numbered_updates(live: LiveServer) -> None:
         _, first = recv_until(ws, "mission")
         _, second = recv_until(ws, "mission")
         msgs = first + second
-        seqs = [m["seq"] for m in msgs]
+        seqs = [m["seq"] for m in numbered(msgs)]  # a keep-alive ping carries no seq
         assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs) and seqs[0] > snap["seq"]
         assert {m["type"] for m in msgs} >= {"vehicle", "pmf", "guidance", "mission"}
         assert second[-1]["data"]["person"] == {**second[-1]["data"]["person"], "row": 1, "col": 1}

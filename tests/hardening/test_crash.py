@@ -6,6 +6,7 @@ the replay of the log, and the mission flies on to its end with every detection 
 
 from __future__ import annotations
 
+import os
 import time
 from collections import Counter
 from pathlib import Path
@@ -23,7 +24,9 @@ from tests.hardening.serve import ServeProcess
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
 MID = "crash"
-SEEDS = (12, 13)
+#: ``make crash-loop`` sets MARS_CRASH_RUNS=20: that many seeded runs, 12 upwards (seed 12 was the one that lost
+#: acknowledged readings one run in three; see docs/hardening.md)
+SEEDS = tuple(range(12, 12 + int(os.environ.get("MARS_CRASH_RUNS", "2"))))
 KILLS_PER_RUN = 3
 SPEEDUP = 10.0
 
@@ -147,7 +150,8 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
     kills: list[str] = []
     replays = 0
     try:
-        for run in range(KILLS_PER_RUN + 1):
+        run, ended = 0, False  # ended: the game ended before its planned kills (the last life only checks)
+        while True:
             serve = ServeProcess(db, log, vehicles=(fleet.gcs_url(),))
             try:
                 person = Person(serve.http, acked_http, rng)
@@ -159,7 +163,7 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
                     seen, quiet = _check_restart(serve, db, seen, acked_http, set(acked_mavlink))
                     replays += quiet
                 _wait_link(serve.http)
-                if run == KILLS_PER_RUN:  # the last life: fly on to the end, no more kills
+                if run == KILLS_PER_RUN or ended:  # the last life: fly on to the end, no more kills
                     for _ in range(30):
                         body = person.act()
                         if body is None or body["mission"]["status"] == "ended":
@@ -170,19 +174,23 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
                     break
                 for _ in range(int(rng.integers(0, 3))):  # some whole turns
                     body = person.act()
-                    assert body is not None
+                    ended = body is None or body["mission"]["status"] == "ended"
+                    if ended:
+                        break
                     _wait(serve.http, _turn_over, body["last_seq"], 40)
-                body = person.act()  # then a turn cut short at a random moment, detections posted meanwhile
-                assert body is not None
+                if not ended:  # then a turn cut short at a random moment, detections posted meanwhile
+                    body = person.act()
+                    ended = body is None or body["mission"]["status"] == "ended"
                 cut_s = float(rng.uniform(0.0, 2.5))
                 t_end = time.monotonic() + cut_s
                 while time.monotonic() < t_end:
                     person.detect(int(rng.integers(0, 5)), int(rng.integers(0, 9)))
                     time.sleep(float(rng.uniform(0.0, 0.2)))
                 seen = _events(serve.http)
-                kills.append(f"{cut_s:.2f}s/{len(seen)}ev")
+                kills.append(f"{cut_s:.2f}s/{len(seen)}ev{' (ended)' if ended else ''}")
             finally:
                 serve.kill9()
+            run += 1
         readings = [e["event"] for e in seen if e["event"]["type"] == "Reading" and e["event"]["source"] == "mavlink"]
         keys = Counter((r["system_id"], r["seq"]) for r in readings)
         assert readings and max(keys.values()) == 1, "a detection was stored twice"

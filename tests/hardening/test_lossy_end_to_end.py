@@ -31,7 +31,7 @@ def _check_round(run: ProxiedRound) -> dict[str, Any]:
         assert len(vehicle.detections) == 0 and vehicle.detections.dropped == 0  # all acknowledged, none given up
     assert run.proxy is not None
     stats = run.proxy.stats
-    duplicates = sum(d.tel.duplicates for d in run.adapter.drones.values()) + run.adapter.stats["duplicates"]
+    duplicates = run.adapter.stats["duplicates"]  # the one de-duplication: copies the store already held
     return {"readings": len(stored), "duplicates_dropped": duplicates,
             "uploads": run.adapter.stats["uploads"], "upload_errors": run.adapter.stats["upload_errors"],
             "proxy_received": stats.received, "proxy_dropped": stats.dropped, "proxy_duplicated": stats.duplicated,

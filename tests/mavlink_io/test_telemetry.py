@@ -34,7 +34,7 @@ def test_positions_become_cell_changes_only() -> None:
     assert tel.positions[1].lat_deg == 10.0
 
 
-def test_detections_are_acked_every_time_and_counted_once_per_vehicle() -> None:
+def test_every_copy_of_a_detection_is_its_reading_and_its_ack_leaving_de_duplication_to_the_store() -> None:
     tel = TelemetryIn(GCS.mav, grid=GRID)
     v1, v2 = Codec(1, 1), Codec(2, 1)
     det = codec.Detection(seq=5, time_s=3.0, lat_deg=0.0, lon_deg=0.0, alt_m=0.0, row=1, col=2, present=True,
@@ -44,8 +44,11 @@ def test_detections_are_acked_every_time_and_counted_once_per_vehicle() -> None:
     (ackmsg,) = replies
     assert (ackmsg.get_type(), ackmsg.seq, ackmsg.target_system, ackmsg.target_component) == (
         "MARS_DETECTION_ACK", 5, 1, 1)
-    again, replies2 = tel.handle(wire(codec.detection_to_wire(v1.mav, det, target_system=250), v1), 20.5)
-    assert again == [] and len(replies2) == 1 and tel.duplicates == 1
+    # a resend is the same reading again: whether it was kept is for the store to say (a copy seen here but not
+    # stored must not turn its resend into an acknowledged "duplicate")
+    again = tel.detection(wire(codec.detection_to_wire(v1.mav, det, target_system=250), v1), 20.5)
+    assert again.reading is not None and again.reading.seq == 5 and again.unstorable is None
+    assert again.ack.get_type() == "MARS_DETECTION_ACK" and again.ack.seq == 5
     other, _ = tel.handle(wire(codec.detection_to_wire(v2.mav, det, target_system=250), v2), 21.0)
     assert [e.system_id for e in other] == [2]  # same seq, another vehicle: a new reading
 
@@ -59,6 +62,8 @@ def test_detection_without_a_cell_is_placed_by_position_or_dropped() -> None:
     lost = codec.Detection(2, 0.0, 0.0, 0.0, 0.0, -1, -1, True, 0.5)
     events, replies = tel.handle(wire(codec.detection_to_wire(v.mav, lost), v), 1.0)
     assert events == [] and len(replies) == 1
+    unplaced = tel.detection(wire(codec.detection_to_wire(v.mav, lost), v), 1.0)
+    assert unplaced.reading is None and unplaced.unstorable == "off_grid" and unplaced.ack.seq == 2
 
 
 def test_reached_items_battery_and_link_state() -> None:
