@@ -50,10 +50,10 @@ from mavlink_io.client import MavlinkClient
 from mavlink_io.codec import Message
 from mavlink_io.command import ArduCopterMode, Px4Mode
 from mavlink_io.errors import CommandRejectedError, MavlinkIoError
+from mavlink_io.geofence import area_fence_items
 from mavlink_io.items import Cmd, Frame
 from mavlink_io.link import Link, LinkState
 from mavlink_io.mission_protocol import Timeouts
-from mavlink_io.geofence import area_fence_items
 from mavlink_io.telemetry import TELEMETRY_TYPES, DetectionIn, TelemetryIn
 from mavlink_io.waypoints import DEFAULT_HOLD_S, Flavour, Home, leg_mission
 from mission import (
