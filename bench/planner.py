@@ -49,13 +49,17 @@ MEMORY_GOAL_MB = 300.0
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=7, help="timed steps per case (median reported)")
     parser.add_argument("--variant", default="mars", choices=("mars", "mars-paper"))
+    parser.add_argument("--sampling-repeats", type=int, default=60,
+                        help="timed steps of the belief-sampling planner per case (median and p99)")
 
 
-def _state(rows: int, cols: int, drones: int, rng: np.random.Generator) -> MissionState:
+def _state(rows: int, cols: int, drones: int, rng: np.random.Generator, *, targets: float | None = None,
+           known: bool = True) -> MissionState:
     grid = GridSpec(rows=rows, cols=cols, cell_size_m=4.0, origin_lat_deg=47.397742, origin_lon_deg=8.545594)
     corners = [(rows - 1, cols - 1), (0, cols - 1), (rows - 1, 0), (rows // 2, cols // 2)]
     cfg = MissionConfig(mission_id="bench", grid=grid, sensor=SensorModel(0.1, 0.01),
-                        expected_targets=max(4.0, rows * cols / 1000), drone_ids=tuple(range(1, drones + 1)),
+                        expected_targets=targets or max(4.0, rows * cols / 1000), targets_known=known,
+                        drone_ids=tuple(range(1, drones + 1)),
                         drone_starts=tuple(corners[i % 4] for i in range(drones)), person_start=(0, 0))
     state = initial_state(MissionCreated(t_s=0.0, config=cfg))
     # a search-and-rescue style prior: a low background and a few likely areas (Gaussian blobs)
@@ -136,6 +140,42 @@ def joint_gap(samples: int, seed: int = 0) -> dict[str, float]:
             "mean_abs_value": float(np.mean(bests))}
 
 
+#: The belief-sampling planner (hindsight person, lookahead drones) beside the MDP planner:
+#: (label, rows, cols, drones, targets (None: the bench's density), targets known, goal ms for median and p99)
+SAMPLING_CASES: tuple[tuple[str, int, int, int, float | None, bool, float | None], ...] = (
+    ("9x5", 5, 9, 1, 4.0, True, 10.0),
+    ("32x32, 8 targets", 32, 32, 2, 8.0, True, None),
+    ("32x32, count unknown", 32, 32, 2, 8.0, False, None),
+    ("128x128", 128, 128, 2, None, True, 50.0),
+    ("512x512", 512, 512, 4, None, True, 250.0),
+)
+
+
+def sampling_rows(repeats: int, quick: bool) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Median and p99 of one step of ``hindsight`` + ``lookahead`` beside the ``mars`` MDP step, same states."""
+    rows_out: list[dict[str, Any]] = []
+    cases: list[dict[str, Any]] = []
+    sampling = PlannerConfig(variant="hindsight")
+    mdp = PlannerConfig(variant="mars")
+    for label, rows, cols, drones, targets, known, goal in SAMPLING_CASES[:2] if quick else SAMPLING_CASES:
+        state = _state(rows, cols, drones, np.random.default_rng(1), targets=targets, known=known)
+        n = repeats if rows * cols <= 32 * 32 else max(3, repeats // 10)
+        gc.collect()
+        t_s, _ = _time_steps(state, sampling, n, cold=False, seed=2)
+        t_m, _ = _time_steps(state, mdp, max(3, n // 4), cold=False, seed=2)
+        med, p99 = statistics.median(t_s) * 1e3, float(np.percentile(t_s, 99)) * 1e3
+        med_m = statistics.median(t_m) * 1e3
+        cases.append({"grid": label, "drones": drones, "planner": "hindsight+lookahead", "median_ms": med,
+                      "p99_ms": p99, "mdp_median_ms": med_m, "repeats": n})
+        for name, value in (("median", med), ("p99", p99)):
+            rows_out.append({"figure": f"one hindsight+lookahead step {label}, {drones} drone(s), {name}",
+                             "value": value, "unit": "ms", "baseline": "mars MDP step (median)",
+                             "baseline_value": med_m, "ratio": value / med_m if med_m else None,
+                             "goal": f"<= {goal:g} ms" if goal else None,
+                             "met": value <= goal if goal else None})
+    return rows_out, cases
+
+
 def _same(a: list[Plan], b: list[Plan]) -> float:
     same = sum(1 for x, y in zip(a, b) if x.robot_legs == y.robot_legs and x.guidance.actions == y.guidance.actions)
     return same / max(len(a), 1)
@@ -201,6 +241,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         rows_out.append({"figure": "peak traced memory, 512x512 step", "value": peak_mb, "unit": "MB",
                          "baseline": None, "baseline_value": None, "ratio": None,
                          "goal": f"< {MEMORY_GOAL_MB:g} MB", "met": peak_mb < MEMORY_GOAL_MB})
+    s_rows, s_cases = sampling_rows(max(1, getattr(args, "sampling_repeats", 60)), bool(args.quick))
+    rows_out += s_rows
     gap = joint_gap(5 if args.quick else 40)
     rows_out.append({"figure": "decentralized eq. 1 legs equal to the exact joint MDP's (9x5, 2 drones)",
                      "value": 100 * gap["same_legs"], "unit": "% of turns", "baseline": "exact joint MDP",
@@ -212,4 +254,4 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "extra": {"variant": variant, "fast": "float32 policy iteration (exact evaluation by pointer doubling), "
                       "warm-started from the previous turn (windows shifted), stops when the policy stops changing",
                       "baseline": "float64 value iteration from zero to 1e-4, same windows",
-                      "peak_memory_mb": peak_mb, "joint_gap": gap}}
+                      "peak_memory_mb": peak_mb, "joint_gap": gap, "sampling_cases": s_cases}}

@@ -26,7 +26,7 @@ from planner.config import PlannerConfig
 from planner.human import Route
 from planner.mdp import MOVE_DELTAS, MOVES
 from planner.sampling import sample_any_count, sample_exact
-from planner.tour import TourTable
+from planner.tour import EXACT_TARGETS, TourTable
 
 Cell = tuple[int, int]
 FloatArray = npt.NDArray[np.floating]
@@ -34,7 +34,7 @@ IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
 #: Held-Karp tables are capped at about this many entries (layouts x subsets x targets): fewer layouts for
 #: many targets.
-TABLE_BUDGET = 4_000_000
+TABLE_BUDGET = 300_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,24 +75,37 @@ class Layouts:
         self.commits = (np.asarray(pmf, dtype=np.float64) > 1.0 / (1.0 + detonation_cost)) if pmf is not None \
             else np.zeros(shape, dtype=np.bool_)
         self.enter_cost = enter_cost
+        self._bits: dict[tuple[int, int], IntArray] = {}
 
     @classmethod
     def draw(cls, pmf: FloatArray, *, count: int | None, n_samples: int, rng: np.random.Generator,
-             person: Cell, detonation_cost: float, enter_cost: float = 0.0) -> Layouts:
-        """``count`` targets left (None: unknown, drawn too) on the live cells of ``pmf`` ``(rows, cols)``."""
+             person: Cell, detonation_cost: float, enter_cost: float = 0.0, whole_grid_cells: int = 128 * 128,
+             window_targets: float = 6.0) -> Layouts:
+        """Layouts on the live cells of ``pmf`` ``(rows, cols)`` with ``count`` targets left (None: unknown).
+
+        With a known count on a grid of at most ``whole_grid_cells`` cells: exactly ``count`` targets on the
+        whole grid. Otherwise (unknown count, or a large grid): layouts of a window around the person, the
+        smallest of radius 4, 8, ..., 64 expected to hold ``window_targets`` (or the whole grid if it is
+        smaller), the count in the window drawn too; targets beyond the window are left to later plans.
+        """
         shape = (int(pmf.shape[0]), int(pmf.shape[1]))
-        flat = np.asarray(pmf, dtype=np.float64).ravel()
-        live = int(np.count_nonzero(flat > 0))
-        if count is not None:
-            k = min(count, live)
-            n = _budget(n_samples, k)
-            by_count = {k: sample_exact(flat, k, n, rng)}
+        full = np.asarray(pmf, dtype=np.float64)
+        r0, c0 = 0, 0
+        if count is not None and full.size <= whole_grid_cells:
+            flat = full.ravel()
+            k = min(count, int(np.count_nonzero(flat > 0)))
+            by_count = {k: sample_exact(flat, k, _budget(n_samples, k), rng)}
+            sub_cols = shape[1]
         else:
-            by_count = sample_any_count(flat, n_samples, rng)
+            r0, r1, c0, c1 = _sampling_window(full, person, window_targets)
+            sub = full[r0:r1, c0:c1]
+            sub_cols = c1 - c0
+            by_count = sample_any_count(sub.ravel(), n_samples, rng)
         groups = []
-        for k, cells in sorted(by_count.items()):
-            cells = cells[:_budget(cells.shape[0], k)]
-            rc = np.stack([cells // shape[1], cells % shape[1]], axis=-1)
+        for k, local in sorted(by_count.items()):
+            local = local[:_budget(local.shape[0], k)]
+            rc = np.stack([local // sub_cols + r0, local % sub_cols + c0], axis=-1)
+            cells = rc[..., 0] * shape[1] + rc[..., 1]
             groups.append(_Group(cells=cells, table=TourTable(rc, start=person)))
         return cls(groups, shape, detonation_cost=detonation_cost, pmf=np.asarray(pmf).reshape(shape),
                    enter_cost=enter_cost)
@@ -103,9 +116,14 @@ class Layouts:
                        detonated=[np.zeros(g.cells.shape[0], dtype=np.int64) for g in self.groups])
 
     def _bit(self, g: _Group, cell: Cell) -> IntArray:
+        """``(M,)``: each layout's bit of the target on ``cell`` (0 if none there)."""
         flat = cell[0] * self.shape[1] + cell[1]
-        hit = g.cells == flat
-        out: IntArray = (hit.astype(np.int64) << np.arange(g.cells.shape[1], dtype=np.int64)[None, :]).sum(axis=1)
+        key = (id(g), flat)
+        out = self._bits.get(key)
+        if out is None:
+            hit = g.cells == flat
+            out = (hit.astype(np.int64) << np.arange(g.cells.shape[1], dtype=np.int64)[None, :]).sum(axis=1)
+            self._bits[key] = out
         return out
 
     def moved(self, w: _Walker, to: Cell) -> _Walker:
@@ -151,8 +169,24 @@ class Layouts:
         return any(bool(np.any(m)) for m in w.masks)
 
 
+#: Layouts of more than EXACT_TARGETS targets (heuristic walks, one order per layout) are capped at this many.
+HEURISTIC_LAYOUTS = 48
+
+
 def _budget(n: int, k: int) -> int:
-    return max(1, min(n, TABLE_BUDGET // max(1, (1 << k) * max(k, 1)))) if k else n
+    if k > EXACT_TARGETS:
+        return min(n, HEURISTIC_LAYOUTS)
+    return min(n, max(16, TABLE_BUDGET // ((1 << k) * k))) if k else n
+
+
+def _sampling_window(pmf: FloatArray, person: Cell, targets: float) -> tuple[int, int, int, int]:
+    rows, cols = pmf.shape
+    for radius in (4, 8, 16, 32, 64):
+        r0, r1 = max(0, person[0] - radius), min(rows, person[0] + radius + 1)
+        c0, c1 = max(0, person[1] - radius), min(cols, person[1] + radius + 1)
+        if (r1 - r0 == rows and c1 - c0 == cols) or float(pmf[r0:r1, c0:c1].sum()) >= targets:
+            break
+    return r0, r1, c0, c1
 
 
 def _moves_from(shape: tuple[int, int], cell: Cell, walls: BoolArray | None) -> list[tuple[str, Cell]]:
@@ -261,7 +295,8 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
         open_cells = open_cells & ~wall
     max_steps = config.max_rollout or shape[0] * shape[1]
     layouts = Layouts.draw(live, count=count, n_samples=config.samples, rng=rng, person=person,
-                           detonation_cost=config.sample_detonation_cost, enter_cost=config.sample_enter_cost)
+                           detonation_cost=config.sample_detonation_cost, enter_cost=config.sample_enter_cost,
+                           whole_grid_cells=config.local_above_cells)
     new, _ = plan_route(layouts, person, open_cells, max_steps=max_steps, walls=walls)
     if old is not None and (old.start != person or (old.act_cell is not None and not open_cells[old.act_cell])
                             or not all(0 <= r < shape[0] and 0 <= c < shape[1] for r, c in old.path)

@@ -67,17 +67,17 @@ class TourTable:
         m, k = int(self.targets.shape[0]), int(self.targets.shape[1])
         self.k = k
         self.exact = k <= EXACT_TARGETS if exact is None else exact
-        self.dist = manhattan(self.targets[:, :, None, :], self.targets[:, None, :, :]).astype(np.float64)
         if self.exact:
-            self.h = np.full((m, 1 << k, max(k, 1)), np.inf, dtype=np.float64)
+            # layouts last: every gather below moves contiguous rows of M values
+            dist = manhattan(self.targets.transpose(1, 0, 2)[:, None], self.targets.transpose(1, 0, 2)[None, :])
+            dist = dist.astype(np.float64)  # (k, k, M)
+            self.h = np.full((1 << k, max(k, 1), m), np.inf, dtype=np.float64)
             for j in range(k):
-                self.h[:, 1 << j, j] = 0.0
-            rows = np.arange(m)[:, None, None, None]
+                self.h[1 << j, j] = 0.0
             for masks, js, ls, prevs in _levels(k):
-                # H[m, mask, j] = min_l D[m, j, l] + H[m, mask - j, l]
-                d = self.dist[rows, js[None, :, :, None], ls[None, :, :, :]]
-                rest = self.h[rows, prevs[None, :, :, None], ls[None, :, :, :]]
-                self.h[:, masks[:, None], js] = np.min(d + rest, axis=3)
+                # H[mask, j, m] = min_l D[j, l, m] + H[mask - j, l, m]
+                best = dist[js[:, :, None], ls] + self.h[prevs[:, :, None], ls]  # (C, L, L-1, M)
+                self.h[masks[:, None], js] = best.min(axis=2)
         else:
             origin = np.asarray(start if start is not None else (0, 0), dtype=np.int64)
             self.order = np.stack([heuristic_order(self.targets[i], origin) for i in range(m)])
@@ -97,7 +97,8 @@ class TourTable:
         to = manhattan(s[:, None, :], self.targets).astype(np.float64)  # (M, k)
         if self.exact:
             inside = (mask[:, None] >> np.arange(self.k)[None, :]) & 1
-            cand = np.where(inside.astype(bool), to + self.h[np.arange(m), mask, :self.k], np.inf)
+            rest = self.h[mask[:, None], np.arange(self.k)[None, :], np.arange(m)[:, None]]  # (M, k)
+            cand = np.where(inside.astype(bool), to + rest, np.inf)
             out = cand.min(axis=1)
             return np.where(mask == 0, 0.0, out)
         return np.array([_ordered_walk(self.targets[i], self.order[i], int(mask[i]), to[i]) for i in range(m)])
