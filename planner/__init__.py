@@ -1,5 +1,6 @@
-"""The MARS planner: robot and person MDPs over the PMF (paper eqs. 1-5), one turn of Algorithm 1, baselines,
-the oracle and the Monte Carlo evaluator. Pure and synchronous."""
+"""The MARS planner: robot and person MDPs over the PMF (paper eqs. 1-5), the belief-sampling person planner and
+look-ahead drones, one turn of Algorithm 1, baselines, the oracle and the Monte Carlo evaluator. Pure and
+synchronous."""
 
 from planner.config import DRONE_PLANNERS, VARIANTS, PlannerConfig
 from planner.coverage import coverage_path

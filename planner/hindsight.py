@@ -57,8 +57,14 @@ class _Walker:
     extra: list[FloatArray] | None = None
 
 
+_POPCOUNT = np.array([bin(i).count("1") for i in range(1 << 12)], dtype=np.int64)
+
+
 def _popcount(x: IntArray, k: int) -> IntArray:
-    out: IntArray = ((x[:, None] >> np.arange(max(k, 1))[None, :]) & 1).sum(axis=1)
+    if k <= 12:
+        small: IntArray = _POPCOUNT[x]
+        return small
+    out: IntArray = ((x[:, None] >> np.arange(k)[None, :]) & 1).sum(axis=1)
     return out
 
 

@@ -18,6 +18,9 @@ Several drones plan in id order; each counts the cells earlier drones read this 
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
 
@@ -47,20 +50,42 @@ def cone_max(value: FloatArray, decay: float) -> FloatArray:
     return out
 
 
-def _leg_values(value: FloatArray, starts: IntArray, offsets: IntArray, first: npt.NDArray[np.bool_],
-                walls: BoolArray | None = None) -> tuple[FloatArray, IntArray, npt.NDArray[np.bool_]]:
-    """For each start ``(..., 2)`` and sequence: the leg's cells ``(..., S, k, 2)``, its value (cells once,
-    ``-inf`` off the grid or through a wall) ``(..., S)`` and its validity."""
-    rows, cols = value.shape
-    cells = starts[..., None, None, :] + offsets
-    ok = (cells[..., 0] >= 0) & (cells[..., 0] < rows) & (cells[..., 1] >= 0) & (cells[..., 1] < cols)
-    r = np.clip(cells[..., 0], 0, rows - 1)
-    c = np.clip(cells[..., 1], 0, cols - 1)
-    if walls is not None:
-        ok = ok & ~walls[r, c]
-    valid = ok.all(axis=-1)
-    v = np.where(first, value[r, c], 0.0).sum(axis=-1)
-    return np.where(valid, v, -np.inf), cells, valid
+@dataclass(frozen=True, eq=False)
+class _Pairs:
+    """For legs of ``k`` cells, on a ``(6k + 1)``-square window centred on the drone (none of it depends on where
+    the drone is): flat window indices of the first legs ``idx1 (S, k)``, of every pair's second leg
+    ``idx2 (S, S, k)`` and of the legs from each cell within ``2k`` of the centre ``idx3 (E, E, S, k)``;
+    first-visit masks ``first (S, k)``, which second-leg cells count (first visit there, not read on the first
+    leg) ``counts (S, S, k)``; the offsets of the first legs ``offsets (S, k, 2)`` and of the pairs' ends
+    ``ends (S, S, 2)``."""
+
+    offsets: IntArray
+    first: npt.NDArray[np.bool_]
+    counts: npt.NDArray[np.bool_]
+    idx1: IntArray
+    idx2: IntArray
+    idx3: IntArray
+    ends: IntArray
+
+
+@functools.lru_cache(maxsize=8)
+def _pairs(k: int) -> _Pairs:
+    offsets, first = _sequences(k)
+    second = offsets[:, None, -1:, :] + offsets[None, :, :, :]
+    seen = (second[:, :, :, None, :] == offsets[:, None, None, :, :]).all(axis=-1).any(axis=-1)
+    size, centre = 6 * k + 1, 3 * k
+    span = np.arange(-2 * k, 2 * k + 1)
+    er, ec = np.meshgrid(span, span, indexing="ij")
+    third = np.stack([er[..., None, None] + offsets[..., 0], ec[..., None, None] + offsets[..., 1]], axis=-1)
+    # only the cells a pair of legs can end on (within 2k of the centre) need their third leg
+    third = np.where((np.abs(er) + np.abs(ec) <= 2 * k)[..., None, None, None], third, 0)
+
+    def flat(rel: IntArray) -> IntArray:
+        out: IntArray = (centre + rel[..., 0]) * size + centre + rel[..., 1]
+        return out
+
+    return _Pairs(offsets=offsets, first=first, counts=first[None, :, :] & ~seen, idx1=flat(offsets),
+                  idx2=flat(second), idx3=flat(third), ends=second[:, :, -1, :])
 
 
 def best_two_leg(value: FloatArray, here: Cell, steps: int, gamma: float, *, tail_weight: float = 1.0,
@@ -71,49 +96,51 @@ def best_two_leg(value: FloatArray, here: Cell, steps: int, gamma: float, *, tai
     rows, cols = int(value.shape[0]), int(value.shape[1])
     k = min(steps, EXHAUSTIVE)
     reach = 3 * k
+    wall = np.asarray(walls, dtype=np.bool_) if walls is not None else None
+    val = np.asarray(value, dtype=np.float64)
+    if wall is not None:
+        val = np.where(wall, 0.0, val)
+    # the cells within ``reach`` of the drone, centred; off the grid and walls are -inf (no leg goes there)
+    size = 2 * reach + 1
+    win = np.full((size, size), -np.inf)
     r0, r1 = max(0, here[0] - reach), min(rows, here[0] + reach + 1)
     c0, c1 = max(0, here[1] - reach), min(cols, here[1] + reach + 1)
-    wall = np.asarray(walls, dtype=np.bool_) if walls is not None else None
-    value = np.where(wall, 0.0, value) if wall is not None else value
-    sub = np.asarray(value, dtype=np.float64)[r0:r1, c0:c1]
-    sub_walls = wall[r0:r1, c0:c1] if wall is not None else None
-    start = np.array([here[0] - r0, here[1] - c0], dtype=np.int64)
-    offsets, first = _sequences(k)
-    v1, cells1, valid1 = _leg_values(sub, start, offsets, first, sub_walls)  # (S,), (S, k, 2)
-    if not valid1.any():
+    wr, wc = r0 - here[0] + reach, c0 - here[1] + reach
+    inner = val[r0:r1, c0:c1]
+    if wall is not None:
+        inner = np.where(wall[r0:r1, c0:c1], -np.inf, inner)
+    win[wr:wr + r1 - r0, wc:wc + c1 - c0] = inner
+    pr = _pairs(k)
+    # a leg is valid when every cell it enters first is (a revisit is of a cell already entered): the sums over
+    # first visits are -inf exactly for the legs that leave the grid or enter a wall
+    flat_win = win.ravel()
+    v1 = np.where(pr.first, flat_win[pr.idx1], 0.0).sum(axis=1)
+    if not np.isfinite(v1).any():
         return ()
-    end1 = cells1[:, -1, :]
-    v2_raw, cells2, valid2 = _leg_values(np.zeros_like(sub), end1, offsets, first, sub_walls)  # validity only
-    del v2_raw
-    # second-leg cells count once, and only if the first leg did not read them
-    seen = (cells2[:, :, :, None, :] == cells1[:, None, None, :, :]).all(axis=-1).any(axis=-1)  # (S, S, k)
-    r2 = np.clip(cells2[..., 0], 0, sub.shape[0] - 1)
-    c2 = np.clip(cells2[..., 1], 0, sub.shape[1] - 1)
-    v2 = np.where(first[None] & ~seen, sub[r2, c2], 0.0).sum(axis=-1)
-    # B: the best single leg from every window cell (a bound for a third leg)
-    rr, cc = np.indices(sub.shape)
-    grid_cells = np.stack([rr, cc], axis=-1).astype(np.int64)
-    bound = _leg_values(sub, grid_cells, offsets, first, sub_walls)[0].max(axis=-1)
-    bound = np.where(np.isfinite(bound), bound, 0.0)
-    score = v1[:, None] + gamma * v2 + gamma ** 2 * bound[r2[..., -1], c2[..., -1]]
+    v2 = np.where(pr.counts, flat_win[pr.idx2], 0.0).sum(axis=2)  # cells also on the first leg are valid with it
+    # B: the best single leg from every cell within 2k of the drone (a bound for a third leg)
+    legs3 = np.where(pr.first, flat_win[pr.idx3], 0.0).sum(axis=-1).max(axis=-1)
+    bound = np.where(np.isfinite(legs3), legs3, 0.0)
+    score = v1[:, None] + gamma * v2 + gamma ** 2 * bound[pr.ends[..., 0] + 2 * k, pr.ends[..., 1] + 2 * k]
     if tail_weight:
-        t = tail if tail is not None else cone_max(value, gamma ** (1.0 / k))
-        score = score + tail_weight * gamma ** 3 * t[r0:r1, c0:c1][r2[..., -1], c2[..., -1]]
-    score = np.where(valid1[:, None] & valid2, score, -np.inf)
+        t = tail if tail is not None else cone_max(val, gamma ** (1.0 / k))
+        gr = np.clip(here[0] + pr.ends[..., 0], 0, rows - 1)
+        gc = np.clip(here[1] + pr.ends[..., 1], 0, cols - 1)
+        score = score + tail_weight * gamma ** 3 * t[gr, gc]
     pick = int(np.argmax(score.max(axis=1)))
-    leg = [(int(r) + r0, int(c) + c0) for r, c in cells1[pick]]
+    leg = [(here[0] + int(dr), here[1] + int(dc)) for dr, dc in pr.offsets[pick]]
     # legs longer than the exhaustive part: the rest greedily, each next cell the best unread neighbour
-    val = np.asarray(value, dtype=np.float64).copy()
+    rest = val.copy()
     for cell in leg:
-        val[cell] = 0.0
+        rest[cell] = 0.0
     while len(leg) < steps:
         r, c = leg[-1]
         near = [(r + dr, c + dc) for dr, dc in ((-1, 0), (1, 0), (0, 1), (0, -1))
                 if 0 <= r + dr < rows and 0 <= c + dc < cols and (wall is None or not wall[r + dr, c + dc])]
         if not near:
             break
-        nxt = max(near, key=lambda x: float(val[x]))
-        val[nxt] = 0.0
+        nxt = max(near, key=lambda x: float(rest[x]))
+        rest[nxt] = 0.0
         leg.append(nxt)
     return tuple(leg)
 

@@ -78,6 +78,7 @@ class TourTable:
                 # H[mask, j, m] = min_l D[j, l, m] + H[mask - j, l, m]
                 best = dist[js[:, :, None], ls] + self.h[prevs[:, :, None], ls]  # (C, L, L-1, M)
                 self.h[masks[:, None], js] = best.min(axis=2)
+            self.by_layout = np.ascontiguousarray(self.h.transpose(2, 0, 1))  # (M, 2^k, k) for walk()
         else:
             origin = np.asarray(start if start is not None else (0, 0), dtype=np.int64)
             self.order = np.stack([heuristic_order(self.targets[i], origin) for i in range(m)])
@@ -97,7 +98,7 @@ class TourTable:
         to = manhattan(s[:, None, :], self.targets).astype(np.float64)  # (M, k)
         if self.exact:
             inside = (mask[:, None] >> np.arange(self.k)[None, :]) & 1
-            rest = self.h[mask[:, None], np.arange(self.k)[None, :], np.arange(m)[:, None]]  # (M, k)
+            rest = self.by_layout[np.arange(m), mask, :self.k]  # (M, k)
             cand = np.where(inside.astype(bool), to + rest, np.inf)
             out = cand.min(axis=1)
             return np.where(mask == 0, 0.0, out)
