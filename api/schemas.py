@@ -107,6 +107,11 @@ class MissionCreate(BaseModel):
                           "FeatureCollection with a `weight` property each, \"background\": w}, or {\"kind\": \"lkp\", "
                           "\"lat_deg\", \"lon_deg\", \"rings_m\": [r1..rk], \"percentiles\": [25, 50, 75, 95]}; "
                           "normalised to expected_targets over the open cells")
+    tak_publish: bool = Field(True, description="publish this mission on the service's TAK links (docs/tak.md)")
+    tak_person_uid: str = Field("", max_length=128, pattern=r"^[^\x00-\x1f]*$",
+                                description="the TAK user (CoT uid) who is the person: their position moves them")
+    tak_person_callsign: str = Field("", max_length=128, pattern=r"^[^\x00-\x1f]*$",
+                                     description="or the person's TAK callsign")
 
 
 class CellOut(BaseModel):
@@ -398,6 +403,8 @@ class HealthOut(BaseModel):
     unstorable_detections: dict[str, int] = Field(
         default_factory=dict, description="vehicle detections that can never be stored (acknowledged so the "
         "vehicle stops resending them), by reason: off_grid, no_mission, refused")
+    adapters: dict[str, dict[str, Any]] = Field(default_factory=dict,
+                                                description="attached adapters' state, e.g. tak: its links (docs/tak.md)")
 
 
 class WhoAmI(BaseModel):

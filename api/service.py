@@ -350,6 +350,8 @@ class MissionService:
         self.live_speedup = live_speedup
         self._flights: dict[str, asyncio.Task[None]] = {}
         self.plan_listeners: list[PlanListener] = []
+        #: status of each attached adapter by name (e.g. "tak"), shown in ``GET /api/v1/health``
+        self.adapter_status: dict[str, Callable[[], dict[str, Any]]] = {}
         self.unreadable: list[str] = []  # missions whose log could not be replayed at start-up
         self._missions: dict[str, MissionRuntime] = {}
 

@@ -59,6 +59,11 @@ class MissionConfig:
     scenario: Scenario | None = None
     area: SearchArea | None = None
     prior_layer: PriorLayer | None = None
+    #: TAK (docs/tak.md): publish this mission to the bridge's TAK links; the TAK user (uid or callsign) who is
+    #: the person, if any: their position reports move the person and MARS does not draw them.
+    tak_publish: bool = True
+    tak_person_uid: str = ""
+    tak_person_callsign: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.mission_id, str) or not self.mission_id or len(self.mission_id) > 64 or not all(
@@ -103,6 +108,10 @@ class MissionConfig:
                 raise SpecError("prior", f"must be {self.grid.rows} rows of {self.grid.cols} probabilities")
             if not all(0.0 < float(p) < 1.0 for row in self.prior for p in row):
                 raise SpecError("prior", "every cell must be a probability strictly between 0 and 1")
+        for name in ("tak_person_uid", "tak_person_callsign"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or len(value) > 128 or any(ord(ch) < 32 for ch in value):
+                raise SpecError(name, "must be a string of at most 128 printable characters")
         if self.scenario is not None and self.scenario.grid != self.grid:
             raise SpecError("scenario", "the scenario's grid differs from the mission's grid")
         if self.prior is not None and self.prior_layer is not None:
@@ -172,6 +181,9 @@ class MissionConfig:
             "scenario": self.scenario.to_dict() if self.scenario is not None else None,
             "area": self.area.to_dict() if self.area is not None else None,
             "prior_layer": self.prior_layer.to_dict() if self.prior_layer is not None else None,
+            "tak_publish": self.tak_publish,
+            "tak_person_uid": self.tak_person_uid,
+            "tak_person_callsign": self.tak_person_callsign,
         }
 
     @classmethod
@@ -201,4 +213,7 @@ class MissionConfig:
             scenario=Scenario.from_dict(scenario) if scenario is not None else None,
             area=SearchArea.from_dict(area, grid) if area is not None else None,
             prior_layer=PriorLayer.parse(data["prior_layer"]) if data.get("prior_layer") is not None else None,
+            tak_publish=bool(data.get("tak_publish", True)),
+            tak_person_uid=str(data.get("tak_person_uid", "")),
+            tak_person_callsign=str(data.get("tak_person_callsign", "")),
         )

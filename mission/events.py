@@ -18,7 +18,7 @@ from mission.errors import EventError
 Direction = Literal["N", "S", "E", "W"]
 DIRECTIONS: dict[str, tuple[int, int]] = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1)}
 Outcome = Literal["target", "empty"]
-ReadingSource = Literal["mavlink", "http", "sim"]
+ReadingSource = Literal["mavlink", "http", "sim", "tak"]
 
 
 @dataclass(frozen=True, slots=True)

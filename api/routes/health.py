@@ -37,6 +37,7 @@ async def health(service: ServiceDep) -> dict[str, Any]:
         "stream_clients": sum(m.hub.clients for m in missions),
         "planner": "mars",
         "unstorable_detections": dict(adapter.unstorable) if adapter is not None else {},
+        "adapters": {name: status() for name, status in service.adapter_status.items()},
     }
 
 

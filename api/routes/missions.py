@@ -58,6 +58,8 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
         "condition": body.condition, "guidance": body.guidance, "cells_per_leg": body.cells_per_leg, "name": body.name,
         "drone_planner": body.drone_planner or DEFAULT_DRONES[body.guidance],
         "prior_layer": _prior(body, grid, area),
+        "tak_publish": body.tak_publish, "tak_person_uid": body.tak_person_uid,
+        "tak_person_callsign": body.tak_person_callsign,
     }
     sim = body.simulation
     if sim is None:

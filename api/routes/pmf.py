@@ -10,24 +10,27 @@ from fastapi.responses import JSONResponse, Response
 
 from api.deps import ServiceDep, ViewerDep
 from api.heatmap import heatmap_png, pmf_geojson
+from api.kmz import pmf_kmz
 from api.routes._common import READ_ERRORS
 from api.schemas import PmfOut
 
+KMZ = "application/vnd.google-earth.kmz"
 router = APIRouter(prefix="/missions/{mission_id}", tags=["guidance"])
 
 
 @router.get(
     "/pmf",
     response_model=PmfOut,
-    responses={**READ_ERRORS, 200: {"content": {"image/png": {}, "application/geo+json": {}},
-                                    "description": "JSON (default), a PNG heatmap, or GeoJSON"}},
-    summary="The PMF: ?format=json (default), png (log colour scale, dark purple to bright yellow, legend) or geojson",
+    responses={**READ_ERRORS, 200: {"content": {"image/png": {}, "application/geo+json": {}, KMZ: {}},
+                                    "description": "JSON (default), a PNG heatmap, GeoJSON, or a KMZ overlay"}},
+    summary="The PMF: ?format=json (default), png (log colour scale, dark purple to bright yellow, legend), geojson "
+            "or kmz (the PNG as a ground overlay for ATAK, Google Earth, CalTopo)",
 )
 async def get_pmf(
     mission_id: str,
     service: ServiceDep,
     _: ViewerDep,
-    format: Literal["json", "png", "geojson"] = Query("json", description="json, png or geojson"),
+    format: Literal["json", "png", "geojson", "kmz"] = Query("json", description="json, png, geojson or kmz"),
     cell_px: int | None = Query(None, ge=1, le=128, description="PNG: pixels per cell"),
     legend: bool = Query(True, description="PNG: draw the colour bar"),
 ) -> Any:
@@ -36,6 +39,12 @@ async def get_pmf(
         pmf = runtime.state.pmf()
         png = await anyio.to_thread.run_sync(lambda: heatmap_png(pmf, cell_px=cell_px, legend=legend))
         return Response(png, media_type="image/png", headers={"Cache-Control": "no-store"})
+    if format == "kmz":
+        pmf = runtime.state.pmf()
+        name = f"MARS PMF {runtime.config.name or mission_id}"
+        kmz = await anyio.to_thread.run_sync(lambda: pmf_kmz(runtime.grid, pmf, name=name))
+        return Response(kmz, media_type=KMZ, headers={"Cache-Control": "no-store",
+                                                      "Content-Disposition": f'attachment; filename="{mission_id}.kmz"'})
     if format == "geojson":
         pmf = runtime.state.pmf()
         doc = await anyio.to_thread.run_sync(pmf_geojson, runtime.grid, pmf)

@@ -26,6 +26,7 @@ from typing import Any, Self
 import numpy as np
 
 from mars.cli import CliError
+from mars.commands import _tak
 from planner.config import DRONE_PLANNERS, VARIANTS
 
 DEFAULT_PORT = 8000
@@ -56,6 +57,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--db", type=Path, default=None, help="SQLite event store (default: a file in a new temp dir)")
     p.add_argument("--once", action="store_true", help="exit when the round ends instead of serving the viewer")
     p.add_argument("--max-turns", type=int, default=400, help="end the round after this many turns (default 400)")
+    _tak.add_arguments(p)
     p.add_argument("--loss", type=float, default=0.0, metavar="P",
                    help="drop each MAVLink datagram with probability P, each way (default 0)")
     p.set_defaults(func=run)
@@ -136,6 +138,7 @@ class DemoOptions:
     live_step_s: float = 0.3
     guidance: str = "mars"
     drone_planner: str | None = None  # live pacing: wall seconds between the person's actions
+    tak: Any = None  # the TAK bridge's create_app extension (--tak), or None
 
 
 @dataclass
@@ -232,7 +235,10 @@ class DemoRun:
         self.adapter = VehicleAdapter(self.service, [self.fleet.gcs_url()], leg_timeout_s=leg_timeout_s,
                                       takeoff_timeout_s=max(10.0, 300.0 / opts.speedup),
                                       timeouts=Timeouts(step_s=0.3, item_s=0.1), command_timeout_s=0.3)
-        app = create_app(self.settings, service=self.service, extensions=[lambda _svc: self.adapter])
+        extensions: list[Any] = [lambda _svc: self.adapter]
+        if opts.tak is not None:
+            extensions.append(opts.tak)
+        app = create_app(self.settings, service=self.service, extensions=extensions)
         install_turn_route(app)
         config = uvicorn.Config(app, log_level="warning", lifespan="on", ws_ping_interval=20.0)
         self.server = uvicorn.Server(config)
@@ -391,7 +397,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     opts = DemoOptions(seed=args.seed, speedup=args.speedup, drones=args.drones, cols=cols, rows=rows,
                        targets=args.targets, human=args.human, port=args.port, db=args.db, max_turns=args.max_turns,
-                       loss=args.loss, guidance=args.guidance, drone_planner=args.drone_planner)
+                       loss=args.loss, guidance=args.guidance, drone_planner=args.drone_planner,
+                       tak=_tak.extension(args))
     from mission.errors import StoreError
 
     try:

@@ -18,6 +18,7 @@ import sys
 from typing import Any
 
 from mars.cli import CliError
+from mars.commands import _tak
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +36,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--port", type=int, default=None, help="TCP port, 0 for any free one (default: $MARS_PORT or 8000)")
     p.add_argument("--operator-token", default=None, help="token for writes (default: $MARS_OPERATOR_TOKEN or random)")
     p.add_argument("--viewer-token", default=None, help="token for reads (default: $MARS_VIEWER_TOKEN or random)")
+    _tak.add_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -86,6 +88,9 @@ def run(args: argparse.Namespace) -> int:
         except UrlError as exc:
             raise CliError(f"--vehicle: {exc}") from None
     extensions = [_vehicle_extension(args.vehicle)] if args.vehicle else []
+    tak = _tak.extension(args)
+    if tak is not None:
+        extensions.append(tak)
     try:
         store = EventStore(settings.db_path)
     except StoreError as exc:

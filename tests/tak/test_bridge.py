@@ -1,0 +1,250 @@
+"""The bridge against the relay (real sockets on loopback) and a pytak team member."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+from api.service import MissionRuntime, MissionService
+from api.tak import TakEndpoint, TakOptions, attach
+from api.tak.bridge import TakBridge
+from api.tak.cot import Cot, to_xml
+from api.tak.link import LinkState
+from bench.tak_relay import TakRelay
+from mission import MissionConfig, PersonMoved, Reading, Scenario
+from tests.tak.member import Member
+from tests.tak.parse_cases import HOSTILE_FRAMES
+from tests.tak.pictures import GRID
+
+pytestmark = [pytest.mark.anyio, pytest.mark.integration]
+
+
+async def until(cond: Callable[[], bool], timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            raise TimeoutError("condition not met")
+        await asyncio.sleep(0.02)
+
+
+def options(*urls: str, **kw: Any) -> TakOptions:
+    ep = {k: kw.pop(k) for k in ("proto", "cert", "key", "ca", "multicast_if") if k in kw}
+    return TakOptions(endpoints=[TakEndpoint.parse(u, **ep) for u in urls], backoff_s=0.1, max_backoff_s=0.5, **kw)
+
+
+def scenario() -> Scenario:
+    return Scenario(grid=GRID, targets=((2, 3), (4, 1)), person_start=(0, 0), drone_starts=((4, 8),))
+
+
+async def simulated(service: MissionService, mission_id: str = "m1", **config: Any) -> MissionRuntime:
+    return await service.create(MissionConfig.for_scenario(mission_id, scenario(), **config))
+
+
+def mine(mission_id: str, what: str) -> Callable[[Cot], bool]:
+    return lambda c: c.uid == f"mars.{mission_id}.{what}"
+
+
+async def connected(bridge: TakBridge) -> None:
+    await until(lambda: all(link.state is LinkState.CONNECTED for link in bridge.links))
+
+
+async def test_team_member_sees_drone_route_pin_and_alerts(service: MissionService) -> None:
+    async with TakRelay() as relay, Member(f"tcp://127.0.0.1:{relay.port}") as member:
+        runtime = await simulated(service)
+        async with attach(service, options(f"tcp://127.0.0.1:{relay.port}")) as bridge:
+            await connected(bridge)
+            drone = await member.wait_for(mine("m1", "drone.1"))
+            assert drone.type == "a-f-A-M-H-Q" and drone.hae_m == GRID.origin_alt_m + runtime.config.survey_alt_m
+            route = await member.wait_for(mine("m1", "route"))
+            assert route.type == "b-m-r" and "turn 0:" in route.xml_detail
+            await member.wait_for(mine("m1", "pin"))
+            await member.wait_for(mine("m1", "grid"))
+            person = await member.wait_for(mine("m1", "person"))
+            assert person.type == "a-f-G-U-C"
+            # a turn: the drone flies its leg, the route is re-sent with the new turn's explanation
+            mark = len(member.events)
+            await runtime.person_action(runtime.recommended() or "E")
+            moved = await member.wait_for(lambda c: c.uid == "mars.m1.route" and "turn 1:" in c.xml_detail, after=mark)
+            assert moved.stale_s > moved.time_s
+            drone_now = runtime.centres.cell(runtime.state.drones[1])
+            await member.wait_for(lambda c: c.uid == "mars.m1.drone.1" and (c.lat_deg, c.lon_deg) == (
+                drone_now["lat_deg"], drone_now["lon_deg"]), after=mark)
+            # readings that make a likely target: an alert as GeoChat and as a point
+            await runtime.submit([Reading(time.time(), 1, 5, True, source="http") for _ in range(3)])
+            chat = await member.wait_for(lambda c: c.type == "b-t-f")
+            assert "likely target at cell (1, 5)" in chat.xml_detail
+            await member.wait_for(mine("m1", "alert.likely_target.1.5"))
+            # heatmap cells
+            heat = await member.wait_for(mine("m1", "heat.1.5"))
+            assert "fillColor" in heat.xml_detail
+            health = bridge.status()
+            assert health["links"][0]["state"] == "connected" and health["links"][0]["sent"] > 0
+    assert relay.stats()["dropped_early"] == 0  # the bridge waited out the first half second
+
+
+async def test_a_mission_may_opt_out(service: MissionService) -> None:
+    async with TakRelay() as relay, Member(f"tcp://127.0.0.1:{relay.port}") as member:
+        await simulated(service, "quiet", tak_publish=False)
+        await simulated(service, "loud")
+        async with attach(service, options(f"tcp://127.0.0.1:{relay.port}")):
+            await member.wait_for(mine("loud", "route"))
+            await member.wait_for(mine("loud", "drone.1"))
+    assert not any(uid.startswith("mars.quiet.") for uid in member.uids())
+
+
+async def test_position_reports_move_the_person_cell_by_cell(service: MissionService) -> None:
+    async with TakRelay() as relay, Member(f"tcp://127.0.0.1:{relay.port}", uid="ANDROID-walker") as member:
+        runtime = await service.create(MissionConfig(mission_id="walk", grid=GRID, pacing="live", person_start=(0, 0),
+                                                     tak_person_uid="ANDROID-walker"))
+        async with attach(service, options(f"tcp://127.0.0.1:{relay.port}")) as bridge:
+            await connected(bridge)
+            await until(lambda: member.uid in relay.known())
+            lat, lon = runtime.centres.cell((2, 3))["lat_deg"], runtime.centres.cell((2, 3))["lon_deg"]
+            await member.report(lat, lon)
+            await until(lambda: runtime.state.person == (2, 3))
+            moves = [e for _, e in service.store.events("walk") if isinstance(e, PersonMoved)]
+            assert [(m.row, m.col) for m in moves] == [(1, 0), (2, 0), (2, 1), (2, 2), (2, 3)]
+            await member.wait_for(mine("walk", "route"))
+            assert "mars.walk.person" not in member.uids()  # the person is a TAK user: MARS does not draw them
+            await member.report(0.0, 0.0)  # off the grid: counted, the person stays
+            await until(lambda: bridge.counters["refused_off_grid"] == 1)
+            assert runtime.state.person == (2, 3)
+
+
+def marker(uid: str, lat: float, lon: float, kind: str = "a-h-G") -> bytes:
+    now = time.time()
+    return to_xml(Cot(uid=uid, type=kind, how="h-g-i-g-o", lat_deg=lat, lon_deg=lon, time_s=now, stale_s=now + 600,
+                      callsign="suspicious"))
+
+
+async def test_a_marker_in_the_grid_is_a_detection(service: MissionService) -> None:
+    async with TakRelay() as relay, Member(f"tcp://127.0.0.1:{relay.port}") as member:
+        runtime = await service.create(MissionConfig(mission_id="mk", grid=GRID))
+        async with attach(service, options(f"tcp://127.0.0.1:{relay.port}")) as bridge:
+            await connected(bridge)
+            await until(lambda: member.uid in relay.known())
+            where = runtime.centres.cell((3, 4))
+            await member.send(marker("mk-1", where["lat_deg"], where["lon_deg"]))
+            await until(lambda: bridge.counters["detections"] == 1)
+            readings = [e for _, e in service.store.events("mk") if isinstance(e, Reading)]
+            assert [(r.row, r.col, r.present, r.source) for r in readings] == [(3, 4, True, "tak")]
+            await member.send(marker("mk-1", where["lat_deg"], where["lon_deg"]))  # re-sent: the same marker
+            now = time.time()
+            await member.send(to_xml(Cot(uid="del-1", type="t-x-d-d", lat_deg=0, lon_deg=0, time_s=now, stale_s=now + 5,
+                                         xml_detail='<link uid="mk-1" relation="none" type="a-h-G" />')))
+            await member.send(marker("mk-2", 10.0, 10.0))  # off the grid
+            await member.send(marker("other", where["lat_deg"], where["lon_deg"], kind="a-f-G"))  # not a marker type
+            await until(lambda: bridge.counters["received"] >= 5)
+            assert bridge.counters["ignored_marker_update"] == 1 and bridge.counters["ignored_deletion"] == 1
+            assert bridge.counters["refused_off_grid"] == 1 and bridge.counters["detections"] == 1
+            assert len([e for _, e in service.store.events("mk") if isinstance(e, Reading)]) == 1
+
+
+async def test_hostile_cot_changes_nothing_and_is_logged_once_per_burst(
+        service: MissionService, caplog: pytest.LogCaptureFixture) -> None:
+    async with TakRelay() as relay, Member(f"tcp://127.0.0.1:{relay.port}") as member:
+        runtime = await service.create(MissionConfig(mission_id="h", grid=GRID))
+        async with attach(service, options(f"tcp://127.0.0.1:{relay.port}")) as bridge:
+            await connected(bridge)
+            await until(lambda: member.uid in relay.known())
+            before = service.store.events("h")
+            with caplog.at_level(logging.WARNING, logger="api.tak.bridge"):
+                for frame in HOSTILE_FRAMES:  # the relay passes on what it cannot parse? no: send them directly
+                    await bridge_input(bridge, frame)
+                await until(lambda: sum(v for k, v in bridge.counters.items() if k.startswith("refused")) >= len(
+                    HOSTILE_FRAMES))
+            assert service.store.events("h") == before and runtime.state.person == (0, 0)
+            assert len([r for r in caplog.records if "TAK input refused" in r.getMessage()]) == 1
+            assert bridge.counters["refused_hostile"] >= 2 and bridge.counters["refused_malformed"] >= 5
+
+
+async def bridge_input(bridge: TakBridge, frame: bytes) -> None:
+    """``frame`` as the bridge's link reads it from the wire."""
+    await bridge.links[0]._frame(frame)
+
+
+async def test_link_drop_mid_mission_reconnects_and_resends(service: MissionService) -> None:
+    async with TakRelay() as relay:
+        runtime = await simulated(service)
+        async with attach(service, options(f"tcp://127.0.0.1:{relay.port}")) as bridge:
+            await connected(bridge)
+            assert relay.kick_all() >= 1
+            await until(lambda: bridge.links[0].connects == 2 and bridge.links[0].state is LinkState.CONNECTED)
+            await runtime.person_action(runtime.recommended() or "E")  # the mission went on meanwhile
+            assert runtime.state.moves + runtime.state.acts == 1
+            relay.kick_all()
+            await runtime.person_action(runtime.recommended() or "E")  # while the link is down
+            async with Member(f"tcp://127.0.0.1:{relay.port}") as member:
+                await until(lambda: bridge.links[0].connects >= 3 and bridge.links[0].state is LinkState.CONNECTED)
+                route = await member.wait_for(lambda c: c.uid == "mars.m1.route" and "turn 2:" in c.xml_detail)
+                assert route.type == "b-m-r"
+                await member.wait_for(mine("m1", "drone.1"))  # the whole picture again, not only what changed
+
+
+async def test_protobuf_negotiated_and_forced(service: MissionService) -> None:
+    async with TakRelay(offer_proto=True) as relay, Member(f"tcp://127.0.0.1:{relay.port}") as member:
+        await simulated(service)
+        async with attach(service, options(f"tcp://127.0.0.1:{relay.port}")) as bridge:
+            await until(lambda: bridge.links[0].proto == 1)
+            await member.wait_for(mine("m1", "route"))  # relayed to the XML client as XML
+    async with (TakRelay() as relay, Member(f"tcp://127.0.0.1:{relay.port}") as member,
+                attach(service, options(f"tcp://127.0.0.1:{relay.port}", proto="1")) as bridge):
+        assert bridge.links[0].proto == 1
+        await member.wait_for(mine("m1", "drone.1"))
+        assert any(c.proto == 1 for c in relay.clients)
+
+
+async def test_udp_unicast(service: MissionService) -> None:
+    loop = asyncio.get_running_loop()
+    got: asyncio.Queue[bytes] = asyncio.Queue()
+
+    class Sink(asyncio.DatagramProtocol):
+        def datagram_received(self, data: bytes, addr: Any) -> None:
+            got.put_nowait(data)
+
+    transport, _ = await loop.create_datagram_endpoint(Sink, local_addr=("127.0.0.1", 0))
+    port = transport.get_extra_info("sockname")[1]
+    try:
+        await simulated(service)
+        async with attach(service, options(f"udp://127.0.0.1:{port}")):
+            uids = set()
+            while "mars.m1.route" not in uids:
+                uids.add(parse_uid(await asyncio.wait_for(got.get(), 20)))
+    finally:
+        transport.close()
+
+
+def parse_uid(data: bytes) -> str:
+    from api.tak.parse import parse_frame
+
+    return parse_frame(data).uid
+
+
+async def test_a_stalled_server_never_holds_the_mission_up(service: MissionService) -> None:
+    """A peer that accepts and never reads: the outbox stays bounded, turns go on."""
+    peers: list[asyncio.StreamWriter] = []
+
+    async def accept(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        peers.append(writer)
+
+    server = await asyncio.start_server(accept, "127.0.0.1", 0)
+    port = server.sockets[0].getsockname()[1]
+    try:
+        runtime = await simulated(service)
+        async with attach(service, options(f"tcp://127.0.0.1:{port}", outbox_size=16)) as bridge:
+            await until(lambda: bridge.links[0].state is LinkState.CONNECTED)
+            for _ in range(12):
+                if runtime.state.ended:
+                    break
+                await runtime.person_action(runtime.recommended() or "E")
+            assert len(bridge.links[0].outbox) <= 16
+    finally:
+        for peer in peers:
+            peer.transport.abort()
+        server.close()
+        await server.wait_closed()
