@@ -8,6 +8,7 @@ conversion of that grid. Nothing here does I/O.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -58,7 +59,7 @@ def _ring(field: str, value: Any) -> LonLatRing:
         ring.append(ring[0])  # GeoJSON rings are closed; KML and QGC polygons often are not
     if len(ring) < 4:
         raise SpecError(field, f"a ring needs at least 3 distinct vertices, got {max(len(ring) - 1, 0)}")
-    for (lon1, _), (lon2, _) in zip(ring, ring[1:]):
+    for (lon1, _), (lon2, _) in itertools.pairwise(ring):
         if abs(lon2 - lon1) > 180.0:
             raise SpecError(field, "the polygon crosses the antimeridian (an edge spans more than 180 degrees of "
                                    "longitude); split it at 180 degrees into a MultiPolygon of two parts")

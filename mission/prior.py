@@ -15,6 +15,7 @@ part of the mission's config, so it is stored in the first event and replay rebu
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -96,9 +97,9 @@ class PriorLayer:
                                              "[200, 500, 1200, 3000] with percentiles [25, 50, 75, 95]")
         r = tuple(_number("prior.rings_m", x) for x in rings)
         p = tuple(_number("prior.percentiles", x) for x in pcts)
-        if any(b <= a for a, b in zip(r, r[1:])) or r[0] <= 0:
+        if any(b <= a for a, b in itertools.pairwise(r)) or r[0] <= 0:
             raise SpecError("prior.rings_m", f"must be positive and increasing, got {list(r)}")
-        if any(b <= a for a, b in zip(p, p[1:])) or p[0] <= 0 or p[-1] > 100:
+        if any(b <= a for a, b in itertools.pairwise(p)) or p[0] <= 0 or p[-1] > 100:
             raise SpecError("prior.percentiles", f"must increase within (0, 100], got {list(p)}")
         return cls(kind="lkp", lkp_lat_deg=lat, lkp_lon_deg=lon, rings_m=r, percentiles=p)
 

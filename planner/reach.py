@@ -97,7 +97,7 @@ def sweep_around(walls: BoolArray, start: Cell, *, rows: tuple[int, int] | None 
     is not in the list. Unreachable cells are left out (see :func:`unreachable`).
     """
     wall = np.asarray(walls, dtype=np.bool_)
-    n_rows, cols = wall.shape
+    n_rows, _cols = wall.shape
     lo, hi = rows if rows is not None else (0, n_rows)
     ok = reachable(wall, start)
     band_rows = [r for r in range(lo, hi) if ok[r].any()]

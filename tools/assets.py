@@ -17,6 +17,9 @@ VENDOR = ROOT / "api" / "static" / "vendor"
 # npm package -> the files of it that the pages load (copied into VENDOR / package)
 FILES = {
     "three": ["build/three.module.js", "build/three.core.js", "LICENSE"],
+    # the 2D viewer's base map (api/static/map.js): the module loads its worker from next to itself
+    "maplibre-gl": ["dist/maplibre-gl.mjs", "dist/maplibre-gl-worker.mjs", "dist/maplibre-gl.css", "LICENSE.txt"],
+    "pmtiles": ["dist/pmtiles.js"],
 }
 STAMP = VENDOR / ".built"
 

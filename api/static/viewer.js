@@ -84,10 +84,30 @@
     const cx = (c) => (c + 0.5) * cell, cy = (r) => (r + 0.5) * cell;
     const cond = snap.condition;
     const showHeat = cond !== "arrow" && snap.pmf, showPath = cond !== "heatmap" && snap.guidance;
-    ctx.fillStyle = "#222"; ctx.fillRect(0, 0, canvas.width, canvas.height);
+    // on a base map (map.js) the canvas is laid on the map: what is not drawn shows the map through
+    if (view.mapMode) ctx.clearRect(0, 0, canvas.width, canvas.height);
+    else { ctx.fillStyle = "#222"; ctx.fillRect(0, 0, canvas.width, canvas.height); }
+    const inside = view.area && view.area.inside, blocked = view.area && view.area.blocked;
+    let walls = 0;
     for (let r = 0; r < rows; r++) for (let c = 0; c < cols; c++) {
+      const out = inside && !inside[r][c], nogo = blocked && blocked[r][c];
+      if (out || nogo) { walls++; hatch(r, c, nogo ? "255,59,59" : "160,160,170", nogo); continue; }
       ctx.fillStyle = showHeat ? colourOf(snap.pmf.p[r][c]) : "#2a2633";
       ctx.fillRect(c * cell + 1, r * cell + 1, cell - 2, cell - 2);
+    }
+    canvas.dataset.walls = String(walls);
+    // outside the area (grey) and no-go (red) cells: hatched, never coloured by the heatmap
+    function hatch(r, c, rgb, strong) {
+      const x = c * cell, y = r * cell;
+      ctx.save(); ctx.beginPath(); ctx.rect(x, y, cell, cell); ctx.clip();
+      ctx.fillStyle = "rgba(" + rgb + "," + (strong ? 0.25 : (view.mapMode ? 0.0 : 0.08)) + ")";
+      ctx.fillRect(x, y, cell, cell);
+      ctx.strokeStyle = "rgba(" + rgb + "," + (strong ? 0.95 : 0.7) + ")";
+      ctx.lineWidth = Math.max(1.5, cell * 0.05);
+      const step = Math.max(5, cell / 5);
+      ctx.beginPath();
+      for (let k = -cell; k < cell; k += step) { ctx.moveTo(x + k, y + cell); ctx.lineTo(x + k + cell, y); }
+      ctx.stroke(); ctx.restore();
     }
     $("legend").classList.toggle("hidden", !showHeat);
     canvas.dataset.heatmap = showHeat ? "1" : "0";
@@ -144,6 +164,7 @@
     ctx.fillStyle = "#fff"; ctx.beginPath(); ctx.arc(cx(p.col), cy(p.row), cell * 0.12, 0, 2 * Math.PI); ctx.fill();
     canvas.dataset.person = p.row + "," + p.col;
     renderPanel();
+    if (view.onRender) view.onRender();
   }
 
   function renderPanel() {
@@ -248,6 +269,8 @@
       if (!pick) { badge("no mission", ""); showError("no missions yet: create one with POST /api/v1/missions"); return; }
       view.missionId = pick.mission_id;
     }
+    const area = await fetch(api + "/missions/" + encodeURIComponent(view.missionId) + "/area", { headers: headers() });
+    if (area.ok) view.area = await area.json();
     connect();
     setInterval(() => send({ type: "ping", t_s: Date.now() / 1000 }), 15000);
   }

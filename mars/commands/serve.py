@@ -32,6 +32,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--vehicle", action="append", default=[], metavar="URL",
                    help="vehicle connection, e.g. udpin://127.0.0.1:14550 (repeatable)")
     p.add_argument("--db", default=None, metavar="FILE", help="SQLite event store (default: $MARS_DB or mars.db)")
+    p.add_argument("--basemap", default=None, metavar="FILE|URL",
+                   help="the viewer's base map: a raster .pmtiles or .mbtiles archive (served offline by MARS), or "
+                        "an XYZ tile URL template such as https://tile.example/{z}/{x}/{y}.png")
     p.add_argument("--host", default=None, help="bind address (default: $MARS_HOST or 127.0.0.1)")
     p.add_argument("--port", type=int, default=None, help="TCP port, 0 for any free one (default: $MARS_PORT or 8000)")
     p.add_argument("--operator-token", default=None, help="token for writes (default: $MARS_OPERATOR_TOKEN or random)")
@@ -87,6 +90,14 @@ def run(args: argparse.Namespace) -> int:
             parse_url(url)
         except UrlError as exc:
             raise CliError(f"--vehicle: {exc}") from None
+    basemap = None
+    if args.basemap is not None:  # checked before anything starts: a bad archive is a start-up error
+        from api.basemap import BasemapError, open_basemap
+
+        try:
+            basemap = open_basemap(args.basemap)
+        except BasemapError as exc:
+            raise CliError(str(exc)) from None
     extensions = [_vehicle_extension(args.vehicle)] if args.vehicle else []
     tak = _tak.extension(args)
     if tak is not None:
@@ -99,6 +110,9 @@ def run(args: argparse.Namespace) -> int:
                              drone_source="vehicles" if args.vehicle else "simulated",
                              live_speedup=settings.live_speedup)
     app = create_app(settings, service=service, extensions=extensions)
+    from api.basemap import install_basemap
+
+    install_basemap(app, basemap)
     if args.vehicle:  # the headsets' "whose turn is it" view of a mission flown by vehicles
         from api.vehicles import install_turn_route
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import asyncio
 from pathlib import Path
 
-import httpx
 import numpy as np
 import pytest
 
@@ -14,7 +13,16 @@ from mavlink_io.geofence import area_fence_items
 from mavlink_io.items import missions_match
 from mission import AreaSpec, Grid, GridSpec, Scenario, SearchArea
 from sim_vehicle import SimFleet
-from tests.integration.test_serve_vehicle import MID, Serve, _act, _client, _events, _link_back, _turn_over, _until
+from tests.integration.test_serve_vehicle import (
+    MID,
+    Serve,
+    _act,
+    _client,
+    _events,
+    _link_back,
+    _turn_over,
+    _until,
+)
 
 pytestmark = pytest.mark.integration
 

@@ -39,7 +39,7 @@ def _plan():  # type: ignore[no-untyped-def]
 
 
 def test_every_format_carries_the_inclusion_polygon_the_hole_the_strip_and_the_circle(tmp_path: Path) -> None:
-    area, plan = _plan()
+    _area, plan = _plan()
     kinds = [it.command for it in plan.fence]
     assert kinds.count(Cmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION) == 4
     assert kinds.count(Cmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION) == 8  # the hole and the strip
