@@ -135,9 +135,10 @@ def test_walking_posts_one_move_per_cell_in_order_and_select_acts(server: MarsSe
     place_grid(page, CELL)
     set_head(page, 2.0, 2.0)  # in the person's cell (0, 0)
     page.wait_for_function("window.marsXr.synced === true")
-    set_head(page, 6.0, 2.0)  # one cell east
+    for x in (3.0, 3.9, 4.1, 3.95, 4.25, 4.1, 4.6, 4.0, 3.8, 4.2, 5.0, 6.0):  # walking east, swaying on the line
+        set_head(page, x, 2.0)
     _wait_person(page, (0, 1))
-    assert page.evaluate("window.marsXr.poster.posted") == ["E"]
+    assert page.evaluate("window.marsXr.poster.posted") == ["E"]  # one cell crossed: exactly one E
     assert _person(server, mid) == (0, 1)
     set_head(page, 14.0, 2.0)  # two cells east in one step
     _wait_person(page, (0, 3))
