@@ -22,6 +22,7 @@ from PIL import Image, ImageDraw, ImageFont
 from mission.grid import Grid
 
 P_MIN = 1e-4
+LEGEND_TITLE = "P(target), log scale"
 #: (position in [0, 1], (r, g, b)) from dark purple to bright yellow.
 STOPS: tuple[tuple[float, tuple[int, int, int]], ...] = (
     (0.000, (68, 1, 84)),
@@ -91,10 +92,13 @@ def heatmap_png(pmf: npt.ArrayLike, *, cell_px: int | None = None, legend: bool 
         return _png_bytes(heat)
     h = max(heat.height, 160)
     bar_w, pad, label_w = 18, 12, 64
-    out = Image.new("RGB", (heat.width + pad * 3 + bar_w + label_w, h + 2 * pad), (255, 255, 255))
+    font = _font(11)
+    x0 = heat.width + 2 * pad
+    title_w = math.ceil(ImageDraw.Draw(Image.new("RGB", (1, 1))).textlength(LEGEND_TITLE, font=font))
+    width = max(x0 + bar_w + pad + label_w, x0 - 2 + title_w + pad)  # the title is never cut off
+    out = Image.new("RGB", (width, h + 2 * pad), (255, 255, 255))
     out.paste(heat, (pad, pad))
     draw = ImageDraw.Draw(out)
-    x0 = heat.width + 2 * pad
     bar_h = h - 2 * pad
     positions = np.linspace(1.0, 0.0, bar_h)
     at = np.array([s[0] for s in STOPS])
@@ -104,12 +108,11 @@ def heatmap_png(pmf: npt.ArrayLike, *, cell_px: int | None = None, legend: bool 
     top = pad + pad
     out.paste(bar, (x0, top))
     draw.rectangle((x0 - 1, top - 1, x0 + bar_w, top + bar_h), outline=(0, 0, 0))
-    font = _font(11)
     for tick in colormap_spec()["ticks"]:
         y = top + round((1.0 - float(log_position(tick))) * (bar_h - 1))
         draw.line((x0 + bar_w, y, x0 + bar_w + 4, y), fill=(0, 0, 0))
         draw.text((x0 + bar_w + 6, y - 6), _tick_label(tick), fill=(0, 0, 0), font=font)
-    draw.text((x0 - 2, 2), "P(target), log", fill=(0, 0, 0), font=font)
+    draw.text((x0 - 2, 2), LEGEND_TITLE, fill=(0, 0, 0), font=font)
     return _png_bytes(out)
 
 
@@ -120,7 +123,10 @@ def _png_bytes(img: Image.Image) -> bytes:
 
 
 def pmf_geojson(grid: Grid, pmf: npt.ArrayLike) -> dict[str, Any]:
-    """A GeoJSON FeatureCollection: one Polygon per cell (lon, lat order, closed ring) with ``row``, ``col``, ``p``."""
+    """A GeoJSON FeatureCollection: one Polygon per cell (lon, lat order, closed ring) with ``row``, ``col``, ``p``.
+
+    Rings run counter-clockwise (north-west, south-west, south-east, north-east), as RFC 7946 asks of exteriors.
+    """
     values = np.asarray(pmf, dtype=np.float64)
     rows, cols = grid.shape
     if values.shape != (rows, cols):
@@ -133,9 +139,9 @@ def pmf_geojson(grid: Grid, pmf: npt.ArrayLike) -> dict[str, Any]:
         for c in range(cols):
             ring = [
                 [float(lon[r, c]), float(lat[r, c])],
-                [float(lon[r, c + 1]), float(lat[r, c + 1])],
-                [float(lon[r + 1, c + 1]), float(lat[r + 1, c + 1])],
                 [float(lon[r + 1, c]), float(lat[r + 1, c])],
+                [float(lon[r + 1, c + 1]), float(lat[r + 1, c + 1])],
+                [float(lon[r, c + 1]), float(lat[r, c + 1])],
                 [float(lon[r, c]), float(lat[r, c])],
             ]
             features.append(

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import math
 from collections.abc import AsyncIterator, Sequence
 from typing import Any
 
+from mavsdk import log_subscribe as mavsdk_log_subscribe
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
@@ -31,6 +33,26 @@ from mavlink_io.telemetry import MissionProgress
 from mavlink_io.urls import parse_url
 from mission.events import BatteryStatus, DroneMoved, Event, ItemReached, LinkStateChanged
 from mission.grid import Grid
+
+log = logging.getLogger(__name__)
+#: MAVSDK's own levels (debug, info, warn, error) as Python's: its warnings ("vehicle type changed", "ignoring
+#: unknown message") are routine on a working link, so only its errors reach a default (-v-less) run.
+_LEVELS = {0: logging.DEBUG, 1: logging.INFO, 2: logging.INFO, 3: logging.WARNING}
+_logs_routed = False
+
+
+def _route_mavsdk_logs() -> None:
+    """Send MAVSDK's log lines to :mod:`logging` (``-v`` shows them) instead of straight to stderr."""
+    global _logs_routed
+    if _logs_routed:
+        return
+
+    def forward(level: Any, message: str, file: str | None, line: int) -> bool:
+        log.log(_LEVELS.get(int(level), logging.WARNING), "%s", message)
+        return True  # handled: MAVSDK prints nothing itself
+
+    mavsdk_log_subscribe(forward)
+    _logs_routed = True
 
 
 def to_raw(item: MissionItem) -> RawItem:
@@ -70,6 +92,7 @@ class MavsdkClient(VehicleClient):
     @classmethod
     async def connect(cls, url: str, *, system_id: int | None = None, timeout_s: float = 10.0) -> MavsdkClient:
         parse_url(url)  # the same URL rules as our own link; MAVSDK takes the same form
+        _route_mavsdk_logs()
         mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         try:
             await mavsdk.add_any_connection(url)
@@ -105,6 +128,7 @@ class MavsdkClient(VehicleClient):
         """One MAVSDK instance, one client per vehicle in ``system_ids``; destroy the instance when done
         (``mavsdk.destroy()``; the clients do not own it)."""
         parse_url(url)
+        _route_mavsdk_logs()
         mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         try:
             await mavsdk.add_any_connection(url)

@@ -10,6 +10,7 @@ from typing import Any
 
 from mars.cli import CliError
 from mars.commands._area import add_area_options, load_search_area
+from mavlink_io.items import Cmd, Frame
 
 FORMAT_NAMES = {"plan": "QGC plan", "wpl": "QGC WPL 110", "geojson": "GeoJSON", "kml": "KML"}
 
@@ -173,8 +174,8 @@ def run(args: argparse.Namespace) -> int:
     s = summarize(plan)
     print(f"wrote {', '.join(str(p) for p in written)} ({FORMAT_NAMES[fmt]}, {plan.flavour.value})", file=sys.stderr)
     minutes, seconds = divmod(round(s.flight_time_s), 60)
-    print(f"items             {s.items} ({_plural(s.waypoints, 'waypoint')}, "
-          f"{_plural(len(plan.fence), 'fence vertex', 'fence vertices')}, {_plural(len(plan.rally), 'rally point')})")
+    print(f"mission           {item_breakdown(plan.mission)}; fence {_plural(len(plan.fence), 'vertex', 'vertices')}; "
+          f"rally {_plural(len(plan.rally), 'point')}")
     print(f"path length       {s.path_length_m:.1f} m")
     print(f"est. flight time  {s.flight_time_s:.0f} s ({minutes} min {seconds:02d} s)")
     first_lat, first_lon = (float(x) for x in grid.cell_center(*path[0]))
@@ -208,6 +209,27 @@ _OPTIONS = {"alt_m": "--alt", "speed_m_s": "--speed", "hold_s": "--hold", "accep
 
 _GRID_OPTIONS = {"rows": "--grid", "cols": "--grid", "cell_size_m": "--cell-size", "origin_lat_deg": "--origin",
                  "origin_lon_deg": "--origin", "origin_alt_m": "--origin-alt", "heading_deg": "--heading"}
+
+
+_ITEM_NAMES: dict[int, str] = {Cmd.NAV_WAYPOINT: "waypoint", Cmd.NAV_TAKEOFF: "takeoff", Cmd.DO_CHANGE_SPEED: "speed",
+                                               Cmd.NAV_RETURN_TO_LAUNCH: "RTL", Cmd.NAV_LAND: "land", Cmd.DO_SET_HOME: "home",
+                               Cmd.NAV_LOITER_UNLIM: "loiter"}
+
+
+def item_breakdown(items: Any) -> str:
+    """``"48 items (45 waypoints + takeoff + speed + RTL)"``: the parts add up to the total.
+
+    ArduPilot's item 0 (home, a ``NAV_WAYPOINT`` in the global frame) is named ``home``, not counted as a waypoint.
+    """
+    counts: dict[str, int] = {}
+    for item in items:
+        name = _ITEM_NAMES.get(int(item.command), f"command {int(item.command)}")
+        if name == "waypoint" and int(item.seq) == 0 and int(item.frame) == Frame.GLOBAL:
+            name = "home"
+        counts[name] = counts.get(name, 0) + 1
+    parts = [_plural(n, name) if name == "waypoint" else (name if n == 1 else f"{n} x {name}")
+             for name, n in counts.items()]
+    return f"{_plural(len(items), 'item')} ({' + '.join(parts)})"
 
 
 def _plural(n: int, word: str, many: str | None = None) -> str:

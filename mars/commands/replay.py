@@ -50,11 +50,26 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(out, indent=2))
         return 0
     for s in out:
-        m = s["metrics"]
-        print(f"mission {s['mission_id']}: {s['events']} events, {'ended (' + str(s['end_reason']) + ')' if s['ended'] else 'running'}")
-        print(f"  person at {s['person']}, drones {s['drones']}, goals left {s['goals_left']:.2f}, "
-              f"entropy {s['entropy_bits']:.2f} bits, most likely cell {tuple(s['most_likely_cell'])} p={s['most_likely_p']:.3f}")
-        print(f"  total moves {m['total_moves']} ({m['steps']} steps, {m['acts']} acts), total time {m['total_time_s']:.1f} s, "
-              f"found {m['targets_found']}, detonations {m['detonations']}, false acts {m['false_acts']}, "
-              f"compliance {m['compliance_rate'] if m['compliance_rate'] is not None else '-'}")
+        print("\n".join(_text(s)))
     return 0
+
+
+def _cell(cell: Any) -> str:
+    return "-" if cell is None else f"({cell[0]}, {cell[1]})"
+
+
+def _text(s: dict[str, Any]) -> list[str]:
+    """A mission's summary as lines for a person (no Python reprs: no dicts, tuples or None)."""
+    m = s["metrics"]
+    status = f"ended ({s['end_reason'] or 'no reason given'})" if s["ended"] else "running"
+    drones = ", ".join(f"drone {sid} at {_cell(cell)}" for sid, cell in s["drones"].items()) or "no drones"
+    rate = m["compliance_rate"]
+    return [
+        f"mission {s['mission_id']}: {s['events']} events, {status}",
+        (f"  person at {_cell(s['person'])}, {drones}, goals left {s['goals_left']:.2f}, "
+         f"entropy {s['entropy_bits']:.2f} bits, most likely cell {_cell(s['most_likely_cell'])} "
+         f"p={s['most_likely_p']:.3f}"),
+        (f"  total moves {m['total_moves']} ({m['steps']} steps, {m['acts']} acts), total time "
+         f"{m['total_time_s']:.1f} s, found {m['targets_found']}, detonations {m['detonations']}, "
+         f"false acts {m['false_acts']}, compliance {'-' if rate is None else f'{rate:.0%}'}"),
+    ]

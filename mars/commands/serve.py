@@ -144,7 +144,15 @@ def run(args: argparse.Namespace) -> int:
             print(f"mars serve: operator token {settings.operator_token}", file=sys.stderr)
         if not args.viewer_token and not given["view"]:
             print(f"mars serve: viewer token {settings.viewer_token}", file=sys.stderr)
-        print(f"mars serve: viewer {base}/?token=<token>; headset (WebXR) {base}/xr/?token=<token>; API docs "
+        # links that work as printed when this run made the token up (it is printed above anyway); a token the
+        # user gave stays theirs to paste
+        if not args.operator_token and not given["op"]:
+            token = settings.operator_token
+        elif not args.viewer_token and not given["view"]:
+            token = settings.viewer_token
+        else:
+            token = "<token>"
+        print(f"mars serve: viewer {base}/?token={token}; headset (WebXR) {base}/xr/?token={token}; API docs "
               f"{base}/docs", file=sys.stderr)
         sys.stderr.flush()
         server = uvicorn.Server(uvicorn_config(app, settings))

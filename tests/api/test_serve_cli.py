@@ -65,6 +65,12 @@ def test_without_tokens_it_makes_them_up_and_prints_them(tmp_path: Path) -> None
                     time.sleep(0.05)
             assert h.post("/api/v1/missions", json={}, headers={"Authorization": f"Bearer {view.group(1)}"}).status_code == 403
             assert h.post("/api/v1/missions", json={}, headers={"Authorization": f"Bearer {op.group(1)}"}).status_code == 201
+            # the printed viewer link works as printed: its token is one of the made-up ones, not "<token>"
+            link = re.search(r"viewer (http://\S+?);", text)
+            assert link and "<token>" not in link.group(1), text
+            token = httpx.URL(link.group(1)).params["token"]
+            assert h.get(link.group(1)).status_code == 200
+            assert h.get("/api/v1/whoami", params={"token": token}).json()["role"] == "operator"
     finally:
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=15)

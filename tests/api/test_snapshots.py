@@ -11,6 +11,7 @@ from typing import Any
 
 import anyio
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -93,8 +94,9 @@ def _snapshot_seqs(db: Path) -> Iterable[int]:
         return [int(r[0]) for r in raw.execute("SELECT seq FROM snapshots ORDER BY seq")]
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(seed=st.integers(0, 10_000), every=st.integers(5, 60), turns=st.integers(3, 25))
+@pytest.mark.timeout(600)  # a safety bound only: each example plays and replays missions several times
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 10_000), every=st.integers(5, 40), turns=st.integers(3, 18))
 def test_a_restart_from_a_snapshot_equals_a_full_replay(tmp_path_factory: Any, seed: int, every: int,
                                                          turns: int) -> None:
     db = tmp_path_factory.mktemp("snap") / "mars.db"

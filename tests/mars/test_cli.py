@@ -43,5 +43,10 @@ def test_replay_prints_state_and_metrics(tmp_path, capsys) -> None:  # type: ign
     assert main(["replay", str(db), "--json"]) == 0
     [summary] = _json.loads(capsys.readouterr().out)
     assert summary["most_likely_cell"] == [1, 1] and summary["metrics"]["total_moves"] == 1
+    assert main(["replay", str(db)]) == 0  # the text for a person: no Python reprs
+    out = capsys.readouterr().out
+    assert "drone 1 at (4, 8)" in out and "person at (1, 0)" in out and "compliance 100%" in out
+    for repr_sign in ("{", "}", "'", "None", "[", "]"):
+        assert repr_sign not in out, out
     assert main(["replay", str(tmp_path / "missing.db")]) == 2
     assert main(["replay", str(db), "--mission", "nope"]) == 2

@@ -23,7 +23,8 @@ def test_plan_writes_each_format(tmp_path: Path, name: str, capsys: pytest.Captu
     assert main([*BASE, "--planner", "lawnmower", "-o", str(out)]) == 0
     assert out.exists() and out.stat().st_size > 0
     text = capsys.readouterr().out
-    assert "items             48 (45 waypoints" in text
+    # the parts add up to the total
+    assert "mission           48 items (takeoff + speed + 45 waypoints + RTL); fence 4 vertices; rally 1 point" in text
     assert "path length       211.8 m" in text  # 44 legs of 4 m + the way home from cell (4, 8)
     if name.endswith(".geojson"):
         assert json.loads(out.read_text())["type"] == "FeatureCollection"
@@ -36,7 +37,7 @@ def test_summary_matches_the_file_read_back(tmp_path: Path, capsys: pytest.Captu
     plan = read_mission(out)
     s = summarize(plan)
     text = capsys.readouterr().out
-    assert f"items             {s.items} " in text
+    assert f"mission           {s.items} items (home + takeoff + speed + {s.items - 4} waypoints + land)" in text
     assert f"path length       {s.path_length_m:.1f} m" in text
     assert f"est. flight time  {s.flight_time_s:.0f} s" in text
     assert plan.mission[0].frame == 0 and plan.mission[-1].command == Cmd.NAV_LAND
@@ -52,7 +53,7 @@ def test_summary_matches_the_file_read_back(tmp_path: Path, capsys: pytest.Captu
 
 def test_cells_limits_the_path(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([*BASE, "--cells", "3", "-o", str(tmp_path / "m.plan")]) == 0
-    assert "(3 waypoints" in capsys.readouterr().out
+    assert "6 items (takeoff + speed + 3 waypoints + RTL)" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
