@@ -349,3 +349,30 @@ def test_an_operator_monitor_may_view_another_condition(server: MarsServe, chrom
     page.wait_for_function("window.marsXr.condition === 'heatmap'", timeout=15000)
     assert "&condition=heatmap" in page.evaluate("window.marsXr.stream.lastUrl")
     assert page.evaluate("window.marsXr.stream.state.guidance") is None
+
+
+def test_no_go_cells_are_drawn_as_walls_not_as_cleared_cells(server: MarsServe, chromium: Any) -> None:
+    plain = _mission(server)
+    with server.http() as h:
+        cells = h.get(f"/api/v1/missions/{plain}/pmf?format=geojson").json()["features"]
+        grid = h.get(f"/api/v1/missions/{plain}").json()["grid"]
+        corners = h.get(f"/api/v1/missions/{plain}/area").json()["corners"]
+    outline = [[c["lon_deg"], c["lat_deg"]] for c in corners]
+    area = {"type": "Polygon", "coordinates": [[*outline, outline[0]]]}  # the whole grid: every cell inside
+    ring = next(f["geometry"]["coordinates"][0] for f in cells
+                if (f["properties"]["row"], f["properties"]["col"]) == (2, 6))
+    lon, lat = (sum(p[0] for p in ring[:4]) / 4, sum(p[1] for p in ring[:4]) / 4)
+    mid = _mission(server, grid=grid, area=area, no_go=[{"circle": {"lat_deg": lat, "lon_deg": lon, "radius_m": 1.0}}])
+    page = _open(chromium, server, mid)
+    assert page.evaluate("window.marsXr.area.blocked[2][6]") is True
+    assert page.evaluate("window.marsXr.grid.wallCount") == 1
+    place_grid(page, CELL)
+    set_head(page, **TOP)
+    wall = _pixel(page, 2, 6, 0.5, 0.5)
+    assert wall[0] > 150 and wall[1] < 90 and wall[2] < 90, wall  # red, not the darkest heatmap colour
+    assert not _close(wall, tuple(int(v) for v in colours(0.0)), tol=30)
+    with server.http() as h:
+        h.post(f"/api/v1/missions/{mid}/commands", json={"command": "set_condition", "value": "arrow"})
+    page.wait_for_function("window.marsXr.condition === 'arrow'", timeout=15000)
+    wait_frames(page, 3)
+    assert _close(_pixel(page, 2, 6, 0.5, 0.5), wall)  # walls in every condition

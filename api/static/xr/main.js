@@ -81,6 +81,7 @@ const handlers = {
     if (grid.setGrid(g)) {
       placement.setGridSize(g.cols * g.cell_size_m, g.rows * g.cell_size_m);
       walker = new WalkTracker(g.rows, g.cols, g.cell_size_m);
+      if (xr.area) grid.setWalls(xr.area.inside, xr.area.blocked);
     }
     xr.personSeq = -1;
     setPerson(d.mission, d.mission.last_event_seq);
@@ -265,6 +266,9 @@ async function start() {
     },
   });
   if (!xr.mayWrite) notice("Watching only: this page was opened with the viewer token");
+  const area = await fetch("/api/v1/missions/" + encodeURIComponent(xr.missionId) + "/area",
+    { headers: { "Authorization": "Bearer " + token } });
+  xr.area = area.ok ? await area.json() : null; // the masks are fixed for a mission's life
   xr.stream = new MissionStream(xr.missionId, token, handlers);
   xr.stream.condition = params.get("condition");
   xr.stream.connect();

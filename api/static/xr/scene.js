@@ -15,7 +15,7 @@ const ARROW = (() => { // a flat arrow from (0,0) to (1,0), shaft 0.12 wide
   return g;
 })();
 
-function overlay(color, order, opacity = 1) {
+function overlay(color, opacity = 1) {
   return new THREE.MeshBasicMaterial({ color, transparent: true, opacity, depthTest: false, // drawn in order
     depthWrite: false, side: THREE.DoubleSide });
 }
@@ -30,7 +30,7 @@ export class GridScene {
     this.values = null; // the p drawn in each cell (Float64Array, NaN = nothing drawn yet)
     this.arrows = [];
     this.drones = new Map();
-    this.arrowMat = overlay(0xffffff, 2);
+    this.arrowMat = overlay(0xffffff);
     this.changedLast = 0;
   }
 
@@ -39,7 +39,7 @@ export class GridScene {
     const key = grid.rows + "x" + grid.cols + "@" + grid.cell_size_m;
     if (this.dims && this.dims.key === key) return false;
     for (const child of [...this.root.children]) this.root.remove(child);
-    this.arrows = []; this.drones.clear();
+    this.arrows = []; this.drones.clear(); this.walls = null;
     const { rows, cols } = grid, s = grid.cell_size_m;
     this.dims = { key, rows, cols, size: s };
     const data = new Uint8Array(rows * cols * 4);
@@ -56,7 +56,7 @@ export class GridScene {
     this.heat.renderOrder = 0;
     this.root.add(this.heat);
     // empty cells (arrow condition): a faint floor so the cells can be seen
-    this.floor = new THREE.Mesh(plane, overlay(0x2a2633, 0, 0.35));
+    this.floor = new THREE.Mesh(plane, overlay(0x2a2633, 0.35));
     this.floor.renderOrder = 0;
     this.root.add(this.floor);
     const pts = [];
@@ -69,7 +69,7 @@ export class GridScene {
     this.lines.renderOrder = 1;
     this.root.add(this.lines);
     this.person = new THREE.Mesh(new THREE.RingGeometry(0.3 * s, 0.4 * s, 40).rotateX(-Math.PI / 2),
-      overlay(0xffffff, 3));
+      overlay(0xffffff));
     this.person.renderOrder = 3;
     this.root.add(this.person);
     this.pin = this.makePin(s);
@@ -89,6 +89,31 @@ export class GridScene {
     pin.add(cone, head, dot);
     pin.renderOrder = 4; pin.visible = false; pin.name = "pin";
     return pin;
+  }
+
+  // Cells no one may enter (GET .../area): outside the search area grey, no-go red, in every condition. They are
+  // resolved (p = 0) in the PMF, so without this they would look like cleared cells.
+  setWalls(inside, blocked) {
+    if (this.walls) { this.root.remove(this.walls); this.walls.dispose(); this.walls = null; }
+    const { rows, cols, size: s } = this.dims, cells = [];
+    for (let r = 0; r < rows; r++) for (let c = 0; c < cols; c++) {
+      const out = inside && inside[r] && !inside[r][c], nogo = blocked && blocked[r] && blocked[r][c];
+      if (out || nogo) cells.push([r, c, nogo ? 0xc0392b : 0x6b6b6b]);
+    }
+    this.wallCount = cells.length;
+    if (!cells.length) return 0;
+    const quad = new THREE.PlaneGeometry(s * 0.94, s * 0.94).rotateX(-Math.PI / 2);
+    const m = new THREE.InstancedMesh(quad, overlay(0xffffff), cells.length);
+    const at = new THREE.Matrix4(), colour = new THREE.Color();
+    cells.forEach(([r, c, hex], i) => {
+      const [x, z] = this.centre(r, c);
+      m.setMatrixAt(i, at.makeTranslation(x, 0, z));
+      m.setColorAt(i, colour.setHex(hex));
+    });
+    m.renderOrder = 1;
+    this.walls = m;
+    this.root.add(m);
+    return cells.length;
   }
 
   centre(r, c) { const s = this.dims.size; return [(c + 0.5) * s, (r + 0.5) * s]; }
