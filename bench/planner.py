@@ -89,26 +89,46 @@ def _fly(state: MissionState, plan: Plan, rng: np.random.Generator) -> tuple[Mis
     return state, events
 
 
+class _Run:
+    """Consecutive steps of one configuration (the drones fly each leg in between); warm memory unless ``cold``."""
+
+    def __init__(self, state: MissionState, cfg: PlannerConfig, *, cold: bool, seed: int) -> None:
+        self.cfg, self.cold = cfg, cold
+        self.rng = np.random.default_rng(seed)
+        plan = plan_step(state, None, cfg)  # first (cold) turn, not timed
+        self.state, self.events = _fly(state, plan, self.rng)
+        self.memory = plan.memory
+        self.times: list[float] = []
+        self.plans: list[Plan] = []
+
+    def step(self) -> None:
+        m = self.memory
+        mem = GuidanceMemory(route=m.route, pmf=m.pmf, person=m.person) if self.cold else m
+        t0 = time.perf_counter()
+        plan = plan_step(self.state, mem, self.cfg, new_events=self.events)
+        self.times.append(time.perf_counter() - t0)
+        self.plans.append(plan)
+        self.memory = plan.memory
+        self.state, self.events = _fly(self.state, plan, self.rng)
+
+
+def _time_interleaved(runs: list[_Run], repeats: list[int]) -> None:
+    """Step the runs in turn, one step each per round (``repeats[i]`` steps of run ``i``), the order rotating
+    every round: a load that comes and goes on a shared machine falls on every configuration alike."""
+    for k in range(max(repeats)):
+        order = runs[k % len(runs):] + runs[:k % len(runs)]
+        for run in order:
+            if len(run.times) < repeats[runs.index(run)]:
+                run.step()
+
+
 def _time_steps(state: MissionState, cfg: PlannerConfig, repeats: int, *, cold: bool,
                 seed: int) -> tuple[list[float], list[Plan]]:
-    """Time ``repeats`` consecutive steps (the drones fly each leg in between); warm memory unless ``cold``."""
-    rng = np.random.default_rng(seed)
-    memory: GuidanceMemory | None = None
-    times: list[float] = []
-    plans: list[Plan] = []
-    events: list[Any] = []
-    plan = plan_step(state, None, cfg)  # first (cold) turn, not timed
-    state, events = _fly(state, plan, rng)
-    memory = plan.memory
+    """Time ``repeats`` consecutive steps of one configuration."""
+    run = _Run(state, cfg, cold=cold, seed=seed)
     for _ in range(repeats):
-        mem = GuidanceMemory(route=memory.route, pmf=memory.pmf, person=memory.person) if cold else memory
-        t0 = time.perf_counter()
-        plan = plan_step(state, mem, cfg, new_events=events)
-        times.append(time.perf_counter() - t0)
-        plans.append(plan)
-        memory = plan.memory
-        state, events = _fly(state, plan, rng)
-    return times, plans
+        run.step()
+    return run.times, run.plans
 
 
 def joint_gap(samples: int, seed: int = 0) -> dict[str, float]:
@@ -195,15 +215,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         state = _state(rows, cols, drones, np.random.default_rng(1))
         gc.collect()
         big = label == "512x512"
-        t_fast, p_fast = _time_steps(state, fast, repeats, cold=False, seed=2)
+        runs = [_Run(state, fast, cold=False, seed=2), _Run(state, base, cold=True, seed=2),
+                 _Run(state, warm_vi, cold=False, seed=2)]
+        _time_interleaved(runs, [repeats, max(1, min(repeats, 3)), repeats])
+        (t_fast, p_fast), (t_base, p_base), (t_vi, p_vi) = ((r.times, r.plans) for r in runs)
         if big:  # memory in a separate run: tracing allocations slows numpy down
             gc.collect()
             tracemalloc.start()
             _time_steps(state, fast, 2, cold=False, seed=2)
             peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
             tracemalloc.stop()
-        t_base, p_base = _time_steps(state, base, max(1, min(repeats, 3)), cold=True, seed=2)
-        t_vi, p_vi = _time_steps(state, warm_vi, repeats, cold=False, seed=2)
         med = statistics.median(t_fast) * 1e3
         med_b = statistics.median(t_base) * 1e3
         med_vi = statistics.median(t_vi) * 1e3

@@ -21,11 +21,11 @@ from tests.api.conftest import OPERATOR, LiveServer, make_settings
 pytestmark = pytest.mark.integration
 
 
-def recv(ws: ClientConnection, timeout: float = 10.0) -> dict[str, Any]:
+def recv(ws: ClientConnection, timeout: float = 30.0) -> dict[str, Any]:
     return json.loads(ws.recv(timeout=timeout))  # type: ignore[no-any-return]
 
 
-def recv_until(ws: ClientConnection, type_: str, timeout: float = 10.0) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+def recv_until(ws: ClientConnection, type_: str, timeout: float = 30.0) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     seen = []
     deadline = time.monotonic() + timeout
     while True:

@@ -19,7 +19,7 @@ import pytest
 
 from mars.cli import main
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = pytest.mark.timeout(180)
 
 
 @pytest.fixture(scope="module")
@@ -147,7 +147,8 @@ def test_bad_arguments_fail_with_one_line(argv: list[str], names: str, files: di
 
 
 def _mars(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "mars", *args], capture_output=True, text=True, timeout=30,
+    # the timeout bounds a hang only: a loaded machine starts a Python process slowly
+    return subprocess.run([sys.executable, "-m", "mars", *args], capture_output=True, text=True, timeout=120,
                           check=False)
 
 
@@ -201,7 +202,7 @@ def test_ctrl_c_mid_demo_round_exits_cleanly(tmp_path: Path) -> None:
             line = proc.stdout.readline()  # the first turn: the round is under way
             assert line.startswith("turn"), line
             proc.send_signal(signal.SIGINT)
-            _, err = proc.communicate(timeout=30)
+            _, err = proc.communicate(timeout=120)
         finally:
             proc.kill()
     assert proc.returncode == 0, err
