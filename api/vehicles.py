@@ -246,7 +246,8 @@ class VehicleAdapter:
     def __init__(self, service: MissionService, urls: Sequence[str], *, id_map: Mapping[int, int] | None = None,
                  leg_timeout_s: float = 120.0, takeoff_timeout_s: float = 60.0, hold_s: float = DEFAULT_HOLD_S,
                  command_timeout_s: float = 1.0, lost_after_s: float = 3.0, start_check_s: float = 2.5,
-                 timeouts: Timeouts | None = None, arm_timeout_s: float = 10.0) -> None:
+                 timeouts: Timeouts | None = None, arm_timeout_s: float = 10.0,
+                 signing_key: bytes | None = None) -> None:
         if not urls:
             raise ValueError("a vehicle adapter needs at least one connection URL")
         self.service = service
@@ -260,6 +261,7 @@ class VehicleAdapter:
         self.start_check_s = start_check_s
         self.timeouts = timeouts
         self.arm_timeout_s = arm_timeout_s
+        self.signing_key = signing_key  # MAVLink 2 signing on every link (None: unsigned, system ids pinned)
         self.links: list[Link] = []
         self.drones: dict[int, Drone] = {}  # by MAVLink system id
         self.missions: dict[str, MissionLink] = {}
@@ -282,7 +284,7 @@ class VehicleAdapter:
 
     async def start(self) -> None:
         for url in self.urls:
-            link = await Link.open(url, lost_after_s=self.lost_after_s)
+            link = await Link.open(url, lost_after_s=self.lost_after_s, signing_key=self.signing_key)
             self.links.append(link)
             link.add_handler(self._message_sink(link), types=_WANTED)
             link.on_state_change(self._state_sink(link))

@@ -31,6 +31,7 @@ from mavlink_io.items import MissionItem, MissionType
 from mavlink_io.link import Link, Vehicle
 from mavlink_io.mission_protocol import Clear, Download, Timeouts, Upload
 from mavlink_io.telemetry import MissionProgress, TelemetryIn
+from mavlink_io.urls import LinkUrl
 from mission.events import Event
 from mission.grid import Grid
 
@@ -62,6 +63,14 @@ def compare(sent: Sequence[MissionItem], got: Sequence[MissionItem], *, skip_hom
         if not a.close_to(b):
             raise MissionVerifyError(f"item {a.seq} differs after upload: sent {a}, vehicle holds {b}",
                                      mission_type=mission_type, seq=a.seq)
+
+
+def link_timeouts(url: LinkUrl) -> Timeouts:
+    """The spec's timeouts; on a serial link below 230400 baud 4 download requests in flight instead of 32 (32
+    answers take longer than the 250 ms re-ask time at 57600 baud, and the re-asks would crowd out the answers)."""
+    if url.kind == "serial" and url.baud < 230400:
+        return Timeouts(window=4)
+    return Timeouts()
 
 
 class VehicleClient(abc.ABC):
@@ -104,6 +113,14 @@ class VehicleClient(abc.ABC):
         """The vehicle's ``STATUSTEXT`` messages of severity warning or worse (why it refused or aborted)."""
         return _no_texts()
 
+    #: whether :meth:`flight_stops` watches anything (MAVSDK's backend does not)
+    watches_flight = False
+
+    def flight_stops(self, mission: Sequence[MissionItem]) -> AsyncIterator[str]:
+        """Why the vehicle stopped flying ``mission`` early, as it happens (nothing, for a backend that cannot
+        tell)."""
+        return _no_texts()
+
     @abc.abstractmethod
     async def home(self) -> tuple[float, float, float] | None:
         """The vehicle's home as ``(lat_deg, lon_deg, alt_m above mean sea level)``, or ``None`` if unknown."""
@@ -130,7 +147,7 @@ class MavlinkClient(VehicleClient):
         self.link = link
         self.vehicle = vehicle
         self.system_id = vehicle.system_id
-        self.timeouts = timeouts or Timeouts()
+        self.timeouts = timeouts or link_timeouts(link.url)
         self.command_timeout_s = command_timeout_s
         self.command_retries = command_retries
         self._owns_link = owns_link
@@ -249,6 +266,20 @@ class MavlinkClient(VehicleClient):
     def telemetry(self, grid: Grid | None = None) -> AsyncIterator[Event]:
         return telemetry.events(self.link, TelemetryIn(self.link.codec.mav, grid=grid), system_id=self.system_id)
 
+    watches_flight = True
+
+    async def flight_stops(self, mission: Sequence[MissionItem]) -> AsyncIterator[str]:
+        """Why the vehicle stopped flying ``mission`` early (disarmed, landed, fence breached), as it happens
+        (:class:`mavlink_io.preflight.FlightWatch`)."""
+        from mavlink_io.preflight import WATCHED, FlightWatch
+
+        watch = FlightWatch(mission)
+        with self.link.subscribe(self.system_id, WATCHED) as sub:
+            while True:
+                reason = watch.feed(await sub.get())
+                if reason is not None:
+                    yield reason
+
     async def status_texts(self) -> AsyncIterator[str]:
         with self.link.subscribe(self.system_id, {"STATUSTEXT"}) as sub:
             while True:
@@ -268,15 +299,18 @@ async def _no_texts() -> AsyncIterator[str]:
 
 
 async def connect(url: str, *, backend: str = "ours", system_id: int | None = None, timeout_s: float = 10.0,
-                  timeouts: Timeouts | None = None) -> VehicleClient:
-    """Open ``url`` and wait for a vehicle (``system_id``, or the first one heard)."""
+                  timeouts: Timeouts | None = None, signing_key: bytes | None = None) -> VehicleClient:
+    """Open ``url`` and wait for a vehicle (``system_id``, or the first one heard); ``signing_key`` signs the
+    link (our backend only)."""
     if backend == "mavsdk":
+        if signing_key is not None:
+            raise ValueError("the MAVSDK backend cannot sign: use backend='ours' with a signing key")
         from mavlink_io.mavsdk_backend import MavsdkClient
 
         return await MavsdkClient.connect(url, system_id=system_id, timeout_s=timeout_s)
     if backend != "ours":
         raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
-    link = await Link.open(url)
+    link = await Link.open(url, signing_key=signing_key)
     try:
         vehicle = await link.wait_vehicle(system_id, timeout_s=timeout_s)
     except BaseException:

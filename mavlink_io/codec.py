@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any, TypeAlias
 
 from mavlink_io.dialect import mars as mavlink
+from mavlink_io.framing import frame_size
 from mavlink_io.items import MissionItem
 
 #: Frames whose x/y are latitude/longitude (MAV_FRAME_GLOBAL*, including the *_INT and terrain variants).
@@ -121,24 +122,16 @@ def _decode(parser: mavlink.MAVLink, datagram: bytes) -> list[Message]:
     return _decode_checked(parser, datagram)[0]
 
 
-def _frames(datagram: bytes) -> list[bytes] | None:
+def split_frames(datagram: bytes) -> list[bytes] | None:
     """Split a datagram of whole MAVLink frames (v2 0xFD, v1 0xFE) by their length bytes; ``None`` if it is not
     exactly that (junk, a truncated frame), for the byte-by-byte parser to sort out."""
     out: list[bytes] = []
     i, n = 0, len(datagram)
     while i < n:
-        magic = datagram[i]
-        if i + 2 > n:
+        if datagram[i] not in (mavlink.PROTOCOL_MARKER_V2, mavlink.PROTOCOL_MARKER_V1):
             return None
-        if magic == mavlink.PROTOCOL_MARKER_V2:
-            if i + 3 > n:
-                return None
-            size = 12 + datagram[i + 1] + (13 if datagram[i + 2] & mavlink.MAVLINK_IFLAG_SIGNED else 0)
-        elif magic == mavlink.PROTOCOL_MARKER_V1:
-            size = 8 + datagram[i + 1]
-        else:
-            return None
-        if i + size > n:
+        size = frame_size(datagram, i)
+        if size is None or i + size > n:
             return None
         out.append(datagram[i:i + size])
         i += size
@@ -146,7 +139,7 @@ def _frames(datagram: bytes) -> list[bytes] | None:
 
 
 def _decode_checked(parser: mavlink.MAVLink, datagram: bytes) -> tuple[list[Message], bool]:
-    frames = _frames(datagram)
+    frames = split_frames(datagram)
     if frames:
         # Fast path: the generated codec's own decode() (CRC check, unpack) frame by frame, skipping the
         # byte-at-a-time stream parser, which is most of the cost of a datagram.

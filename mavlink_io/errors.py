@@ -4,7 +4,8 @@ Hierarchy::
 
     MavlinkIoError
      +-- UrlError                 a connection URL that cannot be used (``url``, ``reason``)
-     +-- LinkError                the UDP transport failed or is closed
+     +-- LinkError                the transport (UDP, TCP, serial) failed or is closed
+     +-- SigningKeyError          a signing key that cannot be used (missing file, readable by others, empty)
      +-- TimeoutError_            (also a builtin ``TimeoutError``) nothing came back in time
      |    +-- VehicleNotFoundError  no heartbeat from the asked-for vehicle (``system_id``)
      |    +-- MissionTimeoutError   a mission transfer step ran out of retries (``stage``, ``seq``)
@@ -93,6 +94,10 @@ class UrlError(MavlinkIoError, ValueError):
 
 class LinkError(MavlinkIoError):
     """The transport cannot be used (bind failed, closed, no peer address to send to)."""
+
+
+class SigningKeyError(MavlinkIoError, ValueError):
+    """A MAVLink 2 signing key that cannot be used; the message never contains the key."""
 
 
 class TimeoutError_(MavlinkIoError, TimeoutError):

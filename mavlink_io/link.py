@@ -1,14 +1,21 @@
-"""The ground station's MAVLink link: one asyncio UDP socket, a heartbeat, vehicle discovery, link states.
+"""The ground station's MAVLink link: one transport (UDP, TCP or serial), a heartbeat, vehicle discovery, link
+states, and who may speak as which vehicle.
 
 Identity: MARS speaks as **system 250, component 190** (``MAV_COMP_ID_MISSIONPLANNER``), heartbeat type
 ``MAV_TYPE_GCS`` with autopilot ``MAV_AUTOPILOT_INVALID``, once per second (``heartbeat_period_s``). Both ids are
 settable; pick a system id no vehicle and no other ground station on the network uses.
 
-* ``udpin://HOST:PORT`` binds and learns each vehicle's address from its packets; ``udpout://HOST:PORT`` sends
-  to that address from an ephemeral local port (the heartbeat starts at once, so the vehicle learns us).
-* A *vehicle* is a system whose component 1 (the autopilot) sends ``HEARTBEAT``; several may share one port.
+* The URL forms are :mod:`mavlink_io.urls`'; the transports :mod:`mavlink_io.transport`'s. Listening URLs
+  (``udpin``, ``tcpin``) learn each vehicle's address from its frames; the others send to the one peer they name
+  (the heartbeat starts at once, so the vehicle learns us).
+* A *vehicle* is a system whose component 1 (the autopilot) sends ``HEARTBEAT``; several may share one link.
   Each has a :class:`LinkState`: ``CONNECTING`` until its first heartbeat, ``CONNECTED``, ``LOST`` after
   ``lost_after_s`` (3 s) without one, ``RECONNECTED`` when heartbeats return.
+* With a signing key every frame we send is signed and every frame received must carry a good signature and a
+  fresh timestamp (:mod:`mavlink_io.signing`); the others are refused and counted (:attr:`Link.refused`).
+  Without one, a system id is pinned to the address it was first heard from while frames keep coming from there
+  (``lost_after_s`` of silence, or a closed TCP connection, releases it); frames claiming it from elsewhere are
+  refused and counted. Each kind of refusal is logged once per burst.
 * Messages addressed to another system or component (``target_system``/``target_component`` non-zero and not
   ours) are dropped; :meth:`Link.send` packs a message and sends it to the address of the vehicle it targets.
 * :meth:`Link.subscribe` gives a bounded queue of the messages of one vehicle (or all).
@@ -19,106 +26,26 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-import socket
 from collections.abc import AsyncIterator, Callable
-from dataclasses import dataclass
-from enum import Enum
-from typing import Any, Self
+from typing import Self
 
-from mavlink_io.codec import Codec, Message
+from mavlink_io.codec import Codec, Message, split_frames
 from mavlink_io.dialect import mars as mavlink
 from mavlink_io.errors import LinkError, VehicleNotFoundError
-from mavlink_io.urls import UdpMode, UdpUrl, parse_url
+from mavlink_io.link_state import Address, LinkMonitor, LinkState, Vehicle
+from mavlink_io.signing import FrameVerifier, Verdict, sign_outgoing
+from mavlink_io.transport import Transport, open_transport
+from mavlink_io.urls import LinkUrl, parse_url
 
 log = logging.getLogger(__name__)
 
-#: Bad datagrams closer together than this form one burst, logged once (the rest are only counted).
+#: Bad datagrams (or refused frames) closer together than this form one burst, logged once (the rest are only
+#: counted).
 BAD_BURST_QUIET_S = 5.0
 GCS_SYSTEM_ID = 250
 GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190
 AUTOPILOT_COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1  # 1
-Address = tuple[Any, ...]
-
-
-class LinkState(str, Enum):
-    CONNECTING = "connecting"
-    CONNECTED = "connected"
-    LOST = "lost"
-    RECONNECTED = "reconnected"
-
-
-_ALLOWED = {
-    LinkState.CONNECTING: {LinkState.CONNECTED},
-    LinkState.CONNECTED: {LinkState.LOST},
-    LinkState.LOST: {LinkState.RECONNECTED},
-    LinkState.RECONNECTED: {LinkState.LOST},
-}
-
-
-@dataclass(slots=True)
-class Vehicle:
-    """What the link knows about one vehicle (mutable, owned by the link)."""
-
-    system_id: int
-    address: Address
-    state: LinkState = LinkState.CONNECTING
-    last_heartbeat_s: float = 0.0
-    autopilot: int = mavlink.MAV_AUTOPILOT_GENERIC
-    vehicle_type: int = mavlink.MAV_TYPE_GENERIC
-    base_mode: int = 0
-    custom_mode: int = 0
-    system_status: int = 0
-
-    @property
-    def is_ardupilot(self) -> bool:
-        return self.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
-
-    @property
-    def armed(self) -> bool:
-        return bool(self.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-
-    def transition(self, new: LinkState) -> None:
-        if new not in _ALLOWED[self.state]:
-            raise RuntimeError(f"link state of vehicle {self.system_id}: expected one of "
-                               f"{sorted(s.value for s in _ALLOWED[self.state])}, got {new.value}")
-        self.state = new
-
-
-class LinkMonitor:
-    """The socket-free link-state machine: feed heartbeats and ticks, get ``(system_id, state)`` transitions."""
-
-    def __init__(self, lost_after_s: float = 3.0) -> None:
-        self.lost_after_s = lost_after_s
-        self.vehicles: dict[int, Vehicle] = {}
-
-    def heartbeat(self, system_id: int, address: Address, now: float, msg: Message | None = None
-                  ) -> list[tuple[int, LinkState]]:
-        changes: list[tuple[int, LinkState]] = []
-        v = self.vehicles.get(system_id)
-        if v is None:
-            v = self.vehicles[system_id] = Vehicle(system_id, address)
-        v.address = address
-        v.last_heartbeat_s = now
-        if msg is not None:
-            v.autopilot, v.vehicle_type = int(msg.autopilot), int(msg.type)
-            v.base_mode, v.custom_mode, v.system_status = int(msg.base_mode), int(msg.custom_mode), int(
-                msg.system_status)
-        if v.state is LinkState.CONNECTING:
-            v.transition(LinkState.CONNECTED)
-            changes.append((system_id, v.state))
-        elif v.state is LinkState.LOST:
-            v.transition(LinkState.RECONNECTED)
-            changes.append((system_id, v.state))
-        return changes
-
-    def tick(self, now: float) -> list[tuple[int, LinkState]]:
-        changes: list[tuple[int, LinkState]] = []
-        for v in self.vehicles.values():
-            if v.state in (LinkState.CONNECTED, LinkState.RECONNECTED) and \
-                    now - v.last_heartbeat_s > self.lost_after_s:
-                v.transition(LinkState.LOST)
-                changes.append((v.system_id, v.state))
-        return changes
+__all__ = ["Address", "BurstLog", "Link", "LinkMonitor", "LinkState", "Subscription", "Vehicle"]
 
 
 class Subscription:
@@ -172,78 +99,106 @@ class Subscription:
             self.close()
 
 
-class _Protocol(asyncio.DatagramProtocol):
-    def __init__(self, link: Link) -> None:
-        self.link = link
+class BurstLog:
+    """Counts occurrences of one kind; says when one opens a burst (``quiet_s`` without any before it), so a
+    flood costs one log line."""
 
-    def datagram_received(self, data: bytes, addr: Address) -> None:
-        self.link._on_datagram(data, addr)
+    def __init__(self, quiet_s: float) -> None:
+        self.quiet_s = quiet_s
+        self.total = 0
+        self._last_s = -float("inf")
+        self._burst = 0
 
-    def error_received(self, exc: Exception) -> None:
-        log.debug("udp error: %s", exc)  # e.g. ICMP port unreachable while the peer is not up yet
+    def note(self, now: float) -> str | None:
+        """Count one; the tail of a log line if this one opens a burst, else ``None``."""
+        self.total += 1
+        text = None
+        if now - self._last_s > self.quiet_s:
+            previous = f"; the previous burst had {self._burst}" if self._burst else ""
+            text = (f"more are counted, not logged, until {self.quiet_s:.3g} s pass without one "
+                    f"({self.total} so far{previous})")
+            self._burst = 0
+        self._burst += 1
+        self._last_s = now
+        return text
 
 
 class Link:
-    """One UDP MAVLink endpoint. Create with ``await Link.open(url)``; close with ``await link.close()``
-    (or ``async with``)."""
+    """One MAVLink endpoint over UDP, TCP or serial. Create with ``await Link.open(url)``; close with
+    ``await link.close()`` (or ``async with``). ``signing_key`` (32 bytes) turns on MAVLink 2 signing."""
 
-    def __init__(self, url: UdpUrl, *, system_id: int, component_id: int, heartbeat_period_s: float,
-                 lost_after_s: float) -> None:
+    def __init__(self, url: LinkUrl, *, system_id: int, component_id: int, heartbeat_period_s: float,
+                 lost_after_s: float, signing_key: bytes | None = None) -> None:
         self.url = url
         self.codec = Codec(system_id, component_id)
         self.system_id = system_id
         self.component_id = component_id
         self.heartbeat_period_s = heartbeat_period_s
         self.monitor = LinkMonitor(lost_after_s)
-        self._transport: asyncio.DatagramTransport | None = None
+        self._transport: Transport | None = None
         self._tasks: list[asyncio.Task[None]] = []
         self._subs: set[Subscription] = set()
         self._state_listeners: list[Callable[[int, LinkState, float], None]] = []
         self._vehicle_seen = asyncio.Event()
         self.packets_in = 0
         self.packets_out = 0
-        self.bad_datagrams = 0  # datagrams holding anything but valid, known MAVLink messages
-        self.bad_burst_quiet_s = BAD_BURST_QUIET_S
-        self._bad_last_s = -float("inf")
-        self._bad_burst = 0
+        self.verifier: FrameVerifier | None = None
+        self.set_signing_key(signing_key)
+        self._bad = BurstLog(BAD_BURST_QUIET_S)  # datagrams holding anything but valid, known MAVLink messages
+        #: frames refused by signing (unsigned, bad signature, old timestamp) or by the system-id pin (spoofed)
+        self.refused: dict[str, int] = {**{v.value: 0 for v in Verdict if v is not Verdict.OK}, "spoofed": 0}
+        self._refusals = BurstLog(BAD_BURST_QUIET_S)
+        self._pins: dict[int, tuple[Address, float]] = {}  # system id -> (address, last heard there)
 
     @classmethod
-    async def open(cls, url: str | UdpUrl, *, system_id: int = GCS_SYSTEM_ID,
+    async def open(cls, url: str | LinkUrl, *, system_id: int = GCS_SYSTEM_ID,
                    component_id: int = GCS_COMPONENT_ID, heartbeat_period_s: float = 1.0,
-                   lost_after_s: float = 3.0) -> Link:
+                   lost_after_s: float = 3.0, signing_key: bytes | None = None) -> Link:
         parsed = parse_url(url) if isinstance(url, str) else url
         link = cls(parsed, system_id=system_id, component_id=component_id,
-                   heartbeat_period_s=heartbeat_period_s, lost_after_s=lost_after_s)
+                   heartbeat_period_s=heartbeat_period_s, lost_after_s=lost_after_s, signing_key=signing_key)
         await link._start()
         return link
 
     async def _start(self) -> None:
-        loop = asyncio.get_running_loop()
-        family = socket.AF_INET6 if self.url.is_ipv6 else socket.AF_INET
-        if self.url.mode is UdpMode.IN:
-            local: Address = (self.url.host, self.url.port)
-        else:
-            local = (("::1" if self.url.is_ipv6 else "127.0.0.1") if self.url.is_local()
-                     else ("::" if self.url.is_ipv6 else "0.0.0.0"), 0)
-        try:
-            transport, _ = await loop.create_datagram_endpoint(lambda: _Protocol(self), local_addr=local,
-                                                               family=family)
-        except OSError as exc:
-            raise LinkError(f"cannot open {self.url}: {exc}") from exc
+        transport = open_transport(self.url, self._on_datagram)
+        transport.on_peer_lost = self._unpin
+        await transport.open()
         self._transport = transport
         self._tasks.append(asyncio.create_task(self._heartbeat_loop(), name="mars-heartbeat"))
         self._tasks.append(asyncio.create_task(self._watchdog_loop(), name="mars-link-watchdog"))
 
+    def set_signing_key(self, key: bytes | None) -> None:
+        """Sign (and require signatures) with ``key`` from now on; ``None`` turns signing off (and pins system
+        ids again)."""
+        self.verifier = FrameVerifier(key) if key is not None else None
+        sign_outgoing(self.codec.mav, key)
+
     @property
-    def local_address(self) -> Address:
+    def transport(self) -> Transport:
         if self._transport is None:
             raise LinkError("link is closed")
-        addr: Address = self._transport.get_extra_info("sockname")
-        return addr
+        return self._transport
+
+    @property
+    def local_address(self) -> Address:
+        return self.transport.local_address
 
     @property
     def vehicles(self) -> dict[int, Vehicle]:
         return self.monitor.vehicles
+
+    @property
+    def bad_datagrams(self) -> int:
+        return self._bad.total
+
+    @property
+    def bad_burst_quiet_s(self) -> float:
+        return self._bad.quiet_s
+
+    @bad_burst_quiet_s.setter
+    def bad_burst_quiet_s(self, value: float) -> None:
+        self._bad.quiet_s = self._refusals.quiet_s = value
 
     async def close(self) -> None:
         for task in self._tasks:
@@ -253,7 +208,7 @@ class Link:
                 await task
         self._tasks.clear()
         if self._transport is not None:
-            self._transport.close()
+            await self._transport.close()
             self._transport = None
 
     async def __aenter__(self) -> Self:
@@ -272,12 +227,18 @@ class Link:
         return ts == 0 or tc in (0, self.component_id)
 
     def _on_datagram(self, data: bytes, addr: Address) -> None:
+        """One datagram (UDP) or one whole frame cut from a stream (TCP, serial)."""
         now = asyncio.get_running_loop().time()
-        msgs, bad = self.codec.decode_checked(data)
+        if self.verifier is None:
+            msgs, bad = self.codec.decode_checked(data)
+        else:
+            msgs, bad = self._decode_signed(data, addr, now)
         if bad:
             self._on_bad(data, addr, now)
         for msg in msgs:
             self.packets_in += 1
+            if self.verifier is None and not self._pinned(msg.get_srcSystem(), addr, now):
+                continue
             if not self._for_us(msg):
                 continue
             if msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == AUTOPILOT_COMPONENT_ID \
@@ -289,17 +250,54 @@ class Link:
                 if sub.wants(msg):
                     sub.put(msg)
 
+    def _decode_signed(self, data: bytes, addr: Address, now: float) -> tuple[list[Message], bool]:
+        """Only frames whose signature and timestamp pass; a datagram that is not whole frames is bad as a
+        whole (a signed link has no use for noise)."""
+        assert self.verifier is not None
+        frames = split_frames(data)
+        if not frames:
+            return [], True
+        msgs: list[Message] = []
+        bad = False
+        for frame in frames:
+            verdict = self.verifier.check(frame)
+            if verdict is not Verdict.OK:
+                self._refuse(verdict.value, addr, now, f"system {frame[5] if frame[0] == 0xFD else frame[3]}")
+                continue
+            got, frame_bad = self.codec.decode_checked(frame)
+            msgs += got
+            bad = bad or frame_bad
+        return msgs, bad
+
+    def _pinned(self, system_id: int, addr: Address, now: float) -> bool:
+        """Whether ``system_id`` may speak from ``addr``: the first address it was heard from keeps it while
+        frames keep coming from there (``lost_after_s`` of silence releases it)."""
+        pin = self._pins.get(system_id)
+        if pin is None or pin[0] == addr or now - pin[1] > self.monitor.lost_after_s:
+            if pin is not None and pin[0] != addr:
+                log.warning("%s: system %d is now heard from %s (silent at %s for %.3g s)", self.url, system_id,
+                            addr, pin[0], now - pin[1])
+            self._pins[system_id] = (addr, now)
+            return True
+        self._refuse("spoofed", addr, now, f"system {system_id}, which is pinned to {pin[0]}")
+        return False
+
+    def _unpin(self, addr: Address) -> None:
+        for sysid in [s for s, (a, _) in self._pins.items() if a == addr]:
+            del self._pins[sysid]
+
+    def _refuse(self, why: str, addr: Address, now: float, claim: str) -> None:
+        self.refused[why] += 1
+        tail = self._refusals.note(now)
+        if tail is not None:
+            log.warning("%s: refused a frame from %s claiming %s (%s); %s; refused so far: %s", self.url, addr,
+                        claim, why, tail, {k: v for k, v in self.refused.items() if v})
+
     def _on_bad(self, data: bytes, addr: Address, now: float) -> None:
         """Count a bad datagram; log the first of each burst (a radio spewing noise must not flood the log)."""
-        self.bad_datagrams += 1
-        if now - self._bad_last_s > self.bad_burst_quiet_s:
-            previous = f"; the previous burst had {self._bad_burst}" if self._bad_burst else ""
-            log.warning("%s: ignoring malformed MAVLink data from %s (%d bytes); more are counted, not logged, "
-                        "until %.3g s pass without one (%d so far%s)", self.url, addr, len(data),
-                        self.bad_burst_quiet_s, self.bad_datagrams, previous)
-            self._bad_burst = 0
-        self._bad_burst += 1
-        self._bad_last_s = now
+        tail = self._bad.note(now)
+        if tail is not None:
+            log.warning("%s: ignoring malformed MAVLink data from %s (%d bytes); %s", self.url, addr, len(data), tail)
 
     def _notify(self, system_id: int, state: LinkState, now: float) -> None:
         log.info("vehicle %d: link %s", system_id, state.value)
@@ -344,30 +342,28 @@ class Link:
     # --- sending ----------------------------------------------------------------------------------------
 
     def _addresses(self, system_id: int | None) -> list[Address]:
-        if self.url.mode is UdpMode.OUT:
-            return [self.url.address]
+        transport = self.transport
+        if transport.fixed_peer is not None:
+            return [transport.fixed_peer]
         if system_id:
             v = self.vehicles.get(system_id)
             if v is None:
                 raise LinkError(f"no address known for vehicle {system_id} on {self.url}")
             return [v.address]
-        return list({v.address for v in self.vehicles.values()})
+        return list(dict.fromkeys([*(v.address for v in self.vehicles.values()), *transport.peers()]))
 
     def send(self, msg: Message, *, system_id: int | None = None) -> None:
-        """Pack ``msg`` with our identity and send it to vehicle ``system_id`` (default: its
-        ``target_system``; broadcast to every known vehicle when that is 0)."""
-        if self._transport is None:
-            raise LinkError("link is closed")
+        """Pack ``msg`` with our identity (signed, with a key) and send it to vehicle ``system_id`` (default: its
+        ``target_system``; broadcast to every known vehicle and connected peer when that is 0)."""
+        transport = self.transport
         target = system_id if system_id is not None else getattr(msg, "target_system", 0)
         data = self.codec.pack(msg)
         for addr in self._addresses(target):
-            self._transport.sendto(data, addr)
+            transport.sendto(data, addr)
             self.packets_out += 1
 
     def send_bytes(self, data: bytes, address: Address) -> None:
-        if self._transport is None:
-            raise LinkError("link is closed")
-        self._transport.sendto(data, address)
+        self.transport.sendto(data, address)
 
     async def _heartbeat_loop(self) -> None:
         hb = self.codec.mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,

@@ -91,7 +91,7 @@ class MavsdkClient(VehicleClient):
 
     @classmethod
     async def connect(cls, url: str, *, system_id: int | None = None, timeout_s: float = 10.0) -> MavsdkClient:
-        parse_url(url)  # the same URL rules as our own link; MAVSDK takes the same form
+        url = str(parse_url(url))  # the same URL rules as our own link, in MAVSDK's own form
         _route_mavsdk_logs()
         mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         try:
@@ -127,7 +127,7 @@ class MavsdkClient(VehicleClient):
                            timeout_s: float = 10.0) -> tuple[Mavsdk, list[MavsdkClient]]:
         """One MAVSDK instance, one client per vehicle in ``system_ids``; destroy the instance when done
         (``mavsdk.destroy()``; the clients do not own it)."""
-        parse_url(url)
+        url = str(parse_url(url))
         _route_mavsdk_logs()
         mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         try:

@@ -327,6 +327,29 @@ def flight_track(plan: MissionPlan) -> list[TrackPoint]:
     return out
 
 
+def _leg_times(track: list[TrackPoint], climb_m_s: float, descent_m_s: float
+               ) -> list[tuple[TrackPoint, float, float]]:
+    """Each leg of ``track`` as (its end point, horizontal metres, seconds: cruise + climb/descent + hold)."""
+    if len(track) < 2:
+        return []
+    lats = np.array([p.lat_deg for p in track])
+    lons = np.array([p.lon_deg for p in track])
+    dist = np.asarray(_geod().inv(lons[:-1], lats[:-1], lons[1:], lats[1:])[2], dtype=np.float64)
+    out = []
+    for d, a, b in zip(dist.tolist(), track, track[1:]):
+        climb = b.alt_m - a.alt_m
+        out.append((b, d, d / b.speed_m_s + (climb / climb_m_s if climb > 0 else -climb / descent_m_s) + b.hold_s))
+    return out
+
+
+def remaining_time_s(plan: MissionPlan, current_seq: int, *, climb_m_s: float = DEFAULT_CLIMB_M_S,
+                     descent_m_s: float = DEFAULT_DESCENT_M_S) -> float:
+    """Estimated seconds left while the vehicle flies towards item ``current_seq``: every leg that ends at that
+    item or a later one (the same figures as :func:`summarize`)."""
+    return sum(t for end, _, t in _leg_times(flight_track(plan), climb_m_s, descent_m_s)
+               if end.item is not None and end.item.seq >= current_seq)
+
+
 def summarize(plan: MissionPlan, *, climb_m_s: float = DEFAULT_CLIMB_M_S,
               descent_m_s: float = DEFAULT_DESCENT_M_S) -> PlanSummary:
     """Item count, horizontal path length and estimated flight time, read from the items themselves (so a plan
@@ -334,17 +357,9 @@ def summarize(plan: MissionPlan, *, climb_m_s: float = DEFAULT_CLIMB_M_S,
     hold, and vertical legs (takeoff climb, final descent) at ``climb_m_s``/``descent_m_s``.
     """
     track = flight_track(plan)
-    if len(track) > 1:
-        lats = np.array([p.lat_deg for p in track])
-        lons = np.array([p.lon_deg for p in track])
-        dist = np.asarray(_geod().inv(lons[:-1], lats[:-1], lons[1:], lats[1:])[2], dtype=np.float64)
-    else:
-        dist = np.zeros(0)
-    length_m = float(dist.sum())
-    time_s = 0.0
-    for d, a, b in zip(dist.tolist(), track, track[1:]):
-        climb = b.alt_m - a.alt_m
-        time_s += d / b.speed_m_s + (climb / climb_m_s if climb > 0 else -climb / descent_m_s) + b.hold_s
+    legs = _leg_times(track, climb_m_s, descent_m_s)
+    length_m = sum(d for _, d, _ in legs)
+    time_s = sum(t for _, _, t in legs)
     waypoints = sum(1 for p in track if p.item is not None and p.item.command == Cmd.NAV_WAYPOINT)
     return PlanSummary(items=len(plan.mission), waypoints=waypoints, path_length_m=length_m, flight_time_s=time_s)
 
@@ -365,5 +380,6 @@ __all__ = [
     "leg_mission",
     "rally_items",
     "relative_alt_m",
+    "remaining_time_s",
     "summarize",
 ]

@@ -1,16 +1,17 @@
-"""The asyncio driver: N simulated vehicles behind one UDP socket.
+"""The asyncio driver: N simulated vehicles behind one link (UDP, TCP or serial).
 
-All vehicles share one socket (one port), as several autopilots behind one telemetry radio or a SITL
-multi-vehicle setup would: each answers only messages addressed to its own system id (or broadcast) and
-replies to the sender's address and ids. Telemetry goes to every peer heard from in the last
-``PEER_TIMEOUT_S`` seconds plus, for ``udpout://``, the configured ground station.
+All vehicles share one link (one port, one connection or one serial device), as several autopilots behind one
+telemetry radio or a SITL multi-vehicle setup would: each answers only messages addressed to its own system id
+(or broadcast) and replies to the sender's address and ids. Telemetry goes to every peer heard from in the last
+``PEER_TIMEOUT_S`` seconds plus the peer the URL names (``udpout``, ``tcpout``, ``serial``) and every connected
+TCP client (``tcpin``). With a signing key (``signing_key``, or one provisioned with ``SETUP_SIGNING``) a vehicle
+signs what it sends and takes only frames signed with its key and a fresh timestamp.
 """
 
 from __future__ import annotations
 
 import asyncio
 import logging
-import socket
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Self
@@ -18,7 +19,9 @@ from typing import Any, Self
 import numpy as np
 
 from mavlink_io import codec
-from mavlink_io.urls import UdpMode, UdpUrl, parse_url
+from mavlink_io.signing import FrameVerifier, Verdict, sign_outgoing
+from mavlink_io.transport import Transport, open_transport
+from mavlink_io.urls import LinkUrl, Scheme, parse_url
 from mission.grid import Grid
 from mission.scenario import STUDY_GRID, Scenario, default_starts
 from sim_vehicle.errors import SimConfigError, SimStateError, UnknownVehicleError
@@ -57,22 +60,12 @@ class VehicleStatus:
     sim_time_s: float
 
 
-class _Protocol(asyncio.DatagramProtocol):
-    def __init__(self, fleet: SimFleet) -> None:
-        self.fleet = fleet
-
-    def datagram_received(self, data: bytes, addr: Any) -> None:
-        self.fleet._on_datagram(data, addr)
-
-    def error_received(self, exc: Exception) -> None:  # ICMP port unreachable from a peer that went away
-        log.debug("udp error: %s", exc)
-
-
 class SimFleet:
     """``n`` simulated vehicles (system ids 1..n) on one UDP socket.
 
-    Use as ``async with SimFleet(...) as fleet:``. ``url`` is ``udpin://HOST:PORT`` (listen; port 0 picks a
-    free one, see :attr:`port`) or ``udpout://HOST:PORT`` (send to a ground station listening there).
+    Use as ``async with SimFleet(...) as fleet:``. ``url`` is any :mod:`mavlink_io.urls` form:
+    ``udpin://HOST:PORT`` or ``tcpin://HOST:PORT`` (listen; port 0 picks a free one, see :attr:`port`),
+    ``udpout://`` or ``tcpout://HOST:PORT`` (reach a ground station there), ``serial:///dev/DEVICE:BAUD``.
     ``speedup`` accelerates sim time (flight, battery) relative to the wall clock; link timing stays real.
     ``seed`` drives every random draw (sensor noise, link faults, the default scenario).
     """
@@ -80,7 +73,8 @@ class SimFleet:
     def __init__(self, scenario: Scenario | None = None, url: str = "udpin://127.0.0.1:0", n: int = 1, *,
                  speedup: float = 1.0, flavour: Flavour | str = Flavour.PX4, seed: int | None = None,
                  faults: LinkFaults | None = None, rates_s: dict[int, float] | None = None,
-                 tick_hz: float = 50.0, settings: Settings | None = None, alt_tol_m: float = 2.0) -> None:
+                 tick_hz: float = 50.0, settings: Settings | None = None, alt_tol_m: float = 2.0,
+                 signing_key: bytes | None = None) -> None:
         if not 1 <= n <= MAX_VEHICLES:
             raise SimConfigError("n", f"must be in 1..{MAX_VEHICLES}, got {n}")
         if not 0.01 <= speedup <= 1000.0:
@@ -91,7 +85,7 @@ class SimFleet:
             self.flavour = Flavour(flavour)
         except ValueError:
             raise SimConfigError("flavour", f"must be px4 or ardupilot, got {flavour!r}") from None
-        self.url: UdpUrl = parse_url(url)
+        self.url: LinkUrl = parse_url(url)
         seq = np.random.SeedSequence(seed)
         scen_seed, link_in_seed, link_out_seed, *vehicle_seeds = seq.spawn(3 + n)
         self.scenario = scenario or Scenario.random(STUDY_GRID, 3, np.random.default_rng(scen_seed), n_drones=n)
@@ -122,10 +116,13 @@ class SimFleet:
                                  fn_rate=self.scenario.sensor.fn_rate, rng=rng)
             tracker = PassTracker(self.grid, survey_alt_m=self.scenario.survey_alt_m, alt_tol_m=alt_tol_m)
             self.vehicles[sid] = SimVehicle(cfg, sensor=sensor, tracker=tracker)
+        self._verifiers: dict[int, FrameVerifier] = {}  # system id -> its signing key's checker
+        if signing_key is not None:
+            for sid in self.vehicles:
+                self.set_signing_key(sid, signing_key)
         self._peers: dict[Any, float] = {}
-        self._fixed_peers: list[Any] = []
         self._outage: dict[int, float] = {}  # system id -> wall time the outage ends (inf: until cleared)
-        self._transport: asyncio.DatagramTransport | None = None
+        self._transport: Transport | None = None
         self._task: asyncio.Task[None] | None = None
         self._t0 = 0.0
         self._last_tick = 0.0
@@ -133,6 +130,7 @@ class SimFleet:
         self.datagrams_out = 0
         self.bad_datagrams = 0  # datagrams that held no valid MAVLink message
         self.bad_messages = 0  # valid messages a vehicle could not handle
+        self.refused: dict[str, int] = {v.value: 0 for v in Verdict if v is not Verdict.OK}  # by signing
         self._last_complaint_s = -1e9
 
     # -- lifecycle ----------------------------------------------------------------------------------
@@ -147,22 +145,12 @@ class SimFleet:
         if self._transport is not None:
             raise SimStateError("a stopped fleet", "a running one")
         loop = asyncio.get_running_loop()
-        family = socket.AF_INET6 if self.url.is_ipv6 else socket.AF_INET
-        if self.url.mode is UdpMode.IN:
-            local: tuple[str, int] = (self.url.host, self.url.port)
-        else:
-            local = ("::1" if family == socket.AF_INET6 else "127.0.0.1", 0) if self.url.is_local() else ("", 0)
-            self._fixed_peers = [self._resolve(self.url.host, self.url.port, family)]
-        transport, _ = await loop.create_datagram_endpoint(lambda: _Protocol(self), local_addr=local, family=family)
+        transport = open_transport(self.url, self._on_datagram)
+        await transport.open()
         self._transport = transport
         self._t0 = loop.time()
         self._last_tick = 0.0
         self._task = asyncio.create_task(self._run(), name="sim-fleet")
-
-    @staticmethod
-    def _resolve(host: str, port: int, family: int) -> Any:
-        info = socket.getaddrinfo(host, port, family, socket.SOCK_DGRAM)
-        return info[0][4]
 
     async def stop(self) -> None:
         task, self._task = self._task, None
@@ -173,26 +161,35 @@ class SimFleet:
             except asyncio.CancelledError:
                 pass
         if self._transport is not None:
-            self._transport.close()
+            await self._transport.close()
             self._transport = None
 
     @property
     def address(self) -> tuple[str, int]:
-        """The local ``(host, port)`` of the fleet's socket."""
+        """The local ``(host, port)`` of the fleet's socket (``("serial", device)`` on a serial link)."""
         if self._transport is None:
             raise SimStateError("a running fleet", "a stopped one")
-        sockname = self._transport.get_extra_info("sockname")
+        sockname = self._transport.local_address
         return sockname[0], sockname[1]
 
     @property
     def port(self) -> int:
-        return self.address[1]
+        port = self.address[1]
+        assert isinstance(port, int), "a serial link has no port"
+        return port
+
+    def listen_url(self) -> str:
+        """Where the fleet is: the URL with the port it bound (``udpin``/``tcpin`` port 0 picks one)."""
+        if not self.url.listens:
+            return str(self.url)
+        host = self.address[0]
+        return str(LinkUrl(self.url.scheme, host=host, port=self.port))
 
     def gcs_url(self) -> str:
-        """The URL a ground station uses to reach a ``udpin`` fleet (``udpout://HOST:PORT``)."""
-        host, port = self.address
-        host = f"[{host}]" if ":" in host else host
-        return f"udpout://{host}:{port}"
+        """The URL a ground station uses to reach a listening fleet (``udpout://`` or ``tcpout://HOST:PORT``)."""
+        host = self.address[0]
+        scheme = Scheme.TCPOUT if self.url.kind == "tcp" else Scheme.UDPOUT
+        return str(LinkUrl(scheme, host=host, port=self.port))
 
     def wall_s(self) -> float:
         return asyncio.get_running_loop().time() - self._t0
@@ -263,7 +260,11 @@ class SimFleet:
             return
         self.datagrams_in += 1
         wall = self.wall_s()
-        msgs = codec.Codec.parse(data)
+        frames = codec.split_frames(data) if self._verifiers else None
+        if frames:  # with signing, each vehicle with a key checks each frame itself
+            msgs = [(m, f) for f in frames for m in codec.Codec.parse(f)]
+        else:
+            msgs = [(m, data) for m in codec.Codec.parse(data)]
         if not msgs:
             self.bad_datagrams += 1
             self._complain(wall, "datagram(s) without a valid MAVLink message from %s", addr)
@@ -272,10 +273,13 @@ class SimFleet:
             for vehicle in self.vehicles.values():
                 vehicle.announce()  # a new ground station gets every stream at once, not within a second
         self._peers[addr] = wall
-        for msg in msgs:
+        for msg, frame in msgs:
             peer = Peer(msg.get_srcSystem(), msg.get_srcComponent(), addr)
             for sid, vehicle in self.vehicles.items():
-                if self._in_outage(sid, wall) or not vehicle.accepts(msg):
+                if self._in_outage(sid, wall) or not vehicle.accepts(msg) or not self._signed_ok(sid, frame, wall):
+                    continue
+                if msg.get_type() == "SETUP_SIGNING":
+                    self._setup_signing(sid, msg)
                     continue
                 try:
                     outs = vehicle.handle(msg, peer, wall)
@@ -284,6 +288,41 @@ class SimFleet:
                     self._complain(wall, "vehicle %d could not handle a %s", sid, msg.get_type(), exc_info=True)
                     continue
                 self._send(vehicle, outs)
+
+    # -- signing ------------------------------------------------------------------------------------
+    def set_signing_key(self, system_id: int, key: bytes | None) -> None:
+        """Give vehicle ``system_id`` a signing key (``None``: none): from now on it signs what it sends and
+        takes only frames signed with that key."""
+        vehicle = self.vehicle(system_id)
+        sign_outgoing(vehicle.codec.mav, key)
+        if key is None:
+            self._verifiers.pop(system_id, None)
+        else:
+            self._verifiers[system_id] = FrameVerifier(key)
+
+    def signing_key(self, system_id: int) -> bytes | None:
+        verifier = self._verifiers.get(system_id)
+        return verifier.key if verifier is not None else None
+
+    def _signed_ok(self, system_id: int, frame: bytes, wall: float) -> bool:
+        verifier = self._verifiers.get(system_id)
+        if verifier is None:
+            return True
+        verdict = verifier.check(frame)
+        if verdict is Verdict.OK:
+            return True
+        self.refused[verdict.value] += 1
+        self._complain(wall, "vehicle %d refused a frame: %s (refused so far: %s)", system_id, verdict.value,
+                       {k: v for k, v in self.refused.items() if v})
+        return False
+
+    def _setup_signing(self, system_id: int, msg: Any) -> None:
+        """``SETUP_SIGNING``: a vehicle without a key takes one from anyone (provisioning, as over USB); a vehicle
+        with one takes a new key only in a frame signed with the current one (checked above). An all-zero key
+        turns signing off."""
+        key = bytes(msg.secret_key)
+        log.info("vehicle %d: signing %s by SETUP_SIGNING", system_id, "off" if not any(key) else "key set")
+        self.set_signing_key(system_id, key if any(key) else None)
 
     def _complain(self, wall: float, fmt: str, *args: object, exc_info: bool = False) -> None:
         """Log bad input once per burst (at most every 5 s); the counters keep the totals."""
@@ -296,7 +335,7 @@ class SimFleet:
         stale = [a for a, t in self._peers.items() if wall - t > PEER_TIMEOUT_S]
         for a in stale:
             del self._peers[a]
-        out = list(self._fixed_peers)
+        out = self._transport.peers() if self._transport is not None else []
         out.extend(a for a in self._peers if a not in out)
         return out
 

@@ -35,7 +35,8 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
-SIM_MAY_USE = {"dialect", "codec", "items", "urls"}
+# the link side: the simulator speaks over the same transports, with the same signing, as the ground station
+SIM_MAY_USE = {"dialect", "codec", "items", "urls", "transport", "signing", "framing"}
 
 
 def _mavlink_io_modules(path: Path) -> set[str]:

@@ -18,7 +18,7 @@ def register(subparsers: Any) -> None:
         description="Download the mission, fence and rally points of a vehicle and write them in the format of "
                     "-o's extension (.plan, .waypoints/.txt, .geojson, .kml). A fence or rally list the vehicle "
                     "does not support is written empty.",
-        epilog="example: mars download --from udpin://0.0.0.0:14550 -o onboard.plan")
+        epilog="example: mars download --from serial:///dev/ttyUSB0:57600 -o onboard.plan")
     add_connection_options(p, flag="--from")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="FILE", help="mission file to write")
     p.set_defaults(func=run)

@@ -19,6 +19,7 @@ from typing import Any
 
 from mars.cli import CliError
 from mars.commands import _tak
+from mars.commands._link import URL_FORMS, add_signing_option, check_url, signing_key
 
 log = logging.getLogger(__name__)
 
@@ -30,7 +31,7 @@ def register(subparsers: Any) -> None:
         description="Serve missions from an event store: REST under /api/v1, the stream, and the viewer at /.",
     )
     p.add_argument("--vehicle", action="append", default=[], metavar="URL",
-                   help="vehicle connection, e.g. udpin://127.0.0.1:14550 (repeatable)")
+                   help=f"vehicle connection (repeatable): {URL_FORMS}")
     p.add_argument("--db", default=None, metavar="FILE", help="SQLite event store (default: $MARS_DB or mars.db)")
     p.add_argument("--basemap", default=None, metavar="FILE|URL",
                    help="the viewer's base map: a raster .pmtiles or .mbtiles archive (served offline by MARS), or "
@@ -39,6 +40,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--port", type=int, default=None, help="TCP port, 0 for any free one (default: $MARS_PORT or 8000)")
     p.add_argument("--operator-token", default=None, help="token for writes (default: $MARS_OPERATOR_TOKEN or random)")
     p.add_argument("--viewer-token", default=None, help="token for reads (default: $MARS_VIEWER_TOKEN or random)")
+    add_signing_option(p)
     _tak.add_arguments(p)
     p.set_defaults(func=run)
 
@@ -52,13 +54,14 @@ def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
-def _vehicle_extension(urls: list[str]) -> Any:
+def _vehicle_extension(urls: list[str], key: bytes | None) -> Any:
     try:
         adapter = importlib.import_module("api.vehicle_adapter")
     except ModuleNotFoundError:
         raise CliError("--vehicle: vehicle integration is not part of this build yet "
                        "(it plugs in as api.vehicle_adapter.attach(service, urls))") from None
-    return lambda service: adapter.attach(service, urls)
+    options = {"signing_key": key} if key is not None else {}
+    return lambda service: adapter.attach(service, urls, **options)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -71,8 +74,6 @@ def run(args: argparse.Namespace) -> int:
     from api.errors import SettingsError
     from api.service import MissionService
     from api.settings import Settings
-    from mavlink_io.errors import UrlError
-    from mavlink_io.urls import parse_url
     from mission import EventStore
     from mission.errors import StoreError
 
@@ -85,11 +86,11 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"{flag}{str(exc)[len(exc.field):]}" if flag else str(exc)) from None
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    for url in args.vehicle:  # a bad URL is refused before anything starts, not as a traceback from the lifespan
-        try:
-            parse_url(url)
-        except UrlError as exc:
-            raise CliError(f"--vehicle: {exc}") from None
+    # a bad URL or key is refused before anything starts, not as a traceback from the lifespan
+    urls = [check_url(url, "--vehicle") for url in args.vehicle]
+    key = signing_key(args)
+    if key is not None and not urls:
+        raise CliError("--signing-key signs vehicle links: it needs --vehicle URL")
     basemap = None
     if args.basemap is not None:  # checked before anything starts: a bad archive is a start-up error
         from api.basemap import BasemapError, open_basemap
@@ -98,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
             basemap = open_basemap(args.basemap)
         except BasemapError as exc:
             raise CliError(str(exc)) from None
-    extensions = [_vehicle_extension(args.vehicle)] if args.vehicle else []
+    extensions = [_vehicle_extension(urls, key)] if urls else []
     tak = _tak.extension(args)
     if tak is not None:
         extensions.append(tak)

@@ -69,7 +69,7 @@ def test_fly_runs_the_mission_to_the_end(sim_url: str, plan_file: Path, capsys: 
 
 @pytest.mark.parametrize(("argv", "needle"), [
     (["upload", "missing.plan", "--to", "udpout://127.0.0.1:9"], "no such file"),
-    (["upload", "{plan}", "--to", "tcp://127.0.0.1:5760"], "unsupported scheme"),
+    (["upload", "{plan}", "--to", "http://127.0.0.1:5760"], "unsupported scheme"),
     (["download", "--from", "udpout://127.0.0.1:9", "-o", "x.docx"], "x.docx"),
     (["upload", "{plan}", "--to", "udpin://127.0.0.1:0", "--connect-timeout", "0.3"], "no heartbeat"),
 ])
@@ -88,6 +88,7 @@ def test_fly_says_why_the_vehicle_did_not_fly(sim_url: str, tmp_path: Path,
     assert main(["plan", "--grid", "4x2", "--cell-size", "4", "--origin", "47.397742,8.545594", "--alt", "10",
                  "-o", str(small)]) == 0
     capsys.readouterr()
-    assert main(["fly", str(small), "--to", sim_url, "--timeout", "5"]) == 2
+    assert main(["fly", str(small), "--to", sim_url, "--timeout", "30"]) == 3  # at once, not after the timeout
     err = capsys.readouterr().err.strip().splitlines()
-    assert "mission not complete after 5 s" in err[-1] and "vehicle said: geofence breached" in err[-1]
+    assert "mission stopped: the vehicle breached its fence" in err[-1], err
+    assert "vehicle said: geofence breached" in err[-1]
