@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from mars.cli import main
+from mavlink_io.client import MavlinkClient
 from mavlink_io.files import write_mission
 from mavlink_io.link import Link
 from mavlink_io.waypoints import build_plan, fence_items
@@ -110,17 +111,15 @@ def test_fly_shows_items_reached_and_an_eta(fleet: SimFleet, tmp_path: Path) -> 
 @pytest.mark.parametrize("fault", ["landing", "disarm", "fence"])
 def test_fly_ends_at_once_when_the_vehicle_stops_flying_the_mission(fault: str, loop: LoopThread, fleet: SimFleet,
                                                                     tmp_path: Path) -> None:
-    if fault == "fence":  # a fence around the first three columns only: the survey flies out of it
-        small = Grid(dataclasses.replace(STUDY_GRID, cols=3))
-        plan = _plan_file(tmp_path, fence=fence_items(small, 2.0))
-    else:
-        plan = _plan_file(tmp_path)
+    plan = _plan_file(tmp_path)
     proc = _fly(plan, fleet.gcs_url())
     try:
         if fault == "landing":
             _when_at_item(loop, fleet, 4, proc, lambda: loop.run(_async(fleet.low_battery, 1, 3.0)))
         elif fault == "disarm":
             _when_at_item(loop, fleet, 4, proc, lambda: loop.run(_force_disarm(fleet.gcs_url())))
+        else:  # another ground station shrinks the fence to the first three columns: the survey flies out of it
+            _when_at_item(loop, fleet, 4, proc, lambda: loop.run(_shrink_fence(fleet.gcs_url())))
         out, err = proc.communicate(timeout=100)
     finally:
         if proc.poll() is None:
@@ -138,6 +137,16 @@ def test_fly_ends_at_once_when_the_vehicle_stops_flying_the_mission(fault: str, 
 
 async def _async(fn: Callable[..., object], *args: object) -> None:
     fn(*args)
+
+
+async def _shrink_fence(url: str) -> None:
+    small = Grid(dataclasses.replace(STUDY_GRID, cols=3))
+    link = await Link.open(url, system_id=251)
+    try:
+        client = MavlinkClient(link, await link.wait_vehicle(1, timeout_s=5), owns_link=False)
+        await client.upload(list(fence_items(small, 2.0)), verify=False)
+    finally:
+        await link.close()
 
 
 async def _force_disarm(url: str) -> None:
