@@ -110,6 +110,7 @@ def contradiction_lines(events: Sequence[Event]) -> tuple[str, ...]:
 def make_plan(state: MissionState, memory: Any, config: planner.PlannerConfig,
               new_events: Sequence[Event] = ()) -> PlanView:
     """Plan the next step of ``state`` (synchronous; call it off the event loop)."""
-    view = _view(planner.plan_step(state, memory, config, new_events=tuple(new_events)))
+    view = dataclasses.replace(_view(planner.plan_step(state, memory, config, new_events=tuple(new_events))),
+                               planner=config.variant)
     flagged = contradiction_lines(new_events)
     return dataclasses.replace(view, explanation=flagged + view.explanation) if flagged else view

@@ -44,6 +44,7 @@ async def test_a_restart_replays_the_store_to_the_same_pmf_and_guidance(tmp_path
     assert after[1].json() == before[-3].json()  # same guidance, explanation and hysteresis state
     assert after[2].json() == before[-2].json()
     assert after[3].json() == before[-1].json()
+    assert after[2].json()["planner"] == guidance
     if guidance == "hindsight":  # the belief-sampling planner explains itself by its layouts
         assert "of the likely layouts" in after[1].json()["explanation"][0]
     # and the mission goes on from there
