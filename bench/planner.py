@@ -51,6 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--variant", default="mars", choices=("mars", "mars-paper"))
     parser.add_argument("--sampling-repeats", type=int, default=60,
                         help="timed steps of the belief-sampling planner per case (median and p99)")
+    parser.add_argument("--sampling-only", action="store_true",
+                        help="only the belief-sampling rows (hindsight + lookahead beside the mars MDP step)")
 
 
 def _state(rows: int, cols: int, drones: int, rng: np.random.Generator, *, targets: float | None = None,
@@ -202,6 +204,10 @@ def _same(a: list[Plan], b: list[Plan]) -> float:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
+    if getattr(args, "sampling_only", False):
+        s_rows, s_cases = sampling_rows(max(1, args.sampling_repeats), bool(args.quick))
+        return {"name": "planner", "rows": s_rows, "cases": s_cases,
+                "extra": {"sampling_cases": s_cases, "sampling_only": True}}
     repeats = 3 if args.quick else max(1, args.repeats)
     variant = getattr(args, "variant", "mars")
     fast = PlannerConfig(variant=variant)  # the defaults: float32 policy iteration, warm-started (exact)

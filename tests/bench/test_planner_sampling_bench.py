@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
-from bench.planner import sampling_rows
+import json
+from pathlib import Path
+
 from bench.report import validate_result
+from mars.cli import main
 
 
-def test_sampling_rows_time_both_planners_on_the_same_cases() -> None:
-    rows, cases = sampling_rows(3, quick=True)
-    validate_result({"name": "planner", "rows": rows})
+def test_sampling_rows_time_both_planners_on_the_same_cases(tmp_path: Path) -> None:
+    out = tmp_path / "planner.json"
+    assert main(["bench", "planner", "--quick", "--sampling-only", "--sampling-repeats", "3",
+                 "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    validate_result(result)
+    cases = result["extra"]["sampling_cases"]
     assert [c["grid"] for c in cases] == ["9x5", "32x32, 8 targets"]
     for case in cases:
         assert 0 < case["median_ms"] <= case["p99_ms"] and case["mdp_median_ms"] > 0
-    medians = [r for r in rows if r["figure"].endswith("median")]
+    medians = [r for r in result["rows"] if r["figure"].endswith("median")]
     assert len(medians) == 2 and medians[0]["goal"] == "<= 10 ms" and medians[0]["met"] in (True, False)
