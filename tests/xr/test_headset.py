@@ -341,6 +341,12 @@ def test_the_dial_turns_the_grid_and_squeeze_starts_the_placement_over(server: M
     page.evaluate("window.xrDevice.controllers.right.updateButtonValue('squeeze', 0)")
     page.wait_for_function("window.marsXr.placement.phase === 'origin' && !window.marsXr.grid.root.visible")
     assert page.evaluate("window.marsXr.hud.notice.lines")[0].startswith("Stand on (or look at) the grid's origin")
+    place_grid(page, CELL)
+    page.evaluate("window.marsXr.session.end()")  # leaving the session forgets the placement (its space is gone)
+    page.wait_for_function("window.marsXr.session === null && window.marsXr.placement.phase === 'origin'")
+    enter_session(page)
+    place_grid(page, CELL)
+    assert page.evaluate("window.marsXr.placement.placed") is True
 
 
 def test_an_operator_monitor_may_view_another_condition(server: MarsServe, chromium: Any) -> None:

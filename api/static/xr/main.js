@@ -232,7 +232,10 @@ async function enter() {
   document.body.classList.add("in-xr");
   session.addEventListener("select", onSelect);
   session.addEventListener("squeeze", () => { placement.reset(); notice(placement.instruction()); });
-  session.addEventListener("end", () => { xr.session = null; document.body.classList.remove("in-xr"); $("enter").disabled = false; notice("Session ended"); });
+  session.addEventListener("end", () => { // a new session has a new reference space: place the grid again
+    xr.session = null; placement.reset(); document.body.classList.remove("in-xr"); $("enter").disabled = false;
+    notice("Session ended");
+  });
   await placement.startHitTest(session);
   xr.hitTest = !!placement.hitSource;
   $("enter").disabled = true;
