@@ -15,6 +15,7 @@ import pytest
 from mars.cli import main
 from mavlink_io.files import read_mission
 from mavlink_io.items import missions_match
+from mavlink_io.signing import load_key
 from mission import STUDY_GRID, Scenario
 from sim_vehicle import SimFleet
 from tests.integration.test_serve_vehicle import (
@@ -109,15 +110,18 @@ def test_sim_and_fly_over_a_serial_radio_pair(plan_file: Path, capsys: pytest.Ca
             sim.close()
 
 
-@pytest.mark.parametrize("kind", ["tcp", "serial"])
+@pytest.mark.parametrize("kind", ["tcp", "serial", "signed"])
 def test_serve_flies_a_turn_over_tcp_and_serial(kind: str, tmp_path: Path) -> None:
     scenario = Scenario.random(STUDY_GRID, 3, 7)
     db, log = tmp_path / "field.db", tmp_path / "serve.log"
+    key_file = _key_file(tmp_path)
+    key = load_key(str(key_file)) if kind == "signed" else None
+    extra = ("--signing-key", str(key_file)) if kind == "signed" else ()
 
     async def main_(sim_url: str, gcs_url: str | None) -> None:
-        async with SimFleet(scenario, sim_url, 1, speedup=4.0, seed=7) as fleet:
+        async with SimFleet(scenario, sim_url, 1, speedup=4.0, seed=7, signing_key=key) as fleet:
             vehicle = gcs_url or fleet.gcs_url()
-            serve = await Serve.start(db, vehicle, log)
+            serve = await Serve.start(db, vehicle, log, *extra)
             try:
                 async with await _client(serve) as http:
                     r = await http.post("/api/v1/missions", json={"mission_id": MID, "pacing": "turns",
@@ -129,8 +133,59 @@ def test_serve_flies_a_turn_over_tcp_and_serial(kind: str, tmp_path: Path) -> No
             finally:
                 await serve.kill9()
 
-    if kind == "tcp":
+    if kind in ("tcp", "signed"):
         asyncio.run(asyncio.wait_for(main_("tcpin://127.0.0.1:0", None), 100))
     else:
         with PtyRadio(57600, seed=4) as radio:
             asyncio.run(asyncio.wait_for(main_(radio.url(0), radio.url(1)), 100))
+
+
+PASSPHRASE = "links test passphrase 7"
+
+
+def _key_file(tmp_path: Path) -> Path:
+    path = tmp_path / "fleet.key"
+    path.write_text(PASSPHRASE + "\n")
+    path.chmod(0o600)
+    return path
+
+
+def test_signed_sim_takes_signed_commands_only_and_the_key_is_never_printed(
+        tmp_path: Path, plan_file: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    key_file = _key_file(tmp_path)
+    sim = SimProcess("tcpin://127.0.0.1:0", "--signing-key", str(key_file))
+    try:
+        assert ", signed)" in sim.ready
+        url = sim.where.replace("tcpin://", "tcpout://")
+        assert main(["upload", str(plan_file), "--to", url, "--signing-key", str(key_file), "--verify"]) == 0
+        monkeypatch.setenv("MARS_TEST_SIGNING_KEY", PASSPHRASE)
+        out = tmp_path / "down.plan"
+        assert main(["download", "--from", url, "--signing-key", "env:MARS_TEST_SIGNING_KEY", "-o", str(out)]) == 0
+        assert missions_match(list(read_mission(out).mission), list(read_mission(plan_file).mission))
+        capsys.readouterr()
+        # without the key the vehicle is heard (a plain link reads signed frames) but takes no command
+        assert main(["upload", str(plan_file), "--to", url]) == 2
+        assert "timed out" in capsys.readouterr().err
+        # debug logging of a signed session shows neither the passphrase nor the key
+        run = subprocess.run([sys.executable, "-m", "mars", "-vv", "upload", str(plan_file), "--to", url,
+                              "--signing-key", str(key_file)], cwd=ROOT, capture_output=True, text=True, timeout=60)
+        assert run.returncode == 0, run.stderr[-2000:]
+        text = run.stdout + run.stderr
+        assert "DEBUG" in text
+        assert PASSPHRASE not in text and load_key(str(key_file)).hex() not in text
+    finally:
+        sim.close()
+
+
+def test_setup_signing_provisions_a_sim_from_the_command_line(tmp_path: Path, plan_file: Path,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    key_file = _key_file(tmp_path)
+    sim = SimProcess("tcpin://127.0.0.1:0")
+    try:
+        url = sim.where.replace("tcpin://", "tcpout://")
+        assert main(["setup-signing", "--to", url, "--new-key", str(key_file)]) == 0
+        assert "vehicle 1 signs with the new key" in capsys.readouterr().out
+        assert main(["upload", str(plan_file), "--to", url, "--signing-key", str(key_file), "--verify"]) == 0
+        assert main(["upload", str(plan_file), "--to", url]) == 2  # unsigned: refused now
+    finally:
+        sim.close()

@@ -37,12 +37,12 @@ class Serve:
         self.url = url
 
     @classmethod
-    async def start(cls, db: Path, vehicle_url: str, log: Path) -> Serve:
+    async def start(cls, db: Path, vehicle_url: str, log: Path, *extra: str) -> Serve:
         env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER}
         with log.open("a") as err:
             proc = await asyncio.create_subprocess_exec(
                 sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db), "--vehicle", vehicle_url,
-                cwd=ROOT, env=env, stdout=asyncio.subprocess.DEVNULL, stderr=err)
+                *extra, cwd=ROOT, env=env, stdout=asyncio.subprocess.DEVNULL, stderr=err)
         start = log.stat().st_size if log.exists() else 0
         for _ in range(600):
             found = re.findall(r"listening on (http://\S+)", log.read_text()[start:] if start else log.read_text())
