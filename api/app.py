@@ -21,7 +21,7 @@ from api.limits import BodySizeLimit
 from api.routes import ROUTERS
 from api.service import MissionService
 from api.settings import Settings
-from mission import EventError, EventStore, OutsideGridError, SpecError, StoreError, StoreUnavailableError
+from mission import EventError, OutsideGridError, SpecError, StoreError, StoreUnavailableError, open_store
 
 log = logging.getLogger(__name__)
 STATIC_DIR = Path(__file__).with_name("static")
@@ -160,7 +160,7 @@ def create_app(settings: Settings, *, service: MissionService | None = None,
         own = service is None
         svc = service
         if svc is None:
-            store = EventStore(settings.db_path)
+            store = open_store(str(settings.db_path))
             svc = MissionService(store, queue_size=settings.ws_queue_size, history=settings.ws_history,
                                  live_speedup=settings.live_speedup)
         try:

@@ -45,7 +45,8 @@ class Settings:
 
     operator_token: str = field(default_factory=_new_token, repr=False)
     viewer_token: str = field(default_factory=_new_token, repr=False)
-    db_path: Path = Path("mars.db")
+    #: the event store: a SQLite file (the embedded default) or a ``postgresql://`` URL (kept as a string)
+    db_path: Path | str = Path("mars.db")
     host: str = "127.0.0.1"
     port: int = 8000
     max_body_bytes: int = 1 << 20
@@ -67,7 +68,8 @@ class Settings:
                 raise SettingsError(name, f"must be a string of at least {_MIN_TOKEN_CHARS} characters")
         if self.operator_token == self.viewer_token:
             raise SettingsError("viewer_token", "must differ from operator_token")
-        object.__setattr__(self, "db_path", Path(self.db_path))
+        if not str(self.db_path).startswith(("postgresql://", "postgres://")):
+            object.__setattr__(self, "db_path", Path(self.db_path))
         if not 0 <= int(self.port) <= 65535:
             raise SettingsError("port", f"must be in [0, 65535], got {self.port}")
         for name, low in (("max_body_bytes", 1024), ("ws_queue_size", 4), ("ws_history", 16), ("max_grid_cells", 1)):
@@ -88,7 +90,7 @@ class Settings:
         table: dict[str, tuple[str, type]] = {
             "operator_token": ("MARS_OPERATOR_TOKEN", str),
             "viewer_token": ("MARS_VIEWER_TOKEN", str),
-            "db_path": ("MARS_DB", Path),
+            "db_path": ("MARS_DB", str),
             "host": ("MARS_HOST", str),
             "port": ("MARS_PORT", int),
             "max_body_bytes": ("MARS_MAX_BODY_BYTES", int),

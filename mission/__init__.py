@@ -38,7 +38,7 @@ from mission.metrics import Metrics, compute_metrics
 from mission.scenario import STUDY_GRID, Cell, Scenario
 from mission.sensor import SensorModel
 from mission.state import MissionState, VehicleStatus, accepted_after_end, apply, fold_flagging, initial_state, replay
-from mission.storage import Snapshot, Store
+from mission.storage import Snapshot, Store, open_store
 from mission.store import EventStore
 
 __all__ = [
@@ -50,5 +50,5 @@ __all__ = [
     "PersonMoved", "Reading", "Scenario", "SensorModel", "Snapshot", "SpecError", "Store", "StoreBusyError", "StoreError",
     "StoreUnavailableError", "VehicleStatus", "accepted_after_end", "apply",
     "binary_entropy_bits", "compute_metrics", "event_from_dict", "event_to_dict", "geodesic_distance_m",
-    "fold_flagging", "initial_state", "posterior", "replay",
+    "fold_flagging", "initial_state", "open_store", "posterior", "replay",
 ]

@@ -17,11 +17,14 @@ Rules every backend keeps:
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-from mission.events import Event, MissionCreated
+from mission.errors import EventError, StoreError
+from mission.events import Event, MissionCreated, event_from_dict
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,3 +73,46 @@ class Store(Protocol):
     # -- state -------------------------------------------------------------------------------------------------
     def health(self) -> str | None:
         """``None`` when writes work, else why they do not (e.g. "disk full: ...")."""
+
+
+def decode_events(mission_id: str, rows: Iterable[tuple[int, str]]) -> Iterator[tuple[int, Event]]:
+    """``(seq, event)`` from stored ``(seq, JSON payload)`` rows (every backend stores the same payload)."""
+    for seq, payload in rows:
+        try:
+            yield int(seq), event_from_dict(json.loads(payload))
+        except (ValueError, EventError) as exc:
+            raise StoreError(f"mission {mission_id!r} event {seq} is unreadable: {exc}") from exc
+
+
+def intact_snapshots(mission_id: str, rows: Iterable[tuple[int, str, str, bytes]]) -> Iterator[Snapshot]:
+    """The snapshots of stored ``(seq, format, sha256, payload)`` rows whose checksum holds, in row order."""
+    for seq, fmt, digest, payload in rows:
+        if hashlib.sha256(bytes(payload)).hexdigest() == digest:
+            yield Snapshot(mission_id, int(seq), str(fmt), bytes(payload))
+
+
+def open_store(location: str, *, writer: bool = True) -> Store:
+    """The store at ``location``: a ``postgresql://USER@HOST[:PORT]/DB`` URL (:class:`mission.pgstore.PgStore`)
+    or a SQLite file path (:class:`mission.store.EventStore`, the embedded default)."""
+    if is_url(location):
+        from mission.pgstore import PgStore  # psycopg is imported only by those who use PostgreSQL
+
+        return PgStore(location, writer=writer)
+    from mission.store import EventStore
+
+    return EventStore(location, writer=writer)
+
+
+def is_url(location: str) -> bool:
+    """Whether ``location`` names a PostgreSQL database rather than a SQLite file."""
+    return location.startswith(("postgresql://", "postgres://"))
+
+
+def redact(url: str) -> str:
+    """``url`` without its password (for messages and logs)."""
+    head, sep, tail = url.partition("://")
+    if "@" not in tail:
+        return url
+    cred, _, host = tail.rpartition("@")
+    user = cred.split(":", 1)[0]
+    return f"{head}{sep}{user}@{host}"

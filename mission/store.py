@@ -25,8 +25,8 @@ from types import TracebackType
 from typing import TypeVar
 
 from mission.errors import EventError, StoreBusyError, StoreError, StoreUnavailableError
-from mission.events import Event, MissionCreated, event_from_dict, event_to_dict
-from mission.storage import Snapshot
+from mission.events import Event, MissionCreated, event_to_dict
+from mission.storage import Snapshot, decode_events, intact_snapshots
 
 T = TypeVar("T")
 SCHEMA_VERSION = 1
@@ -319,11 +319,7 @@ class EventStore:
                 "SELECT seq, payload FROM events WHERE mission_id=? AND seq>? ORDER BY seq LIMIT ?",
                 (mission_id, int(since), -1 if limit is None else int(limit)),
             ).fetchall()
-        for seq, payload in rows:
-            try:
-                yield int(seq), event_from_dict(json.loads(payload))
-            except (ValueError, EventError) as exc:
-                raise StoreError(f"mission {mission_id!r} event {seq} is unreadable: {exc}") from exc
+        yield from decode_events(mission_id, rows)
 
     def snapshots(self, mission_id: str) -> Iterator[Snapshot]:
         """The mission's intact snapshots, newest first (one whose checksum fails is skipped)."""
@@ -334,9 +330,7 @@ class EventStore:
                                         "ORDER BY seq DESC", (mission_id,)).fetchall()
             except sqlite3.OperationalError:  # a reader on a store written before snapshots existed
                 rows = []
-        for seq, fmt, digest, payload in rows:
-            if hashlib.sha256(bytes(payload)).hexdigest() == digest:
-                yield Snapshot(mission_id, int(seq), str(fmt), bytes(payload))
+        yield from intact_snapshots(mission_id, rows)
 
     def load(self, mission_id: str) -> list[Event]:
         """A mission's whole log."""

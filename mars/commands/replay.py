@@ -3,35 +3,37 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 from typing import Any
 
 from mars.cli import CliError
-from mission import EventStore, StoreError, compute_metrics, replay
+from mission import StoreError, compute_metrics, open_store, replay
+from mission.storage import is_url, redact
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = subparsers.add_parser("replay", help="replay an event store: state and metrics of its missions",
                               description="Fold every event of a mission's log into its state, exactly as the "
                                           "service does on restart, and print the state and the study metrics.")
-    p.add_argument("db", type=Path, help="SQLite event store (mars serve --db FILE)")
+    p.add_argument("db", help="event store: a SQLite file or a postgresql:// URL (mars serve --db)")
     p.add_argument("--mission", help="only this mission id (default: all)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    if not args.db.exists():
+    if not is_url(args.db) and not Path(args.db).exists():
         raise CliError(f"no such event store: {args.db}")
     try:
-        store = EventStore(args.db, writer=False)  # beside a running mars serve too
+        store = open_store(str(args.db), writer=False)  # beside a running mars serve too
     except StoreError as exc:
         raise CliError(str(exc)) from None
-    with store:
+    with contextlib.closing(store):
         ids = [args.mission] if args.mission else store.missions()
         if args.mission and args.mission not in store.missions():
-            raise CliError(f"no mission {args.mission!r} in {args.db} (has: {', '.join(store.missions()) or 'none'})")
+            raise CliError(f"no mission {args.mission!r} in {redact(args.db)} (has: {', '.join(store.missions()) or 'none'})")
         out: list[dict[str, Any]] = []
         for mission_id in ids:
             events = store.load(mission_id)

@@ -32,7 +32,9 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--vehicle", action="append", default=[], metavar="URL",
                    help=f"vehicle connection (repeatable): {URL_FORMS}")
-    p.add_argument("--db", default=None, metavar="FILE", help="SQLite event store (default: $MARS_DB or mars.db)")
+    p.add_argument("--db", default=None, metavar="FILE|URL",
+                   help="event store: a SQLite file, or postgresql://USER@HOST[:PORT]/DB for a command post "
+                        "(default: $MARS_DB or mars.db)")
     p.add_argument("--basemap", default=None, metavar="FILE|URL",
                    help="the viewer's base map: a raster .pmtiles or .mbtiles archive (served offline by MARS), or "
                         "an XYZ tile URL template such as https://tile.example/{z}/{x}/{y}.png")
@@ -70,12 +72,13 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from api.app import create_app
-    from api.http_server import uvicorn_config
     from api.errors import SettingsError
+    from api.http_server import uvicorn_config
     from api.service import MissionService
     from api.settings import Settings
-    from mission import EventStore
+    from mission import open_store
     from mission.errors import StoreError
+    from mission.storage import redact
 
     given = {k: os.environ.get(v) for k, v in (("op", "MARS_OPERATOR_TOKEN"), ("view", "MARS_VIEWER_TOKEN"))}
     try:
@@ -104,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     if tak is not None:
         extensions.append(tak)
     try:
-        store = EventStore(settings.db_path)
+        store = open_store(str(settings.db_path))
     except StoreError as exc:
         raise CliError(str(exc)) from None
     service = MissionService(store, queue_size=settings.ws_queue_size, history=settings.ws_history,
@@ -137,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     with contextlib.suppress(ValueError):  # not the main thread: leave signals alone
         signal.signal(signal.SIGTERM, _interrupt)
     try:
-        print(f"mars serve: listening on {base} (store {settings.db_path})", file=sys.stderr)
+        print(f"mars serve: listening on {base} (store {redact(str(settings.db_path))})", file=sys.stderr)
         if settings.host not in ("127.0.0.1", "::1", "localhost"):
             print(f"mars serve: warning: {settings.host} is reachable from the network and this server speaks plain "
                   "HTTP: tokens and guidance travel unencrypted (put a TLS proxy in front)", file=sys.stderr)

@@ -16,7 +16,9 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
+from bench.pgcluster import PgCluster
 from tests.api.conftest import OPERATOR, VIEWER
+from tests.pg import pg_cluster  # noqa: F401 -- the fixture
 from tests.waiting import wait_until
 
 pytestmark = pytest.mark.integration
@@ -24,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 class Serve:
-    def __init__(self, db: Path) -> None:
+    def __init__(self, db: Path | str) -> None:
         env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER}
         self.proc = subprocess.Popen([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db)],
                                      cwd=ROOT, env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
@@ -73,12 +75,17 @@ class Serve:
             self.proc.stderr.close()
 
 
-@pytest.fixture
-def db(tmp_path: Path) -> Iterator[Path]:
-    yield tmp_path / "field.db"
+@pytest.fixture(params=["sqlite", "postgresql"])
+def db(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Path | str]:
+    """The same crash tests on both stores: a SQLite file, and a fresh database on a real PostgreSQL server."""
+    if request.param == "sqlite":
+        yield tmp_path / "field.db"
+    else:
+        cluster: PgCluster = request.getfixturevalue("pg_cluster")
+        yield cluster.create_database("crash")
 
 
-def test_kill_9_mid_mission_then_resume(db: Path) -> None:
+def test_kill_9_mid_mission_then_resume(db: Path | str) -> None:
     first = Serve(db)
     try:
         r = first.http.post("/api/v1/missions", json={"mission_id": "crash", "simulation": {"seed": 21}})
@@ -120,12 +127,12 @@ def test_kill_9_mid_mission_then_resume(db: Path) -> None:
         second.stop()
 
 
-def test_kill_9_while_requests_are_in_flight(db: Path) -> None:
+def test_kill_9_while_requests_are_in_flight(db: Path | str) -> None:
     import threading
 
     import numpy as np
 
-    from mission import EventStore, replay
+    from mission import open_store, replay
 
     first = Serve(db)
     acked: list[int] = []
@@ -159,8 +166,11 @@ def test_kill_9_while_requests_are_in_flight(db: Path) -> None:
         log = second.http.get("/api/v1/missions/inflight/events?limit=1000").json()
         assert max(acked) <= log["last_seq"]  # every acknowledged detection is in the store
         pmf = np.array(second.http.get("/api/v1/missions/inflight/pmf").json()["p"])
-        with EventStore(db, writer=False) as store:
+        store = open_store(str(db), writer=False)
+        try:
             expected = replay(store.load("inflight")).pmf()
+        finally:
+            store.close()
         assert np.array_equal(pmf, expected)  # the rebuilt state is the replay of what was stored
         g = second.http.get("/api/v1/missions/inflight/guidance").json()
         assert g["path"]  # and it plans on
