@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from api.hub import ClientState, Hub, pump
+from api.hub import ClientState, Hub, control, pump
 from tests.waiting import until
 
 pytestmark = pytest.mark.anyio
@@ -125,3 +125,67 @@ async def test_pump_sends_nothing_a_snapshot_already_covered() -> None:
     client.queue.put_nowait(None)
     await asyncio.wait_for(task, 1)
     assert [json.loads(t)["seq"] for t in sent] == [fresh.seq] and client.last_seq == fresh.seq
+
+
+def test_detach_forgets_the_client() -> None:
+    hub = Hub("m")
+    a, b = hub.attach("arrow"), hub.attach("combined")
+    hub.detach(a)
+    assert hub.clients == 1 and a.closed and not b.closed
+    hub.publish("guidance", {}, {"arrow", "combined"})
+    assert a.queue.empty() and b.queue.qsize() == 1  # a detached client gets nothing more
+
+
+def test_reset_empties_the_byte_budget_of_the_history_too() -> None:
+    probe = Hub("m").publish("pmf", {"p": "x" * 100})
+    size = len(probe.text)  # every message below has this size
+    hub = Hub("m", history=1000, history_bytes=3 * size)
+    for _ in range(3):
+        hub.publish("pmf", {"p": "x" * 100})
+    hub.reset(0)
+    for _ in range(3):  # exactly the budget again: nothing is dropped
+        hub.publish("pmf", {"p": "x" * 100})
+    assert [m.seq for m in hub.since(0, "combined") or []] == [1, 2, 3]
+
+
+def test_set_condition_moves_and_resyncs_every_client_but_those_that_chose_one() -> None:
+    hub = Hub("m")
+    follows, chose = hub.attach("combined"), hub.attach("heatmap")
+    chose.extra["override"] = True
+    hub.publish("pmf", {})
+    hub.set_condition("arrow")
+    assert follows.condition == "arrow" and follows.state is ClientState.RESYNC
+    assert follows.queue.qsize() == 1 and follows.queue.get_nowait() is None  # the backlog replaced by a resync
+    assert chose.condition == "heatmap" and chose.state is ClientState.LIVE and chose.queue.qsize() == 1
+    assert hub.since(hub.last_seq, "arrow") is None  # resuming from before the switch: a snapshot
+
+
+def test_request_resync_marks_a_live_client_once() -> None:
+    hub = Hub("m")
+    client = hub.attach("combined")
+    hub.publish("pmf", {})
+    hub.request_resync(client)
+    assert client.state is ClientState.RESYNC and client.queue.qsize() == 1 and client.queue.get_nowait() is None
+    hub.request_resync(client)  # already pending: no second marker
+    assert client.queue.empty()
+
+
+async def test_control_messages_go_out_unnumbered_and_are_dropped_when_the_queue_is_full() -> None:
+    hub = Hub("m", queue_size=2)
+    client = hub.attach("combined")
+    client.last_seq = 99  # a snapshot far ahead: numbered messages would be skipped, control ones are not
+    control(client, '{"type":"pong"}')
+    control(client, '{"type":"pong","n":2}')
+    control(client, '{"type":"pong","n":3}')  # full: dropped, no error
+    assert client.queue.qsize() == 2
+    sent: list[str] = []
+
+    async def send(text: str) -> None:
+        sent.append(text)
+
+    task = asyncio.create_task(pump(client, send, lambda c: "snapshot"))
+    await until(lambda: len(sent) == 2, "the two control messages")
+    hub.detach(client)
+    client.queue.put_nowait(None)
+    await asyncio.wait_for(task, 1)
+    assert sent == ['{"type":"pong"}', '{"type":"pong","n":2}'] and client.last_seq == 99
