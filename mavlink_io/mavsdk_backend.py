@@ -14,8 +14,8 @@ import asyncio
 import contextlib
 import logging
 import math
-from collections.abc import AsyncIterator, Sequence
-from typing import Any
+from collections.abc import AsyncIterator, Callable, Coroutine, Sequence
+from typing import Any, TypeVar
 
 from mavsdk import log_subscribe as mavsdk_log_subscribe
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
@@ -88,6 +88,7 @@ class MavsdkClient(VehicleClient):
         self.action = ActionAsync(system)
         self._telemetry = TelemetryAsync(system)
         self.ardupilot = False
+        self._mission_count = 0  # items of the last mission uploaded through this client
 
     @classmethod
     async def connect(cls, url: str, *, system_id: int | None = None, timeout_s: float = 10.0) -> MavsdkClient:
@@ -165,6 +166,7 @@ class MavsdkClient(VehicleClient):
             raw = [to_raw(it) for it in _with_one_current(lst)]
             if mission_type == MissionType.MISSION:
                 await self._call("upload", self.mission_raw.upload_mission(raw))
+                self._mission_count = len(raw)
             elif mission_type == MissionType.FENCE:
                 await self._call("upload fence", self.mission_raw.upload_geofence(raw))
             else:
@@ -196,7 +198,9 @@ class MavsdkClient(VehicleClient):
 
     async def mission_progress(self) -> AsyncIterator[MissionProgress]:
         async for p in self.mission_raw.subscribe_mission_progress():
-            current, total = int(p.current), int(p.total)
+            # MissionRaw's total is the size of its last transfer of any type (after a verified upload, the
+            # rally list's): the mission uploaded here is the one being flown
+            current, total = int(p.current), self._mission_count or int(p.total)
             yield MissionProgress(current, total, total > 0 and current >= total)
 
     async def telemetry(self, grid: Grid | None = None) -> AsyncIterator[Event]:
@@ -231,16 +235,36 @@ class MavsdkClient(VehicleClient):
             async for connected in self.system.is_connected_state():
                 queue.put_nowait(LinkStateChanged(loop.time(), sysid, "connected" if connected else "lost"))
 
-        tasks = [asyncio.create_task(f()) for f in (positions, batteries, progress, links)]
-        try:
-            while True:
-                yield await queue.get()
-        finally:
-            for t in tasks:
-                t.cancel()
-            for t in tasks:
-                with contextlib.suppress(asyncio.CancelledError, Exception):
-                    await t
+        async for event in _drain(queue, (positions, batteries, progress, links)):
+            yield event
+
+    watches_flight = True
+
+    async def flight_stops(self, mission: Sequence[MissionItem]) -> AsyncIterator[str]:
+        """Disarm and landing from MAVSDK's telemetry (:class:`mavlink_io.preflight.FlightWatch`); MAVSDK
+        reports no fence breach, so that one is not watched here."""
+        from mavlink_io.preflight import FlightWatch
+
+        watch = FlightWatch(mission)
+        queue: asyncio.Queue[str] = asyncio.Queue()
+        landed = {"IN_AIR": 2, "ON_GROUND": 1, "LANDING": 4, "TAKING_OFF": 3}
+
+        async def armed() -> None:
+            async for value in self._telemetry.subscribe_armed():
+                if (why := watch.on_armed(bool(value))) is not None:
+                    queue.put_nowait(why)
+
+        async def landing() -> None:
+            async for state in self._telemetry.subscribe_landed_state():
+                if (why := watch.on_landed_state(landed.get(getattr(state, "name", ""), 0))) is not None:
+                    queue.put_nowait(why)
+
+        async def progress() -> None:
+            async for p in self.mission_progress():
+                watch.on_current(p.seq, complete=p.complete)
+
+        async for why in _drain(queue, (armed, landing, progress)):
+            yield why
 
     async def status_texts(self) -> AsyncIterator[str]:
         async for st in self._telemetry.subscribe_status_text():
@@ -248,13 +272,20 @@ class MavsdkClient(VehicleClient):
                 yield str(st.text)
 
     async def home(self) -> tuple[float, float, float] | None:
-        try:
-            h = await asyncio.wait_for(self._telemetry.home(), 3.0)
-        except (TimeoutError, Exception):  # noqa: BLE001 - no home yet is an answer, not an error
-            return None
-        if math.isnan(h.latitude_deg):
-            return None
-        return float(h.latitude_deg), float(h.longitude_deg), float(h.absolute_altitude_m)
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + 6.0  # a vehicle may send HOME_POSITION only every 5 s
+        while (left := deadline - loop.time()) > 0:
+            try:
+                h = await asyncio.wait_for(self._telemetry.home(), left)
+            except TimeoutError:
+                return None
+            except Exception:  # noqa: BLE001 - MAVSDK not ready for it yet: ask again
+                await asyncio.sleep(0.2)
+                continue
+            if not math.isnan(h.latitude_deg):
+                return float(h.latitude_deg), float(h.longitude_deg), float(h.absolute_altitude_m)
+            await asyncio.sleep(0.2)
+        return None
 
     @property
     def is_ardupilot(self) -> bool:
@@ -266,3 +297,21 @@ class MavsdkClient(VehicleClient):
                 plugin.destroy()
         if self._owns_mavsdk:
             self._mavsdk.destroy()
+
+
+T = TypeVar("T")
+
+
+async def _drain(queue: asyncio.Queue[T],
+                 producers: Sequence[Callable[[], Coroutine[Any, Any, None]]]) -> AsyncIterator[T]:
+    """Run ``producers`` (each fills ``queue``) and yield what they put, until the consumer stops."""
+    tasks = [asyncio.create_task(f()) for f in producers]
+    try:
+        while True:
+            yield await queue.get()
+    finally:
+        for t in tasks:
+            t.cancel()
+        for t in tasks:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await t

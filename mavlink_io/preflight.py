@@ -46,9 +46,10 @@ def first_waypoint_distance_m(plan: MissionPlan, home_lat_deg: float, home_lon_d
 
 
 class FlightWatch:
-    """Feed every message from the vehicle flying ``mission``; :meth:`feed` returns why the mission ended early
-    (``None`` while all is well). Landing or disarming once the last item is active is the mission's own end
-    when that item is a land or return-to-launch."""
+    """Watches one vehicle fly ``mission``; each observation returns why the mission ended early (``None`` while
+    all is well). :meth:`feed` takes MAVLink messages; the ``on_*`` methods take what another backend (MAVSDK)
+    reports. Landing or disarming once the last item is active is the mission's own end when that item is a
+    land or return-to-launch."""
 
     def __init__(self, mission: Sequence[MissionItem]) -> None:
         self.last_seq = len(mission) - 1
@@ -61,25 +62,35 @@ class FlightWatch:
     def _ending(self) -> bool:
         return self.complete or (self.lands_at_end and self.current_seq >= self.last_seq)
 
+    def on_current(self, seq: int, *, complete: bool = False) -> None:
+        self.current_seq = seq
+        self.complete = self.complete or complete
+
+    def on_armed(self, armed: bool) -> str | None:
+        if armed:
+            self.was_armed = True
+        elif self.was_armed and not self._ending():
+            return f"the vehicle disarmed at item {self.current_seq} of {self.last_seq + 1}"
+        return None
+
+    def on_landed_state(self, state: int) -> str | None:
+        """``state`` is a ``MAV_LANDED_STATE``."""
+        if state == mavlink.MAV_LANDED_STATE_IN_AIR:
+            self.was_in_air = True
+        elif self.was_in_air and not self._ending() and state in (mavlink.MAV_LANDED_STATE_ON_GROUND,
+                                                                  mavlink.MAV_LANDED_STATE_LANDING):
+            what = "landed" if state == mavlink.MAV_LANDED_STATE_ON_GROUND else "is landing"
+            return f"the vehicle {what} at item {self.current_seq} of {self.last_seq + 1}"
+        return None
+
     def feed(self, msg: Message) -> str | None:
         name = msg.get_type()
         if name == "MISSION_CURRENT":
-            self.current_seq = int(msg.seq)
-            self.complete = self.complete or getattr(msg, "mission_state", 0) == 5
+            self.on_current(int(msg.seq), complete=getattr(msg, "mission_state", 0) == 5)
         elif name == "HEARTBEAT":
-            armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-            if armed:
-                self.was_armed = True
-            elif self.was_armed and not self._ending():
-                return f"the vehicle disarmed at item {self.current_seq} of {self.last_seq + 1}"
+            return self.on_armed(bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED))
         elif name == "EXTENDED_SYS_STATE":
-            state = int(msg.landed_state)
-            if state == mavlink.MAV_LANDED_STATE_IN_AIR:
-                self.was_in_air = True
-            elif self.was_in_air and not self._ending() and state in (mavlink.MAV_LANDED_STATE_ON_GROUND,
-                                                                      mavlink.MAV_LANDED_STATE_LANDING):
-                what = "landed" if state == mavlink.MAV_LANDED_STATE_ON_GROUND else "is landing"
-                return f"the vehicle {what} at item {self.current_seq} of {self.last_seq + 1}"
+            return self.on_landed_state(int(msg.landed_state))
         elif name == "FENCE_STATUS":
             if int(msg.breach_status):
                 return f"the vehicle breached its fence (breach type {int(msg.breach_type)})"

@@ -54,8 +54,8 @@ def _plan_file(tmp_path: Path, name: str = "survey.plan", **changes: object) -> 
     return out
 
 
-def _fly(plan: Path, url: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "mars", "fly", str(plan), "--to", url, "--timeout", "100"],
+def _fly(plan: Path, url: str, *extra: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "mars", "fly", str(plan), "--to", url, "--timeout", "100", *extra],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -108,13 +108,13 @@ def test_fly_shows_items_reached_and_an_eta(fleet: SimFleet, tmp_path: Path) -> 
     assert etas and etas[-1] < etas[0]  # counting down
 
 
-@pytest.mark.parametrize("fault", ["landing", "disarm", "fence"])
+@pytest.mark.parametrize("fault", ["landing", "disarm", "fence", "landing-mavsdk"])
 def test_fly_ends_at_once_when_the_vehicle_stops_flying_the_mission(fault: str, loop: LoopThread, fleet: SimFleet,
                                                                     tmp_path: Path) -> None:
     plan = _plan_file(tmp_path)
-    proc = _fly(plan, fleet.gcs_url())
+    proc = _fly(plan, fleet.gcs_url(), *(("--backend", "mavsdk") if fault.endswith("mavsdk") else ()))
     try:
-        if fault == "landing":
+        if fault.startswith("landing"):
             _when_at_item(loop, fleet, 4, proc, lambda: loop.run(_async(fleet.low_battery, 1, 3.0)))
         elif fault == "disarm":
             _when_at_item(loop, fleet, 4, proc, lambda: loop.run(_force_disarm(fleet.gcs_url())))
@@ -128,7 +128,7 @@ def test_fly_ends_at_once_when_the_vehicle_stops_flying_the_mission(fault: str, 
     st = fleet.status(1)
     print(f"\n{fault}: {[line for line in err.splitlines() if 'error' in line]}")
     expected = {"landing": r"the vehicle (is landing|landed) at item \d+", "disarm": r"the vehicle disarmed at item",
-                "fence": r"the vehicle breached its fence"}[fault]
+                "fence": r"the vehicle breached its fence"}[fault.removesuffix("-mavsdk")]
     assert proc.returncode == 3, err
     assert re.search(r"mars fly: error: mission stopped: " + expected, err), err
     assert "mission complete" not in out
