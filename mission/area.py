@@ -76,7 +76,8 @@ class NoGoZone:
         name = f"no_go[{index}]"
         if not isinstance(value, dict):
             raise SpecError(name, f"must be a GeoJSON polygon or a circle object, got {type(value).__name__}")
-        label = value.get("name") or (value.get("properties") or {}).get("name") or ""
+        props = value.get("properties")
+        label = value.get("name") or (props.get("name") if isinstance(props, dict) else "") or ""
         circle = value.get("circle")
         if circle is not None:
             if not isinstance(circle, dict):
@@ -89,8 +90,8 @@ class NoGoZone:
                 raise SpecError(name, f"circle centre ({lat}, {lon}) is not a position")
             if not (math.isfinite(radius) and 0 < radius <= 100_000):
                 raise SpecError(name, f"circle radius_m must be in (0, 100000], got {radius}")
-            return cls(center_lat_deg=lat, center_lon_deg=lon, radius_m=radius, name=str(label))
-        return cls(polygons=tuple(polygons_of(name, value)), name=str(label))
+            return cls(center_lat_deg=lat, center_lon_deg=lon, radius_m=radius, name=str(label)[:200])
+        return cls(polygons=tuple(polygons_of(name, value)), name=str(label)[:200])
 
     def to_dict(self) -> dict[str, Any]:
         if self.is_circle:

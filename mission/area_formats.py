@@ -75,14 +75,23 @@ def _latlon_ring(field: str, points: Any) -> list[list[float]]:
         raise SpecError(field, "a .plan polygon must be a list of [lat, lon] points") from None
 
 
+def _dict(value: Any) -> dict[str, Any]:
+    return value if isinstance(value, dict) else {}
+
+
+def _list(value: Any) -> list[Any]:
+    return value if isinstance(value, list) else []
+
+
 def plan_area(doc: dict[str, Any], field: str = "area") -> AreaDocument:
     """The area of a QGC ``.plan``: its Survey items' polygons (else its inclusion fence polygons), and its
     exclusion polygons and circles as no-go zones."""
-    items = (doc.get("mission") or {}).get("items") or []
-    surveys = [it.get("polygon") or (it.get("TransectStyleComplexItem") or {}).get("polygon")
-               for it in items if isinstance(it, dict) and it.get("type") == "ComplexItem"]
-    fence = doc.get("geoFence") or {}
-    polys = [p for p in fence.get("polygons") or [] if isinstance(p, dict)]
+    mission = _dict(doc.get("mission"))
+    items = _list(mission.get("items"))
+    surveys = [it.get("polygon") for it in items
+               if isinstance(it, dict) and it.get("type") == "ComplexItem" and it.get("polygon")]
+    fence = _dict(doc.get("geoFence"))
+    polys = [p for p in _list(fence.get("polygons")) if isinstance(p, dict)]
     rings = [_latlon_ring(field, s) for s in surveys if s]
     if not rings:
         rings = [_latlon_ring(field, p.get("polygon")) for p in polys if p.get("inclusion", True)]
@@ -91,10 +100,12 @@ def plan_area(doc: dict[str, Any], field: str = "area") -> AreaDocument:
     area = to_geojson(polygons_of(field, {"type": "MultiPolygon", "coordinates": [[r] for r in rings]}))
     no_go: list[dict[str, Any]] = [{"type": "Polygon", "coordinates": [_latlon_ring(field, p.get("polygon"))]}
                                    for p in polys if not p.get("inclusion", True)]
-    for c in fence.get("circles") or []:
+    for c in _list(fence.get("circles")):
         if isinstance(c, dict) and not c.get("inclusion", True):
-            circle = c.get("circle") or {}
-            centre = circle.get("center") or [None, None]
+            circle = _dict(c.get("circle"))
+            centre = circle.get("center")
+            if not isinstance(centre, list) or len(centre) != 2:
+                raise SpecError(field, "a .plan fence circle needs a center [lat, lon]")
             no_go.append({"circle": {"lat_deg": centre[0], "lon_deg": centre[1], "radius_m": circle.get("radius")}})
     return area, no_go
 

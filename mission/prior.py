@@ -74,8 +74,9 @@ class PriorLayer:
             raise SpecError("prior.features", f"at most {MAX_REGIONS} regions")
         regions = []
         for i, f in enumerate(items):
+            props = f.get("properties") if isinstance(f, dict) else None
             weight = _number(f"prior.features[{i}].properties.weight",
-                             ((f or {}).get("properties") or {}).get("weight") if isinstance(f, dict) else None)
+                             props.get("weight") if isinstance(props, dict) else None)
             if weight < 0:
                 raise SpecError(f"prior.features[{i}].properties.weight", f"must be >= 0, got {weight}")
             regions.append((tuple(polygons_of(f"prior.features[{i}]", f)), weight))

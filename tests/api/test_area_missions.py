@@ -10,21 +10,17 @@ import pytest
 
 from mission import Grid, GridSpec
 from tests.api.conftest import OP, VIEW
+from tests.geo import plane_ring
 
 pytestmark = pytest.mark.anyio
 
 BASE = GridSpec(rows=1, cols=1, cell_size_m=10.0, origin_lat_deg=47.3977, origin_lon_deg=8.5456)
 
 
-def ring(uv: list[tuple[float, float]]) -> list[list[float]]:
-    lat, lon = Grid(BASE).uv_to_latlon(np.array([p[0] for p in uv]), np.array([p[1] for p in uv]))
-    out = [[float(b), float(a)] for a, b in zip(lat, lon)]
-    return [*out, out[0]]
-
-
 # an L of 120 x 80 m (concave), and a pond in its long arm
-AREA = {"type": "Polygon", "coordinates": [ring([(0, 0), (120, 0), (120, 40), (40, 40), (40, 80), (0, 80)])]}
-POND = {"type": "Polygon", "coordinates": [ring([(62, 2), (78, 2), (78, 38), (62, 38)])]}
+AREA = {"type": "Polygon",
+        "coordinates": [plane_ring(BASE, [(0, 0), (120, 0), (120, 40), (40, 40), (40, 80), (0, 80)])]}
+POND = {"type": "Polygon", "coordinates": [plane_ring(BASE, [(62, 2), (78, 2), (78, 38), (62, 38)])]}
 
 
 async def create(client: httpx.AsyncClient, **body: Any) -> httpx.Response:

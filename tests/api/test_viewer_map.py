@@ -20,13 +20,13 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
-import numpy as np
 import pytest
 from PIL import Image
 
-from mission import Grid, GridSpec
+from mission import GridSpec
 from tests.api.basemap_tiles import FIELD, plain, write_pmtiles
 from tests.api.landscape import landscape_painter
+from tests.geo import plane_ring
 
 CHROMIUM = Path("/usr/bin/chromium")
 ROOT = Path(__file__).resolve().parents[2]
@@ -38,15 +38,10 @@ ARGS = ["--headless", "--no-sandbox", "--disable-background-networking", "--disa
 BASE = GridSpec(rows=1, cols=1, cell_size_m=10.0, origin_lat_deg=47.3977, origin_lon_deg=8.5456)
 
 
-def ring(uv: list[tuple[float, float]]) -> list[list[float]]:
-    lat, lon = Grid(BASE).uv_to_latlon(np.array([p[0] for p in uv]), np.array([p[1] for p in uv]))
-    out = [[float(b), float(a)] for a, b in zip(lat, lon)]
-    return [*out, out[0]]
-
-
 # an L of 160 x 100 m (concave) with a pond in its long arm
-AREA = {"type": "Polygon", "coordinates": [ring([(0, 0), (160, 0), (160, 50), (60, 50), (60, 100), (0, 100)])]}
-POND = {"type": "Polygon", "coordinates": [ring([(92, 12), (118, 12), (118, 38), (92, 38)])]}
+AREA = {"type": "Polygon",
+        "coordinates": [plane_ring(BASE, [(0, 0), (160, 0), (160, 50), (60, 50), (60, 100), (0, 100)])]}
+POND = {"type": "Polygon", "coordinates": [plane_ring(BASE, [(92, 12), (118, 12), (118, 38), (92, 38)])]}
 BBOX = (8.5440, 47.3960, 8.5490, 47.3985)
 
 

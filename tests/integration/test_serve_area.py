@@ -6,13 +6,13 @@ from __future__ import annotations
 import asyncio
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from mavlink_io.geofence import area_fence_items
 from mavlink_io.items import missions_match
 from mission import AreaSpec, Grid, GridSpec, Scenario, SearchArea
 from sim_vehicle import SimFleet
+from tests.geo import plane_ring
 from tests.integration.test_serve_vehicle import (
     MID,
     Serve,
@@ -30,13 +30,8 @@ pytestmark = pytest.mark.integration
 def _area() -> SearchArea:
     base = Grid(GridSpec(rows=1, cols=1, cell_size_m=4.0, origin_lat_deg=47.397742, origin_lon_deg=8.545594))
 
-    def ring(uv: list[tuple[float, float]]) -> list[list[float]]:
-        la, lo = base.uv_to_latlon(np.array([p[0] for p in uv]), np.array([p[1] for p in uv]))
-        out = [[float(b), float(a)] for a, b in zip(la, lo)]
-        return [*out, out[0]]
-
-    area = {"type": "Polygon", "coordinates": [ring([(0, 0), (36, 0), (36, 20), (0, 20)])]}
-    strip = {"type": "Polygon", "coordinates": [ring([(17, 0.5), (19, 0.5), (19, 14), (17, 14)])]}
+    area = {"type": "Polygon", "coordinates": [plane_ring(base, [(0, 0), (36, 0), (36, 20), (0, 20)])]}
+    strip = {"type": "Polygon", "coordinates": [plane_ring(base, [(17, 0.5), (19, 0.5), (19, 14), (17, 14)])]}
     return SearchArea.laid(AreaSpec.parse(area, [strip], heading_deg=0.0), 4.0)
 
 

@@ -7,28 +7,21 @@ import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import numpy as np
-
 from mavlink_io.files import read_mission, write_mission
 from mavlink_io.geofence import area_fence_items
 from mavlink_io.items import Cmd, missions_match
 from mavlink_io.waypoints import build_plan
 from mission import AreaSpec, Grid, GridSpec, SearchArea
 from planner import coverage_path
+from tests.geo import plane_ring
 
 BASE = Grid(GridSpec(rows=1, cols=1, cell_size_m=5.0, origin_lat_deg=-33.86, origin_lon_deg=151.21))
 
 
-def _ring(uv: list[tuple[float, float]]) -> list[list[float]]:
-    la, lo = BASE.uv_to_latlon(np.array([p[0] for p in uv]), np.array([p[1] for p in uv]))
-    out = [[float(b), float(a)] for a, b in zip(la, lo)]
-    return [*out, out[0]]
-
-
 def _plan():  # type: ignore[no-untyped-def]
-    outer = _ring([(0, 0), (60, 0), (60, 40), (0, 40)])
-    hole = _ring([(5, 25), (12, 25), (12, 32), (5, 32)])
-    strip = {"type": "Polygon", "coordinates": [_ring([(28, 0), (32, 0), (32, 28), (28, 28)])]}
+    outer = plane_ring(BASE, [(0, 0), (60, 0), (60, 40), (0, 40)])
+    hole = plane_ring(BASE, [(5, 25), (12, 25), (12, 32), (5, 32)])
+    strip = {"type": "Polygon", "coordinates": [plane_ring(BASE, [(28, 0), (32, 0), (32, 28), (28, 28)])]}
     lat, lon = BASE.uv_to_latlon(48.0, 12.0)
     circle = {"circle": {"lat_deg": float(lat), "lon_deg": float(lon), "radius_m": 4.0}}
     area = SearchArea.laid(AreaSpec.parse({"type": "Polygon", "coordinates": [outer, hole]}, [strip, circle],

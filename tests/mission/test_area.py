@@ -17,6 +17,7 @@ from mission import AreaSpec, Grid, GridSpec, MissionConfig, Scenario, SearchAre
 from mission.area_formats import load_area, parse_area
 from mission.events import MissionCreated, event_from_dict, event_to_dict
 from mission.state import initial_state
+from tests.geo import plane_ring
 
 GEOD = Geod(ellps="WGS84")
 
@@ -25,15 +26,6 @@ def _grid(rows: int = 20, cols: int = 30, size: float = 5.0, lat: float = 47.4, 
           heading: float = 0.0) -> GridSpec:
     return GridSpec(rows=rows, cols=cols, cell_size_m=size, origin_lat_deg=lat, origin_lon_deg=lon,
                     heading_deg=heading)
-
-
-def _ring(grid: GridSpec, uv: list[tuple[float, float]]) -> list[list[float]]:
-    """Grid-plane vertices (metres) as a closed GeoJSON ring of [lon, lat]."""
-    u = np.array([p[0] for p in uv])
-    v = np.array([p[1] for p in uv])
-    lat, lon = Grid(grid).uv_to_latlon(u, v)
-    ring = [[float(a), float(b)] for a, b in zip(lon, lat)]
-    return [*ring, ring[0]]
 
 
 def _cells_where(grid: GridSpec, predicate: object) -> np.ndarray:
@@ -45,8 +37,8 @@ def _cells_where(grid: GridSpec, predicate: object) -> np.ndarray:
 def test_concave_polygon_with_a_hole_masks_exactly_the_centres_inside() -> None:
     g = _grid()
     # an L (concave) of 150 x 100 m with its inner corner at (60, 40), and a 20 x 20 m hole at (10..30, 10..30)
-    outer = _ring(g, [(0.5, 0.5), (149.5, 0.5), (149.5, 40.0), (60.0, 40.0), (60.0, 99.5), (0.5, 99.5)])
-    hole = _ring(g, [(10.0, 10.0), (30.0, 10.0), (30.0, 30.0), (10.0, 30.0)])
+    outer = plane_ring(g, [(0.5, 0.5), (149.5, 0.5), (149.5, 40.0), (60.0, 40.0), (60.0, 99.5), (0.5, 99.5)])
+    hole = plane_ring(g, [(10.0, 10.0), (30.0, 10.0), (30.0, 30.0), (10.0, 30.0)])
     area = SearchArea.on(AreaSpec.parse({"type": "Polygon", "coordinates": [outer, hole]}), g)
     expected = _cells_where(g, lambda u, v: ((v < 40) | (u < 60)) & ~((u > 10) & (u < 30) & (v > 10) & (v < 30)))
     assert np.array_equal(area.inside, expected)
@@ -56,9 +48,10 @@ def test_concave_polygon_with_a_hole_masks_exactly_the_centres_inside() -> None:
 
 def test_multipolygon_parts_and_no_go_polygon_and_circle() -> None:
     g = _grid()
-    west = [_ring(g, [(0.0, 0.0), (50.0, 0.0), (50.0, 100.0), (0.0, 100.0)])]
-    east = [_ring(g, [(100.0, 0.0), (150.0, 0.0), (150.0, 100.0), (100.0, 100.0)])]
-    pond = {"type": "Polygon", "coordinates": [_ring(g, [(12.0, 12.0), (18.0, 12.0), (18.0, 18.0), (12.0, 18.0)])]}
+    west = [plane_ring(g, [(0.0, 0.0), (50.0, 0.0), (50.0, 100.0), (0.0, 100.0)])]
+    east = [plane_ring(g, [(100.0, 0.0), (150.0, 0.0), (150.0, 100.0), (100.0, 100.0)])]
+    pond = {"type": "Polygon",
+            "coordinates": [plane_ring(g, [(12.0, 12.0), (18.0, 12.0), (18.0, 18.0), (12.0, 18.0)])]}
     lat, lon = Grid(g).uv_to_latlon(125.0, 50.0)
     circle = {"circle": {"lat_deg": float(lat), "lon_deg": float(lon), "radius_m": 7.0}}
     area = SearchArea.on(AreaSpec.parse({"type": "MultiPolygon", "coordinates": [west, east]}, [pond, circle]), g)
@@ -121,7 +114,7 @@ def test_bad_polygons_get_a_clear_error(bad: dict[str, object], match: str) -> N
 
 def test_minimum_rectangle_heading_lays_few_cells_on_a_tilted_strip() -> None:
     g = _grid(rows=1, cols=1, heading=30.0)
-    strip = {"type": "Polygon", "coordinates": [_ring(g, [(0, 0), (400, 0), (400, 50), (0, 50)])]}
+    strip = {"type": "Polygon", "coordinates": [plane_ring(g, [(0, 0), (400, 0), (400, 50), (0, 50)])]}
     laid = lay_grid(AreaSpec.parse(strip), 10.0)
     assert laid.heading_deg == pytest.approx(30.0, abs=0.02) or laid.heading_deg == pytest.approx(300.0, abs=0.02)
     assert laid.n_cells <= 41 * 6
@@ -183,8 +176,9 @@ def test_kml_and_plan_files_as_the_real_tools_write_them(tmp_path: Path) -> None
 
 def _area_config(**kw: object) -> MissionConfig:
     g = _grid()
-    outer = _ring(g, [(0.0, 0.0), (150.0, 0.0), (150.0, 40.0), (60.0, 40.0), (60.0, 100.0), (0.0, 100.0)])
-    pond = {"type": "Polygon", "coordinates": [_ring(g, [(72.0, 12.0), (78.0, 12.0), (78.0, 28.0), (72.0, 28.0)])]}
+    outer = plane_ring(g, [(0.0, 0.0), (150.0, 0.0), (150.0, 40.0), (60.0, 40.0), (60.0, 100.0), (0.0, 100.0)])
+    pond = {"type": "Polygon",
+            "coordinates": [plane_ring(g, [(72.0, 12.0), (78.0, 12.0), (78.0, 28.0), (72.0, 28.0)])]}
     area = SearchArea.on(AreaSpec.parse({"type": "Polygon", "coordinates": [outer]}, [pond]), g)
     return MissionConfig(mission_id="m", grid=g, area=area, drone_starts=((0, 29),), expected_targets=3.0,
                          **kw)  # type: ignore[arg-type]
@@ -219,3 +213,21 @@ def test_scenarios_place_targets_and_starts_on_open_cells_only() -> None:
     again = Scenario.from_dict(json.loads(json.dumps(sc.to_dict())))
     assert again.area is not None and np.array_equal(again.area.walkable, cfg.walkable)
     assert math.isclose(float(cfg.walkable.sum()), float(again.area.walkable.sum()))
+
+
+_JSON = st.recursive(st.none() | st.booleans() | st.floats(allow_nan=True) | st.integers() | st.text(max_size=5),
+                     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(
+                         st.sampled_from(["type", "coordinates", "features", "geometry", "properties", "circle",
+                                          "fileType", "mission", "items", "geoFence", "polygons", "circles", "name",
+                                          "lat_deg", "lon_deg", "radius_m", "center", "polygon"]),
+                         inner, max_size=4), max_leaves=20)
+
+
+@settings(max_examples=300, deadline=None)
+@given(area=_JSON, no_go=_JSON)
+def test_any_json_for_an_area_is_parsed_or_refused_with_a_spec_error(area: object, no_go: object) -> None:
+    try:
+        geometry, zones = parse_area(area)
+        AreaSpec.parse(geometry, [*zones, *(no_go if isinstance(no_go, list) else [no_go])])
+    except SpecError:
+        pass

@@ -91,3 +91,19 @@ def test_the_layer_is_in_the_first_event_and_replay_rebuilds_the_prior() -> None
 def test_bad_layers_are_refused_naming_the_field(bad: dict[str, object], match: str) -> None:
     with pytest.raises(SpecError, match=match):
         PriorLayer.parse(bad)
+
+
+_JSON = st.recursive(st.none() | st.booleans() | st.floats(allow_nan=True) | st.integers() | st.text(max_size=5),
+                     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(
+                         st.sampled_from(["kind", "features", "properties", "weight", "geometry", "type",
+                                          "coordinates", "lat_deg", "lon_deg", "rings_m", "percentiles",
+                                          "background"]), inner, max_size=5), max_leaves=20)
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=_JSON, kind=st.sampled_from(["uniform", "regions", "lkp", "x"]))
+def test_any_json_for_a_prior_is_parsed_or_refused_with_a_spec_error(data: object, kind: str) -> None:
+    try:
+        PriorLayer.parse({**data, "kind": kind} if isinstance(data, dict) else data)
+    except SpecError:
+        pass

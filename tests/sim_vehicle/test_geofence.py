@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import asyncio
 
-import numpy as np
 import pytest
 from mavsdk.asyncio.plugins.geofence import GeofenceAsync
 from mavsdk.plugins.geofence import FenceType
@@ -20,6 +19,7 @@ from mavlink_io.waypoints import Home, build_plan
 from mission import AreaSpec, Grid, GridSpec, SearchArea
 from planner import coverage_path
 from sim_vehicle import SimFleet
+from tests.geo import plane_ring
 from tests.sim_vehicle.conftest import mavsdk_gcs
 
 pytestmark = [pytest.mark.integration, pytest.mark.anyio, pytest.mark.timeout(90)]
@@ -30,13 +30,8 @@ def _area(lat: float, lon: float) -> SearchArea:
     and a no-go circle of 3 m further east."""
     base = Grid(GridSpec(rows=1, cols=1, cell_size_m=4.0, origin_lat_deg=lat, origin_lon_deg=lon))
 
-    def ring(uv: list[tuple[float, float]]) -> list[list[float]]:
-        la, lo = base.uv_to_latlon(np.array([p[0] for p in uv]), np.array([p[1] for p in uv]))
-        out = [[float(b), float(a)] for a, b in zip(la, lo)]
-        return [*out, out[0]]
-
-    area = {"type": "Polygon", "coordinates": [ring([(-10, -10), (50, -10), (50, 30), (-10, 30)])]}
-    strip = {"type": "Polygon", "coordinates": [ring([(18, -12), (22, -12), (22, 21), (18, 21)])]}
+    area = {"type": "Polygon", "coordinates": [plane_ring(base, [(-10, -10), (50, -10), (50, 30), (-10, 30)])]}
+    strip = {"type": "Polygon", "coordinates": [plane_ring(base, [(18, -12), (22, -12), (22, 21), (18, 21)])]}
     c_lat, c_lon = base.uv_to_latlon(38.0, 10.0)
     circle = {"circle": {"lat_deg": float(c_lat), "lon_deg": float(c_lon), "radius_m": 3.0}}
     return SearchArea.laid(AreaSpec.parse(area, [strip, circle], heading_deg=0.0), 4.0)
