@@ -10,7 +10,8 @@ from bench._xrpage import missing
 from tests.bench.checks import run_bench
 
 REASON = missing()
-pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.skipif(REASON is not None, reason=REASON or "")]
+pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.skipif(REASON is not None, reason=REASON or ""),
+              pytest.mark.timeout(300)]  # a hang guard: two grids, a server and a browser (43 s on a loaded machine)
 
 
 def test_bench_xr_quick_reports_frame_times_beside_the_2d_viewer(tmp_path: Path) -> None:

@@ -29,7 +29,8 @@ from bench._xrpage import (
 )
 
 REASON = missing()
-pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.skipif(REASON is not None, reason=REASON or "")]
+pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.skipif(REASON is not None, reason=REASON or ""),
+              pytest.mark.timeout(240)]  # a hang guard: the first test also starts mars serve and Chromium
 OPERATOR, VIEWER = "xr-operator-1", "xr-viewer-1"
 CELL = 4.0  # the study grid: 9 x 5 cells of 4 m
 TOP = {"x": 18.0, "z": 10.0, "y": 13.0, "pitch_deg": -90.0}  # above the grid's centre, looking straight down
