@@ -73,7 +73,8 @@ class Eta:
     def __call__(self, seq: int, now_s: float) -> float:
         left = self._remaining(self.plan, seq)
         done = self.total_s - left
-        pace = (now_s - self.t0) / done if done > 1.0 and now_s > self.t0 else 1.0
+        # the pace only once a quarter of the plan is flown: early on, take-off and one leg say little
+        pace = (now_s - self.t0) / done if done >= 0.25 * self.total_s and now_s > self.t0 else 1.0
         return max(0.0, left * pace)
 
 
