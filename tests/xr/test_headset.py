@@ -383,3 +383,18 @@ def test_no_go_cells_are_drawn_as_walls_not_as_cleared_cells(server: MarsServe, 
     page.wait_for_function("window.marsXr.condition === 'arrow'", timeout=15000)
     wait_frames(page, 3)
     assert _close(_pixel(page, 2, 6, 0.5, 0.5), wall)  # walls in every condition
+
+
+def test_a_see_through_heatmap_blends_with_what_is_behind_it(server: MarsServe, chromium: Any) -> None:
+    mid = _mission(server)
+    page = headset_page(chromium, f"{server.url}/xr/?mission={mid}&token={VIEWER}&opacity=0.5")
+    enter_session(page)
+    page.wait_for_function("window.marsXr.stream.state !== null", timeout=15000)
+    place_grid(page, CELL)
+    set_head(page, **TOP)
+    with server.http() as h:
+        p = h.get(f"/api/v1/missions/{mid}/pmf").json()["p"][4][8]
+    behind = (0x20, 0x22, 0x25)  # the emulator shows the page's background where a headset shows the room
+    heat = tuple(int(v) for v in colours(p))
+    blend = tuple(round((a + b) / 2) for a, b in zip(heat, behind, strict=True))
+    assert _close(_pixel(page, 4, 8), blend, tol=4)

@@ -244,7 +244,7 @@ async function enter() {
 
 async function start() {
   const cm = await fetch("/api/v1/colormap");
-  grid = new GridScene(scene, await cm.json());
+  grid = new GridScene(scene, await cm.json(), params.get("opacity") || 1);
   placement = new Placement(grid.root, reticle);
   xr.grid = grid; xr.placement = placement;
   $("mode").addEventListener("change", (ev) => { placement.setMode(ev.target.value); notice(placement.instruction()); });

@@ -21,8 +21,9 @@ function overlay(color, opacity = 1) {
 }
 
 export class GridScene {
-  constructor(scene, colormap) {
+  constructor(scene, colormap, opacity = 1) {
     this.colormap = colormap;
+    this.opacity = Math.min(1, Math.max(0.1, Number(opacity) || 1));
     this.root = new THREE.Group();
     this.root.name = "grid";
     scene.add(this.root);
@@ -52,7 +53,9 @@ export class GridScene {
     const plane = new THREE.PlaneGeometry(cols * s, rows * s);
     plane.rotateX(-Math.PI / 2);
     plane.translate(cols * s / 2, 0, rows * s / 2);
-    this.heat = new THREE.Mesh(plane, new THREE.MeshBasicMaterial({ map: tex, side: THREE.DoubleSide }));
+    const see = this.opacity < 1; // see-through heatmap (?opacity=): the real floor shows through it
+    this.heat = new THREE.Mesh(plane, new THREE.MeshBasicMaterial({ map: tex, side: THREE.DoubleSide,
+      transparent: see, opacity: this.opacity, depthWrite: !see }));
     this.heat.renderOrder = 0;
     this.root.add(this.heat);
     // empty cells (arrow condition): a faint floor so the cells can be seen
