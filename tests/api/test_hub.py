@@ -189,3 +189,69 @@ async def test_control_messages_go_out_unnumbered_and_are_dropped_when_the_queue
     client.queue.put_nowait(None)
     await asyncio.wait_for(task, 1)
     assert sent == ['{"type":"pong"}', '{"type":"pong","n":2}'] and client.last_seq == 99
+
+
+def test_a_message_is_compact_json_with_its_type_and_seq() -> None:
+    hub = Hub("m")
+    msg = hub.publish("pmf", {"a": [1, 2]})
+    assert (msg.seq, msg.type) == (1, "pmf")
+    assert msg.text == '{"type":"pmf","seq":1,"mission_id":"m","data":{"a":[1,2]}}'  # serialised once, compact
+    late = hub.attach("combined")
+    assert late.last_seq == 1  # a client attached now starts after what it will get in its snapshot
+
+
+def test_the_byte_budget_keeps_exactly_what_fits_and_always_the_newest() -> None:
+    size = len(Hub("m").publish("pmf", {"p": "x" * 100}).text)
+    fits = Hub("m", history=1000, history_bytes=3 * size)
+    for _ in range(3):
+        fits.publish("pmf", {"p": "x" * 100})
+    assert [m.seq for m in fits.since(0, "combined") or []] == [1, 2, 3]  # exactly the budget: all kept
+    tight = Hub("m", history=1000, history_bytes=size * 3 // 2)
+    for _ in range(2):
+        tight.publish("pmf", {"p": "x" * 100})
+    assert tight.since(0, "combined") is None and [m.seq for m in tight.since(1, "combined") or []] == [2]
+    tiny = Hub("m", history=1000, history_bytes=size // 2)
+    tiny.publish("pmf", {"p": "x" * 100})
+    assert [m.seq for m in tiny.since(0, "combined") or []] == [1]  # one message over budget is still kept
+
+
+def test_every_overflow_counts_its_dropped_messages_and_its_resync(caplog: pytest.LogCaptureFixture) -> None:
+    hub = Hub("m", queue_size=4)
+    client = hub.attach("combined")
+    with caplog.at_level("INFO", logger="api.hub"):
+        for _ in range(5):
+            hub.publish("pmf", {})
+        assert (client.dropped, client.resyncs, client.state) == (4, 1, ClientState.RESYNC)
+        while not client.queue.empty():  # what the sender does: take the marker, send a snapshot, go live
+            client.queue.get_nowait()
+        client.state = ClientState.LIVE
+        for _ in range(5):
+            hub.publish("pmf", {})
+    assert (client.dropped, client.resyncs) == (8, 2)
+    assert [r.getMessage() for r in caplog.records] == ["mission m: client fell 4 messages behind; resyncing"] * 2
+
+
+async def test_pump_hands_the_client_to_its_snapshot_and_sends_a_backlog_in_order() -> None:
+    hub = Hub("m", queue_size=8)
+    client = hub.attach("combined")
+    client.state = ClientState.RESYNC
+    client.queue.put_nowait(None)
+    sent: list[str] = []
+    seen: list[object] = []
+
+    async def send(text: str) -> None:
+        sent.append(text)
+
+    def snapshot(c: object) -> str:
+        seen.append(c)
+        return "snapshot"
+
+    task = asyncio.create_task(pump(client, send, snapshot))
+    await until(lambda: sent == ["snapshot"], "the snapshot")
+    for i in range(3):
+        hub.publish("pmf", {"i": i})
+    await until(lambda: len(sent) == 4, "the three messages")
+    hub.detach(client)
+    client.queue.put_nowait(None)
+    await asyncio.wait_for(task, 1)
+    assert seen == [client] and [json.loads(t)["data"]["i"] for t in sent[1:]] == [0, 1, 2]

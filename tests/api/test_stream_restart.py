@@ -28,6 +28,8 @@ def test_the_snapshot_after_a_restart_is_numbered_from_the_store(tmp_path: Path)
     try:
         with first.http() as h:
             assert h.post("/api/v1/missions", json={"mission_id": MID}).status_code == 201
+            fresh = _first(first)  # a new mission numbers from its MissionCreated (store seq 1), not from 0
+            assert fresh["type"] == "snapshot" and fresh["seq"] >= SEQ_PER_EVENT
             for action in ("E", "S", "E"):
                 assert h.post(f"/api/v1/missions/{MID}/actions", json={"action": action}).status_code == 200
             last_event = h.get(f"/api/v1/missions/{MID}/events", params={"limit": 1}).json()["last_seq"]

@@ -80,5 +80,56 @@ def test_transaction_defaults_one_second_three_resends_thirty_seconds_in_progres
 
 @pytest.mark.parametrize("bad", [{"timeout_s": 0.0}, {"retries": -1}, {"in_progress_timeout_s": 0.0}])
 def test_bad_timeouts_are_refused(bad: dict[str, float]) -> None:
-    with pytest.raises(ValueError, match="timeouts must be positive"):
+    with pytest.raises(ValueError, match="^timeouts must be positive and retries >= 0$"):
         cmd.CommandTransaction(GCS.mav, cmd.arm(), target_system=1, **bad)  # type: ignore[arg-type]
+
+
+def test_the_smallest_valid_timeouts_and_no_resend_are_accepted() -> None:
+    tx = cmd.CommandTransaction(GCS.mav, cmd.arm(), target_system=1, timeout_s=0.01, retries=0,
+                                in_progress_timeout_s=0.5)
+    tx.start(0.0)
+    with pytest.raises(CommandTimeoutError):  # no resend at all
+        tx.on_timeout(0.01)
+
+
+V = Codec(1, 1)
+
+
+def _ack(command: int, result: int) -> object:
+    (msg,) = Codec.parse(V.pack(V.mav.command_ack_encode(command, result, 0, 0, 250, 190)))
+    return msg
+
+
+def test_once_done_later_acks_and_timeouts_change_nothing() -> None:
+    tx = cmd.CommandTransaction(GCS.mav, cmd.arm(), target_system=1)
+    assert tx.on_timeout(5.0) == []  # not started: nothing to resend
+    tx.start(0.0)
+    assert tx.on_message(_ack(400, 0), 0.1) == [] and tx.done and tx.deadline is None
+    assert tx.on_message(_ack(400, 4), 0.2) == []  # a late duplicate, rejected: ignored, no error
+    assert tx.result == 0 and tx.on_timeout(99.0) == []
+
+
+def test_a_rejection_names_the_command() -> None:
+    from mavlink_io.errors import CommandRejectedError
+
+    tx = cmd.CommandTransaction(GCS.mav, cmd.mission_start(), target_system=1)
+    tx.start(0.0)
+    with pytest.raises(CommandRejectedError) as info:
+        tx.on_message(_ack(300, 4), 0.1)
+    assert info.value.command == 300 and tx.done
+
+
+def test_the_confirmation_counter_stops_at_255() -> None:
+    tx = cmd.CommandTransaction(GCS.mav, cmd.arm(), target_system=1, timeout_s=1.0, retries=300)
+    tx.start(0.0)
+    last = None
+    for k in range(1, 260):
+        (last,) = tx.on_timeout(float(k))
+    assert last is not None and last.confirmation == 255
+
+
+def test_a_second_start_is_refused_with_the_expected_state() -> None:
+    tx = cmd.CommandTransaction(GCS.mav, cmd.arm(), target_system=1)
+    tx.start(0.0)
+    with pytest.raises(RuntimeError, match="^command: expected a new transaction, got one already started$"):
+        tx.start(1.0)
