@@ -158,6 +158,9 @@ def test_walking_posts_one_move_per_cell_in_order_and_select_acts(server: MarsSe
         after = h.get(f"/api/v1/missions/{mid}").json()
     assert after["acts"] == before["acts"] + 1 and after["actions"] == before["actions"] + 1
     assert page.evaluate("window.marsXr.poster.posted").pop() == "act"
+    status = page.evaluate("window.marsXr.hud.status.lines[0]")  # the counters, head-locked and always shown
+    assert status.startswith(f"Turn {after['turn']} \u00b7 found {len(after['found'])} of ")
+    assert page.evaluate("window.marsXr.hud.status.opacity") == 1
     assert page.errors == []
 
 

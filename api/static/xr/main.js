@@ -41,6 +41,7 @@ const hud = {
   alert: new HudPanel(camera, { y: 0.3, height: 0.09, colour: "#ffd24a", hold: 5000, fade: 1500 }),
   notice: new HudPanel(camera, { y: 0.21, height: 0.07, colour: "#ff8a7a", hold: 4000, fade: 1500 }),
   why: new HudPanel(camera, { y: -0.27, height: 0.2, colour: "#ffffff", hold: 6000, fade: 2000 }),
+  status: new HudPanel(camera, { y: -0.42, height: 0.05, colour: "#cfe8ff", hold: Infinity, fade: 1 }),
 };
 xr.hud = hud;
 const head = new THREE.Vector3(), forward = new THREE.Vector3();
@@ -69,6 +70,8 @@ function applyCondition() {
   pathDirty = true;
 }
 function renderFacts(m) {
+  hud.status.show(["Turn " + m.turn + " \u00b7 found " + (m.found || []).length + " of " + m.expected_targets +
+    " \u00b7 detonations " + m.detonations + (m.status === "ended" ? " \u00b7 ended" : "")], performance.now());
   $("mission-name").textContent = (m.name || m.mission_id) + " (" + m.pacing + ", " + xr.condition + ")";
   const facts = [["turn", m.turn], ["person", "(" + m.person.row + ", " + m.person.col + ")"], ["actions", m.actions],
     ["found", (m.found || []).length + " of " + m.expected_targets], ["detonations", m.detonations],
