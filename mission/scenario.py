@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from mission.area import SearchArea
+from mission.area import AreaSpec, SearchArea
 from mission.errors import SpecError
 from mission.grid import GridSpec
 from mission.sensor import SensorModel
@@ -33,6 +33,13 @@ def _cell(name: str, value: Any, grid: GridSpec) -> Cell:
     if not (0 <= r < grid.rows and 0 <= c < grid.cols):
         raise SpecError(name, f"cell ({r}, {c}) is outside the {grid.rows}x{grid.cols} grid")
     return (r, c)
+
+
+def _float(name: str, value: Any) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise SpecError(name, f"must be a number, got {value!r}") from None
 
 
 def check_start(name: str, cell: Cell, area: SearchArea | None) -> None:
@@ -163,10 +170,18 @@ class Scenario:
     def from_dict(cls, data: dict[str, Any]) -> Scenario:
         if not isinstance(data, dict):
             raise SpecError("scenario", "must be a JSON object")
-        if "grid" not in data or not isinstance(data["grid"], dict):
-            raise SpecError("grid", "is required (an object with rows, cols, cell_size_m, origin_lat_deg, origin_lon_deg)")
-        grid = GridSpec.from_dict(data["grid"])
-        area = SearchArea.from_dict(data["area"], grid) if data.get("area") is not None else None
+        area: SearchArea | None
+        if "grid" not in data and isinstance(data.get("area"), dict):  # a grid laid over the area
+            cell_m = _float("cell_size_m", data.get("cell_size_m", 10.0))
+            laid = SearchArea.laid(AreaSpec.from_dict(data["area"]), cell_m,
+                                   origin_alt_m=_float("origin_alt_m", data.get("origin_alt_m", 0.0)))
+            grid, area = laid.grid, laid
+        else:
+            if "grid" not in data or not isinstance(data["grid"], dict):
+                raise SpecError("grid", "is required (an object with rows, cols, cell_size_m, origin_lat_deg, "
+                                        "origin_lon_deg), or an 'area' to lay one over")
+            grid = GridSpec.from_dict(data["grid"])
+            area = SearchArea.from_dict(data["area"], grid) if data.get("area") is not None else None
         person, drones = default_starts(grid, 1, area)
         return cls(
             grid=grid,

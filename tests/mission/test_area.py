@@ -231,3 +231,18 @@ def test_any_json_for_an_area_is_parsed_or_refused_with_a_spec_error(area: objec
         AreaSpec.parse(geometry, [*zones, *(no_go if isinstance(no_go, list) else [no_go])])
     except SpecError:
         pass
+
+
+def test_a_scenario_file_may_give_an_area_instead_of_a_grid() -> None:
+    g = _grid()
+    outer = plane_ring(g, [(0.0, 0.0), (80.0, 0.0), (80.0, 40.0), (0.0, 40.0)])
+    pond = {"type": "Polygon", "coordinates": [plane_ring(g, [(42.0, 2.0), (58.0, 2.0), (58.0, 18.0), (42.0, 18.0)])]}
+    sc = Scenario.from_dict({"area": {"area": {"type": "Polygon", "coordinates": [outer]}, "no_go": [pond],
+                                      "heading_deg": 0.0}, "cell_size_m": 10, "targets": [[3, 7], [1, 1]],
+                             "drone_starts": [[3, 0]]})
+    assert sc.area is not None and sc.grid.shape == (4, 8) and sc.area.blocked[1, 4]
+    with pytest.raises(SpecError, match="no-go"):
+        Scenario.from_dict({"area": {"area": {"type": "Polygon", "coordinates": [outer]}, "no_go": [pond],
+                                     "heading_deg": 0.0}, "cell_size_m": 10, "targets": [[1, 4]]})
+    with pytest.raises(SpecError, match="or an 'area'"):
+        Scenario.from_dict({"targets": [[0, 0]]})
