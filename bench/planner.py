@@ -179,7 +179,7 @@ def sampling_rows(repeats: int, quick: bool) -> tuple[list[dict[str, Any]], list
     cases: list[dict[str, Any]] = []
     sampling = PlannerConfig(variant="hindsight")
     mdp = PlannerConfig(variant="mars")
-    for label, rows, cols, drones, targets, known, goal in SAMPLING_CASES[:2] if quick else SAMPLING_CASES:
+    for label, rows, cols, drones, targets, known, goal in SAMPLING_CASES[:1] if quick else SAMPLING_CASES:
         state = _state(rows, cols, drones, np.random.default_rng(1), targets=targets, known=known)
         n = repeats if rows * cols <= 32 * 32 else max(3, repeats // 10)
         gc.collect()

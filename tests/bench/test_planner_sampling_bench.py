@@ -16,8 +16,8 @@ def test_sampling_rows_time_both_planners_on_the_same_cases(tmp_path: Path) -> N
     result = json.loads(out.read_text())
     validate_result(result)
     cases = result["extra"]["sampling_cases"]
-    assert [c["grid"] for c in cases] == ["9x5", "32x32, 8 targets"]
+    assert [c["grid"] for c in cases] == ["9x5"]  # --quick: the study grid only
     for case in cases:
         assert 0 < case["median_ms"] <= case["p99_ms"] and case["mdp_median_ms"] > 0
     medians = [r for r in result["rows"] if r["figure"].endswith("median")]
-    assert len(medians) == 2 and medians[0]["goal"] == "<= 10 ms" and medians[0]["met"] in (True, False)
+    assert len(medians) == 1 and medians[0]["goal"] == "<= 10 ms" and medians[0]["met"] in (True, False)
