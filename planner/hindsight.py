@@ -91,8 +91,8 @@ class Layouts:
 
         With a known count on a grid of at most ``whole_grid_cells`` cells: exactly ``count`` targets on the
         whole grid. Otherwise (unknown count, or a large grid): layouts of a window around the person, the
-        smallest of radius 4, 8, ..., 64 expected to hold ``window_targets`` (or the whole grid if it is
-        smaller), the count in the window drawn too; targets beyond the window are left to later plans.
+        largest of radius 4, 8, ..., 64 expected to hold at most ``window_targets`` (radius 4 at least), the
+        count in the window drawn too; targets beyond the window are left to later plans.
         """
         shape = (int(pmf.shape[0]), int(pmf.shape[1]))
         full = np.asarray(pmf, dtype=np.float64)
@@ -186,13 +186,20 @@ def _budget(n: int, k: int) -> int:
 
 
 def _sampling_window(pmf: FloatArray, person: Cell, targets: float) -> tuple[int, int, int, int]:
+    """The largest window of radius 4, 8, ..., 64 around the person expected to hold at most ``targets``
+    (radius 4 at least): few enough targets that the layouts' walks stay exact."""
     rows, cols = pmf.shape
+    best: tuple[int, int, int, int] | None = None
     for radius in (4, 8, 16, 32, 64):
         r0, r1 = max(0, person[0] - radius), min(rows, person[0] + radius + 1)
         c0, c1 = max(0, person[1] - radius), min(cols, person[1] + radius + 1)
-        if (r1 - r0 == rows and c1 - c0 == cols) or float(pmf[r0:r1, c0:c1].sum()) >= targets:
+        if best is not None and float(pmf[r0:r1, c0:c1].sum()) > targets:
             break
-    return r0, r1, c0, c1
+        best = (r0, r1, c0, c1)
+        if r1 - r0 == rows and c1 - c0 == cols:
+            break
+    assert best is not None
+    return best
 
 
 def _moves_from(shape: tuple[int, int], cell: Cell, walls: BoolArray | None) -> list[tuple[str, Cell]]:
