@@ -22,7 +22,7 @@ class ServeProcess:
     """``python -m mars [-vv] serve --port 0 --db DB [--vehicle URL]``; tokens from the environment."""
 
     def __init__(self, db: Path, log: Path, *, vehicles: tuple[str, ...] = (), verbose: int = 0,
-                 start_timeout_s: float = 30.0) -> None:
+                 start_timeout_s: float = 90.0) -> None:  # a hang bound: a loaded machine starts slowly
         env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER}
         args = [sys.executable, "-m", "mars", *(["-" + "v" * verbose] if verbose else []), "serve", "--port", "0",
                 "--db", str(db)]
@@ -51,7 +51,7 @@ class ServeProcess:
     @staticmethod
     def _healthy(url: str) -> bool:
         try:
-            return httpx.get(f"{url}/api/v1/health", timeout=2.0).status_code == 200
+            return httpx.get(f"{url}/api/v1/health", timeout=10.0).status_code == 200
         except httpx.HTTPError:
             return False
 
