@@ -15,8 +15,19 @@ from pathlib import Path
 
 from mutmut.stats import status_by_exit_code
 
+_DEAD_FIELDS = "the control message's type and conditions are never read: pump() dispatches on seq -1 alone"
+_TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
+
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
-EQUIVALENT: dict[str, str] = {}
+EQUIVALENT: dict[str, str] = {
+    "api.hub.x_control__mutmut_3": _DEAD_FIELDS,
+    "api.hub.x_control__mutmut_4": _DEAD_FIELDS,
+    "api.hub.x_control__mutmut_12": _DEAD_FIELDS,
+    "api.hub.x_control__mutmut_13": _DEAD_FIELDS,
+    "api.hub.x_pump__mutmut_4": "awaiting get() on a non-empty queue returns the same message get_nowait() would",
+    "api.hub.x_pump__mutmut_21": _TIMING,
+    "api.hub.x_pump__mutmut_23": _TIMING,
+}
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}
 

@@ -255,3 +255,28 @@ async def test_pump_hands_the_client_to_its_snapshot_and_sends_a_backlog_in_orde
     client.queue.put_nowait(None)
     await asyncio.wait_for(task, 1)
     assert seen == [client] and [json.loads(t)["data"]["i"] for t in sent[1:]] == [0, 1, 2]
+
+
+def test_by_default_a_client_holds_64_messages_and_the_history_1024() -> None:
+    hub = Hub("m")
+    client = hub.attach("combined")
+    for _ in range(64):
+        hub.publish("pmf", {})
+    assert client.state is ClientState.LIVE and client.queue.qsize() == 64
+    hub.publish("pmf", {})
+    assert client.state is ClientState.RESYNC
+    for _ in range(1024 - 65):
+        hub.publish("pmf", {})
+    assert len(hub.since(0, "combined") or []) == 1024
+    hub.publish("pmf", {})
+    assert hub.since(0, "combined") is None and len(hub.since(1, "combined") or []) == 1024
+
+
+def test_set_condition_skips_an_override_and_goes_on_with_the_others() -> None:
+    hub = Hub("m")
+    chose = hub.attach("heatmap")
+    chose.extra["override"] = True
+    followers = [hub.attach("combined") for _ in range(8)]  # whatever the set's order, most come after it
+    hub.set_condition("arrow")
+    assert all(c.condition == "arrow" and c.state is ClientState.RESYNC for c in followers)
+    assert chose.condition == "heatmap"
