@@ -9,7 +9,7 @@ TEST_ARGS ?=
 # halve the wall time (`make test PYTEST_WORKERS=0` runs everything in one process).
 PYTEST_WORKERS ?= 3
 
-.PHONY: demo test bench lint typecheck clean browser assets mutate crash-loop
+.PHONY: demo test bench lint typecheck clean browser tak-server test-tak-server assets mutate crash-loop
 # The browser pages' npm packages (package.json, pinned by package-lock.json), copied into the Python package's
 # static files: the installed package serves them itself, nothing is fetched from the network at run time.
 ASSETS := api/static/vendor/.built
@@ -69,3 +69,19 @@ typecheck: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis node_modules api/static/vendor mutants
+
+# The real TAK server test (docs/tak.md): OpenTAKServer 1.7.13 in its own venv (about 540 MB) with Debian's
+# RabbitMQ and PostgreSQL + PostGIS. Not part of `make test` (the install alone takes minutes); needs root.
+TAK_SERVER := .tak-server
+$(TAK_SERVER)/.installed:
+	@command -v rabbitmq-server >/dev/null 2>&1 && test -x /usr/lib/postgresql/15/bin/initdb && \
+	  dpkg -s postgresql-15-postgis-3 >/dev/null 2>&1 || \
+	  (apt-get update >/dev/null && apt-get install -y --no-install-recommends rabbitmq-server postgresql-15-postgis-3)
+	@test -x $(TAK_SERVER)/venv/bin/python || $(PYTHON) -m venv $(TAK_SERVER)/venv
+	$(TAK_SERVER)/venv/bin/python -m pip install --quiet 'opentakserver==1.7.13'
+	@touch $@
+
+tak-server: $(TAK_SERVER)/.installed
+
+test-tak-server: $(STAMP) $(TAK_SERVER)/.installed
+	MARS_OTS_VENV=$(TAK_SERVER)/venv $(BIN)/python -m pytest -n 0 tests/tak/test_real_server.py

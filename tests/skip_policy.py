@@ -13,7 +13,10 @@ import pytest
 
 # node-id prefix -> why skipping it in CI is acceptable. Empty: everything the suite needs is installed by
 # `make test` (the Python packages from pyproject.toml, MAVProxy by the Makefile, chromium by `make browser`).
-ALLOWED_SKIPS: dict[str, str] = {}
+ALLOWED_SKIPS: dict[str, str] = {
+    "tests/tak/test_real_server.py": "OpenTAKServer is a ~540 MB install with RabbitMQ and PostgreSQL; it runs by "
+                                     "`make test-tak-server` (docs/tak.md), not by `make test`",
+}
 
 
 def in_ci() -> bool:

@@ -47,7 +47,7 @@ class TakOptions:
     endpoints: Sequence[TakEndpoint]
     publish: PublishOptions = field(default_factory=PublishOptions)
     detection_types: tuple[str, ...] = ("a-h-G",)
-    settle_s: float = 0.6
+    settle_s: float = 1.0
     backoff_s: float = 0.5
     max_backoff_s: float = 30.0
     outbox_size: int = 512

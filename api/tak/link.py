@@ -158,7 +158,7 @@ class TakLink:
 
     def __init__(self, endpoint: TakEndpoint, *, sa: Callable[[], Cot], on_connected: Callable[[TakLink], None],
                  on_cot: Callable[[Cot], None], on_bad: Callable[[str, str], None], outbox_size: int = 512,
-                 settle_s: float = 0.6, backoff_s: float = 0.5, max_backoff_s: float = 30.0,
+                 settle_s: float = 1.0, backoff_s: float = 0.5, max_backoff_s: float = 30.0,
                  write_timeout_s: float = 10.0, max_frame: int = MAX_FRAME_BYTES) -> None:
         self.endpoint = endpoint
         self.outbox = Outbox(outbox_size)
@@ -227,8 +227,9 @@ class TakLink:
         self.connects += 1
         self.connected_at = time.time()
         self.state = LinkState.SETTLING
-        await self._write(self._sa())
-        await asyncio.sleep(self.settle_s)  # a server may drop what arrives in a connection's first half second
+        # nothing in a connection's first half second: OpenTAKServer drops it, and a client whose SA it dropped
+        # is never relayed to on that connection (seen with 1.7.13)
+        await asyncio.sleep(self.settle_s)
         self.outbox.clear()
         self.outbox.put(self._sa())
         self._on_connected(self)

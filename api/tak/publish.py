@@ -7,8 +7,9 @@ same map item. The CoT types are tabled in docs/tak.md.
 from __future__ import annotations
 
 import math
+import socket
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -43,7 +44,9 @@ class PublishOptions:
     heat_max_cells: int = 64
     heat_alpha: int = 150
     chatroom: str = ALL_CHAT
-    sender_uid: str = "MARS"
+    #: must differ from the callsign: OpenTAKServer names a queue after each, and one name for both stops it
+    #: relaying anything to the bridge
+    sender_uid: str = field(default_factory=lambda: f"MARS-{socket.gethostname()}")
     sender_callsign: str = "MARS"
 
 

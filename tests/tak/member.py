@@ -42,7 +42,7 @@ class Member:
         rx = _Receiver(rx_queue, self.config, reader)
         self._tasks = [asyncio.create_task(tx.run()), asyncio.create_task(rx.run()),
                        asyncio.create_task(self._collect(rx_queue))]
-        await asyncio.sleep(0.6)  # a server drops what arrives in a connection's first half second
+        await asyncio.sleep(1.0)  # a server drops what arrives in a connection's first half second
         await self.report(*self.where)
         return self
 

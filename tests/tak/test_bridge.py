@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import socket
+import ssl
+import struct
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -15,8 +19,9 @@ from api.tak import TakEndpoint, TakOptions, attach
 from api.tak.bridge import TakBridge
 from api.tak.cot import Cot, to_xml
 from api.tak.link import LinkState
-from bench.tak_relay import TakRelay
+from bench._tak_relay import TakRelay
 from mission import MissionConfig, PersonMoved, Reading, Scenario
+from tests.tak.certs import make_pki
 from tests.tak.member import Member
 from tests.tak.parse_cases import HOSTILE_FRAMES
 from tests.tak.pictures import GRID
@@ -84,7 +89,26 @@ async def test_team_member_sees_drone_route_pin_and_alerts(service: MissionServi
             assert "fillColor" in heat.xml_detail
             health = bridge.status()
             assert health["links"][0]["state"] == "connected" and health["links"][0]["sent"] > 0
-    assert relay.stats()["dropped_early"] == 0  # the bridge waited out the first half second
+    assert relay.stats()["dropped_early"] == 0  # the bridge sent nothing in the first half second
+
+
+async def test_the_relay_never_serves_a_client_that_spoke_in_its_first_half_second() -> None:
+    """The relay keeps OpenTAKServer's behaviour (so the bridge's tests would catch a bridge that spoke early)."""
+    async with TakRelay() as relay:
+        _, writer = await asyncio.open_connection("127.0.0.1", relay.port)
+        now = time.time()
+        early = Cot(uid="early", type="a-f-G-U-C", lat_deg=1, lon_deg=1, time_s=now, stale_s=now + 60, callsign="E",
+                    group_name="Cyan", group_role="Team Member")
+        writer.write(to_xml(early))
+        await writer.drain()
+        async with Member(f"tcp://127.0.0.1:{relay.port}") as member:
+            await until(lambda: member.uid in relay.known())
+            writer.write(to_xml(early.restamped(time.time(), 60)))
+            await writer.drain()
+            await member.report(1.0, 1.0)
+            await until(lambda: relay.dropped_early == 1 and relay.relayed == 0 and len(relay.clients) == 2)
+            assert "early" not in relay.known()
+        writer.close()
 
 
 async def test_a_mission_may_opt_out(service: MissionService) -> None:
@@ -248,3 +272,47 @@ async def test_a_stalled_server_never_holds_the_mission_up(service: MissionServi
             peer.transport.abort()
         server.close()
         await server.wait_closed()
+
+
+async def test_udp_multicast_mesh_both_ways(service: MissionService) -> None:
+    """ATAK's mesh without a server: SA multicast, here on the loopback interface."""
+    group = "239.2.3.1"
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.bind((group, 0))
+    port = sock.getsockname()[1]
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                    struct.pack("4s4s", socket.inet_aton(group), socket.inet_aton("127.0.0.1")))
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, socket.inet_aton("127.0.0.1"))
+    sock.setblocking(False)
+    loop = asyncio.get_running_loop()
+    try:
+        runtime = await service.create(MissionConfig(mission_id="mesh", grid=GRID))
+        async with attach(service, options(f"udp+multicast://{group}:{port}", multicast_if="127.0.0.1")) as bridge:
+            uids: set[str] = set()
+            async with asyncio.timeout(60):
+                while "mars.mesh.route" not in uids:
+                    uids.add(parse_uid(await loop.sock_recv(sock, 65536)))
+            where = runtime.centres.cell((1, 1))
+            sock.sendto(marker("mesh-1", where["lat_deg"], where["lon_deg"]), (group, port))
+            await until(lambda: bridge.counters["detections"] == 1)
+    finally:
+        sock.close()
+
+
+async def test_tls_with_a_client_certificate(service: MissionService, tmp_path: Path) -> None:
+    """tls:// with the client certificate a TAK server issued; a server that requires one."""
+    pki = make_pki(tmp_path)
+    ctx = ssl.create_default_context(ssl.Purpose.CLIENT_AUTH, cafile=str(pki["ca"]))
+    ctx.load_cert_chain(pki["server_cert"], pki["server_key"])
+    ctx.verify_mode = ssl.CERT_REQUIRED
+    async with TakRelay(ssl_context=ctx) as relay:
+        await simulated(service)
+        url = f"tls://127.0.0.1:{relay.port}"
+        tls = {"cert": str(pki["client_cert"]), "key": str(pki["client_key"]), "ca": str(pki["ca"])}
+        async with attach(service, options(url, **tls)) as bridge:
+            await connected(bridge)
+            await until(lambda: len(relay.known()) == 1)  # its SA came through the TLS session
+        async with attach(service, options(url, cert=str(pki["server_cert"]), key=str(pki["server_key"]))) as bad:
+            await until(lambda: bad.links[0].last_error is not None)  # a server it cannot verify: no link
+            assert bad.links[0].state is not LinkState.CONNECTED

@@ -130,12 +130,12 @@ def test_no_route_or_pin_without_a_plan() -> None:
 def test_chat_is_geochat_to_the_room() -> None:
     alert = AlertView("confidence_dropped", (1, 2), 0.2, "read absent")
     chat = chat_cot("m1", alert, (47.0, 8.0), NOW, OPTS, message_id="x-1")
-    assert chat.uid == "GeoChat.MARS.All Chat Rooms.x-1" and chat.type == "b-t-f"
+    assert chat.uid == f"GeoChat.{OPTS.sender_uid}.All Chat Rooms.x-1" and chat.type == "b-t-f"
     root = ET.fromstring(f"<d>{chat.xml_detail}</d>")
     chat_el, remarks = root.find("__chat"), root.find("remarks")
     assert chat_el is not None and chat_el.get("chatroom") == "All Chat Rooms" and chat_el.get("senderCallsign") == "MARS"
     assert remarks is not None and "confidence dropped at cell (1, 2)" in (remarks.text or "")
-    assert takproto.functions.xml2message(to_xml(chat)).takControl.contactUid == "MARS"
+    assert takproto.functions.xml2message(to_xml(chat)).takControl.contactUid == OPTS.sender_uid
 
 
 def test_restamp_moves_times_only() -> None:

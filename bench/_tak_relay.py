@@ -1,8 +1,9 @@
 """A small TAK-server stand-in for tests and ``mars bench tak``: relays CoT between TCP (or TLS) clients.
 
-It keeps the real servers' behaviours that matter to a client (checked against OpenTAKServer, docs/tak.md):
+It keeps the real servers' behaviours that matter to a client (checked against OpenTAKServer 1.7.13, docs/tak.md):
 a client is relayed to only after it sent its own position report with contact and group; whatever a client
-sends in the first ``drop_first_s`` after connecting is dropped. Each client receives in the encoding it last
+sends in the first ``drop_first_s`` after connecting is dropped, and such a connection is never relayed to or
+from (OpenTAKServer never registers it). Each client receives in the encoding it last
 sent (XML, or TAK protocol version 1 after negotiating it: the relay offers version 1 when ``offer_proto``).
 """
 
@@ -48,6 +49,7 @@ class TakRelay:
         self.clients: list[_Client] = []
         self.relayed = 0
         self.refused = 0
+        self.dropped_early = 0
         self.port = 0
         self._server: asyncio.Server | None = None
 
@@ -96,7 +98,10 @@ class TakRelay:
 
     def _frame(self, client: _Client, frame: bytes) -> None:
         if time.monotonic() - client.connected_at < self.drop_first_s:
-            client.dropped_early += 1
+            client.dropped_early += 1  # and, as OpenTAKServer does, never relay to that connection
+            self.dropped_early += 1
+            return
+        if client.dropped_early:
             return
         try:
             cot = parse_frame(frame)
@@ -120,4 +125,4 @@ class TakRelay:
 
     def stats(self) -> dict[str, Any]:
         return {"clients": len(self.clients), "known": len(self.known()), "relayed": self.relayed,
-                "refused": self.refused, "dropped_early": sum(c.dropped_early for c in self.clients)}
+                "refused": self.refused, "dropped_early": self.dropped_early}
