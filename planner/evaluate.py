@@ -11,7 +11,7 @@ Maps are paired: episode ``i`` uses the same targets for every configuration (se
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,11 +26,11 @@ from mission.scenario import Scenario
 from mission.sensor import SensorModel
 from mission.state import MissionState, apply, initial_state
 from planner.baselines import walk_to
-from planner.reach import reachable
 from planner.config import PlannerConfig
 from planner.errors import ConfigError
 from planner.guidance import GuidanceMemory
 from planner.oracle import oracle_moves
+from planner.reach import reachable
 from planner.step import Plan, plan_step
 
 Cell = tuple[int, int]
@@ -253,23 +253,42 @@ class ResultRow:
         }
 
 
+#: One episode to play: the game, the planner configuration, the person and the map's index.
+EpisodeTask = tuple[EvalSetup, PlannerConfig, HumanModel, int]
+#: Plays tasks and yields ``(index into the task list, Episode)`` as each finishes, in any order (a process
+#: pool or a Dask cluster: ``mars eval --workers``); ``None`` plays them here, one after the other.
+Runner = Callable[[Sequence[EpisodeTask]], Iterable[tuple[int, Episode]]]
+
+
+def play(task: EpisodeTask) -> Episode:
+    """One task: map ``i`` of ``setup``, its noise seeded by ``(setup.seed, i)`` only, so an episode's result
+    does not depend on where, when or beside what it runs."""
+    setup, cfg, human, i = task
+    return run_episode(setup.scenario(i), cfg, human, np.random.default_rng([setup.seed, i, 1]),
+                       max_turns=setup.max_turns)
+
+
 def evaluate(setup: EvalSetup, drone_planners: Sequence[str], humans: Sequence[HumanModel], *,
              guidance: str = "mars", base: PlannerConfig | None = None,
-             progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
-    """Run every (drone planner, person) pair on the same ``setup.episodes`` maps; one result dict per pair."""
+             progress: Callable[[int, int], None] | None = None, runner: Runner | None = None) -> list[dict[str, Any]]:
+    """Run every (drone planner, person) pair on the same ``setup.episodes`` maps; one result dict per pair.
+    ``runner`` plays the episodes elsewhere (see :data:`Runner`); the results are the same for any runner."""
     rows: list[ResultRow] = []
-    total = len(drone_planners) * len(humans) * setup.episodes
-    done = 0
+    tasks: list[EpisodeTask] = []
     for dp in drone_planners:
         cfg = (base or PlannerConfig()).with_(variant=guidance, drone_planner=dp, cells_per_leg=setup.cells_per_leg,
                                               seed=setup.seed)
         for human in humans:
-            row = ResultRow(dp, guidance, human.label)
-            for i in range(setup.episodes):
-                rng = np.random.default_rng([setup.seed, i, 1])
-                row.episodes.append(run_episode(setup.scenario(i), cfg, human, rng, max_turns=setup.max_turns))
-                done += 1
-                if progress is not None:
-                    progress(done, total)
-            rows.append(row)
+            rows.append(ResultRow(dp, guidance, human.label))
+            tasks += [(setup, cfg, human, i) for i in range(setup.episodes)]
+    played = runner(tasks) if runner is not None else ((k, play(t)) for k, t in enumerate(tasks))
+    episodes: list[Episode | None] = [None] * len(tasks)
+    for done, (k, episode) in enumerate(played, start=1):
+        episodes[k] = episode
+        if progress is not None:
+            progress(done, len(tasks))
+    for k, result in enumerate(episodes):
+        if result is None:
+            raise RuntimeError(f"episode task {k} was never played")
+        rows[k // setup.episodes].episodes.append(result)
     return [r.to_dict() for r in rows]
