@@ -9,7 +9,7 @@ TEST_ARGS ?=
 # halve the wall time (`make test PYTEST_WORKERS=0` runs everything in one process).
 PYTEST_WORKERS ?= 3
 
-.PHONY: demo test bench lint typecheck clean browser tak-server test-tak-server assets mutate crash-loop
+.PHONY: demo test bench lint typecheck clean browser tak-server test-tak-server bench-tak-server assets mutate crash-loop
 # The browser pages' npm packages (package.json, pinned by package-lock.json), copied into the Python package's
 # static files: the installed package serves them itself, nothing is fetched from the network at run time.
 ASSETS := api/static/vendor/.built
@@ -85,3 +85,6 @@ tak-server: $(TAK_SERVER)/.installed
 
 test-tak-server: $(STAMP) $(TAK_SERVER)/.installed
 	MARS_OTS_VENV=$(TAK_SERVER)/venv $(BIN)/python -m pytest -n 0 tests/tak/test_real_server.py
+
+bench-tak-server: $(STAMP) $(TAK_SERVER)/.installed
+	MARS_OTS_VENV=$(TAK_SERVER)/venv $(BIN)/python -m tests.tak.ots

@@ -17,6 +17,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -190,3 +191,20 @@ def open_tak_server(venv: Path) -> Iterator[OpenTakServer]:
         subprocess.run(["su", "postgres", "-c", f"{PG_BIN}/pg_ctl -D {pg} -m fast -w stop"], capture_output=True,
                        timeout=60, check=False)
         shutil.rmtree(root, ignore_errors=True)
+
+
+def main(argv: list[str]) -> int:
+    """``python -m tests.tak.ots [mars bench tak options]``: the TAK benchmark against a throwaway OpenTAKServer
+    (``make bench-tak-server``); OpenTAKServer's TCP port takes XML only."""
+    why = missing()
+    if why is not None:
+        print(f"cannot start OpenTAKServer: {why}", file=sys.stderr)
+        return 2
+    with open_tak_server(Path(os.environ["MARS_OTS_VENV"])) as server:
+        url = f"tcp://127.0.0.1:{server.cot_port}"
+        return subprocess.run([sys.executable, "-m", "mars", "bench", "tak", "--server", url, "--protos", "0", *argv],
+                              check=False).returncode
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
