@@ -49,3 +49,15 @@ def test_restart_benchmark_compares_the_snapshot_restart_with_a_full_replay(tmp_
     for n, row in zip((300, 1500), result["rows"]):
         assert result["extra"][f"events_at_{n}"] >= n
         assert 0 <= result["extra"][f"replayed_after_snapshot_{n}"] < 100 + 20  # one interval and one turn at most
+
+
+@pytest.mark.timeout(900)  # a hang bound: five mars eval commands and a PostgreSQL cluster on a shared machine
+def test_scale_benchmark_compares_workers_and_stores_in_one_run(tmp_path: Path) -> None:
+    out = tmp_path / "scale.json"
+    assert main(["bench", "scale", "--quick", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    figures = [row["figure"] for row in result["rows"]]
+    assert sum("PostgreSQL" in f for f in figures) == 2 and sum("SQLite" in f for f in figures) == 2
+    assert any("3 local worker processes" in f for f in figures) and any("LocalCluster" in f for f in figures)
+    assert all(row["value"] > 0 for row in result["rows"])
+    assert all(row["baseline"] == "1 worker, same run" for row in result["rows"] if "local worker" in row["figure"])
