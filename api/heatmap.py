@@ -75,8 +75,10 @@ def _tick_label(p: float) -> str:
     return "1" if p >= 1 else f"{p:g}"
 
 
-def heatmap_png(pmf: npt.ArrayLike, *, cell_px: int | None = None, legend: bool = True) -> bytes:
-    """PNG of a PMF of shape ``(rows, cols)`` (row 0 at the top), nearest-neighbour cells, with a colour bar."""
+def heatmap_png(pmf: npt.ArrayLike, *, cell_px: int | None = None, legend: bool = True,
+                walls: npt.ArrayLike | None = None) -> bytes:
+    """PNG of a PMF of shape ``(rows, cols)`` (row 0 at the top), nearest-neighbour cells, with a colour bar;
+    ``walls`` ``(rows, cols)`` (outside the search area, no-go) are hatched grey instead of coloured."""
     grid = np.asarray(pmf, dtype=np.float64)
     if grid.ndim != 2 or grid.size == 0:
         raise ValueError(f"pmf must have shape (rows, cols), got {grid.shape}")
@@ -87,6 +89,12 @@ def heatmap_png(pmf: npt.ArrayLike, *, cell_px: int | None = None, legend: bool 
     if cell_px >= 8:  # a thin darker line on each cell's north and west edge keeps equal neighbours apart
         img_cells[::cell_px, :, :] = (img_cells[::cell_px, :, :] * 0.7).astype(np.uint8)
         img_cells[:, ::cell_px, :] = (img_cells[:, ::cell_px, :] * 0.7).astype(np.uint8)
+    if walls is not None:
+        wall = np.repeat(np.repeat(np.asarray(walls, dtype=bool), cell_px, axis=0), cell_px, axis=1)
+        yy, xx = np.indices(wall.shape)
+        stripe = ((xx + yy) // max(2, cell_px // 6)) % 2 == 0
+        img_cells[wall] = (40, 38, 46)
+        img_cells[wall & stripe] = (150, 150, 160)
     heat = Image.fromarray(img_cells, "RGB")
     if not legend:
         return _png_bytes(heat)
@@ -122,8 +130,9 @@ def _png_bytes(img: Image.Image) -> bytes:
     return buf.getvalue()
 
 
-def pmf_geojson(grid: Grid, pmf: npt.ArrayLike) -> dict[str, Any]:
-    """A GeoJSON FeatureCollection: one Polygon per cell (lon, lat order, closed ring) with ``row``, ``col``, ``p``.
+def pmf_geojson(grid: Grid, pmf: npt.ArrayLike, walls: npt.ArrayLike | None = None) -> dict[str, Any]:
+    """A GeoJSON FeatureCollection: one Polygon per cell (lon, lat order, closed ring) with ``row``, ``col``, ``p``
+    and ``open`` (False on ``walls``: outside the search area or in a no-go zone).
 
     Rings run counter-clockwise (north-west, south-west, south-east, north-east), as RFC 7946 asks of exteriors.
     """
@@ -134,6 +143,7 @@ def pmf_geojson(grid: Grid, pmf: npt.ArrayLike) -> dict[str, Any]:
     s = grid.cell_size_m
     vv, uu = np.indices((rows + 1, cols + 1), dtype=np.float64)
     lat, lon = grid.uv_to_latlon(uu * s, vv * s)  # corners, shape (rows + 1, cols + 1)
+    shut = np.zeros((rows, cols), dtype=bool) if walls is None else np.asarray(walls, dtype=bool)
     features = []
     for r in range(rows):
         for c in range(cols):
@@ -148,7 +158,7 @@ def pmf_geojson(grid: Grid, pmf: npt.ArrayLike) -> dict[str, Any]:
                 {
                     "type": "Feature",
                     "geometry": {"type": "Polygon", "coordinates": [ring]},
-                    "properties": {"row": r, "col": c, "p": float(values[r, c])},
+                    "properties": {"row": r, "col": c, "p": float(values[r, c]), "open": not bool(shut[r, c])},
                 }
             )
     return {"type": "FeatureCollection", "features": features}

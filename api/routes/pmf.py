@@ -35,9 +35,10 @@ async def get_pmf(
     legend: bool = Query(True, description="PNG: draw the colour bar"),
 ) -> Any:
     runtime = service.get(mission_id)
+    walls = runtime.state.config.walls if runtime.state.config.area is not None else None
     if format == "png":
         pmf = runtime.state.pmf()
-        png = await anyio.to_thread.run_sync(lambda: heatmap_png(pmf, cell_px=cell_px, legend=legend))
+        png = await anyio.to_thread.run_sync(lambda: heatmap_png(pmf, cell_px=cell_px, legend=legend, walls=walls))
         return Response(png, media_type="image/png", headers={"Cache-Control": "no-store"})
     if format == "kmz":
         pmf = runtime.state.pmf()
@@ -47,6 +48,6 @@ async def get_pmf(
                                                       "Content-Disposition": f'attachment; filename="{mission_id}.kmz"'})
     if format == "geojson":
         pmf = runtime.state.pmf()
-        doc = await anyio.to_thread.run_sync(pmf_geojson, runtime.grid, pmf)
+        doc = await anyio.to_thread.run_sync(pmf_geojson, runtime.grid, pmf, walls)
         return JSONResponse(doc, media_type="application/geo+json")
     return runtime.pmf_view()

@@ -82,3 +82,26 @@ async def test_a_last_known_point_prior_is_served_as_the_pmf(client: httpx.Async
     bad = await create(client, prior={"kind": "lkp", "lat_deg": float(lat), "lon_deg": float(lon),
                                       "rings_m": [5], "percentiles": [150]})
     assert bad.status_code == 422 and "percentiles" in bad.text
+
+
+async def test_the_pmf_png_hatches_walls_and_its_geojson_marks_them(client: httpx.AsyncClient) -> None:
+    import io
+
+    from PIL import Image
+
+    r = await create(client)
+    mid = r.json()["mission_id"]
+    png = await client.get(f"/api/v1/missions/{mid}/pmf", params={"format": "png", "cell_px": 24, "legend": False},
+                           headers=VIEW)
+    img = Image.open(io.BytesIO(png.content)).convert("RGB")
+    assert img.size == (12 * 24, 8 * 24)
+
+    def cell_colours(r: int, c: int) -> set[tuple[int, int, int]]:
+        return {img.getpixel((c * 24 + x, r * 24 + y)) for x in range(2, 22) for y in range(2, 22)}
+
+    assert cell_colours(6, 8) == {(40, 38, 46), (150, 150, 160)}  # outside the L: hatched
+    assert cell_colours(1, 6) == {(40, 38, 46), (150, 150, 160)}  # the pond: hatched
+    assert len(cell_colours(1, 1)) == 1 and (150, 150, 160) not in cell_colours(1, 1)  # open: one heat colour
+    doc = (await client.get(f"/api/v1/missions/{mid}/pmf", params={"format": "geojson"}, headers=VIEW)).json()
+    shut = {(f["properties"]["row"], f["properties"]["col"]) for f in doc["features"] if not f["properties"]["open"]}
+    assert (6, 8) in shut and (1, 6) in shut and (1, 1) not in shut and len(doc["features"]) == 96
