@@ -105,4 +105,7 @@ async def _serve(fleet: object, duration_s: float | None) -> None:
             await asyncio.wait_for(stop.wait(), duration_s)
         except TimeoutError:
             pass
+    refused = {k: v for k, v in fleet.refused.items() if v}
+    if refused:  # what signing kept out, for the operator (each kind was also logged once per burst)
+        print(f"simulator refused frames: {', '.join(f'{v} {k}' for k, v in refused.items())}", file=sys.stderr)
     print("simulator stopped", file=sys.stderr)
