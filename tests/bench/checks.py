@@ -25,7 +25,7 @@ def run_bench(name: str, args: list[str], tmp_path: Path) -> dict[str, Any]:
         baseline = str(row["baseline"] or "").lower()
         assert not baseline.startswith(("goal", "limit")), f"a goal shown as a baseline: {row}"
         if row["ratio"] is not None and row["baseline_value"]:
-            assert math.isclose(row["ratio"], row["value"] / row["baseline_value"], rel_tol=1e-9), row
+            assert math.isclose(row["ratio"], row["value"] / row["baseline_value"], rel_tol=0.01), row  # 3 digits
     return result
 
 
