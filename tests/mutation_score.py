@@ -16,6 +16,8 @@ from pathlib import Path
 from mutmut.stats import status_by_exit_code
 
 _DEAD_FIELDS = "the control message's type and conditions are never read: pump() dispatches on seq -1 alone"
+_FALSY = "False -> None: read only as a truth value (a type error mypy --strict reports, not a behaviour)"
+_PADDING = "pads with more zeros than 7 - len(values): only the first seven are ever read"
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
@@ -27,6 +29,11 @@ EQUIVALENT: dict[str, str] = {
     "api.hub.x_pump__mutmut_4": "awaiting get() on a non-empty queue returns the same message get_nowait() would",
     "api.hub.x_pump__mutmut_21": _TIMING,
     "api.hub.x_pump__mutmut_23": _TIMING,
+    "mavlink_io.command.xǁCommandTransactionǁ__init____mutmut_30": _FALSY,
+    "mavlink_io.command.xǁCommandTransactionǁ__init____mutmut_32": _FALSY,
+    "mavlink_io.command.x__p__mutmut_6": _PADDING,
+    "mavlink_io.command.x__p__mutmut_7": _PADDING,
+    "mavlink_io.command.x_reposition__mutmut_10": "drops frame=GLOBAL_RELATIVE_ALT, which is CommandSpec's default",
 }
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}

@@ -4,6 +4,7 @@ defaults (1 s, 3 resends, 30 s in progress), its targets and its lifecycle. Clos
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import pytest
 
@@ -16,20 +17,20 @@ GCS = Codec(250, 190)
 NAN = math.nan
 CUSTOM = float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
 
-# builder -> (command id, param1..7); NaN compares equal to NaN below
+# builder, called inside the test (so a coverage run ties it to the test) -> (command id, param1..7); NaN == NaN
 LONG = [
-    (cmd.arm(), 400, (1, 0, 0, 0, 0, 0, 0)),
-    (cmd.arm(force=True), 400, (1, 21196, 0, 0, 0, 0, 0)),
-    (cmd.disarm(), 400, (0, 0, 0, 0, 0, 0, 0)),
-    (cmd.disarm(force=True), 400, (0, 21196, 0, 0, 0, 0, 0)),
-    (cmd.takeoff(12.0, ardupilot=True), 22, (0, 0, 0, NAN, NAN, NAN, 12)),
-    (cmd.takeoff(12.0, ardupilot=False, home_amsl_m=488.0), 22, (0, 0, 0, NAN, NAN, NAN, 500)),
-    (cmd.takeoff(12.0, ardupilot=False), 22, (0, 0, 0, NAN, NAN, NAN, NAN)),
-    (cmd.mission_start(), 300, (0, 0, 0, 0, 0, 0, 0)),
-    (cmd.mission_start(2, 5), 300, (2, 5, 0, 0, 0, 0, 0)),
-    (cmd.set_current(4), 224, (4, 0, 0, 0, 0, 0, 0)),
-    (cmd.request_message(148), 512, (148, 0, 0, 0, 0, 0, 0)),
-    (cmd.set_mode_ardupilot(cmd.ArduCopterMode.GUIDED), 176, (CUSTOM, 4, 0, 0, 0, 0, 0)),
+    (lambda: cmd.arm(), 400, (1, 0, 0, 0, 0, 0, 0)),
+    (lambda: cmd.arm(force=True), 400, (1, 21196, 0, 0, 0, 0, 0)),
+    (lambda: cmd.disarm(), 400, (0, 0, 0, 0, 0, 0, 0)),
+    (lambda: cmd.disarm(force=True), 400, (0, 21196, 0, 0, 0, 0, 0)),
+    (lambda: cmd.takeoff(12.0, ardupilot=True), 22, (0, 0, 0, NAN, NAN, NAN, 12)),
+    (lambda: cmd.takeoff(12.0, ardupilot=False, home_amsl_m=488.0), 22, (0, 0, 0, NAN, NAN, NAN, 500)),
+    (lambda: cmd.takeoff(12.0, ardupilot=False), 22, (0, 0, 0, NAN, NAN, NAN, NAN)),
+    (lambda: cmd.mission_start(), 300, (0, 0, 0, 0, 0, 0, 0)),
+    (lambda: cmd.mission_start(2, 5), 300, (2, 5, 0, 0, 0, 0, 0)),
+    (lambda: cmd.set_current(4), 224, (4, 0, 0, 0, 0, 0, 0)),
+    (lambda: cmd.request_message(148), 512, (148, 0, 0, 0, 0, 0, 0)),
+    (lambda: cmd.set_mode_ardupilot(cmd.ArduCopterMode.GUIDED), 176, (CUSTOM, 4, 0, 0, 0, 0, 0)),
 ]
 
 
@@ -37,9 +38,10 @@ def _same(a: float, b: float) -> bool:
     return (math.isnan(a) and math.isnan(b)) or a == b
 
 
-@pytest.mark.parametrize(("spec", "command", "params"), LONG, ids=[f"{c}-{i}" for i, (_, c, _) in enumerate(LONG)])
-def test_each_builder_sends_its_command_long(spec: cmd.CommandSpec, command: int, params: tuple[float, ...]) -> None:
-    tx = cmd.CommandTransaction(GCS.mav, spec, target_system=7, target_component=3)
+@pytest.mark.parametrize(("build", "command", "params"), LONG, ids=[f"{c}-{i}" for i, (_, c, _) in enumerate(LONG)])
+def test_each_builder_sends_its_command_long(build: Callable[[], cmd.CommandSpec], command: int,
+                                            params: tuple[float, ...]) -> None:
+    tx = cmd.CommandTransaction(GCS.mav, build(), target_system=7, target_component=3)
     (msg,) = tx.start(0.0)
     (wire,) = Codec.parse(GCS.pack(msg))  # through the codec: what a vehicle reads
     assert wire.get_type() == "COMMAND_LONG" and (wire.target_system, wire.target_component) == (7, 3)
