@@ -52,7 +52,7 @@ bench: $(STAMP) $(ASSETS)
 	$(BIN)/mars bench all --report docs/benchmarks.md
 
 # Mutation testing of the pure core (mutmut; what is mutated and which fast unit tests run: pyproject.toml
-# [tool.mutmut]), then the score per module and every surviving mutant (tests/mutation_score.py). About 7,600
+# [tool.mutmut]), then the score per module and every surviving mutant (tests/mutation_score.py). Over 7,500
 # mutants in all, hours on two shared cores: scope it, e.g. `make mutate MUTATE='api.hub* mavlink_io.command*'`.
 # Results stay in mutants/; a re-run skips what was already tried (delete mutants/ after changing tests).
 MUTATE ?=
