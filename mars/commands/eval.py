@@ -11,17 +11,13 @@ from pathlib import Path
 from typing import Any
 
 from mars.cli import CliError
-from mars.cluster import ClusterError, dask_runner, default_workers, scheduler_info
 from mars.commands._area import add_area_options, load_search_area
+from mars.commands._cluster import add_cluster_options, check_cluster_options, chosen_workers, episode_runner
 from planner.config import DRONE_PLANNERS, VARIANTS
 from planner.errors import PlannerError
 from planner.evaluate import EvalSetup, HumanModel, evaluate
 
 DEFAULT_HUMANS = ("compliant", "greedy", "random")
-
-
-#: Without --workers, runs of fewer episodes than this play in this process.
-SMALL_RUN = 40
 
 
 def register(subparsers: Any) -> None:
@@ -49,11 +45,7 @@ def register(subparsers: Any) -> None:
                    help="with --area: cell side in metres (default 4, the study's)")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the results as JSON")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="play the episodes on N local worker processes (a Dask LocalCluster; default: the "
-                        "machine's cores; 1: in this process). The results are the same for any N")
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
-                   help="play the episodes on a running Dask distributed cluster instead")
+    add_cluster_options(p)
     p.set_defaults(func=run)
 
 
@@ -173,27 +165,12 @@ def run(args: argparse.Namespace) -> int:
               f"{int(area.walkable.sum())} open, {int((~area.inside).sum())} outside, "
               f"{int((area.inside & area.blocked).sum())} no-go", file=sys.stderr)
     progress = None if args.no_progress else _Progress(sys.stderr.isatty())
-    if args.workers is not None and args.workers < 1:
-        raise CliError(f"--workers must be >= 1, got {args.workers}")
-    if args.workers is not None and args.scheduler is not None:
-        raise CliError("--workers and --scheduler exclude each other: the cluster has its own workers")
+    check_cluster_options(args)
     t0 = time.monotonic()
     n_episodes = len(planners) * len(humans) * setup.episodes
-    # by default, a few episodes are played here: a local cluster's start-up (~2 s) would cost more than it saves
-    workers = args.workers if args.workers is not None else (
-        None if args.scheduler else (1 if n_episodes < SMALL_RUN else default_workers()))
-    if args.scheduler is None and workers == 1:
-        results = evaluate(setup, planners, humans, guidance=args.guidance, progress=progress)
-    else:
-        if not args.no_progress:
-            print(f"playing {n_episodes} episodes "
-                  f"{scheduler_info(args.scheduler, workers)}", file=sys.stderr)
-        try:
-            with dask_runner(workers=workers, scheduler=args.scheduler) as runner:
-                results = evaluate(setup, planners, humans, guidance=args.guidance, progress=progress,
-                                   runner=runner)
-        except ClusterError as exc:
-            raise CliError(str(exc)) from None
+    workers = chosen_workers(args, n_episodes)
+    with episode_runner(args, n_episodes, announce=not args.no_progress) as runner:
+        results = evaluate(setup, planners, humans, guidance=args.guidance, progress=progress, runner=runner)
     wall_s = time.monotonic() - t0
     print(format_table(results))
     if args.json is not None:
