@@ -1,4 +1,5 @@
-"""``create_app(settings)``: the FastAPI application of the guidance service (nothing is built at import)."""
+"""``create_app(settings, service, vehicles)``: the FastAPI application of the guidance service (nothing is built
+at import; ``mars.composition`` builds the whole server)."""
 
 from __future__ import annotations
 
@@ -16,12 +17,14 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from swagger_ui_bundle import swagger_ui_path
 
+from api.deps import Vehicles
 from api.errors import InvalidRequest, MissionEnded, MissionNotFound
 from api.limits import BodySizeLimit
 from api.routes import ROUTERS
 from api.service import MissionService
 from api.settings import Settings
-from mission import EventError, OutsideGridError, SpecError, StoreError, StoreUnavailableError, open_store
+from mission import (ActionError, EventError, OutsideGridError, SpecError, StoreError, StoreUnavailableError,
+                     open_store)
 
 log = logging.getLogger(__name__)
 STATIC_DIR = Path(__file__).with_name("static")
@@ -104,7 +107,7 @@ def _install_handlers(app: FastAPI) -> None:
         return JSONResponse({"detail": str(exc)}, 409)
 
     async def invalid(_: Request, exc: Exception) -> JSONResponse:
-        assert isinstance(exc, (InvalidRequest, SpecError))
+        assert isinstance(exc, (InvalidRequest, SpecError, ActionError))
         return _unprocessable(exc.field, str(exc))
 
     async def event_error(_: Request, exc: Exception) -> JSONResponse:
@@ -125,12 +128,10 @@ def _install_handlers(app: FastAPI) -> None:
     app.add_exception_handler(MissionEnded, ended)
     app.add_exception_handler(InvalidRequest, invalid)
     app.add_exception_handler(SpecError, invalid)
+    app.add_exception_handler(ActionError, invalid)
     app.add_exception_handler(EventError, event_error)
     app.add_exception_handler(OutsideGridError, event_error)
     app.add_exception_handler(StoreError, store_error)
-
-
-Extension = Callable[[MissionService], AbstractAsyncContextManager[object]]
 
 
 def _install_docs(app: FastAPI) -> None:
@@ -146,14 +147,17 @@ def _install_docs(app: FastAPI) -> None:
     app.add_api_route("/docs", docs, methods=["GET"], include_in_schema=False)
 
 
-def create_app(settings: Settings, *, service: MissionService | None = None,
-               extensions: Sequence[Extension] = ()) -> FastAPI:
-    """The app; its lifespan opens the store at ``settings.db_path`` and rebuilds the missions in it.
+Extension = Callable[[MissionService], AbstractAsyncContextManager[object]]
 
-    Pass ``service`` to run on an existing :class:`MissionService` (its store stays open afterwards).
-    ``extensions`` are entered, in order, once the missions are rebuilt and left at shut-down, each called with
-    the service: this is where a vehicle adapter starts its links (see ``mars serve --vehicle``).
-    """
+
+def create_app(settings: Settings, service: MissionService | None = None, vehicles: Vehicles | None = None, *,
+               extensions: Sequence[Extension] = ()) -> FastAPI:
+    """The app; its lifespan rebuilds the missions of ``service`` (by default a service on a store opened at
+    ``settings.db_path``, closed at shut-down; a given service's store stays open), then enters ``vehicles``
+    (the adapter that flies the missions, e.g. ``mars serve --vehicle``) and the other adapters (each of
+    ``extensions`` is called with the service, e.g. the TAK bridge) until shut-down."""
+    if vehicles is not None and service is None:
+        raise ValueError("vehicles fly the missions of a given service: pass the service they were built on")
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[dict[str, Any]]:
@@ -167,6 +171,8 @@ def create_app(settings: Settings, *, service: MissionService | None = None,
             await svc.start()
             app.state.service = svc
             async with AsyncExitStack() as stack:
+                if vehicles is not None:
+                    await stack.enter_async_context(vehicles)
                 for extension in extensions:
                     await stack.enter_async_context(extension(svc))
                 yield {}
@@ -185,6 +191,7 @@ def create_app(settings: Settings, *, service: MissionService | None = None,
         redoc_url=None,
     )
     app.state.settings = settings
+    app.state.vehicles = vehicles
     _install_handlers(app)
     for router in ROUTERS:
         app.include_router(router, prefix="/api/v1")

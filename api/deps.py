@@ -1,4 +1,4 @@
-"""Dependencies declared by type: the settings, the mission service, and the two access roles.
+"""Dependencies declared by type: the settings, the mission service, the vehicles, and the two access roles.
 
 Tokens travel as ``Authorization: Bearer <token>`` or, where a header cannot be set (a browser's WebSocket, an
 ``<img src>``), as the ``token`` query parameter. The operator token may do everything the viewer token may.
@@ -8,12 +8,30 @@ from __future__ import annotations
 
 import enum
 import secrets
-from typing import Annotated
+from collections.abc import Mapping
+from typing import Annotated, Any, Protocol
 
 from fastapi import Depends, HTTPException, Request, WebSocket, status
 
 from api.service import MissionService
 from api.settings import Settings
+
+
+class Vehicles(Protocol):
+    """What the app needs of the vehicles that fly its missions (``api.vehicles.VehicleAdapter``): entered by
+    the lifespan once the missions are rebuilt, and asked whose turn it is in the missions it flies and how many
+    detections it could never store (by reason)."""
+
+    @property
+    def unstorable(self) -> Mapping[str, int]: ...
+
+    async def __aenter__(self) -> Any: ...
+
+    async def __aexit__(self, *exc: object) -> None: ...
+
+    def flies(self, mission_id: str) -> bool: ...
+
+    def turn_view(self, mission_id: str) -> dict[str, Any]: ...
 
 
 class Role(enum.Enum):
@@ -60,6 +78,10 @@ def get_service(request: Request) -> MissionService:
     return request.app.state.service  # type: ignore[no-any-return]
 
 
+def get_vehicles(request: Request) -> Vehicles | None:
+    return request.app.state.vehicles  # type: ignore[no-any-return]
+
+
 def require_viewer(request: Request) -> Role:
     return role_for(request.app.state.settings, _presented_token(request.headers, request.query_params))
 
@@ -81,5 +103,6 @@ def websocket_role(websocket: WebSocket) -> Role:
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 ServiceDep = Annotated[MissionService, Depends(get_service)]
+VehiclesDep = Annotated[Vehicles | None, Depends(get_vehicles)]
 ViewerDep = Annotated[Role, Depends(require_viewer)]
 OperatorDep = Annotated[Role, Depends(require_operator)]

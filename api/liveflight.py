@@ -1,9 +1,9 @@
 """Simulated drones in real time, for ``live``-paced simulated missions without vehicles.
 
 In ``live`` pacing nothing waits for the person: every drone flies its leg one cell per ``cell_size_m /
-cruise_speed_m_s`` seconds (divided by ``speedup``), reads each cell it enters with the scenario's noisy sensor
-(the same seeded generator as the turn model: mission id and event seq), and each reading is applied and
-re-planned the moment it arrives. A drone finishes the leg it is flying before it takes the newest plan's leg
+cruise_speed_m_s`` seconds (divided by ``speedup``), reads each cell it enters from the mission's environment
+(reading number ``k`` of the mission draws the environment's ``k``-th noise, as in the turn), and each reading is
+applied and re-planned the moment it arrives. A drone finishes the leg it is flying before it takes the newest plan's leg
 ("re-planned at the end of each leg"). The flight is a background task of the service; it stops when the
 mission ends and pauses while the mission is paused.
 """
@@ -13,10 +13,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
-import zlib
 from typing import TYPE_CHECKING
-
-import numpy as np
 
 from api.errors import MissionEnded
 from mission import DroneMoved, Event, EventError, Reading
@@ -36,8 +33,8 @@ def cell_time_s(runtime: MissionRuntime, speedup: float) -> float:
 
 async def fly(runtime: MissionRuntime, *, speedup: float = 1.0) -> None:
     """Fly the mission's drones until it ends (run as a task; cancel it to stop)."""
-    scenario = runtime.config.scenario
-    assert scenario is not None
+    environment = runtime.environment
+    assert environment is not None
     flying: dict[int, list[Cell]] = {}
     period = cell_time_s(runtime, speedup)
     while not runtime.state.ended:
@@ -46,7 +43,7 @@ async def fly(runtime: MissionRuntime, *, speedup: float = 1.0) -> None:
         if state.paused or state.ended:
             continue
         t_s = time.time()
-        rng = np.random.default_rng([zlib.crc32(runtime.mission_id.encode()), runtime.last_event_seq + 1])
+        index = state.readings
         batch: list[Event] = []
         for sid in sorted(state.drones):
             if not flying.get(sid):  # the leg is done: take the newest plan's
@@ -55,11 +52,12 @@ async def fly(runtime: MissionRuntime, *, speedup: float = 1.0) -> None:
                 continue
             r, c = flying[sid].pop(0)
             batch.append(DroneMoved(t_s, sid, r, c))
-            batch.append(Reading(t_s, r, c, scenario.read(r, c, rng), source="sim", system_id=sid))
+            batch.append(Reading(t_s, r, c, environment.read(r, c, index), source="sim", system_id=sid))
+            index += 1
         if not batch:
             continue
         try:
-            await runtime.submit(batch, replan=True)
+            await runtime.submit(batch, plan="legs")
         except MissionEnded:
             return
         except EventError:  # the person ended or reshaped the mission between our look and our submit

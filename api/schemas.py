@@ -213,14 +213,17 @@ class GuidanceOut(BaseModel):
 
 
 class PmfOut(BaseModel):
-    """Descriptive guidance: P(target) per cell, ``p[row][col]``, row 0 at the north edge."""
+    """Descriptive guidance: P(target) per cell, ``p[row][col]``, row 0 at the north edge; ``resolved[row][col]``
+    is true where the cell was acted on or a target went off (nothing is left to do there)."""
 
     model_config = ConfigDict(json_schema_extra={"examples": [{
-        "rows": 2, "cols": 3, "p": [[0.09, 0.09, 0.52], [0.0, 0.09, 0.01]], "max_p": 0.52,
+        "rows": 2, "cols": 3, "p": [[0.09, 0.09, 0.52], [0.0, 0.09, 0.01]],
+        "resolved": [[False, False, False], [True, False, False]], "max_p": 0.52,
         "expected_targets": 0.8, "entropy_bits": 3.1, "scale": "log10"}]})
     rows: int
     cols: int
     p: list[list[float]]
+    resolved: list[list[bool]]
     max_p: float
     expected_targets: float
     entropy_bits: float
@@ -388,6 +391,29 @@ class VehicleOut(BaseModel):
 
 class VehicleList(BaseModel):
     items: list[VehicleOut]
+
+
+class TurnOut(BaseModel):
+    """Whose turn it is. ``phase`` "person" (act now) or "drones" (they fly this turn's legs; simulated drones
+    fly within the person's request, so their missions are always at "person"); ``turn`` counts the person's
+    actions, ``turns_flown`` the drone turns (the round's first one flies before the person's first action);
+    ``legs`` and ``vehicles`` by drone id for a mission flown by vehicles."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "mission_id": "m-3f2a9c1e", "pacing": "turns", "status": "running", "phase": "drones", "turn": 3,
+        "turns_flown": 4, "person_actions": 3,
+        "legs": {"1": {"cells": [[3, 8], [2, 8], [1, 8]], "reached": 0, "done": False, "timed_out": False,
+                       "uploads": 1}},
+        "vehicles": {"1": {"system_id": 1, "link": "connected", "reboots": 0, "losses": 0, "unavailable": None}}}]})
+    mission_id: str
+    pacing: str
+    status: Literal["running", "ended"]
+    phase: Literal["person", "drones"]
+    turn: int
+    turns_flown: int
+    person_actions: int
+    legs: dict[str, dict[str, Any]]
+    vehicles: dict[str, dict[str, Any]]
 
 
 class HealthOut(BaseModel):

@@ -2,38 +2,27 @@
 
 Every input goes through :meth:`MissionRuntime.submit`: the events are checked against the state (a bad one
 changes nothing), appended to the store (durable before anything is acknowledged), folded into the state, then
-the mission is re-planned off the event loop and the changes are broadcast on the mission's :class:`Hub`.
-
-*Where plans were made is in the log.* Each re-plan appends one ``LegAssigned`` per drone. Rebuilding a mission
-after a restart folds its log and re-runs the planner at the start of every ``LegAssigned`` group, with the same
-planner memory and the same events since the previous plan, so the PMF, the guidance and its hysteresis come out
-exactly as before the crash.
-
-Drones. ``drone_source="simulated"`` (no vehicles): in ``turns`` pacing each person action is followed, in the
-same durable batch, by every drone flying its leg, one ``DroneMoved`` and one ``Reading`` per cell, the reading
-drawn from the scenario's noisy sensor with a generator seeded by (mission id, event seq), so a replayed or
-resumed mission draws the same noise. ``drone_source="vehicles"``: a vehicle adapter flies the legs. It listens
-with :meth:`MissionService.add_plan_listener` (called with the runtime, the plan and the drones whose legs
-changed) and reports positions and readings through :meth:`MissionRuntime.submit`.
+the mission is planned off the event loop and the changes are broadcast on the mission's :class:`Hub`. The turn
+(Algorithm 1) and the rules of an action are :mod:`planner.turns` and :mod:`mission.rules`, the functions the
+evaluator plays; docs/architecture.md describes the order and how the log records where plans were made.
 """
 
 from __future__ import annotations
 
 import asyncio
+import functools
 import inspect
 import logging
 import time
-import zlib
 from collections import deque
 from collections.abc import Awaitable, Callable, Sequence
 from typing import Any, Literal
 
 import anyio
-import numpy as np
 
 from api.errors import InvalidRequest, MissionEnded, MissionNotFound
 from api.hub import ALL_CONDITIONS, Client, Hub, encode
-from api.planning import AlertView, PlanView, default_config, make_plan
+from api.plan_view import AlertView, PlanView, default_config, make_plan, view_plan_of
 from api.snapshots import capture, newest_image, restore
 from api.views import (
     PATH_CONDITIONS,
@@ -43,15 +32,17 @@ from api.views import (
     mission_view,
     pmf_view,
     snapshot_view,
+    turn_view,
     vehicle_view,
 )
 from mission import (
-    DIRECTIONS,
     BatteryStatus,
     Detonation,
     DroneMoved,
+    Environment,
     Event,
     Grid,
+    GuidancePlanned,
     ItemReached,
     LegAssigned,
     LinkStateChanged,
@@ -69,7 +60,8 @@ from mission import (
     fold_flagging,
     initial_state,
 )
-from mission.scenario import Cell
+from mission.rules import person_action
+from planner.turns import MARKERS, DroneTurn, PlanKind, drone_turn, fold, markers
 
 log = logging.getLogger(__name__)
 
@@ -86,12 +78,6 @@ _PLANNED_INPUTS = (Reading, PersonMoved, PersonActed, Detonation)
 SNAPSHOT_EVERY = 500
 
 
-def _fold(state: MissionState, events: Sequence[Event]) -> MissionState:
-    for event in events:
-        state = apply(state, event)
-    return state
-
-
 class MissionRuntime:
     """One running mission. Use :meth:`MissionService.create` or :meth:`MissionService.start` to get one."""
 
@@ -105,12 +91,14 @@ class MissionRuntime:
         self.centres = CellCentres.of(self.grid)
         self.planner_config = default_config(state)
         self.drone_source: DroneSource = drone_source
+        scenario = state.config.scenario
+        #: a simulated mission's truth and sensor (``None`` in the field)
+        self.environment = Environment.of_mission(self.mission_id, scenario) if scenario is not None else None
         self.plan: PlanView | None = None
         self.memory: Any = None
-        self.pending: list[Event] = []  # folded since the last plan
+        self.pending: list[Event] = []  # folded since the last plan, markers left out
         self.last_event_seq = last_event_seq
-        self.found: list[Cell] = []
-        self.detonated: list[Cell] = []
+        self.turns_flown = 0  # legs plans so far (turns pacing: the drone turns)
         self.alerts: deque[AlertView] = deque(maxlen=20)
         self.hub = Hub(self.mission_id, queue_size=service.queue_size, history=service.history)
         self.hub.reset(last_event_seq * SEQ_PER_EVENT)
@@ -118,11 +106,15 @@ class MissionRuntime:
         self._listeners: list[PlanListener] = []
         self.snapshot_seq = last_event_seq  # the event of the newest snapshot (or the start)
 
+    @property
+    def simulated_turns(self) -> bool:
+        """Turns pacing played here: simulated drones read the environment within the person's request."""
+        return self.drone_source == "simulated" and self.config.pacing == "turns" and self.environment is not None
+
     # -- views ------------------------------------------------------------------------------------------------
     def mission_view(self) -> dict[str, Any]:
-        return mission_view(self.state, self.centres, found=self.found, detonated=self.detonated,
-                            last_event_seq=self.last_event_seq, planner=self.plan.planner if self.plan else "none",
-                            drone_source=self.drone_source)
+        return mission_view(self.state, self.centres, last_event_seq=self.last_event_seq,
+                            planner=self.plan.planner if self.plan else "none", drone_source=self.drone_source)
 
     def guidance_view(self) -> dict[str, Any]:
         return guidance_view(self.state, self.plan, self.centres)
@@ -133,6 +125,10 @@ class MissionRuntime:
     def vehicles_view(self) -> list[dict[str, Any]]:
         src = "simulated" if self.drone_source == "simulated" else "vehicle"
         return [vehicle_view(self.state, sid, self.centres, source=src) for sid in sorted(self.state.drones)]
+
+    def turn_view(self) -> dict[str, Any]:
+        """The turn phase of a mission whose drones fly here (simulated): always the person's turn."""
+        return turn_view(self.state, phase="person", turns_flown=self.turns_flown)
 
     def snapshot(self, condition: str) -> dict[str, Any]:
         return snapshot_view(condition, self.mission_view(), self.vehicles_view(),
@@ -153,64 +149,66 @@ class MissionRuntime:
         self._listeners.append(listener)
 
     # -- input ------------------------------------------------------------------------------------------------
-    async def submit(self, events: Event | Sequence[Event], *, replan: bool = True) -> list[int]:
-        """Check, store, fold, re-plan and broadcast ``events``; returns their store seqs.
+    async def submit(self, events: Event | Sequence[Event], *, plan: PlanKind | None = "legs") -> list[int]:
+        """Check, store, fold, plan (a ``plan`` plan; ``None``: none) and broadcast ``events``; returns their
+        store seqs.
 
         Raises :class:`MissionEnded` after the end, ``mission.EventError`` for an event that does not fit (then
         nothing is stored).
         """
         batch = [events] if not isinstance(events, Sequence) else list(events)
         async with self.lock:
-            seqs, planned = await self._submit_locked(batch, replan=replan)
+            seqs, planned = await self._submit_locked(batch, plan=plan)
         await self._notify(planned)  # outside the lock: a listener may submit in turn
         return seqs
 
-    async def _submit_locked(self, batch: list[Event], *, replan: bool
+    async def _submit_locked(self, batch: list[Event], *, plan: PlanKind | None
                              ) -> tuple[list[int], tuple[PlanView, frozenset[int]] | None]:
         if self.state.ended and not all(accepted_after_end(e) for e in batch):
             raise MissionEnded(self.mission_id, self.state.end_reason or "")
         before = self.state
         after, batch = fold_flagging(before, batch)  # raises EventError before anything is stored
-        seqs = await anyio.to_thread.run_sync(self.service.store.append_many, self.mission_id, batch)
+        seqs = await self._append(batch)
         self._folded(batch, after, seqs[-1] if seqs else self.last_event_seq)
         planned: tuple[PlanView, frozenset[int]] | None = None
-        if replan and not after.ended and batch:
+        if plan is not None and not after.ended and batch:
             try:
-                changed_legs = await self._replan()
+                changed_legs = await self._replan(plan)
             except Exception:  # the input is stored and applied; the next input (or a restart) plans again
                 log.exception("mission %s: planning failed; the guidance stays as it was", self.mission_id)
             else:
                 assert self.plan is not None
                 planned = (self.plan, changed_legs)
         elif after.ended and not before.ended:
-            self.plan = self.plan and PlanView(robot_legs={}, planner=self.plan.planner, memory=self.plan.memory)
+            self._ended_plan()
         self._broadcast(before, batch, planned is not None)
         return seqs, planned
 
+    async def _append(self, batch: Sequence[Event]) -> list[int]:
+        return await anyio.to_thread.run_sync(self.service.store.append_many, self.mission_id, list(batch))
+
     def _folded(self, batch: Sequence[Event], state: MissionState, last_seq: int) -> None:
-        for event in batch:
-            if isinstance(event, PersonActed) and event.outcome == "target":
-                self.found.append((event.row, event.col))
-            elif isinstance(event, Detonation):
-                self.detonated.append((event.row, event.col))
         self.state = state
         self.last_event_seq = last_seq
-        self.pending.extend(e for e in batch if not isinstance(e, LegAssigned))
+        self.pending.extend(e for e in batch if not isinstance(e, MARKERS))
 
-    async def _replan(self) -> frozenset[int]:
-        """Plan off the loop, record the legs (the plan's marker in the log); returns drones whose leg changed."""
+    def _ended_plan(self) -> None:
+        """After the end nothing flies: the plan keeps its guidance (shown as ended) without legs."""
+        if self.plan is not None:
+            self.plan = PlanView(robot_legs={}, planner=self.plan.planner, memory=self.plan.memory, kind=self.plan.kind)
+
+    async def _replan(self, kind: PlanKind) -> frozenset[int]:
+        """Plan off the loop, record the plan's markers; returns the drones whose leg changed."""
         state, memory, pending = self.state, self.memory, tuple(self.pending)
-        plan = await anyio.to_thread.run_sync(make_plan, state, memory, self.planner_config, pending)
-        old = {sid: st.leg for sid, st in state.vehicles.items()}
-        t_s = time.time()
-        marks = [LegAssigned(t_s, sid, tuple(plan.robot_legs.get(sid, ()))) for sid in sorted(state.drones)]
-        after = _fold(state, marks)
-        seqs = await anyio.to_thread.run_sync(self.service.store.append_many, self.mission_id, marks)
+        plan = await anyio.to_thread.run_sync(make_plan, kind, state, memory, self.planner_config, pending)
+        marks = markers(kind, state, plan.robot_legs, time.time())
+        after = fold(state, marks)
+        seqs = await self._append(marks)
         self.state = after
         self.last_event_seq = seqs[-1] if seqs else self.last_event_seq
         self._adopt(plan)
-        await self._snapshot_if_due(in_marks=bool(marks))
-        return frozenset(sid for sid in state.drones if old.get(sid) != after.vehicles[sid].leg)
+        await self._snapshot_if_due(in_marks=kind == "legs")
+        return _changed_legs(state, after)
 
     async def _snapshot_if_due(self, *, in_marks: bool) -> None:
         """Right after a plan, every ``snapshot_every`` events: save the runtime (a failure only costs restart time)."""
@@ -230,6 +228,24 @@ class MissionRuntime:
         self.memory = plan.memory
         self.pending.clear()
         self.alerts.extendleft(plan.alerts)
+        if plan.kind == "legs":
+            self.turns_flown += 1
+
+    async def _play_drone_turn(self, state: MissionState, new_events: Sequence[Event], t_s: float) -> DroneTurn:
+        """Algorithm 1 lines 1-9 with the simulated drones, off the loop."""
+        assert self.environment is not None
+        call = functools.partial(drone_turn, state, self.memory, self.planner_config, self.environment,
+                                 new_events=tuple(new_events), t_s=t_s)
+        return await anyio.to_thread.run_sync(call)
+
+    async def _adopt_turn(self, turn: DroneTurn, new_events: Sequence[Event]) -> None:
+        """Adopt a drone turn's two plans (``new_events``: what its legs plan saw), then snapshot when due."""
+        flown = [e for e in turn.events if not isinstance(e, MARKERS)]
+        variant = self.planner_config.variant
+        self._adopt(view_plan_of(turn.legs, "legs", new_events, variant=variant))
+        self.pending.extend(flown)
+        self._adopt(view_plan_of(turn.guidance, "guidance", flown, variant=variant))
+        await self._snapshot_if_due(in_marks=False)
 
     def _broadcast(self, before: MissionState, batch: Sequence[Event], replanned: bool) -> None:
         hub = self.hub
@@ -266,7 +282,26 @@ class MissionRuntime:
             except Exception:  # a broken adapter must not break the mission
                 log.exception("mission %s: plan listener %r failed", self.mission_id, listener)
 
-    # -- the person's actions -----------------------------------------------------------------------------------
+    # -- the round ----------------------------------------------------------------------------------------------
+    async def open(self) -> None:
+        """The round's first plan: in simulated turns the first drone turn (the drones fly before the person's
+        first action), else a legs plan (vehicles fly it)."""
+        async with self.lock:
+            before = self.state
+            if self.simulated_turns:
+                opened = tuple(self.pending)
+                turn = await self._play_drone_turn(before, opened, time.time())
+                seqs = await self._append(turn.events)
+                self._folded(turn.events, turn.state, seqs[-1])
+                await self._adopt_turn(turn, opened)
+                changed = _changed_legs(before, self.state)
+            else:
+                changed = await self._replan("legs")
+            assert self.plan is not None
+            self._broadcast(before, [], True)
+            planned = (self.plan, changed)
+        await self._notify(planned)
+
     def recommended(self) -> str | None:
         """The action the guidance shows right now (``None`` in the heatmap condition: no path is shown)."""
         if self.plan is None or self.state.condition not in PATH_CONDITIONS:
@@ -274,65 +309,41 @@ class MissionRuntime:
         return self.plan.next_action
 
     async def person_action(self, action: str, *, outcome: str | None = None) -> list[int]:
-        """A move ("N", "S", "E", "W") or "act" by the person, and in simulated turns the drones' flight after it."""
+        """A move ("N", "S", "E", "W") or "act" by the person (:func:`mission.rules.person_action`), then the
+        turn: in simulated turns the drones fly and read and the guidance is planned, in the same durable batch;
+        otherwise a legs plan (vehicles fly it). Raises ``mission.ActionError`` for an action the rules refuse."""
         async with self.lock:
             state = self.state
             if state.ended:
                 raise MissionEnded(self.mission_id, state.end_reason or "")
-            if state.paused:
-                raise InvalidRequest("action", "the mission is paused; resume it first")
-            if state.person is None:
-                raise InvalidRequest("action", "this mission has no person on the grid")
-            scenario = self.config.scenario
             t_s = time.time()
-            rec = self.recommended()
-            here = state.person
-            batch: list[Event] = []
-            if action in DIRECTIONS:
-                if outcome is not None:
-                    raise InvalidRequest("outcome", "only an 'act' has an outcome")
-                dr, dc = DIRECTIONS[action]
-                to = (here[0] + dr, here[1] + dc)
-                if not self.grid.contains(*to):
-                    raise InvalidRequest("action", f"moving {action} from {here} would leave the "
-                                                   f"{self.grid.rows}x{self.grid.cols} grid")
-                batch.append(PersonMoved(t_s, action, to[0], to[1], recommended=rec))  # type: ignore[arg-type]
-                if scenario is not None and scenario.has_target(*here) and not state.belief.resolved[here]:
-                    batch.append(Detonation(t_s, here[0], here[1]))
-            elif action == "act":
-                if state.belief.resolved[here]:
-                    raise InvalidRequest("action", f"cell {here} is already resolved; acting on it again does nothing")
-                if scenario is not None:
-                    if outcome is not None:
-                        raise InvalidRequest("outcome", "this mission is simulated: its scenario decides the outcome")
-                    outcome = "target" if scenario.has_target(*here) else "empty"
-                elif outcome not in ("target", "empty"):
-                    raise InvalidRequest("outcome", "an 'act' in a field mission needs the outcome: 'target' or 'empty'")
-                batch.append(PersonActed(t_s, here[0], here[1], outcome, recommended=rec))  # type: ignore[arg-type]
+            acted = person_action(state, action, t_s=t_s, recommended=self.recommended(), outcome=outcome,
+                                  environment=self.environment)
+            after = fold(state, acted)
+            if not self.simulated_turns or after.ended:
+                seqs, planned = await self._submit_locked(acted, plan="legs")
             else:
-                raise InvalidRequest("action", f"must be N, S, E, W or act, got {action!r}")
-            batch.extend(self._simulated_flight(_fold(state, batch), t_s))
-            seqs, planned = await self._submit_locked(batch, replan=True)
+                seen = (*self.pending, *acted)
+                turn = await self._play_drone_turn(after, seen, t_s)
+                batch = [*acted, *turn.events]
+                seqs = await self._append(batch)
+                self._folded(acted, after, seqs[-1])
+                self._folded(turn.events, turn.state, seqs[-1])
+                await self._adopt_turn(turn, seen)
+                self._broadcast(state, batch, True)
+                assert self.plan is not None
+                planned = (self.plan, _changed_legs(state, self.state))
         await self._notify(planned)
         return seqs
 
-    def _simulated_flight(self, state: MissionState, t_s: float) -> list[Event]:
-        """The turn model: every drone flies its leg and reads each cell (turns pacing, simulated drones only)."""
-        scenario = self.config.scenario
-        if (self.drone_source != "simulated" or self.config.pacing != "turns" or scenario is None or state.ended
-                or self.plan is None):
-            return []
-        rng = np.random.default_rng([zlib.crc32(self.mission_id.encode()), self.last_event_seq + 1])
-        out: list[Event] = []
-        for sid in sorted(state.drones):
-            for r, c in self.plan.robot_legs.get(sid, ()):
-                out.append(DroneMoved(t_s, sid, r, c))
-                out.append(Reading(t_s, r, c, scenario.read(r, c, rng), source="sim", system_id=sid))
-        return out
-
     async def command(self, command: str, value: str | None = None) -> list[int]:
-        replan = command == "resume"
-        return await self.submit([OperatorCommand(time.time(), command, value)], replan=replan)
+        return await self.submit([OperatorCommand(time.time(), command, value)],
+                                 plan="legs" if command == "resume" else None)
+
+
+def _changed_legs(before: MissionState, after: MissionState) -> frozenset[int]:
+    return frozenset(sid for sid in after.drones
+                     if before.vehicles.get(sid, None) is None or before.vehicles[sid].leg != after.vehicles[sid].leg)
 
 
 class MissionService:
@@ -370,14 +381,26 @@ class MissionService:
                 continue
             self._missions[mission_id] = runtime
             self._start_flight(runtime)
-            if not runtime.state.ended and any(isinstance(e, _PLANNED_INPUTS) for e in runtime.pending):
-                # a crash between an input and its plan: finish the plan now
-                async with runtime.lock:
-                    try:
-                        await runtime._replan()
-                    except Exception:
-                        log.exception("mission %s: planning after the rebuild failed", mission_id)
+            if not runtime.state.ended:
+                try:
+                    await self._finish_plan(runtime)
+                except Exception:
+                    log.exception("mission %s: planning after the rebuild failed", mission_id)
             log.info("rebuilt mission %s at event %d", mission_id, runtime.last_event_seq)
+
+    @staticmethod
+    async def _finish_plan(runtime: MissionRuntime) -> None:
+        """A crash before a plan was stored: the round's first plan, or the plan an input asked for."""
+        if runtime.plan is None:
+            await runtime.open()
+            return
+        inputs = any(isinstance(e, _PLANNED_INPUTS) for e in runtime.pending)
+        acted = any(isinstance(e, (PersonMoved, PersonActed)) for e in runtime.pending)
+        # readings of a turn whose legs the vehicles still fly are planned when that turn ends
+        mid_turn = runtime.config.pacing == "turns" and runtime.plan.kind == "legs" and not acted
+        if inputs and not mid_turn:
+            async with runtime.lock:
+                await runtime._replan("legs")
 
     def _rebuild(self, mission_id: str) -> MissionRuntime:
         """Replay a mission's log from its newest usable snapshot (or from the start), re-planning where it planned."""
@@ -386,23 +409,29 @@ class MissionService:
         if not isinstance(first, MissionCreated):
             raise InvalidRequest("mission_id", f"mission {mission_id!r} does not start with MissionCreated")
         runtime = MissionRuntime(self, initial_state(first), last_event_seq=pairs[0][0], drone_source=self.drone_source)
-        in_marks = False
+        previous: Event = first
         image = None
         if self.snapshot_every:
             image = newest_image(self.store, mission_id, last_seq=self.store.last_seq(mission_id))
         if image is not None:
             restore(runtime, image)
-            in_marks = image.in_marks
+            if image.in_marks:  # the snapshot was taken inside a group of LegAssigned
+                previous = LegAssigned(0.0, 0, ())
         for seq, event in self.store.iter_events(mission_id, since=runtime.last_event_seq):
-            if isinstance(event, LegAssigned) and not in_marks:
-                plan = make_plan(runtime.state, runtime.memory, runtime.planner_config, tuple(runtime.pending))
-                if tuple(plan.robot_legs.get(event.system_id, ())) != event.cells:
+            kind: PlanKind | None = None
+            if isinstance(event, LegAssigned) and not isinstance(previous, LegAssigned):
+                kind = "legs"
+            elif isinstance(event, GuidancePlanned):
+                kind = "guidance"
+            if kind is not None:
+                plan = make_plan(kind, runtime.state, runtime.memory, runtime.planner_config, tuple(runtime.pending))
+                if isinstance(event, LegAssigned) and tuple(plan.robot_legs.get(event.system_id, ())) != event.cells:
                     log.warning("mission %s: re-planned legs differ from the log at event %d", mission_id, seq)
                 runtime._adopt(plan)
-            in_marks = isinstance(event, LegAssigned)
+            previous = event
             runtime._folded([event], apply(runtime.state, event), seq)
-        if runtime.state.ended and runtime.plan is not None:
-            runtime.plan = PlanView(robot_legs={}, planner=runtime.plan.planner, memory=runtime.plan.memory)
+        if runtime.state.ended:
+            runtime._ended_plan()
         runtime.hub.reset(runtime.last_event_seq * SEQ_PER_EVENT)
         return runtime
 
@@ -411,11 +440,7 @@ class MissionService:
         seq = await anyio.to_thread.run_sync(self.store.create_mission, event)
         runtime = MissionRuntime(self, initial_state(event), last_event_seq=seq, drone_source=self.drone_source)
         self._missions[config.mission_id] = runtime
-        async with runtime.lock:
-            changed = await runtime._replan()
-            assert runtime.plan is not None
-            planned = (runtime.plan, changed)
-        await runtime._notify(planned)
+        await runtime.open()
         self._start_flight(runtime)
         return runtime
 

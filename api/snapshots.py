@@ -2,11 +2,11 @@
 
 A snapshot is everything :meth:`api.service.MissionService._rebuild` would have after folding the log up to
 event ``seq``: the state (PMF counts, counters), the plan and the planner's memory (warm starts, hysteresis), the
-events since that plan, the found and detonated cells and the recent alerts. Restoring one and replaying the
+events since that plan, the drone turns flown and the recent alerts. Restoring one and replaying the
 events after it gives the same runtime as replaying the whole log (tests/api/test_snapshots.py).
 
 A snapshot is only used by the code that wrote it: its format names a fingerprint of the source of the packages
-whose objects it holds (``mission``, ``planner``, ``api.planning``). After an upgrade the first restart replays
+whose objects it holds (``mission``, ``planner``, ``api.plan_view``). After an upgrade the first restart replays
 the whole log and writes new snapshots. The payload is a pickle: the store is trusted like the code (whoever can
 write the database file can already rewrite the mission), and nothing else reads it.
 """
@@ -22,15 +22,14 @@ from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from api.planning import AlertView, PlanView
+from api.plan_view import AlertView, PlanView
 from mission import Event, MissionState, Snapshot, Store
-from mission.scenario import Cell
 
 if TYPE_CHECKING:
     from api.service import MissionRuntime
 
 log = logging.getLogger(__name__)
-_FINGERPRINTED = ("mission", "planner", "api/planning.py", "api/snapshots.py")
+_FINGERPRINTED = ("mission", "planner", "api/plan_view.py", "api/snapshots.py")
 
 
 @cache
@@ -48,7 +47,7 @@ def snapshot_format() -> str:
 
 @dataclass(frozen=True, slots=True)
 class RuntimeImage:
-    """What a runtime holds after event ``seq``; ``in_marks``: that event was a ``LegAssigned`` of a plan."""
+    """What a runtime holds after event ``seq``; ``in_marks``: that event was a ``LegAssigned`` of a legs plan."""
 
     mission_id: str
     seq: int
@@ -57,16 +56,14 @@ class RuntimeImage:
     plan: PlanView | None
     memory: Any
     pending: tuple[Event, ...]
-    found: tuple[Cell, ...]
-    detonated: tuple[Cell, ...]
+    turns_flown: int
     alerts: tuple[AlertView, ...]
 
 
 def capture(runtime: MissionRuntime, *, in_marks: bool) -> Snapshot:
     """The runtime as it is now, as a :class:`mission.Snapshot` (call it with the runtime's lock held)."""
     image = RuntimeImage(runtime.mission_id, runtime.last_event_seq, in_marks, runtime.state, runtime.plan,
-                         runtime.memory, tuple(runtime.pending), tuple(runtime.found), tuple(runtime.detonated),
-                         tuple(runtime.alerts))
+                         runtime.memory, tuple(runtime.pending), runtime.turns_flown, tuple(runtime.alerts))
     return Snapshot(runtime.mission_id, runtime.last_event_seq, snapshot_format(),
                     pickle.dumps(image, protocol=pickle.HIGHEST_PROTOCOL))
 
@@ -92,8 +89,7 @@ def restore(runtime: MissionRuntime, image: RuntimeImage) -> None:
     runtime.plan = image.plan
     runtime.memory = image.memory
     runtime.pending = list(image.pending)
-    runtime.found = list(image.found)
-    runtime.detonated = list(image.detonated)
+    runtime.turns_flown = image.turns_flown
     runtime.alerts = deque(image.alerts, maxlen=runtime.alerts.maxlen)
     runtime.last_event_seq = image.seq
     runtime.snapshot_seq = image.seq

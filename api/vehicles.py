@@ -38,13 +38,10 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Self
 
-from fastapi import APIRouter, FastAPI, HTTPException, Request, status
-from starlette.routing import Mount
-
-from api.deps import ViewerDep
 from api.errors import MissionEnded
 from api.hub import ALL_CONDITIONS
-from api.planning import PlanView
+from api.plan_view import PlanView
+from api.views import turn_view
 from api.service import MissionRuntime, MissionService
 from mavlink_io.client import MavlinkClient
 from mavlink_io.codec import Message
@@ -63,15 +60,13 @@ from mission import (
     EventError,
     Grid,
     ItemReached,
-    LegAssigned,
     LinkStateChanged,
-    PersonActed,
-    PersonMoved,
     Reading,
     StoreError,
 )
 from mission.config import MissionConfig
 from mission.scenario import Cell
+from planner.turns import PlanKind, owed_legs
 
 log = logging.getLogger(__name__)
 
@@ -212,7 +207,6 @@ class MissionLink:
         self.mission_id = runtime.mission_id
         self.grid = Grid(runtime.config.grid)
         self.phase: Phase = "person"
-        self.turn_actions = runtime.state.moves + runtime.state.acts
         self.turns = 0
         self.legs: dict[int, Leg] = {}
         self.turn_task: asyncio.Task[None] | None = None
@@ -221,6 +215,7 @@ class MissionLink:
         for _, event in runtime.service.store.events(runtime.mission_id):
             if isinstance(event, Reading) and event.source == "mavlink" and event.seq is not None:
                 self.stored.setdefault(event.system_id, set()).add(event.seq)
+        self.queued = False  # a legs plan came while the drones flew: fly it when this turn is over
 
     @property
     def pacing(self) -> str:
@@ -229,8 +224,6 @@ class MissionLink:
     def drones(self) -> list[Drone]:
         return [d for d in self.adapter.drones.values() if d.mission is self]
 
-    def actions(self) -> int:
-        return self.runtime.state.moves + self.runtime.state.acts
 
 
 class VehicleAdapter:
@@ -351,7 +344,7 @@ class VehicleAdapter:
             d.tel.grid = best.grid
             if announce:
                 event = LinkStateChanged(_now(), d.drone_id, d.link_state.value)
-                self._spawn(self._submit(best, [event], replan=False), f"mars-link-{d.system_id}")
+                self._spawn(self._submit(best, [event], plan=None), f"mars-link-{d.system_id}")
             owed = best.legs.get(d.drone_id)
             if owed is not None and not owed.done.is_set() and d.online:
                 d.fly(owed)
@@ -366,26 +359,9 @@ class VehicleAdapter:
                     self._start_leg(m, did, state.vehicles[did].leg, resumed=True)
             return
         events = [e for _, e in self.service.store.events(runtime.mission_id)]
-        last_action = max((i for i, e in enumerate(events) if isinstance(e, (PersonMoved, PersonActed))), default=None)
-        if last_action is None:
-            return
-        legs: dict[int, tuple[Cell, ...]] = {}
-        for e in events[last_action + 1:]:
-            if isinstance(e, LegAssigned):
-                if e.system_id in legs:
-                    break
-                legs[e.system_id] = tuple(e.cells)
-            elif legs:
-                break
-        owed: dict[int, tuple[Cell, ...]] = {}
-        for did, cells in legs.items():
-            here = state.drones.get(did)
-            if not cells or here == cells[-1]:
-                continue
-            index = max((i for i, c in enumerate(cells) if c == here), default=-1)
-            owed[did] = cells[index + 1:]
-        if owed:
-            log.info("mission %s: resuming turn %d, legs owed: %s", runtime.mission_id, m.turn_actions, owed)
+        owed = owed_legs(events, state.drones)
+        if owed is not None:
+            log.info("mission %s: resuming the open turn, legs owed: %s", runtime.mission_id, owed)
             self._start_turn(m, owed, resumed=True)
 
     def _on_plan(self, runtime: MissionRuntime, plan: PlanView, changed: frozenset[int]) -> None:
@@ -393,8 +369,12 @@ class VehicleAdapter:
             return
         m = self._mission(runtime)
         if m.pacing == "turns":
-            if m.phase == "person" and m.actions() > m.turn_actions:
+            if plan.kind != "legs":
+                return
+            if m.phase == "person":
                 self._start_turn(m, plan.robot_legs)
+            else:  # the person acted while the drones flew: that action's legs are flown next
+                m.queued = True
             return
         for did in runtime.state.drones:  # live: a drone that never had a leg starts now
             if did not in m.legs and plan.robot_legs.get(did):
@@ -423,7 +403,6 @@ class VehicleAdapter:
         self._tasks.append(asyncio.create_task(coro, name=name))
 
     def _start_turn(self, m: MissionLink, legs: Mapping[int, Iterable[Cell]], *, resumed: bool = False) -> None:
-        m.turn_actions = m.actions()
         m.phase = "drones"
         m.turns += 1
         self.stats["turns"] += 1
@@ -441,29 +420,38 @@ class VehicleAdapter:
 
     async def _finish_turn(self, m: MissionLink, legs: list[Leg]) -> None:
         """Wait for the turn's legs, then submit their reached items with a re-plan (the next guidance)."""
+        waits = [asyncio.ensure_future(leg.done.wait()) for leg in legs]
         try:
-            await asyncio.wait_for(asyncio.gather(*(leg.done.wait() for leg in legs)), self.leg_timeout_s)
-        except TimeoutError:
-            for leg in legs:
-                if not leg.done.is_set():
-                    leg.timed_out = True
-                    self.stats["leg_timeouts"] += 1
-                    log.warning("mission %s: drone %d did not finish its leg in %.0f s; the turn goes on",
-                                m.mission_id, leg.drone_id, self.leg_timeout_s)
+            if waits:
+                await asyncio.wait(waits, timeout=self.leg_timeout_s)
+        finally:
+            for w in waits:
+                w.cancel()
+        for leg in legs:
+            if not leg.done.is_set():
+                leg.timed_out = True
+                self.stats["leg_timeouts"] += 1
+                log.warning("mission %s: drone %d did not finish its leg in %.0f s; the turn goes on",
+                            m.mission_id, leg.drone_id, self.leg_timeout_s)
         batch: list[Event] = []
         for leg in legs:
             batch.extend(self._leg_events(m, leg))
-        m.phase = "person"
-        if batch:
-            await self._submit(m, batch, replan=True)
-        if not m.runtime.state.ended and m.actions() > m.turn_actions and m.runtime.plan is not None:
-            self._start_turn(m, m.runtime.plan.robot_legs)  # the person acted while the drones flew
+        if m.queued:  # the person acted during the flight: plan that action's legs now, the listener flies them
+            m.queued = False
+            m.phase = "person"
+            await self._submit(m, batch, plan="legs")
+            return
+        # Algorithm 1 lines 7-9: the guidance on the PMF the turn's readings left; only then is it the person's turn
+        try:
+            await self._submit(m, batch, plan="guidance")
+        finally:
+            m.phase = "person"
 
     async def _live_leg_end(self, m: MissionLink, leg: Leg) -> None:
         await leg.done.wait()
         if m.legs.get(leg.drone_id) is not leg:
             return
-        await self._submit(m, self._leg_events(m, leg), replan=True)
+        await self._submit(m, self._leg_events(m, leg), plan="legs")
         plan = m.runtime.plan
         if not m.runtime.state.ended and plan is not None and m.legs.get(leg.drone_id) is leg:
             self._start_leg(m, leg.drone_id, plan.robot_legs.get(leg.drone_id, ()))
@@ -479,23 +467,19 @@ class VehicleAdapter:
         return out
 
     # -- the HTTP view ----------------------------------------------------------------------------------------
+    def flies(self, mission_id: str) -> bool:
+        """Whether this adapter flies mission ``mission_id`` (its drones are vehicles)."""
+        return mission_id in self.missions and not self._closed
+
     def turn_view(self, mission_id: str) -> dict[str, Any]:
-        m = self.missions.get(mission_id)
-        runtime = m.runtime if m is not None else self.service.get(mission_id)
+        m = self.missions[mission_id]
         drones = {d.drone_id: d for d in self.drones.values() if d.mission is m}
-        return {
-            "mission_id": mission_id,
-            "pacing": runtime.config.pacing,
-            "status": "ended" if runtime.state.ended else "running",
-            "phase": m.phase if m is not None and not runtime.state.ended else "person",
-            "turn": m.turn_actions if m is not None else 0,
-            "turns_flown": m.turns if m is not None else 0,
-            "person_actions": runtime.state.moves + runtime.state.acts,
-            "legs": {str(did): leg.to_dict() for did, leg in sorted(m.legs.items())} if m is not None else {},
-            "vehicles": {str(did): {"system_id": d.system_id, "link": d.link_state.value, "reboots": d.reboots,
-                                    "losses": d.losses, "unavailable": d.unavailable}
-                         for did, d in sorted(drones.items())},
-        }
+        return turn_view(
+            m.runtime.state, phase=m.phase, turns_flown=m.turns,
+            legs={str(did): leg.to_dict() for did, leg in sorted(m.legs.items())},
+            vehicles={str(did): {"system_id": d.system_id, "link": d.link_state.value, "reboots": d.reboots,
+                                 "losses": d.losses, "unavailable": d.unavailable}
+                      for did, d in sorted(drones.items())})
 
     # -- telemetry in -----------------------------------------------------------------------------------------
     async def _reader(self) -> None:
@@ -529,7 +513,7 @@ class VehicleAdapter:
             self.stats["losses"] += 1
             d.interrupt()
         if d.mission is not None:
-            await self._submit(d.mission, [LinkStateChanged(_now(), d.drone_id, state.value)], replan=False)
+            await self._submit(d.mission, [LinkStateChanged(_now(), d.drone_id, state.value)], plan=None)
             if state in (LinkState.CONNECTED, LinkState.RECONNECTED):
                 owed = d.mission.legs.get(d.drone_id)
                 idle = d.task is None or d.task.done() or d.leg is not owed  # a task may still fly its last leg
@@ -575,7 +559,7 @@ class VehicleAdapter:
             elif isinstance(e, BatteryStatus):
                 batch.append(dataclasses.replace(e, system_id=d.drone_id))
         if batch and m is not None:
-            await self._submit(m, batch, replan=False)
+            await self._submit(m, batch, plan=None)
 
     async def _on_detection(self, d: Drone, link: Link, det: DetectionIn) -> None:
         """The one place a detection is acknowledged: once its reading is durable in the store (or was already),
@@ -594,7 +578,9 @@ class VehicleAdapter:
             if det.seq in stored:
                 self.stats["duplicates"] += 1  # stored before (perhaps before a restart): acknowledge again
             else:
-                seqs = await self._submit(m, [dataclasses.replace(det.reading, system_id=d.drone_id)], replan=True)
+                # live: a reading re-plans now; turns: the turn's end plans the guidance on all its readings
+                plan: PlanKind | None = "legs" if m.pacing == "live" else None
+                seqs = await self._submit(m, [dataclasses.replace(det.reading, system_id=d.drone_id)], plan=plan)
                 if seqs is None:
                     return  # the store failed: no acknowledgement, the vehicle resends
                 if not seqs:
@@ -636,7 +622,7 @@ class VehicleAdapter:
         log.warning("vehicle %d rebooted (boot time %d ms after %d ms)", d.system_id, boot_ms, last)
         d.interrupt()
         if d.mission is not None:
-            await self._submit(d.mission, [LinkStateChanged(_now(), d.drone_id, "rebooted")], replan=False)
+            await self._submit(d.mission, [LinkStateChanged(_now(), d.drone_id, "rebooted")], plan=None)
 
     def _mission_current(self, d: Drone, msg: Message, t_s: float) -> None:
         leg = d.leg
@@ -655,13 +641,13 @@ class VehicleAdapter:
                 for s in range(leg.first_seq, leg.last_seq + 1):
                     leg.note_reached(s, t_s)
 
-    async def _submit(self, m: MissionLink, batch: list[Event], *, replan: bool) -> list[int] | None:
+    async def _submit(self, m: MissionLink, batch: list[Event], *, plan: PlanKind | None) -> list[int] | None:
         """Store ``batch``; ``[]`` when the mission does not take it (ended, or an event that does not fit),
         ``None`` when the store failed (nothing may be acknowledged then)."""
         if not batch:
             return []
         try:
-            return await m.runtime.submit(batch, replan=replan)
+            return await m.runtime.submit(batch, plan=plan)
         except MissionEnded:
             for d in m.drones():
                 d.stop()
@@ -712,7 +698,7 @@ class VehicleAdapter:
                 log.debug("vehicle %d: leg %s uploaded and verified in %.3f s, started in %.3f s", d.system_id,
                           rest, t1 - t0, asyncio.get_running_loop().time() - t1)
                 if leg.uploads > 1 and m is d.mission:
-                    await self._submit(m, [LinkStateChanged(_now(), d.drone_id, "connected")], replan=False)
+                    await self._submit(m, [LinkStateChanged(_now(), d.drone_id, "connected")], plan=None)
                 await _first(leg.done.wait(), d.interrupted.wait())
             except asyncio.CancelledError:
                 raise
@@ -737,7 +723,7 @@ class VehicleAdapter:
             cell = m.runtime.state.drones.get(d.drone_id, (0, 0))
             m.runtime.hub.publish("alert", {"kind": "vehicle-unavailable", "cell": list(cell), "probability": 0.0,
                                             "cause": f"drone {d.drone_id}: {reason}"}, ALL_CONDITIONS)
-            await self._submit(m, [LinkStateChanged(_now(), d.drone_id, "unavailable")], replan=False)
+            await self._submit(m, [LinkStateChanged(_now(), d.drone_id, "unavailable")], plan=None)
 
     @staticmethod
     def _skip_to_vehicle(d: Drone, leg: Leg) -> None:
@@ -838,45 +824,6 @@ async def _first(*aws: Any) -> None:
     finally:
         for t in tasks:
             t.cancel()
-
-
-def attach(service: MissionService, urls: Sequence[str], **options: Any) -> VehicleAdapter:
-    """The hook of ``mars serve --vehicle URL``: an async context manager that flies ``service``'s missions
-    with the vehicles on ``urls`` while it is entered (see :class:`VehicleAdapter` for ``options``)."""
-    return VehicleAdapter(service, urls, **options)
-
-
-# -- GET /api/v1/missions/{id}/turn ----------------------------------------------------------------------------
-def turn_router() -> APIRouter:
-    router = APIRouter(prefix="/missions/{mission_id}", tags=["vehicles"])
-
-    @router.get("/turn", summary="Turn phase of a mission flown by vehicles: 'person' (act now) or 'drones'")
-    async def get_turn(mission_id: str, request: Request, _: ViewerDep) -> dict[str, Any]:
-        adapter = adapter_of(request.app.state.service)
-        if adapter is None:
-            raise HTTPException(status.HTTP_404_NOT_FOUND, "this server flies no vehicles")
-        return adapter.turn_view(mission_id)
-
-    return router
-
-
-def adapter_of(service: MissionService) -> VehicleAdapter | None:
-    """The adapter flying ``service``'s missions (it is one of the service's plan listeners), if any."""
-    for listener in service.plan_listeners:
-        owner = getattr(listener, "__self__", None)
-        if isinstance(owner, VehicleAdapter) and not owner._closed:
-            return owner
-    return None
-
-
-def install_turn_route(app: FastAPI) -> None:
-    """Mount :func:`turn_router` under ``/api/v1``, ahead of the viewer's catch-all static mount."""
-    app.include_router(turn_router(), prefix="/api/v1")
-    routes = app.router.routes
-    mounts = [r for r in routes if isinstance(r, Mount)]
-    for r in mounts:
-        routes.remove(r)
-        routes.append(r)
 
 
 def _fence(cfg: MissionConfig) -> tuple[Any, ...]:

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from api.heatmap import colormap_spec
-from api.planning import AlertView, PlanView
+from api.plan_view import AlertView, PlanView
 from mission import Grid, MissionState
 from mission.scenario import Cell
 
@@ -47,8 +47,6 @@ def mission_view(
     state: MissionState,
     centres: CellCentres,
     *,
-    found: Iterable[Cell],
-    detonated: Iterable[Cell],
     last_event_seq: int,
     planner: str,
     drone_source: str,
@@ -80,8 +78,8 @@ def mission_view(
         "false_acts": state.false_acts,
         "detonations": state.detonations,
         "readings": state.readings,
-        "found": [list(c) for c in found],
-        "detonations_at": [list(c) for c in detonated],
+        "found": [list(c) for c in state.found],
+        "detonations_at": [list(c) for c in state.detonated],
         "last_event_seq": last_event_seq,
         "t_start_s": state.t_start_s,
         "t_s": state.t_s,
@@ -94,6 +92,7 @@ def pmf_view(state: MissionState) -> dict[str, Any]:
         "rows": int(pmf.shape[0]),
         "cols": int(pmf.shape[1]),
         "p": pmf.tolist(),
+        "resolved": np.asarray(state.belief.resolved, dtype=bool).tolist(),
         "max_p": float(pmf.max()),
         "expected_targets": state.belief.expected_targets(),
         "entropy_bits": state.belief.entropy_bits(),
@@ -120,6 +119,23 @@ def guidance_view(state: MissionState, plan: PlanView | None, centres: CellCentr
         "changed": plan.changed,
         "switchbacks": plan.switchbacks,
         "alerts": [a.to_dict() for a in plan.alerts],
+    }
+
+
+def turn_view(state: MissionState, *, phase: str, turns_flown: int, legs: dict[str, Any] | None = None,
+              vehicles: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Whose turn it is: ``phase`` "person" (act now) or "drones" (they fly this turn's legs); ``legs`` and
+    ``vehicles`` for a mission flown by vehicles."""
+    return {
+        "mission_id": state.config.mission_id,
+        "pacing": state.config.pacing,
+        "status": "ended" if state.ended else "running",
+        "phase": "person" if state.ended else phase,
+        "turn": state.moves + state.acts,
+        "turns_flown": turns_flown,
+        "person_actions": state.moves + state.acts,
+        "legs": legs or {},
+        "vehicles": vehicles or {},
     }
 
 

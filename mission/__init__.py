@@ -7,6 +7,7 @@ from mission.area import AreaSpec, NoGoZone, SearchArea, lay_grid
 from mission.belief import Belief, binary_entropy_bits, posterior
 from mission.config import CONDITIONS, PACINGS, PLANNERS, MissionConfig
 from mission.errors import (
+    ActionError,
     EventError,
     MissionError,
     OutsideGridError,
@@ -21,6 +22,7 @@ from mission.events import (
     Detonation,
     DroneMoved,
     Event,
+    GuidancePlanned,
     ItemReached,
     LegAssigned,
     LinkStateChanged,
@@ -33,6 +35,7 @@ from mission.events import (
     event_from_dict,
     event_to_dict,
 )
+from mission.environment import Environment
 from mission.grid import Grid, GridSpec, geodesic_distance_m
 from mission.metrics import Metrics, compute_metrics
 from mission.scenario import STUDY_GRID, Cell, Scenario
@@ -44,8 +47,9 @@ from mission.store import EventStore
 __all__ = [
     "AreaSpec", "NoGoZone", "SearchArea", "lay_grid",
     "CONDITIONS", "DIRECTIONS", "PACINGS", "PLANNERS", "STUDY_GRID",
-    "BatteryStatus", "Belief", "Cell", "Detonation", "DroneMoved", "Event", "EventError", "EventStore", "Grid",
-    "GridSpec", "ItemReached", "LegAssigned", "LinkStateChanged", "Metrics", "MissionConfig", "MissionCreated",
+    "ActionError", "BatteryStatus", "Belief", "Cell", "Detonation", "DroneMoved", "Environment", "Event",
+    "EventError", "EventStore", "Grid", "GridSpec", "GuidancePlanned", "ItemReached", "LegAssigned",
+    "LinkStateChanged", "Metrics", "MissionConfig", "MissionCreated",
     "MissionEnded", "MissionError", "MissionState", "OperatorCommand", "OutsideGridError", "PersonActed",
     "PersonMoved", "Reading", "Scenario", "SensorModel", "Snapshot", "SpecError", "Store", "StoreBusyError", "StoreError",
     "StoreUnavailableError", "VehicleStatus", "accepted_after_end", "apply",

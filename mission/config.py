@@ -152,7 +152,7 @@ class MissionConfig:
     def for_scenario(cls, mission_id: str, scenario: Scenario, **kwargs: Any) -> MissionConfig:
         """A simulated mission on a scenario: its grid, sensor, starts and (known) number of targets."""
         n = len(scenario.drone_starts)
-        kwargs.setdefault("expected_targets", float(len(scenario.targets)))
+        kwargs.setdefault("expected_targets", float(scenario.n_targets))
         kwargs.setdefault("drone_ids", tuple(range(1, n + 1)))
         return cls(mission_id=mission_id, grid=scenario.grid, sensor=scenario.sensor,
                    drone_starts=scenario.drone_starts, person_start=scenario.person_start,

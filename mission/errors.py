@@ -9,6 +9,7 @@ Hierarchy::
      +-- StoreError         the event store is unusable (wrong schema, closed, corrupt row)
           +-- StoreBusyError         another writer holds the store (one writer per store)
           +-- StoreUnavailableError  a write could not be made durable (disk full, file deleted); ``reason``
+     +-- ActionError        a person's action the game's rules refuse; ``field`` is "action" or "outcome"
 """
 
 from __future__ import annotations
@@ -48,3 +49,11 @@ class StoreUnavailableError(StoreError):
     def __init__(self, reason: str) -> None:
         super().__init__(f"event store unavailable: {reason}")
         self.reason = reason
+
+
+class ActionError(MissionError, ValueError):
+    """A person's action the rules refuse (off the grid, on a resolved cell, while paused ...)."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field

@@ -99,6 +99,14 @@ class LegAssigned:
 
 
 @dataclass(frozen=True, slots=True)
+class GuidancePlanned:
+    """The person's guidance was planned on the PMF the drones' readings left (Algorithm 1, lines 7-9). A marker
+    of where a plan was made, as ``LegAssigned`` marks the plan that gave the drones their legs."""
+
+    t_s: float
+
+
+@dataclass(frozen=True, slots=True)
 class ItemReached:
     t_s: float
     system_id: int
@@ -140,13 +148,13 @@ class MissionEnded:
 
 
 Event = Union[
-    MissionCreated, Reading, DroneMoved, PersonMoved, PersonActed, Detonation, LegAssigned, ItemReached,
-    BatteryStatus, LinkStateChanged, OperatorCommand, MissionEnded,
+    MissionCreated, Reading, DroneMoved, PersonMoved, PersonActed, Detonation, LegAssigned, GuidancePlanned,
+    ItemReached, BatteryStatus, LinkStateChanged, OperatorCommand, MissionEnded,
 ]
 EVENT_TYPES: dict[str, type[Any]] = {
     cls.__name__: cls
     for cls in (MissionCreated, Reading, DroneMoved, PersonMoved, PersonActed, Detonation, LegAssigned,
-                ItemReached, BatteryStatus, LinkStateChanged, OperatorCommand, MissionEnded)
+                GuidancePlanned, ItemReached, BatteryStatus, LinkStateChanged, OperatorCommand, MissionEnded)
 }
 
 

@@ -1,7 +1,7 @@
 """A simulated search area's ground truth: where the targets really are, and where the team starts.
 
-The truth is what the simulated vehicle's sensor and the simulated person consult; it reaches anything else
-only through an explicit export (``Scenario.save``) used for evaluation.
+Only :class:`mission.environment.Environment` reads the truth (the turn, the action rules and the simulated
+vehicles ask it); it leaves the process only through an explicit export (``Scenario.save``).
 """
 
 from __future__ import annotations
@@ -86,7 +86,8 @@ class Scenario:
 
     ``targets`` are distinct ``(row, col)`` cells; ``person_start`` and ``drone_starts`` (one per drone, system
     ids 1..N in order) are cells; ``survey_alt_m`` is the height above home the drones read cells from.
-    ``area`` (optional) masks the grid: targets and starts lie on its open cells.
+    ``area`` (optional) masks the grid: targets and starts lie on its open cells. ``noise_seed`` seeds the
+    sensor noise of a simulated mission (``None``: derived from the mission id).
     """
 
     grid: GridSpec
@@ -96,6 +97,7 @@ class Scenario:
     drone_starts: tuple[Cell, ...] = ((4, 8),)
     survey_alt_m: float = 10.0
     area: SearchArea | None = None
+    noise_seed: int | None = None
 
     def __post_init__(self) -> None:
         if self.area is not None and self.area.grid != self.grid:
@@ -120,6 +122,14 @@ class Scenario:
         if not np.isfinite(alt) or not 1.0 <= alt <= 500.0:
             raise SpecError("survey_alt_m", f"must be in [1, 500] m, got {self.survey_alt_m!r}")
         object.__setattr__(self, "survey_alt_m", alt)
+        if self.noise_seed is not None:
+            if isinstance(self.noise_seed, bool) or not isinstance(self.noise_seed, int) or self.noise_seed < 0:
+                raise SpecError("noise_seed", f"must be a non-negative integer, got {self.noise_seed!r}")
+
+    @property
+    def n_targets(self) -> int:
+        """How many targets are hidden (what a mission may know: its expected number)."""
+        return len(self.targets)
 
     @classmethod
     def random(cls, grid: GridSpec, n_targets: int, rng: np.random.Generator | int | None = None, *,
@@ -137,22 +147,6 @@ class Scenario:
         return cls(grid=grid, targets=targets, sensor=sensor or SensorModel(), person_start=person,
                    drone_starts=drones, survey_alt_m=survey_alt_m, area=area)
 
-    def truth(self) -> np.ndarray:
-        """``(rows, cols)`` bool array, True where a target is."""
-        t = np.zeros(self.grid.shape, dtype=bool)
-        for r, c in self.targets:
-            t[r, c] = True
-        return t
-
-    def has_target(self, row: int, col: int) -> bool:
-        return (row, col) in self.targets
-
-    def read(self, row: int, col: int, rng: np.random.Generator) -> bool:
-        """One noisy sensor reading of a cell: True means "present"."""
-        if self.has_target(row, col):
-            return bool(rng.random() >= self.sensor.fn_rate)
-        return bool(rng.random() < self.sensor.fp_rate)
-
     # -- files -----------------------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -164,6 +158,7 @@ class Scenario:
             "drone_starts": [list(d) for d in self.drone_starts],
             "survey_alt_m": self.survey_alt_m,
             **({"area": self.area.to_dict()} if self.area is not None else {}),
+            "noise_seed": self.noise_seed,
         }
 
     @classmethod
@@ -191,6 +186,7 @@ class Scenario:
             drone_starts=tuple(tuple(d) for d in data.get("drone_starts", drones)),
             survey_alt_m=float(data.get("survey_alt_m", 10.0)),
             area=area,
+            noise_seed=data.get("noise_seed"),
         )
 
     def save(self, path: str | Path) -> None:

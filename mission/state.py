@@ -21,6 +21,7 @@ from mission.events import (
     Detonation,
     DroneMoved,
     Event,
+    GuidancePlanned,
     ItemReached,
     LegAssigned,
     LinkStateChanged,
@@ -55,11 +56,12 @@ class MissionState:
     """Everything a mission knows, derived from its events only.
 
     ``drones`` maps system id to the cell the drone is over; ``goals_left`` is the expected number of targets
-    not yet found or detonated. Counters: ``moves`` (person steps), ``acts`` (person act actions),
-    ``targets_found``, ``false_acts`` (acts on an empty cell), ``detonations``, ``readings`` (every stored
-    reading), ``contradictions`` (readings flagged as contradicting a proof of a perfect sensor; counted in
-    ``readings`` too), ``late_readings`` (vehicle readings stored after the end: kept, as every acknowledged
-    reading is, but the game is over, so they do not change the belief; counted in ``readings`` too).
+    not yet found or detonated; ``found`` and ``detonated`` the cells where targets were found and went off, in
+    order. Counters: ``moves`` (person steps), ``acts`` (person act actions), ``targets_found``, ``false_acts``
+    (acts on an empty cell), ``detonations``, ``readings`` (every stored reading), ``contradictions`` (readings
+    flagged as contradicting a proof of a perfect sensor; counted in ``readings`` too), ``late_readings`` (vehicle
+    readings stored after the end: kept, as every acknowledged reading is, but the game is over, so they do not
+    change the belief; counted in ``readings`` too).
     """
 
     config: MissionConfig
@@ -75,6 +77,8 @@ class MissionState:
     readings: int = 0
     contradictions: int = 0
     late_readings: int = 0
+    found: tuple[Cell, ...] = ()
+    detonated: tuple[Cell, ...] = ()
     ended: bool = False
     end_reason: str | None = None
     paused: bool = False
@@ -211,7 +215,8 @@ def _apply(state: MissionState, event: Event) -> MissionState:
             raise EventError(f"PersonActed: expected outcome 'target' or 'empty', got {event.outcome!r}")
         found = event.outcome == "target"
         nxt = rep(state, belief=state.belief.resolve(event.row, event.col), acts=state.acts + 1,
-                  targets_found=state.targets_found + int(found), false_acts=state.false_acts + int(not found))
+                  targets_found=state.targets_found + int(found), false_acts=state.false_acts + int(not found),
+                  found=(*state.found, (event.row, event.col)) if found else state.found)
         return _ended_if_all_found(nxt)
     if isinstance(event, Detonation):
         _require_running(state, "Detonation")
@@ -219,7 +224,8 @@ def _apply(state: MissionState, event: Event) -> MissionState:
         if state.belief.resolved[event.row, event.col]:
             raise EventError(f"Detonation: expected an unresolved cell, got ({event.row}, {event.col}) already resolved")
         return _ended_if_all_found(rep(state, belief=state.belief.resolve(event.row, event.col),
-                                       detonations=state.detonations + 1))
+                                       detonations=state.detonations + 1,
+                                       detonated=(*state.detonated, (event.row, event.col))))
     if isinstance(event, DroneMoved):
         if event.system_id not in state.drones:
             raise EventError(f"DroneMoved: expected one of drones {sorted(state.drones)}, got {event.system_id}")
@@ -233,6 +239,9 @@ def _apply(state: MissionState, event: Event) -> MissionState:
         for r, c in event.cells:
             _on_grid(state, r, c, "LegAssigned")
         return rep(state, vehicles={**state.vehicles, event.system_id: rep(status, leg=event.cells)})
+    if isinstance(event, GuidancePlanned):
+        _require_running(state, "GuidancePlanned")
+        return state
     if isinstance(event, (ItemReached, BatteryStatus, LinkStateChanged)):
         status = state.vehicles.get(event.system_id)
         if status is None:

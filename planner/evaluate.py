@@ -1,15 +1,17 @@
 """Monte Carlo evaluation of drone planners and person models in the study's turn pacing (paper 5.3).
 
-Each turn follows Algorithm 1: the drones fly their legs (reading every cell they enter), the person's guidance
-is re-planned on the new PMF, the person takes one action. Leaving an unresolved cell that holds a target
-detonates it. A round ends when every target was acted on or detonated. Every episode runs on the real mission
-core (events folded by :func:`mission.apply`); the measures come from :func:`mission.compute_metrics`.
+Each round is played by the one turn of :mod:`planner.turns` (Algorithm 1) and the action rules of
+:mod:`mission.rules`, the same functions the service plays; the measures come from
+:func:`mission.compute_metrics` on the round's log.
 
-Maps are paired: episode ``i`` uses the same targets for every configuration (seeded by ``(seed, i)``).
+Maps are paired: episode ``i`` uses the same targets and the same sensor noise for every configuration (seeded
+by ``(seed, i)``), or the ``i``-th of the given maps.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -19,93 +21,22 @@ import numpy as np
 
 from mission.area import SearchArea
 from mission.config import MissionConfig
-from mission.events import Detonation, DroneMoved, Event, MissionCreated, PersonActed, PersonMoved, Reading
+from mission.environment import Environment
+from mission.errors import SpecError
+from mission.events import Event, MissionCreated
 from mission.grid import GridSpec
 from mission.metrics import compute_metrics
-from mission.scenario import Scenario
+from mission.rules import person_action
+from mission.scenario import Scenario, default_starts
 from mission.sensor import SensorModel
-from mission.state import MissionState, apply, initial_state
-from planner.baselines import walk_to
+from mission.state import initial_state
 from planner.config import PlannerConfig
 from planner.errors import ConfigError
-from planner.guidance import GuidanceMemory
+from planner.humans import SimulatedPerson
 from planner.oracle import oracle_moves
-from planner.reach import reachable
-from planner.step import Plan, plan_step
+from planner.turns import drone_turn, fold
 
 Cell = tuple[int, int]
-_DELTA = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1)}
-
-
-@dataclass(frozen=True, slots=True)
-class HumanModel:
-    """``kind`` "compliant" (follows the recommendation with probability ``compliance``, else a random action),
-    "greedy" (ignores the arrows, walks to the best cell of the PMF) or "random"."""
-
-    kind: str
-    compliance: float = 1.0
-
-    @classmethod
-    def parse(cls, text: str) -> HumanModel:
-        name, _, arg = text.partition(":")
-        if name == "compliant":
-            c = float(arg) if arg else 1.0
-            if not 0.0 <= c <= 1.0:
-                raise ConfigError("human", f"compliance must be in [0, 1], got {arg}")
-            return cls("compliant", c)
-        if name in ("greedy", "random") and not arg:
-            return cls(name)
-        raise ConfigError("human", f"expected compliant[:C], greedy or random, got {text!r}")
-
-    @property
-    def label(self) -> str:
-        return f"compliant:{self.compliance:g}" if self.kind == "compliant" else self.kind
-
-
-def _valid_actions(state: MissionState) -> list[str]:
-    assert state.person is not None
-    r, c = state.person
-    rows, cols = state.grid.shape
-    walls = state.config.walls
-    out = [d for d, (dr, dc) in _DELTA.items()
-           if 0 <= r + dr < rows and 0 <= c + dc < cols and not walls[r + dr, c + dc]]
-    if not state.belief.resolved[r, c]:
-        out.append("act")
-    return out
-
-
-def _greedy_action(state: MissionState) -> str:
-    """Walk to the unresolved cell with the best ``p * 0.9^distance`` (the own cell included) and act there."""
-    assert state.person is not None
-    pmf = state.belief.pmf()
-    here = state.person
-    rr, cc = np.indices(pmf.shape)
-    dist = np.abs(rr - here[0]) + np.abs(cc - here[1])
-    walls = state.config.walls if state.config.area is not None else None
-    score = np.where(state.belief.resolved, -1.0, pmf * 0.9 ** dist)
-    if walls is not None:
-        score = np.where(reachable(walls, here), score, -2.0)
-    flat = int(np.argmax(score))
-    goal = (flat // pmf.shape[1], flat % pmf.shape[1])
-    if goal == here or score[goal] < 0:
-        if not state.belief.resolved[here]:
-            return "act"
-        valid = _valid_actions(state)
-        return "S" if "S" in valid else valid[0]
-    nxt = walk_to(here, goal, walls)[0]
-    return {v: k for k, v in _DELTA.items()}[(nxt[0] - here[0], nxt[1] - here[1])]
-
-
-def choose_action(human: HumanModel, state: MissionState, recommended: str | None, rng: np.random.Generator) -> str:
-    """The person's next action ("N", "S", "E", "W" or "act")."""
-    valid = _valid_actions(state)
-    if human.kind == "compliant":
-        if recommended in valid and rng.random() < human.compliance:
-            return recommended
-        return valid[int(rng.integers(len(valid)))]
-    if human.kind == "greedy":
-        return _greedy_action(state)
-    return valid[int(rng.integers(len(valid)))]
 
 
 @dataclass(frozen=True, slots=True)
@@ -120,64 +51,57 @@ class Episode:
     finished: bool
 
 
-def run_episode(scenario: Scenario, config: PlannerConfig, human: HumanModel, rng: np.random.Generator, *,
-                max_turns: int | None = None) -> Episode:
-    """One round on ``scenario``; ``rng`` drives the sensor noise and the person's random choices."""
+def run_episode(scenario: Scenario, config: PlannerConfig, human: SimulatedPerson, rng: np.random.Generator, *,
+                max_turns: int | None = None, log: list[Event] | None = None) -> Episode:
+    """One round on ``scenario``, played by the turn of :mod:`planner.turns` and the rules of :mod:`mission.rules`.
+
+    The sensor noise comes from the scenario's environment (its ``noise_seed``), ``rng`` drives the person's
+    random choices. ``log``, when given, receives every event of the round in order (as a store would).
+    """
     mc = MissionConfig.for_scenario("eval", scenario, cells_per_leg=config.cells_per_leg)
+    environment = Environment.of_mission(mc.mission_id, scenario)
+    walls = mc.walls if mc.area is not None else None
     created = MissionCreated(t_s=0.0, config=mc)
-    state = initial_state(created)
-    log: list[Event] = [created]
-    memory: GuidanceMemory | None = None
-    cap = max_turns or 20 * scenario.grid.n_cells
-    t = 0.0
-    pending: list[Event] = []
-    plan: Plan | None = None
-
-    def fold(event: Event) -> None:
-        nonlocal state
-        state = apply(state, event)
-        log.append(event)
-        pending.append(event)
-
-    for _ in range(cap):
-        plan = plan_step(state, memory, config, new_events=pending)
-        pending = []
-        for sid, leg in plan.robot_legs.items():  # Algorithm 1 lines 3-6: the drones fly and read
-            for cell in leg:
-                t += 1.0
-                fold(DroneMoved(t_s=t, system_id=sid, row=cell[0], col=cell[1]))
-                fold(Reading(t_s=t, row=cell[0], col=cell[1], present=scenario.read(*cell, rng), source="sim",
-                             system_id=sid))
-        plan = plan_step(state, plan.memory, config, new_events=pending, robots=False)  # lines 7-9
-        pending = []
-        memory = plan.memory
-        actions = plan.guidance.actions
+    events: list[Event] = [created] if log is None else log
+    if log is not None:
+        log.append(created)
+    t = 1.0
+    turn = drone_turn(initial_state(created), None, config, environment, t_s=t)
+    events.extend(turn.events)
+    state = turn.state
+    for _ in range(max_turns or 20 * scenario.grid.n_cells):
+        actions = turn.guidance.guidance.actions
         recommended = actions[0] if actions else None
-        action = choose_action(human, state, recommended, rng)
         assert state.person is not None
-        here = state.person
+        action = human.choose(state.belief.pmf(), state.belief.resolved, state.person, recommended, rng,
+                              walls=walls)
         t += 1.0
-        if action == "act":
-            found = scenario.has_target(*here)
-            fold(PersonActed(t_s=t, row=here[0], col=here[1], outcome="target" if found else "empty",
-                             recommended=recommended))
-        else:
-            dr, dc = _DELTA[action]
-            fold(PersonMoved(t_s=t, direction=action, row=here[0] + dr, col=here[1] + dc,  # type: ignore[arg-type]
-                             recommended=recommended))
-            if scenario.has_target(*here) and not state.belief.resolved[here]:
-                fold(Detonation(t_s=t, row=here[0], col=here[1]))
+        acted = person_action(state, action, t_s=t, recommended=recommended, environment=environment)
+        state = fold(state, acted)
+        events.extend(acted)
         if state.ended:
             break
-    m = compute_metrics(log)
+        turn = drone_turn(state, turn.guidance.memory, config, environment, new_events=acted, t_s=t)
+        events.extend(turn.events)
+        state = turn.state
+    m = compute_metrics(events)
     return Episode(
         total_moves=m.total_moves,
-        oracle_moves=oracle_moves(scenario.person_start, scenario.targets,
-                                  walls=None if scenario.area is None else scenario.area.walls),
+        oracle_moves=environment.score(lambda start, targets: oracle_moves(start, targets, walls=walls)),
         detonations=m.detonations, false_acts=m.false_acts, compliance=m.compliance_rate,
         defuse_independent_compliance=m.defuse_independent_compliance_rate,
-        switchbacks=plan.guidance.switchbacks if plan is not None else 0, finished=state.ended,
+        switchbacks=turn.guidance.guidance.switchbacks, finished=state.ended,
     )
+
+
+def episode_noise_seed(seed: int, episode: int) -> int:
+    """The sensor-noise seed of map ``episode`` of an evaluation seeded ``seed``."""
+    return int(np.random.SeedSequence([seed, episode, 2]).generate_state(1, np.uint64)[0])
+
+
+def person_rng(seed: int, episode: int) -> np.random.Generator:
+    """The generator of the simulated person's random choices on map ``episode``."""
+    return np.random.default_rng([seed, episode, 1])
 
 
 @dataclass(frozen=True)
@@ -196,10 +120,12 @@ class EvalSetup:
     max_turns: int | None = None
     #: a masked map (``mars eval --area``): its grid replaces ``cols x rows``; targets on its open cells
     area: SearchArea | None = None
+    maps: tuple[MapSpec, ...] = ()  # given maps (``mars eval --maps``): then ``episodes`` is their number
 
     def to_dict(self) -> dict[str, Any]:
         out = {"grid": f"{self.cols}x{self.rows}", "targets": self.targets, "drones": self.drones, "fp": self.fp,
-               "fn": self.fn, "episodes": self.episodes, "seed": self.seed, "cells_per_leg": self.cells_per_leg}
+               "fn": self.fn, "episodes": self.n_episodes, "seed": self.seed, "cells_per_leg": self.cells_per_leg,
+               "maps": len(self.maps) or None}
         if self.area is not None:
             g = self.area.grid
             out["grid"] = f"{g.cols}x{g.rows}"
@@ -207,11 +133,77 @@ class EvalSetup:
             out["area_m2"] = round(self.area.spec.area_m2, 1)
         return out
 
+    @property
+    def n_episodes(self) -> int:
+        return len(self.maps) if self.maps else self.episodes
+
+    @property
+    def grid(self) -> GridSpec:
+        if self.area is not None:
+            return self.area.grid
+        return GridSpec(rows=self.rows, cols=self.cols, cell_size_m=4.0, origin_lat_deg=47.397742,
+                        origin_lon_deg=8.545594)
+
     def scenario(self, i: int) -> Scenario:
-        grid = GridSpec(rows=self.rows, cols=self.cols, cell_size_m=4.0, origin_lat_deg=47.397742,
-                        origin_lon_deg=8.545594) if self.area is None else self.area.grid
-        return Scenario.random(grid, self.targets, np.random.default_rng([self.seed, i]),
-                               sensor=SensorModel(self.fp, self.fn), n_drones=self.drones, area=self.area)
+        """Map ``i``: the ``i``-th given map, else targets placed at random from ``(seed, i)``."""
+        sensor = SensorModel(self.fp, self.fn)
+        noise = episode_noise_seed(self.seed, i)
+        if self.maps:
+            spec = self.maps[i]
+            person, drones = default_starts(self.grid, self.drones, self.area)
+            return Scenario(grid=self.grid, targets=spec.targets, sensor=sensor,
+                            person_start=spec.person_start or person, drone_starts=spec.drone_starts or drones,
+                            area=self.area, noise_seed=noise)
+        scenario = Scenario.random(self.grid, self.targets, np.random.default_rng([self.seed, i]), sensor=sensor,
+                                   n_drones=self.drones, area=self.area)
+        return dataclasses.replace(scenario, noise_seed=noise)
+
+
+@dataclass(frozen=True, slots=True)
+class MapSpec:
+    """One given map: target cells, and optionally the person's and the drones' starts."""
+
+    targets: tuple[Cell, ...]
+    person_start: Cell | None = None
+    drone_starts: tuple[Cell, ...] | None = None
+
+
+def parse_maps(lines: Sequence[str], grid: GridSpec, *, where: str = "maps") -> tuple[MapSpec, ...]:
+    """JSON Lines maps, one a line: ``{"targets": [[row, col], ...]}`` with optional ``person_start``
+    ``[row, col]`` and ``drone_starts`` ``[[row, col], ...]``, on ``grid``. Blank lines are skipped; raises
+    :class:`ConfigError` naming the line of the first bad map."""
+    out: list[MapSpec] = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            data = json.loads(line)
+            if not isinstance(data, dict) or "targets" not in data:
+                raise ValueError('expected an object with "targets"')
+            unknown = set(data) - {"targets", "person_start", "drone_starts"}
+            if unknown:
+                raise ValueError(f"unknown keys {sorted(unknown)}")
+            drones = data.get("drone_starts")
+            spec = MapSpec(targets=tuple(_pair(t) for t in data["targets"]),
+                           person_start=_pair(data["person_start"]) if data.get("person_start") is not None else None,
+                           drone_starts=tuple(_pair(d) for d in drones) if drones is not None else None)
+            if not spec.targets:
+                raise ValueError("a map needs at least one target")
+            Scenario(grid=grid, targets=spec.targets, person_start=spec.person_start or (0, 0),
+                     drone_starts=spec.drone_starts or ((0, 0),))  # checks the cells against the grid
+        except (ValueError, TypeError, SpecError) as exc:
+            raise ConfigError(where, f"line {number}: {exc}") from None
+        out.append(spec)
+    if not out:
+        raise ConfigError(where, "no maps in the file")
+    return tuple(out)
+
+
+def _pair(value: Any) -> Cell:
+    if not isinstance(value, list | tuple) or len(value) != 2 or not all(
+            isinstance(v, int) and not isinstance(v, bool) for v in value):
+        raise ValueError(f"expected a [row, col] pair of integers, got {value!r}")
+    return (int(value[0]), int(value[1]))
 
 
 def _mean_ci(values: Sequence[float]) -> tuple[float, float]:
@@ -254,24 +246,24 @@ class ResultRow:
 
 
 #: One episode to play: the game, the planner configuration, the person and the map's index.
-EpisodeTask = tuple[EvalSetup, PlannerConfig, HumanModel, int]
+EpisodeTask = tuple[EvalSetup, PlannerConfig, SimulatedPerson, int]
 #: Plays tasks and yields ``(index into the task list, Episode)`` as each finishes, in any order (a process
 #: pool or a Dask cluster: ``mars eval --workers``); ``None`` plays them here, one after the other.
 Runner = Callable[[Sequence[EpisodeTask]], Iterable[tuple[int, Episode]]]
 
 
 def play(task: EpisodeTask) -> Episode:
-    """One task: map ``i`` of ``setup``, its noise seeded by ``(setup.seed, i)`` only, so an episode's result
+    """One task: map ``i`` of ``setup``, its noise and its person seeded by ``(setup.seed, i)`` only, so an episode's result
     does not depend on where, when or beside what it runs."""
     setup, cfg, human, i = task
-    return run_episode(setup.scenario(i), cfg, human, np.random.default_rng([setup.seed, i, 1]),
+    return run_episode(setup.scenario(i), cfg, human, person_rng(setup.seed, i),
                        max_turns=setup.max_turns)
 
 
-def evaluate(setup: EvalSetup, drone_planners: Sequence[str], humans: Sequence[HumanModel], *,
+def evaluate(setup: EvalSetup, drone_planners: Sequence[str], humans: Sequence[SimulatedPerson], *,
              guidance: str = "mars", base: PlannerConfig | None = None,
              progress: Callable[[int, int], None] | None = None, runner: Runner | None = None) -> list[dict[str, Any]]:
-    """Run every (drone planner, person) pair on the same ``setup.episodes`` maps; one result dict per pair.
+    """Run every (drone planner, person) pair on the same ``setup.n_episodes`` maps; one result dict per pair.
     ``runner`` plays the episodes elsewhere (see :data:`Runner`); the results are the same for any runner."""
     rows: list[ResultRow] = []
     tasks: list[EpisodeTask] = []
@@ -280,7 +272,7 @@ def evaluate(setup: EvalSetup, drone_planners: Sequence[str], humans: Sequence[H
                                               seed=setup.seed)
         for human in humans:
             rows.append(ResultRow(dp, guidance, human.label))
-            tasks += [(setup, cfg, human, i) for i in range(setup.episodes)]
+            tasks += [(setup, cfg, human, i) for i in range(setup.n_episodes)]
     played = runner(tasks) if runner is not None else ((k, play(t)) for k, t in enumerate(tasks))
     episodes: list[Episode | None] = [None] * len(tasks)
     for done, (k, episode) in enumerate(played, start=1):
@@ -290,5 +282,5 @@ def evaluate(setup: EvalSetup, drone_planners: Sequence[str], humans: Sequence[H
     for k, result in enumerate(episodes):
         if result is None:
             raise RuntimeError(f"episode task {k} was never played")
-        rows[k // setup.episodes].episodes.append(result)
+        rows[k // setup.n_episodes].episodes.append(result)
     return [r.to_dict() for r in rows]

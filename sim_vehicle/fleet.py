@@ -22,6 +22,7 @@ from mavlink_io import codec
 from mavlink_io.signing import FrameVerifier, Verdict, sign_outgoing
 from mavlink_io.transport import Transport, open_transport
 from mavlink_io.urls import LinkUrl, Scheme, parse_url
+from mission.environment import Environment
 from mission.grid import Grid
 from mission.scenario import STUDY_GRID, Scenario, default_starts
 from sim_vehicle.errors import SimConfigError, SimStateError, UnknownVehicleError
@@ -101,7 +102,7 @@ class SimFleet:
         starts = list(self.scenario.drone_starts)
         if len(starts) < n:
             starts += list(default_starts(self.scenario.grid, n)[1][len(starts):])
-        targets = frozenset(self.scenario.targets)
+        environment = Environment(self.scenario, seed=0)  # the truth; each vehicle's sensor draws its own noise
         self.vehicles: dict[int, SimVehicle] = {}
         for i in range(n):
             sid = i + 1
@@ -112,8 +113,7 @@ class SimFleet:
                                 rates_s=tuple(rates.items()), survey_alt_m=self.scenario.survey_alt_m,
                                 alt_tol_m=alt_tol_m)
             rng = np.random.default_rng(vehicle_seeds[i])
-            sensor = NoisySensor(targets, fp_rate=self.scenario.sensor.fp_rate,
-                                 fn_rate=self.scenario.sensor.fn_rate, rng=rng)
+            sensor = NoisySensor(environment, rng=rng)
             tracker = PassTracker(self.grid, survey_alt_m=self.scenario.survey_alt_m, alt_tol_m=alt_tol_m)
             self.vehicles[sid] = SimVehicle(cfg, sensor=sensor, tracker=tracker)
         self._verifiers: dict[int, FrameVerifier] = {}  # system id -> its signing key's checker

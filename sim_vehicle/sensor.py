@@ -1,7 +1,7 @@
-"""The hidden ground truth and the noisy target sensor.
+"""The simulated vehicle's noisy target sensor, and which cells it reads.
 
-The truth is a set of target cells ``(row, col)``; it never leaves the simulator except through an explicit
-scenario export. A :class:`PassTracker` turns the stream of positions into readings: a cell is read once each
+The truth is the scenario's, read only through its :class:`mission.environment.Environment`: the sensor draws
+its own noise and asks the environment what a reading with that draw is. A :class:`PassTracker` turns the stream of positions into readings: a cell is read once each
 time the vehicle enters it at survey altitude (within ``alt_tol_m``); hovering in a cell reads nothing more,
 leaving and coming back reads it again. :class:`DetectionOutbox` keeps each reading until it is acknowledged
 and says when to resend it.
@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mission.environment import Environment
 from mission.grid import Grid
 
 
@@ -38,17 +39,15 @@ class NoisySensor:
     present reading is not a false alarm over an empty cell) and ``1 - fn_rate`` for *absent*.
     """
 
-    def __init__(self, targets: frozenset[tuple[int, int]], *, fp_rate: float, fn_rate: float,
-                 rng: np.random.Generator | int | None = None) -> None:
-        self.targets = frozenset((int(r), int(c)) for r, c in targets)
-        self.fp_rate = float(fp_rate)
-        self.fn_rate = float(fn_rate)
+    def __init__(self, environment: Environment, *, rng: np.random.Generator | int | None = None) -> None:
+        self.environment = environment
+        self.fp_rate = environment.sensor.fp_rate
+        self.fn_rate = environment.sensor.fn_rate
         self._rng = np.random.default_rng(rng)
 
     def read(self, row: int, col: int) -> tuple[bool, float]:
         """``(present, confidence)`` for one reading of cell ``(row, col)``."""
-        u = float(self._rng.random())
-        present = u >= self.fn_rate if (row, col) in self.targets else u < self.fp_rate
+        present = self.environment.present(row, col, float(self._rng.random()))
         return present, (1.0 - self.fp_rate) if present else (1.0 - self.fn_rate)
 
 

@@ -88,3 +88,41 @@ def test_the_checker_catches_a_wrong_arrow(tmp_path: Path) -> None:
     bad.write_text("import api\nfrom fastapi import FastAPI\nfrom mavlink_io import link, codec\n", encoding="utf-8")
     assert _imports(bad) == {"api", "fastapi", "mavlink_io"}
     assert _mavlink_io_modules(bad) - SIM_MAY_USE == {"link"}
+
+
+# -- the ground truth of a simulated mission has one reader: mission/environment.py -----------------------------
+TRUTH_READER = Path("mission/environment.py")
+TRUTH_DEFINED = Path("mission/scenario.py")
+_TRUTH_ATTRS = {"has_target", "truth"}
+
+
+def _truth_reads(path: Path) -> list[str]:
+    """Where a file reads a scenario's targets (``<...scenario...>.targets``, ``has_target``, ``truth``)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    found: list[str] = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Attribute):
+            continue
+        base = ast.unparse(node.value).lower()
+        if node.attr in _TRUTH_ATTRS or (node.attr == "targets" and "scenario" in base):
+            found.append(f"line {node.lineno}: {ast.unparse(node)}")
+    return found
+
+
+def test_only_the_environment_reads_the_ground_truth() -> None:
+    bad = []
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            rel = path.relative_to(ROOT)
+            if rel in (TRUTH_READER, TRUTH_DEFINED) or (package == "mavlink_io" and path.parent.name == "dialect"):
+                continue
+            bad += [f"{rel} {where}" for where in _truth_reads(path)]
+    assert bad == []
+    assert _truth_reads(ROOT / TRUTH_READER)  # the check sees the one reader
+
+
+def test_the_truth_check_catches_a_reader(tmp_path: Path) -> None:
+    bad = tmp_path / "m.py"
+    bad.write_text("def f(self, s):\n    return self.scenario.targets, s.has_target(1, 2), "
+                   "Scenario.random(g, 3).targets\n", encoding="utf-8")
+    assert len(_truth_reads(bad)) == 3

@@ -1,4 +1,4 @@
-"""The person's actions: move N/S/E/W or act; in simulated turns the drones fly their legs after it."""
+"""The person's actions: move N/S/E/W or act; then the drones' turn (docs/architecture.md, the turn)."""
 
 from __future__ import annotations
 
@@ -18,11 +18,11 @@ router = APIRouter(prefix="/missions/{mission_id}", tags=["inputs"])
 async def post_action(mission_id: str, body: ActionIn, service: ServiceDep, _: OperatorDep) -> dict[str, Any]:
     runtime = service.get(mission_id)
     before_det = runtime.state.detonations
-    before_found = len(runtime.found)
+    before_found = runtime.state.targets_found
     seqs = await runtime.person_action(body.action, outcome=body.outcome)
     outcome = None
     if body.action == "act":
-        outcome = "target" if len(runtime.found) > before_found else "empty"
+        outcome = "target" if runtime.state.targets_found > before_found else "empty"
     return {
         "action": body.action,
         "outcome": outcome,

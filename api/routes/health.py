@@ -8,10 +8,9 @@ from typing import Any
 import anyio
 from fastapi import APIRouter
 
-from api.deps import ServiceDep, ViewerDep
+from api.deps import ServiceDep, VehiclesDep, ViewerDep
 from api.heatmap import colormap_spec
 from api.schemas import ErrorOut, HealthOut, WhoAmI
-from api.vehicles import adapter_of
 
 router = APIRouter(tags=["health"])
 
@@ -25,10 +24,9 @@ def _version() -> str:
 
 @router.get("/health", response_model=HealthOut, summary="Is the service up, and can it store what it is sent",
             response_model_exclude_none=True)
-async def health(service: ServiceDep) -> dict[str, Any]:
+async def health(service: ServiceDep, vehicles: VehiclesDep) -> dict[str, Any]:
     missions = service.missions()
     problem = await anyio.to_thread.run_sync(service.store.health)  # may probe the disk with a tiny write
-    adapter = adapter_of(service)
     return {
         "status": "ok" if problem is None else "degraded",
         "reason": problem,
@@ -36,7 +34,7 @@ async def health(service: ServiceDep) -> dict[str, Any]:
         "missions": len(missions),
         "stream_clients": sum(m.hub.clients for m in missions),
         "planner": "mars",
-        "unstorable_detections": dict(adapter.unstorable) if adapter is not None else {},
+        "unstorable_detections": dict(vehicles.unstorable) if vehicles is not None else {},
         "adapters": {name: status() for name, status in service.adapter_status.items()},
     }
 

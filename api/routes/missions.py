@@ -83,18 +83,19 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
             raise InvalidRequest("area", "give the area inside the scenario, not beside it")
     else:
         if sim.targets is not None:
-            targets = tuple((t[0], t[1]) for t in sim.targets)
+            scenario = Scenario(grid=grid, targets=tuple((t[0], t[1]) for t in sim.targets), sensor=sensor,
+                                person_start=person, drone_starts=drones, survey_alt_m=body.survey_alt_m, area=area)
         else:
             n = sim.n_targets if sim.n_targets is not None else round(body.expected_targets)
-            targets = Scenario.random(grid, n, sim.seed, sensor=sensor, area=area).targets
-        scenario = Scenario(grid=grid, targets=targets, sensor=sensor, person_start=person, drone_starts=drones,
-                            survey_alt_m=body.survey_alt_m, area=area)
+            scenario = dataclasses.replace(Scenario.random(grid, n, sim.seed, sensor=sensor, area=area,
+                                                           survey_alt_m=body.survey_alt_m),
+                                           person_start=person, drone_starts=drones)
     if body.person_start is not None:
         scenario = dataclasses.replace(scenario, person_start=person)
     if body.drone_starts is not None:
         scenario = dataclasses.replace(scenario, drone_starts=drones)
     if "expected_targets" not in body.model_fields_set:
-        common["expected_targets"] = float(len(scenario.targets))
+        common["expected_targets"] = float(scenario.n_targets)
     return MissionConfig.for_scenario(mission_id, scenario, **common)
 
 
@@ -146,7 +147,7 @@ async def get_mission(mission_id: str, service: ServiceDep, _: ViewerDep) -> dic
 @router.post("/{mission_id}/end", response_model=MissionOut, responses=WRITE_ERRORS, summary="End a mission")
 async def end_mission(mission_id: str, body: EndIn, service: ServiceDep, _: OperatorDep) -> dict[str, Any]:
     runtime = service.get(mission_id)
-    await runtime.submit([MissionEndedEvent(time.time(), body.reason)], replan=False)
+    await runtime.submit([MissionEndedEvent(time.time(), body.reason)], plan=None)
     return runtime.mission_view()
 
 

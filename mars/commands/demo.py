@@ -27,6 +27,7 @@ import numpy as np
 
 from mars.cli import CliError
 from mars.commands import _tak
+from mars.composition import Deployment, build, listen
 from planner.config import DRONE_PLANNERS, VARIANTS
 
 DEFAULT_PORT = 8000
@@ -61,58 +62,6 @@ def register(subparsers: Any) -> None:
     p.add_argument("--loss", type=float, default=0.0, metavar="P",
                    help="drop each MAVLink datagram with probability P, each way (default 0)")
     p.set_defaults(func=run)
-
-
-# -- the simulated person ---------------------------------------------------------------------------------------
-_STEPS = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1)}
-
-
-class Person:
-    """Chooses the next action from what a headset shows: the guidance and the PMF."""
-
-    def __init__(self, model: str, rng: np.random.Generator | int | None = None) -> None:
-        kind, _, arg = model.partition(":")
-        if kind not in ("compliant", "greedy", "random"):
-            raise ValueError(f"--human: expected compliant, compliant:P, greedy or random, got {model!r}")
-        self.kind = kind
-        self.follow_p = 1.0
-        if arg:
-            try:
-                self.follow_p = float(arg)
-            except ValueError:
-                raise ValueError(f"--human: {arg!r} is not a probability") from None
-            if kind != "compliant" or not 0.0 <= self.follow_p <= 1.0:
-                raise ValueError(f"--human: expected compliant:P with P in [0, 1], got {model!r}")
-        self.rng = np.random.default_rng(rng)
-
-    def choose(self, here: tuple[int, int], shape: tuple[int, int], guidance: dict[str, Any],
-               pmf: list[list[float]]) -> str:
-        if self.kind == "random":
-            return self.random_action(here, shape)
-        if self.kind == "compliant":
-            rec = guidance.get("next_action")
-            if rec is not None and self.rng.random() < self.follow_p:
-                return str(rec)
-            if rec is not None:
-                return self.random_action(here, shape)
-        return self.greedy(here, pmf)
-
-    def random_action(self, here: tuple[int, int], shape: tuple[int, int]) -> str:
-        options = [d for d, (dr, dc) in _STEPS.items()
-                   if 0 <= here[0] + dr < shape[0] and 0 <= here[1] + dc < shape[1]] + ["act"]
-        return str(options[int(self.rng.integers(len(options)))])
-
-    @staticmethod
-    def greedy(here: tuple[int, int], pmf: list[list[float]]) -> str:
-        p = np.asarray(pmf, dtype=np.float64)
-        rows, cols = np.indices(p.shape)
-        score = p - 1e-3 * (np.abs(rows - here[0]) + np.abs(cols - here[1]))
-        goal = tuple(int(v) for v in np.unravel_index(int(np.argmax(score)), p.shape))
-        if goal == here:
-            return "act"
-        if goal[0] != here[0]:
-            return "S" if goal[0] > here[0] else "N"
-        return "E" if goal[1] > here[1] else "W"
 
 
 # -- the run ----------------------------------------------------------------------------------------------------
@@ -164,25 +113,13 @@ class DemoResult:
 
 
 def _bind(port: int | None) -> socket.socket:
-    def try_bind(p: int) -> socket.socket:
-        s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            s.bind(("127.0.0.1", p))
-        except OSError:
-            s.close()
-            raise
-        return s
-
+    """``port``, or (``None``) the default port when it is free, else any free one."""
     if port is None:
         try:
-            return try_bind(DEFAULT_PORT)
-        except OSError:
-            return try_bind(0)
-    try:
-        return try_bind(port)
-    except OSError as exc:
-        raise CliError(f"cannot listen on 127.0.0.1:{port}: {exc.strerror}") from None
+            return listen("127.0.0.1", DEFAULT_PORT)
+        except CliError:
+            return listen("127.0.0.1", 0)
+    return listen("127.0.0.1", port)
 
 
 class DemoRun:
@@ -205,6 +142,8 @@ class DemoRun:
         self.settings = Settings(db_path=self.db_path, host="127.0.0.1", port=0)
         self.mission_id = f"demo-{opts.seed}-{int(time.time())}"
         self.fleet: Any = None
+        self.deployment: Deployment | None = None
+        self.store: Any = None
         self.service: Any = None
         self.adapter: Any = None
         self.server: Any = None
@@ -212,13 +151,6 @@ class DemoRun:
         self.base_url = ""
 
     async def __aenter__(self) -> Self:
-        import uvicorn
-
-        from api.app import create_app
-        from api.service import MissionService
-        from api.vehicles import VehicleAdapter, install_turn_route
-        from mavlink_io.mission_protocol import Timeouts
-        from mission import EventStore
         from sim_vehicle import LinkFaults, SimFleet
 
         opts = self.opts
@@ -227,26 +159,15 @@ class DemoRun:
         self.fleet = SimFleet(self.scenario, "udpin://127.0.0.1:0", opts.drones, speedup=opts.speedup,
                               seed=opts.seed, faults=faults)
         await self.fleet.start()
-        self.store = EventStore(self.db_path)
-        self.service = MissionService(self.store, queue_size=self.settings.ws_queue_size,
-                                      history=self.settings.ws_history, drone_source="vehicles")
-        leg_timeout_s = opts.leg_timeout_s or max(10.0, 600.0 / opts.speedup)
-        # loopback: replies come within milliseconds, so transfers and commands may time out early and retry
-        self.adapter = VehicleAdapter(self.service, [self.fleet.gcs_url()], leg_timeout_s=leg_timeout_s,
-                                      takeoff_timeout_s=max(10.0, 300.0 / opts.speedup),
-                                      timeouts=Timeouts(step_s=0.3, item_s=0.1), command_timeout_s=0.3)
-        extensions: list[Any] = [lambda _svc: self.adapter]
-        if opts.tak is not None:
-            extensions.append(opts.tak)
-        app = create_app(self.settings, service=self.service, extensions=extensions)
-        install_turn_route(app)
-        config = uvicorn.Config(app, log_level="warning", lifespan="on", ws_ping_interval=20.0)
-        self.server = uvicorn.Server(config)
+        self.deployment = build(self.settings, sock, vehicle_urls=await self.vehicle_urls(),
+                                vehicle_options=self.vehicle_options(),
+                                extensions=[opts.tak] if opts.tak is not None else ())
+        self.store, self.service = self.deployment.store, self.deployment.service
+        self.adapter, self.server = self.deployment.vehicles, self.deployment.server
         self.server.install_signal_handlers = lambda: None
         self._server_task = asyncio.create_task(self.server.serve(sockets=[sock]), name="mars-demo-http")
-        port = sock.getsockname()[1]
-        self.base_url = f"http://127.0.0.1:{port}"
-        for _ in range(500):
+        self.base_url = self.deployment.url
+        for _ in range(1000):
             if self.server.started or self._server_task.done():
                 break
             await asyncio.sleep(0.01)
@@ -254,6 +175,20 @@ class DemoRun:
             await self.__aexit__()
             raise CliError("the HTTP server did not start")
         return self
+
+    async def vehicle_urls(self) -> list[str]:
+        """Where the adapter reaches the fleet (the fleet's own URL)."""
+        return [self.fleet.gcs_url()]
+
+    def vehicle_options(self) -> dict[str, Any]:
+        """The adapter's timeouts, scaled to the speedup; loopback replies come within milliseconds, so
+        transfers and commands may time out early and retry."""
+        from mavlink_io.mission_protocol import Timeouts
+
+        opts = self.opts
+        return {"leg_timeout_s": opts.leg_timeout_s or max(10.0, 600.0 / opts.speedup),
+                "takeoff_timeout_s": max(10.0, 300.0 / opts.speedup),
+                "timeouts": Timeouts(step_s=0.3, item_s=0.1), "command_timeout_s": 0.3}
 
     async def __aexit__(self, *exc: object) -> None:
         if self.server is not None:
@@ -263,8 +198,8 @@ class DemoRun:
                 await asyncio.wait_for(self._server_task, 10.0)
         if self.fleet is not None:
             await self.fleet.stop()
-        if self.service is not None:
-            self.store.close()
+        if self.deployment is not None:
+            self.deployment.close()
         if self._tmp is not None:
             self._tmp.cleanup()
 
@@ -281,8 +216,11 @@ class DemoRun:
         ``on_turn(run, record)`` after each turn is complete."""
         import httpx
 
+        from planner.humans import SimulatedPerson
+
         opts = self.opts
-        person = Person(opts.human, np.random.default_rng([opts.seed, 1]))
+        person = SimulatedPerson.parse(opts.human)
+        rng = np.random.default_rng([opts.seed, 1])
         headers = {"Authorization": f"Bearer {self.settings.operator_token}"}
         result = DemoResult(self.mission_id)
         t0 = time.perf_counter()
@@ -295,21 +233,17 @@ class DemoRun:
             r = await http.post("/api/v1/missions", json=body)
             r.raise_for_status()
             mission = r.json()
-            shape = (opts.rows, opts.cols)
+            view = await self._wait_person_phase(http, base)  # the round's first drone turn
             for turn in range(1, opts.max_turns + 1):
                 if mission["status"] == "ended":
                     break
                 guidance = (await http.get(f"{base}/guidance")).json()
-                pmf = (await http.get(f"{base}/pmf", params={"format": "json"})).json()["p"]
+                pmf = (await http.get(f"{base}/pmf", params={"format": "json"})).json()
                 here = (mission["person"]["row"], mission["person"]["col"])
-                action = person.choose(here, shape, guidance, pmf)
-                turns_before = (await http.get(f"{base}/turn")).json()["turn"]
+                action = person.choose(np.asarray(pmf["p"]), np.asarray(pmf["resolved"]), here,
+                                       guidance["next_action"], rng)
+                flown_before = view["turns_flown"]
                 r = await http.post(f"{base}/actions", json={"action": action})
-                if r.status_code == 422:  # e.g. acting on a cell already resolved: the person steps instead
-                    action = person.random_action(here, shape)
-                    while action == "act":
-                        action = person.random_action(here, shape)
-                    r = await http.post(f"{base}/actions", json={"action": action})
                 if r.status_code == 409:
                     break
                 r.raise_for_status()
@@ -320,8 +254,9 @@ class DemoRun:
                     await asyncio.sleep(opts.live_step_s)
                 view = await self._wait_person_phase(http, base)
                 mission = (await http.get(base)).json()
+                flew = view["turns_flown"] > flown_before
                 rec = TurnRecord(turn, action, acted["outcome"], bool(acted["detonation"]),
-                                 {k: v["cells"] for k, v in view["legs"].items()} if view["turn"] > turns_before else {},
+                                 {k: v["cells"] for k, v in view["legs"].items()} if flew else {},
                                  mission["targets_found"], mission["detonations"], time.perf_counter() - t0)
                 result.turns.append(rec)
                 out(_turn_line(rec, opts.targets))
@@ -391,10 +326,13 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--port: expected 0 to 65535, got {args.port}")
     if args.max_turns < 1:
         raise CliError(f"--max-turns: expected at least 1, got {args.max_turns}")
+    from planner.errors import ConfigError
+    from planner.humans import SimulatedPerson
+
     try:
-        Person(args.human)
-    except ValueError as exc:
-        raise CliError(str(exc)) from None
+        SimulatedPerson.parse(args.human)
+    except ConfigError as exc:
+        raise CliError(f"--human: {str(exc).removeprefix('human: ')}") from None
     opts = DemoOptions(seed=args.seed, speedup=args.speedup, drones=args.drones, cols=cols, rows=rows,
                        targets=args.targets, human=args.human, port=args.port, db=args.db, max_turns=args.max_turns,
                        loss=args.loss, guidance=args.guidance, drone_planner=args.drone_planner,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -15,7 +16,8 @@ from mars.commands._area import add_area_options, load_search_area
 from mars.commands._cluster import add_cluster_options, check_cluster_options, chosen_workers, episode_runner
 from planner.config import DRONE_PLANNERS, VARIANTS
 from planner.errors import PlannerError
-from planner.evaluate import EvalSetup, HumanModel, evaluate
+from planner.evaluate import EvalSetup, evaluate, parse_maps
+from planner.humans import SimulatedPerson
 
 DEFAULT_HUMANS = ("compliant", "greedy", "random")
 
@@ -43,6 +45,10 @@ def register(subparsers: Any) -> None:
     add_area_options(p)
     p.add_argument("--cell-size", type=float, default=4.0, metavar="M",
                    help="with --area: cell side in metres (default 4, the study's)")
+    p.add_argument("--maps", type=Path, default=None, metavar="FILE",
+                   help='play these maps instead of random ones: JSON Lines, one map a line, {"targets": [[row, '
+                        'col], ...]} with optional "person_start" [row, col] and "drone_starts" [[row, col], ...] '
+                        "on the --grid or --area (then --episodes and --targets are not used)")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the results as JSON")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_cluster_options(p)
@@ -154,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
         if name not in DRONE_PLANNERS:
             raise CliError(f"--drone-planner: unknown {name!r}; expected one of {', '.join(DRONE_PLANNERS)}")
     try:
-        humans = [HumanModel.parse(h) for h in _split(args.human, DEFAULT_HUMANS)]
+        humans = [SimulatedPerson.parse(h) for h in _split(args.human, DEFAULT_HUMANS)]
     except PlannerError as exc:
         raise CliError(f"--human: {str(exc).removeprefix('human: ')}") from None
     setup = EvalSetup(cols=cols, rows=rows, targets=args.targets, drones=args.drones, fp=args.fp, fn=args.fn,
@@ -164,6 +170,20 @@ def run(args: argparse.Namespace) -> int:
         print(f"area: {area.spec.area_m2:.0f} m2, grid {cols}x{rows} of {args.cell_size:g} m cells, "
               f"{int(area.walkable.sum())} open, {int((~area.inside).sum())} outside, "
               f"{int((area.inside & area.blocked).sum())} no-go", file=sys.stderr)
+    if args.maps is not None:
+        try:
+            lines = args.maps.read_text(encoding="utf-8").splitlines()
+        except OSError as exc:
+            raise CliError(f"--maps: cannot read {args.maps}: {exc.strerror}") from None
+        except UnicodeDecodeError:
+            raise CliError(f"--maps: {args.maps} is not UTF-8 text") from None
+        try:
+            maps = parse_maps(lines, setup.grid, where="--maps")
+        except PlannerError as exc:
+            raise CliError(str(exc)) from None
+        if any(len(m.targets) > 16 for m in maps):
+            raise CliError("--maps: the exact oracle handles at most 16 targets per map")
+        setup = dataclasses.replace(setup, maps=maps)
     progress = None if args.no_progress else _Progress(sys.stderr.isatty())
     check_cluster_options(args)
     t0 = time.monotonic()

@@ -1,25 +1,24 @@
 """``mars serve``: the guidance service (REST, WebSocket, viewer) on one event store.
 
 Tokens come from ``--operator-token``/``--viewer-token``, else ``MARS_OPERATOR_TOKEN``/``MARS_VIEWER_TOKEN``,
-else random ones printed at start-up. ``--vehicle URL`` (repeatable) flies real or simulated vehicles: it needs
-the vehicle integration's hook ``api.vehicle_adapter.attach(service, urls)`` returning an async context manager
-(see docs/api.md, "Vehicle adapters"); without it, ``--vehicle`` is refused with one clear line.
+else random ones printed at start-up. ``--vehicle URL`` (repeatable) flies real or simulated vehicles (the vehicle
+adapter, :mod:`api.vehicles`); without it the missions' drones are simulated. The server is built by
+:func:`mars.composition.build`, as ``mars demo``'s is.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib
 import logging
 import signal
-import socket
 import sys
 from typing import Any
 
 from mars.cli import CliError
 from mars.commands import _tak
 from mars.commands._link import URL_FORMS, add_signing_option, check_url, signing_key
+from mars.composition import build, listen
 
 log = logging.getLogger(__name__)
 
@@ -56,28 +55,11 @@ def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
-def _vehicle_extension(urls: list[str], key: bytes | None) -> Any:
-    try:
-        adapter = importlib.import_module("api.vehicle_adapter")
-    except ModuleNotFoundError:
-        raise CliError("--vehicle: vehicle integration is not part of this build yet "
-                       "(it plugs in as api.vehicle_adapter.attach(service, urls))") from None
-    options = {"signing_key": key} if key is not None else {}
-    return lambda service: adapter.attach(service, urls, **options)
-
-
 def run(args: argparse.Namespace) -> int:
     import os
 
-    import uvicorn
-
-    from api.app import create_app
     from api.errors import SettingsError
-    from api.http_server import uvicorn_config
-    from api.service import MissionService
     from api.settings import Settings
-    from mission import open_store
-    from mission.errors import StoreError
     from mission.storage import redact
 
     given = {k: os.environ.get(v) for k, v in (("op", "MARS_OPERATOR_TOKEN"), ("view", "MARS_VIEWER_TOKEN"))}
@@ -102,39 +84,11 @@ def run(args: argparse.Namespace) -> int:
             basemap = open_basemap(args.basemap)
         except BasemapError as exc:
             raise CliError(str(exc)) from None
-    extensions = [_vehicle_extension(urls, key)] if urls else []
     tak = _tak.extension(args)
-    if tak is not None:
-        extensions.append(tak)
-    try:
-        store = open_store(str(settings.db_path))
-    except StoreError as exc:
-        raise CliError(str(exc)) from None
-    service = MissionService(store, queue_size=settings.ws_queue_size, history=settings.ws_history,
-                             drone_source="vehicles" if args.vehicle else "simulated",
-                             live_speedup=settings.live_speedup)
-    app = create_app(settings, service=service, extensions=extensions)
-    from api.basemap import install_basemap
-
-    install_basemap(app, basemap)
-    if args.vehicle:  # the headsets' "whose turn is it" view of a mission flown by vehicles
-        from api.vehicles import install_turn_route
-
-        install_turn_route(app)
-    family = socket.AF_INET6 if ":" in settings.host else socket.AF_INET
-    # proto=IPPROTO_TCP matters: asyncio sets TCP_NODELAY only on sockets that say they are TCP, and without it
-    # every response waits ~40 ms for a delayed ACK (Nagle)
-    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-    try:
-        sock.bind((settings.host, settings.port))
-    except OSError as exc:
-        store.close()
-        raise CliError(f"cannot listen on {settings.host}:{settings.port}: {exc.strerror}") from None
-    port = sock.getsockname()[1]
-    host = f"[{settings.host}]" if family == socket.AF_INET6 else settings.host
-    base = f"http://{host}:{port}"
+    deployment = build(settings, listen(settings.host, settings.port), vehicle_urls=urls,
+                       vehicle_options={"signing_key": key} if key is not None else None,
+                       extensions=[tak] if tak is not None else (), basemap=basemap)
+    base = deployment.url
     # SIGTERM (systemd, docker stop) stops like Ctrl-C: uvicorn shuts down, re-raises the signal, and this handler
     # turns it into the KeyboardInterrupt below, so the store is closed and "stopped" printed (was: exit 143)
     with contextlib.suppress(ValueError):  # not the main thread: leave signals alone
@@ -159,11 +113,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"mars serve: viewer {base}/?token={token}; headset (WebXR) {base}/xr/?token={token}; API docs "
               f"{base}/docs", file=sys.stderr)
         sys.stderr.flush()
-        server = uvicorn.Server(uvicorn_config(app, settings))
-        server.run(sockets=[sock])
+        deployment.server.run(sockets=[deployment.sock])
     except KeyboardInterrupt:  # uvicorn shuts down cleanly, then re-raises the Ctrl-C: stopping is not an error
         pass
     finally:
-        store.close()
+        deployment.close()
     print("mars serve: stopped", file=sys.stderr)
     return 0

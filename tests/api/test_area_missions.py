@@ -31,7 +31,7 @@ async def create(client: httpx.AsyncClient, **body: Any) -> httpx.Response:
 
 async def test_a_mission_on_an_area_lays_its_grid_and_leaves_outside_and_no_go_cells_empty(
         client: httpx.AsyncClient) -> None:
-    r = await create(client)
+    r = await create(client, simulation=None)  # a field mission: no drone turn has read a cell yet
     assert r.status_code == 201, r.text
     m = r.json()
     assert (m["grid"]["rows"], m["grid"]["cols"]) == (8, 12)

@@ -61,7 +61,7 @@ async def _readings(tmp_path: Path) -> list[tuple[int, int, bool]]:
 
 
 async def test_the_simulated_noise_is_the_same_with_or_without_a_restart(tmp_path: Path) -> None:
-    # readings are seeded by (mission id, event seq): a resumed mission draws exactly what an unbroken one draws
+    # readings are seeded by (mission id, reading number): a resumed mission draws exactly what an unbroken one draws
     create = ("POST", "/api/v1/missions", {"mission_id": "noisy", "simulation": {"seed": 3}, "fp_rate": 0.45})
     move = ("POST", "/api/v1/missions/noisy/actions", {"action": "S"})
     back = ("POST", "/api/v1/missions/noisy/actions", {"action": "N"})
@@ -73,7 +73,7 @@ async def test_the_simulated_noise_is_the_same_with_or_without_a_restart(tmp_pat
     await _run(resumed, [back, move])
     await _run(resumed, [back])
     a, b = await _readings(unbroken), await _readings(resumed)
-    assert len(a) == 12 and a == b
+    assert len(a) == 15 and a == b  # the round's first drone turn, then one per action
     assert len({r[2] for r in a}) == 2  # with fp 0.45 both answers occur (fixed seed: this is deterministic)
 
 

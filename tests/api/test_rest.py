@@ -151,16 +151,20 @@ async def test_a_field_mission_needs_the_reported_outcome(client: httpx.AsyncCli
 
 
 async def test_simulated_turns_fly_the_drone_and_follow_the_guidance(client: httpx.AsyncClient) -> None:
-    mid = (await create(client))["mission_id"]
+    created = await create(client)
+    mid = created["mission_id"]
+    assert created["readings"] == 3  # the round's first drone turn: flown and read before the person acts
     g = (await client.get(f"/api/v1/missions/{mid}/guidance", headers=VIEW)).json()
     assert g["next_action"] in {"N", "S", "E", "W", "act"} and g["path"] and g["explanation"]
     assert g["path"][0]["row"] == 0 and "lat_deg" in g["path"][0]
-    leg = (await client.get(f"/api/v1/missions/{mid}/vehicles", headers=VIEW)).json()["items"][0]["leg"]
-    assert len(leg) == 3
+    drone = (await client.get(f"/api/v1/missions/{mid}/vehicles", headers=VIEW)).json()["items"][0]
+    leg = drone["leg"]
+    assert len(leg) == 3 and [drone["row"], drone["col"]] == leg[-1]
     r = await act(client, mid, g["next_action"])
     drone = (await client.get(f"/api/v1/missions/{mid}/vehicles", headers=VIEW)).json()["items"][0]
-    assert [drone["row"], drone["col"]] == leg[-1]  # flew to the end of its leg
-    assert r.json()["mission"]["readings"] == 3
+    assert len(drone["leg"]) == 3 and [drone["row"], drone["col"]] == drone["leg"][-1]  # flew its next leg
+    assert abs(drone["leg"][0][0] - leg[-1][0]) + abs(drone["leg"][0][1] - leg[-1][1]) == 1
+    assert r.json()["mission"]["readings"] == 6
     for _ in range(4):
         g = (await client.get(f"/api/v1/missions/{mid}/guidance", headers=VIEW)).json()
         if g["next_action"] is None:

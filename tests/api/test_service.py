@@ -11,7 +11,7 @@ import anyio
 import pytest
 
 import api.service as service_module
-from api.planning import PlanView
+from api.plan_view import PlanView
 from api.service import MissionRuntime, MissionService
 from mission import BatteryStatus, EventStore, MissionConfig, Reading, Scenario
 from mission.scenario import STUDY_GRID
@@ -31,7 +31,7 @@ async def test_plan_listeners_see_every_plan_and_may_submit_in_turn(tmp_path: Pa
         async def listener(runtime: MissionRuntime, plan: PlanView, changed: frozenset[int]) -> None:
             seen.append((runtime.mission_id, plan.robot_legs, changed))
             if len(seen) == 2:  # an adapter reporting back from its listener must not deadlock
-                await runtime.submit([BatteryStatus(time.time(), 1, 80.0, 15.1)], replan=False)
+                await runtime.submit([BatteryStatus(time.time(), 1, 80.0, 15.1)], plan=None)
 
         service.add_plan_listener(listener)
         runtime = await service.create(_config())
@@ -50,6 +50,7 @@ async def test_a_planning_failure_keeps_the_input_and_the_old_guidance(tmp_path:
         service = MissionService(store)
         runtime = await service.create(_config())
         before = runtime.guidance_view()
+        read = runtime.state.readings  # the round's first drone turn read its legs' cells
 
         def broken(*_: Any, **__: Any) -> PlanView:
             raise RuntimeError("solver exploded")
@@ -57,7 +58,7 @@ async def test_a_planning_failure_keeps_the_input_and_the_old_guidance(tmp_path:
         monkeypatch.setattr(service_module, "make_plan", broken)
         seqs = await runtime.submit([Reading(time.time(), 2, 2, True, source="http")])
         assert store.last_seq("svc") == seqs[-1]  # stored and applied
-        assert runtime.state.readings == 1 and runtime.guidance_view() == before
+        assert runtime.state.readings == read + 1 and runtime.guidance_view() == before
         monkeypatch.undo()
         await runtime.submit([Reading(time.time(), 2, 2, True, source="http")])
         assert runtime.guidance_view() != before  # the next input plans again

@@ -46,7 +46,7 @@ def _same(a: Any, b: Any, where: str = "") -> None:
 
 
 def _runtime_same(a: MissionRuntime, b: MissionRuntime) -> None:
-    for name in ("state", "plan", "memory", "pending", "found", "detonated", "alerts", "last_event_seq"):
+    for name in ("state", "plan", "memory", "pending", "turns_flown", "alerts", "last_event_seq"):
         _same(getattr(a, name), getattr(b, name), name)
     assert a.guidance_view() == b.guidance_view() and a.pmf_view() == b.pmf_view()
     assert a.mission_view() == b.mission_view()

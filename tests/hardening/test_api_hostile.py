@@ -268,6 +268,7 @@ async def test_a_malformed_body_is_refused_with_a_reason(client: httpx.AsyncClie
 @pytest.mark.anyio
 async def test_an_oversized_body_is_413_however_it_arrives(client: httpx.AsyncClient) -> None:
     limit = 1 << 20
+    read = (await client.get("/api/v1/missions/m1", headers=OP)).json()["readings"]  # the first drone turn's
     big = b'{"detections": [' + b",".join([b'{"row":0,"col":0,"present":true}'] * 40_000) + b"]}"
     assert len(big) > limit
 
@@ -286,7 +287,7 @@ async def test_an_oversized_body_is_413_however_it_arrives(client: httpx.AsyncCl
     many = {"detections": [{"row": 0, "col": 0, "present": True}] * 10_001}
     r = await client.post("/api/v1/missions/m1/detections", headers=OP, json=many)
     assert r.status_code == 422
-    assert (await client.get("/api/v1/missions/m1", headers=OP)).json()["readings"] == 0
+    assert (await client.get("/api/v1/missions/m1", headers=OP)).json()["readings"] == read
 
 
 @pytest.mark.anyio

@@ -16,8 +16,8 @@ import httpx
 import numpy as np
 import pytest
 
-from mars.commands.demo import Person as DemoPerson
 from mission import STUDY_GRID, EventStore, Scenario, replay
+from planner.humans import SimulatedPerson
 from sim_vehicle import SimFleet
 from tests.hardening.loop import LoopThread
 from tests.hardening.serve import ServeProcess
@@ -59,8 +59,9 @@ def _types(events: list[dict[str, Any]]) -> list[str]:
 
 
 def _turn_over(events: list[dict[str, Any]]) -> bool:
+    """The drones' turn ended: their legs' reached items, then the guidance planned on the new PMF."""
     t = _types(events)
-    return "ItemReached" in t and "LegAssigned" in t[t.index("ItemReached"):]
+    return "ItemReached" in t and "GuidancePlanned" in t[t.index("ItemReached"):]
 
 
 def _wait_link(http: httpx.Client, timeout_s: float = 20.0) -> None:
@@ -75,11 +76,11 @@ def _wait_link(http: httpx.Client, timeout_s: float = 20.0) -> None:
 
 
 class Person:
-    """The demo's simulated person (follows the guidance) playing over HTTP; remembers every 2xx it got."""
+    """The simulated person (follows the guidance) playing over HTTP; remembers every 2xx it got."""
 
     def __init__(self, http: httpx.Client, acked: list[tuple[int, str]], rng: np.random.Generator) -> None:
-        self.http, self.acked = http, acked
-        self.model = DemoPerson("compliant", rng)
+        self.http, self.acked, self.rng = http, acked, rng
+        self.model = SimulatedPerson("compliant")
 
     def act(self) -> dict[str, Any] | None:
         mission = self.http.get(f"/api/v1/missions/{MID}").json()
@@ -87,14 +88,10 @@ class Person:
             return None
         here = (mission["person"]["row"], mission["person"]["col"])
         g = self.http.get(f"/api/v1/missions/{MID}/guidance").json()
-        pmf = self.http.get(f"/api/v1/missions/{MID}/pmf").json()["p"]
-        shape = (STUDY_GRID.rows, STUDY_GRID.cols)
-        action = self.model.choose(here, shape, g, pmf)
+        pmf = self.http.get(f"/api/v1/missions/{MID}/pmf").json()
+        action = self.model.choose(np.asarray(pmf["p"]), np.asarray(pmf["resolved"]), here, g["next_action"],
+                                   self.rng)
         r = self.http.post(f"/api/v1/missions/{MID}/actions", json={"action": action})
-        while r.status_code == 422:  # acting on a resolved cell: step instead, as the demo's person does
-            action = self.model.random_action(here, shape)
-            if action != "act":
-                r = self.http.post(f"/api/v1/missions/{MID}/actions", json={"action": action})
         if r.status_code == 409:
             return None
         assert r.status_code == 200, r.text

@@ -60,7 +60,8 @@ def test_demo_round_flies_the_vehicles_and_stores_every_detection_once() -> None
                 assert (await http.get(url)).status_code == 401
                 view = (await http.get(url, params={"token": run.settings.viewer_token})).json()
                 assert view["phase"] == "person" and view["status"] == "ended"
-                assert view["turns_flown"] == len([t for t in result.turns if t.legs])
+                # the round's first drone turn flies before the person's first action, then one per action
+                assert view["turns_flown"] == 1 + len([t for t in result.turns if t.legs])
                 assert (await http.get("/api/v1/missions/nope/turn", params={"token": run.settings.viewer_token})
                         ).status_code == 404
             return result, run.adapter.stats["uploads"]
@@ -79,17 +80,23 @@ def test_demo_round_flies_the_vehicles_and_stores_every_detection_once() -> None
     assert result.metrics["total_moves"] == len(result.turns)
 
 
+async def _past_first_cell(run: DemoRun) -> Any:
+    """This turn's leg of drone 1 once its upload is verified and the vehicle has reached its first cell."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + 10
+    leg = run.adapter.missions[run.mission_id].legs[1]
+    while (leg.uploads < 1 or leg.reached < 0) and loop.time() < deadline:
+        await asyncio.sleep(0.005)
+    return leg
+
+
 def test_vehicle_reboot_mid_leg_is_detected_and_its_leg_reuploaded() -> None:
     seen: dict[str, Any] = {}
 
     async def reboot_mid_leg(run: DemoRun, turn: int) -> None:
         if turn != 3:
             return
-        loop = asyncio.get_running_loop()
-        deadline = loop.time() + 10
-        while run.fleet.status(1).current_seq < 2 and loop.time() < deadline:  # past the first cell of the leg
-            await asyncio.sleep(0.005)
-        seen["leg"] = run.adapter.missions[run.mission_id].legs[1]
+        seen["leg"] = await _past_first_cell(run)
         seen["reached_before"] = seen["leg"].reached
         run.fleet.reboot(1)
 
@@ -162,11 +169,7 @@ def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on() -> None:
     async def outage(run: DemoRun, turn: int) -> None:
         if turn != 2:
             return
-        loop = asyncio.get_running_loop()
-        deadline = loop.time() + 10
-        while run.fleet.status(1).current_seq < 2 and loop.time() < deadline:
-            await asyncio.sleep(0.005)
-        seen["leg"] = run.adapter.missions[run.mission_id].legs[1]
+        seen["leg"] = await _past_first_cell(run)
         run.fleet.set_link_outage(1, duration_s=3.5)  # longer than the 3 s after which a link is lost
 
     async def main() -> Any:

@@ -90,9 +90,9 @@ async def _until(pred: Any, http: httpx.AsyncClient, since: int, timeout_s: floa
 
 
 def _turn_over(events: list[dict[str, Any]]) -> bool:
-    """The adapter ends a turn by storing its legs' ItemReached events, then the plan (LegAssigned)."""
+    """The adapter ends a turn by storing its legs' ItemReached events, then the guidance plan (GuidancePlanned)."""
     types = [e["event"]["type"] for e in events]
-    return "ItemReached" in types and "LegAssigned" in types[types.index("ItemReached"):]
+    return "ItemReached" in types and "GuidancePlanned" in types[types.index("ItemReached"):]
 
 
 def _flying(events: list[dict[str, Any]]) -> bool:
@@ -104,8 +104,15 @@ async def _client(serve: Serve) -> httpx.AsyncClient:
 
 
 async def _act(http: httpx.AsyncClient) -> int:
-    turn = await http.get(f"/api/v1/missions/{MID}/turn")  # mars serve --vehicle serves the turn phase
-    assert turn.status_code == 200 and turn.json()["phase"] in ("person", "drones"), turn.text
+    """The person's action once it is their turn (mars serve --vehicle serves the turn phase, as headsets poll)."""
+    deadline = asyncio.get_running_loop().time() + 40
+    while True:
+        turn = await http.get(f"/api/v1/missions/{MID}/turn")
+        assert turn.status_code == 200 and turn.json()["phase"] in ("person", "drones"), turn.text
+        if turn.json()["phase"] == "person":
+            break
+        assert asyncio.get_running_loop().time() < deadline, "the drones' turn did not end"
+        await asyncio.sleep(0.05)
     guidance = (await http.get(f"/api/v1/missions/{MID}/guidance")).json()
     r = await http.post(f"/api/v1/missions/{MID}/actions", json={"action": guidance["next_action"]})
     assert r.status_code == 200, r.text
@@ -135,8 +142,7 @@ def test_kill9_mid_flight_and_between_turns_resumes_with_the_vehicle(tmp_path: P
                                                               "simulation": {"scenario": scenario.to_dict()}})
                 assert r.status_code == 201, r.text
                 await _until(_link_back, http, 0)
-                last = await _act(http)  # turn 1: take-off and the first leg
-                await _until(_turn_over, http, last, 40)
+                await _until(_turn_over, http, 0, 40)  # the round's first turn: take-off and the first leg
                 last = await _act(http)  # turn 2: killed while the drone flies
                 await _until(_flying, http, last)
                 before = await _events(http)

@@ -12,22 +12,23 @@ import pytest
 from mars.cli import main
 from planner import PlannerConfig
 from planner.errors import ConfigError
-from planner.evaluate import EvalSetup, HumanModel, evaluate, run_episode
+from planner.evaluate import EvalSetup, evaluate, run_episode
+from planner.humans import SimulatedPerson
 
 
 def test_human_model_parsing() -> None:
-    assert HumanModel.parse("compliant") == HumanModel("compliant", 1.0)
-    assert HumanModel.parse("compliant:0.7").compliance == 0.7
-    assert HumanModel.parse("greedy").kind == "greedy"
+    assert SimulatedPerson.parse("compliant") == SimulatedPerson("compliant", 1.0)
+    assert SimulatedPerson.parse("compliant:0.7").compliance == 0.7
+    assert SimulatedPerson.parse("greedy").kind == "greedy"
     for bad in ("compliant:2", "lazy", "random:1"):
         with pytest.raises(ConfigError):
-            HumanModel.parse(bad)
+            SimulatedPerson.parse(bad)
 
 
 def test_an_episode_ends_with_every_target_resolved_and_counts_add_up() -> None:
     setup = EvalSetup(episodes=1)
     scenario = setup.scenario(0)
-    ep = run_episode(scenario, PlannerConfig(), HumanModel("compliant"), np.random.default_rng(0))
+    ep = run_episode(scenario, PlannerConfig(), SimulatedPerson("compliant"), np.random.default_rng(0))
     assert ep.finished
     assert ep.total_moves >= ep.oracle_moves  # nobody beats the oracle
     assert ep.compliance == 1.0
@@ -35,7 +36,7 @@ def test_an_episode_ends_with_every_target_resolved_and_counts_add_up() -> None:
 
 def test_a_person_who_ignores_the_drone_is_slower_than_one_who_follows() -> None:
     setup = EvalSetup(episodes=6, seed=5)
-    res = evaluate(setup, ["mars", "none"], [HumanModel("compliant")])
+    res = evaluate(setup, ["mars", "none"], [SimulatedPerson("compliant")])
     by = {r["drone_planner"]: r for r in res}
     assert by["mars"]["mean_total_moves"] < by["none"]["mean_total_moves"]
     assert by["mars"]["false_acts_per_round"] < by["none"]["false_acts_per_round"]
@@ -84,6 +85,6 @@ def test_bench_planner_quick_reports_cases_beside_the_baseline() -> None:
 
 def test_two_drones_and_a_larger_grid_play_to_the_end() -> None:
     setup = EvalSetup(cols=7, rows=6, targets=3, drones=2, episodes=2, seed=2)
-    res = evaluate(setup, ["mars", "lawnmower"], [HumanModel("compliant", 0.9)])
+    res = evaluate(setup, ["mars", "lawnmower"], [SimulatedPerson("compliant", 0.9)])
     for r in res:
         assert r["unfinished"] == 0 and r["mean_total_moves"] >= r["mean_oracle_moves"]

@@ -13,7 +13,9 @@ from mavlink_io import codec
 from mavlink_io.dialect import mars as mavlink
 from mavlink_io.items import MissionItem
 from mission.grid import Grid, geodesic_distance_m
-from mission.scenario import STUDY_GRID
+from mission.environment import Environment
+from mission.scenario import STUDY_GRID, Scenario
+from mission.sensor import SensorModel
 from sim_vehicle.flight import Settings
 from sim_vehicle.modes import Flavour
 from sim_vehicle.sensor import NoisySensor, PassTracker
@@ -30,7 +32,8 @@ def _vehicle(system_id: int = 1, *, flavour: Flavour = Flavour.PX4, targets: fro
     cfg = VehicleConfig(system_id=system_id, home_lat_deg=HOME[0], home_lon_deg=HOME[1],
                         home_alt_m=STUDY_GRID.origin_alt_m, flavour=flavour,
                         settings=Settings(takeoff_alt_m=SURVEY_ALT), survey_alt_m=SURVEY_ALT)
-    sensor = NoisySensor(targets, fp_rate=fp, fn_rate=fn, rng=seed)
+    truth = Environment(Scenario(grid=STUDY_GRID, targets=tuple(targets), sensor=SensorModel(fp, fn)), seed=0)
+    sensor = NoisySensor(truth, rng=seed)
     tracker = PassTracker(GRID, survey_alt_m=SURVEY_ALT, alt_tol_m=2.0)
     return SimVehicle(cfg, sensor=sensor, tracker=tracker)
 
@@ -246,7 +249,8 @@ def test_no_reading_away_from_survey_altitude() -> None:
 
 def test_sensor_error_rates_match_the_scenario() -> None:
     n = 20_000
-    s = NoisySensor(frozenset({(0, 0)}), fp_rate=0.2, fn_rate=0.05, rng=np.random.default_rng(7))
+    truth = Environment(Scenario(grid=STUDY_GRID, targets=((0, 0),), sensor=SensorModel(0.2, 0.05)), seed=0)
+    s = NoisySensor(truth, rng=np.random.default_rng(7))
     fp = sum(s.read(1, 1)[0] for _ in range(n)) / n
     fn = sum(not s.read(0, 0)[0] for _ in range(n)) / n
     assert fp == pytest.approx(0.2, abs=4 * math.sqrt(0.2 * 0.8 / n))

@@ -1,0 +1,118 @@
+"""The rules of a person action (one pure function: events or a typed refusal) and the passive environment."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from mission import (
+    ActionError,
+    Detonation,
+    Environment,
+    MissionConfig,
+    MissionCreated,
+    OperatorCommand,
+    PersonActed,
+    PersonMoved,
+    Scenario,
+    SensorModel,
+    apply,
+    initial_state,
+)
+from mission.environment import uniform
+from mission.rules import legal_actions, person_action, valid_actions
+from mission.scenario import STUDY_GRID
+
+SCENARIO = Scenario(grid=STUDY_GRID, targets=((0, 1), (3, 7)), sensor=SensorModel(0.2, 0.05), noise_seed=9)
+
+
+def _state(scenario: Scenario = SCENARIO):  # type: ignore[no-untyped-def]
+    return initial_state(MissionCreated(0.0, MissionConfig.for_scenario("rules", scenario)))
+
+
+def test_leaving_an_unresolved_target_cell_detonates_it_and_acting_finds_it() -> None:
+    env = Environment.of_mission("rules", SCENARIO)
+    state = _state()
+    state = apply(state, person_action(state, "E", t_s=1.0, environment=env)[0])  # onto the target (0, 1)
+    assert state.person == (0, 1)
+    events = person_action(state, "E", t_s=2.0, recommended="act", environment=env)
+    assert events == [PersonMoved(2.0, "E", 0, 2, recommended="act"), Detonation(2.0, 0, 1)]
+    acted = person_action(state, "act", t_s=2.0, environment=env)
+    assert acted == [PersonActed(2.0, 0, 1, "target")]
+    after = apply(state, acted[0])
+    assert after.found == ((0, 1),) and after.targets_found == 1
+    assert person_action(after, "E", t_s=3.0, environment=env) == [PersonMoved(3.0, "E", 0, 2)]  # resolved: safe
+    with pytest.raises(ActionError, match="already resolved") as err:
+        person_action(after, "act", t_s=3.0, environment=env)
+    assert err.value.field == "action"
+
+
+def test_the_rules_refuse_with_a_field_and_change_nothing() -> None:
+    env = Environment.of_mission("rules", SCENARIO)
+    state = _state()
+    for action, outcome, field, text in [("N", None, "action", "would leave the 5x9 grid"),
+                                         ("W", None, "action", "would leave"), ("jump", None, "action", "must be"),
+                                         ("E", "target", "outcome", "only an 'act'"),
+                                         ("act", "empty", "outcome", "scenario decides")]:
+        with pytest.raises(ActionError, match=text) as err:
+            person_action(state, action, t_s=1.0, outcome=outcome, environment=env)
+        assert err.value.field == field
+    with pytest.raises(ActionError, match="needs the outcome") as err:
+        person_action(state, "act", t_s=1.0)  # a field mission: the person reports what they found
+    assert err.value.field == "outcome"
+    assert person_action(state, "act", t_s=1.0, outcome="empty") == [PersonActed(1.0, 0, 0, "empty")]
+    paused = apply(state, OperatorCommand(1.0, "pause"))
+    with pytest.raises(ActionError, match="paused"):
+        person_action(paused, "S", t_s=1.0, environment=env)
+    assert valid_actions(paused) == []
+    assert valid_actions(state) == ["S", "E", "act"]
+
+
+def test_legal_actions_are_exactly_the_ones_the_rules_accept() -> None:
+    env = Environment.of_mission("rules", SCENARIO)
+    state = _state()
+    for r in range(STUDY_GRID.rows):
+        for c in range(STUDY_GRID.cols):
+            here = dataclasses.replace(state, person=(r, c))
+            ok = []
+            for action in ("N", "S", "E", "W", "act"):
+                try:
+                    person_action(here, action, t_s=0.0, environment=env)
+                    ok.append(action)
+                except ActionError:
+                    pass
+            assert legal_actions(here.belief.resolved, (r, c)) == ok
+
+
+@given(st.integers(0, 2**63), st.integers(0, 10**9))
+def test_the_noise_is_a_function_of_seed_and_reading_number(seed: int, index: int) -> None:
+    u = uniform(seed, index)
+    assert 0.0 <= u < 1.0 and u == uniform(seed, index)
+
+
+def test_readings_have_the_sensor_rates() -> None:
+    env = Environment(SCENARIO, seed=123)
+    n = 20000
+    on_target = np.mean([env.read(0, 1, i) for i in range(n)])
+    off_target = np.mean([env.read(2, 2, i) for i in range(n)])
+    # binomial 99.9% bounds around fn 0.05 and fp 0.2
+    assert abs((1 - on_target) - 0.05) < 3.3 * np.sqrt(0.05 * 0.95 / n)
+    assert abs(off_target - 0.2) < 3.3 * np.sqrt(0.2 * 0.8 / n)
+    other = Environment(SCENARIO, seed=124)
+    assert [env.read(2, 2, i) for i in range(200)] != [other.read(2, 2, i) for i in range(200)]
+
+
+def test_the_environment_answers_outcomes_and_scores_without_showing_the_truth() -> None:
+    env = Environment.of_mission("m", SCENARIO)
+    assert env.seed == 9  # the scenario's noise seed wins over the mission id
+    assert env.outcome(3, 7) == "target" and env.outcome(3, 6) == "empty"
+    assert env.detonates(0, 1) and not env.detonates(0, 0)
+    assert env.score(lambda start, targets: (start, tuple(targets))) == ((0, 0), ((0, 1), (3, 7)))
+    assert not hasattr(env, "targets") and not hasattr(SCENARIO, "has_target")
+    unseeded = Scenario(grid=STUDY_GRID, targets=((0, 1),))
+    assert Environment.of_mission("a", unseeded).seed != Environment.of_mission("b", unseeded).seed
+    assert Scenario.from_dict(SCENARIO.to_dict()) == SCENARIO

@@ -1,0 +1,108 @@
+"""The turn (Algorithm 1) written once: its order, its log markers, the legs still owed, the one simulated person."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mars.cli import main
+from mission import (
+    DroneMoved,
+    Environment,
+    GuidancePlanned,
+    LegAssigned,
+    MissionConfig,
+    MissionCreated,
+    PersonMoved,
+    Reading,
+    Scenario,
+    initial_state,
+)
+from mission.scenario import STUDY_GRID
+from planner import PlannerConfig
+from planner.errors import ConfigError
+from planner.evaluate import EvalSetup, evaluate, parse_maps
+from planner.humans import SimulatedPerson
+from planner.turns import drone_turn, fold, owed_legs, plan
+
+SCENARIO = Scenario(grid=STUDY_GRID, targets=((1, 1), (3, 7)), drone_starts=((4, 8), (0, 8)), noise_seed=4)
+
+
+def _start():  # type: ignore[no-untyped-def]
+    return initial_state(MissionCreated(0.0, MissionConfig.for_scenario("t", SCENARIO)))
+
+
+def test_a_drone_turn_plans_legs_flies_and_reads_then_plans_the_guidance_on_the_new_pmf() -> None:
+    state = _start()
+    env = Environment.of_mission("t", SCENARIO)
+    turn = drone_turn(state, None, PlannerConfig(), env, t_s=5.0)
+    kinds = [type(e).__name__ for e in turn.events]
+    assert kinds[:2] == ["LegAssigned", "LegAssigned"] and kinds[-1] == "GuidancePlanned"
+    assert kinds[2:-1] == ["DroneMoved", "Reading"] * 6  # two drones, three cells each, drone 1 first
+    legs = {e.system_id: e.cells for e in turn.events if isinstance(e, LegAssigned)}
+    assert legs == turn.legs.robot_legs and turn.guidance.robot_legs == {}
+    moved = [(e.system_id, (e.row, e.col)) for e in turn.events if isinstance(e, DroneMoved)]
+    assert moved == [(1, c) for c in legs[1]] + [(2, c) for c in legs[2]]
+    readings = [e for e in turn.events if isinstance(e, Reading)]
+    assert [e.present for e in readings] == [env.read(e.row, e.col, i) for i, e in enumerate(readings)]
+    assert turn.state.readings == 6 and turn.state.drones == {1: legs[1][-1], 2: legs[2][-1]}
+    # the guidance is the plan of the PMF after the readings, from the legs plan's memory
+    again = plan("guidance", fold(state, turn.events[:-1]), turn.legs.memory, PlannerConfig(),
+                 [e for e in turn.events if isinstance(e, (DroneMoved, Reading))])
+    assert again.guidance == turn.guidance.guidance
+    assert turn.guidance.memory.turn == turn.legs.memory.turn + 1
+
+
+def test_owed_legs_are_the_unflown_rest_of_the_last_turn() -> None:
+    legs = [LegAssigned(1.0, 1, ((4, 7), (4, 6), (4, 5))), LegAssigned(1.0, 2, ((0, 7), (1, 7), (2, 7)))]
+    assert owed_legs(legs, {1: (4, 8), 2: (0, 8)}) == {1: legs[0].cells, 2: legs[1].cells}
+    assert owed_legs(legs, {1: (4, 6), 2: (2, 7)}) == {1: ((4, 5),)}
+    assert owed_legs(legs, {1: (4, 5), 2: (2, 7)}) == {}  # all flown: the turn still needs its end
+    assert owed_legs([*legs, GuidancePlanned(2.0)], {1: (4, 8), 2: (0, 8)}) is None  # the turn ended
+    assert owed_legs([*legs, PersonMoved(2.0, "S", 1, 0)], {1: (4, 8)}) is None  # its legs are not planned yet
+    assert owed_legs([], {}) is None
+
+
+def test_the_simulated_person_parses_its_models_and_takes_only_legal_actions() -> None:
+    assert SimulatedPerson.parse("compliant") == SimulatedPerson("compliant", 1.0)
+    assert SimulatedPerson.parse("compliant:0.25").label == "compliant:0.25"
+    for bad in ("compliant:2", "compliant:x", "lazy", "random:1", "greedy:0.5"):
+        with pytest.raises(ConfigError):
+            SimulatedPerson.parse(bad)
+    pmf = np.full((3, 4), 0.1)
+    pmf[2, 3] = 0.9
+    resolved = np.zeros((3, 4), dtype=bool)
+    resolved[0, 0] = True
+    rng = np.random.default_rng(0)
+    assert SimulatedPerson("compliant").choose(pmf, resolved, (0, 0), "E", rng) == "E"
+    # a recommendation the rules refuse (act on a resolved cell) is not followed
+    assert SimulatedPerson("compliant").choose(pmf, resolved, (0, 0), "act", rng) in {"S", "E"}
+    assert SimulatedPerson("greedy").choose(pmf, resolved, (0, 0), "N", rng) in {"S", "E"}  # towards (2, 3)
+    assert SimulatedPerson("greedy").choose(pmf, resolved, (2, 3), None, rng) == "act"
+    picks = {SimulatedPerson("random").choose(pmf, resolved, (0, 0), None, rng) for _ in range(50)}
+    assert picks == {"S", "E"}
+
+
+def test_mars_eval_plays_given_maps(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    maps = tmp_path / "maps.jsonl"
+    maps.write_text('{"targets": [[1, 2], [3, 4]]}\n\n{"targets": [[0, 8]], "person_start": [2, 2], '
+                    '"drone_starts": [[4, 0], [0, 0]]}\n', encoding="utf-8")
+    out = tmp_path / "eval.json"
+    assert main(["eval", "--maps", str(maps), "--drone-planner", "mars", "--human", "compliant", "--no-progress",
+                 "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["config"]["maps"] == 2 and result["results"][0]["episodes"] == 2
+    specs = parse_maps(maps.read_text().splitlines(), STUDY_GRID)
+    setup = EvalSetup(maps=specs)
+    assert setup.scenario(1).person_start == (2, 2) and len(setup.scenario(1).drone_starts) == 2
+    direct = evaluate(setup, ["mars"], [SimulatedPerson("compliant")])[0]
+    assert direct["mean_total_moves"] == result["results"][0]["mean_total_moves"]
+    for text, error in [('{"targets": [[5, 0]]}', "line 1: targets: cell (5, 0) is outside"),
+                        ('{"targets": []}', "at least one target"), ('{"cells": [[1, 1]]}', '"targets"'),
+                        ('{"targets": [[1, 1]], "speed": 2}', "unknown keys"), ("[1, 2", "line 1")]:
+        maps.write_text(text + "\n", encoding="utf-8")
+        assert main(["eval", "--maps", str(maps)]) == 2
+        assert error in capsys.readouterr().err
