@@ -75,7 +75,8 @@ def view_plan(made: planner.Plan, kind: PlanKind) -> PlanView:
 def default_config(state: MissionState) -> planner.PlannerConfig:
     """The planner configuration of a mission."""
     cfg = state.config
-    variant: Literal["mars", "mars-paper"] = "mars-paper" if cfg.guidance == "mars-paper" else "mars"
+    variant: Literal["mars", "mars-paper", "hindsight"] = \
+        "mars-paper" if cfg.guidance == "mars-paper" else "hindsight" if cfg.guidance == "hindsight" else "mars"
     return planner.PlannerConfig(variant=variant, drone_planner=cfg.drone_planner, cells_per_leg=cfg.cells_per_leg)
 
 

@@ -73,7 +73,7 @@ async def test_a_last_known_point_prior_is_served_as_the_pmf(client: httpx.Async
     lat, lon = Grid(BASE).uv_to_latlon(15.0, 15.0)
     prior = {"kind": "lkp", "lat_deg": float(lat), "lon_deg": float(lon), "rings_m": [12, 30, 60],
              "percentiles": [50, 80, 95]}
-    r = await create(client, prior=prior)
+    r = await create(client, prior=prior, simulation=None)  # a field mission: no drone turn has read a cell
     assert r.status_code == 201, r.text
     pmf = np.array((await client.get(f"/api/v1/missions/{r.json()['mission_id']}/pmf", headers=VIEW)).json()["p"])
     assert pmf.sum() == pytest.approx(2.0)

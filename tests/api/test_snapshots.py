@@ -77,7 +77,7 @@ async def _play(runtime: MissionRuntime, rng: np.random.Generator, turns: int) -
         if action == "act" and runtime.state.belief.resolved[runtime.state.person]:
             action = "N" if runtime.state.person[0] > 0 else "S"
         await runtime.person_action(action)
-        if rng.random() < 0.2:  # a field reading now and then: a plan group after a lone input
+        if rng.random() < 0.2 and not runtime.state.ended:  # a field reading now and then: a lone input's plan
             r, c = int(rng.integers(STUDY_GRID.rows)), int(rng.integers(STUDY_GRID.cols))
             await runtime.submit([Reading(1.0e9 + rng.random(), r, c, bool(rng.random() < 0.5), source="http")])
 
