@@ -199,7 +199,9 @@ class SimVehicle:
         points = [self._frame.to_local(it.lat_deg, it.lon_deg)[:2] for it in items
                   if it.command in _FENCED_COMMANDS and math.isfinite(it.lat_deg) and math.isfinite(it.lon_deg)
                   and (it.lat_deg, it.lon_deg) != (0.0, 0.0)]
-        reason = mission_problem(self.fc.fence, self.fc.home[:2], points)
+        # the flight to the first waypoint starts where the vehicle is: at home on the ground, else in the air
+        start = (self.fc.state.north_m, self.fc.state.east_m) if self.fc.in_air else self.fc.home[:2]
+        reason = mission_problem(self.fc.fence, start, points)
         if reason is not None:
             self._pending.append(self._statustext(3, f"Mission rejected: {reason}"))
         return reason
