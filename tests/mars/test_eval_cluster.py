@@ -15,7 +15,8 @@ from typing import Any
 import pytest
 
 from mars.cluster import dask_runner
-from planner.evaluate import EvalSetup, HumanModel, evaluate
+from planner.evaluate import EvalSetup, evaluate
+from planner.humans import SimulatedPerson
 
 pytestmark = pytest.mark.integration
 ROOT = Path(__file__).resolve().parents[2]
@@ -56,7 +57,7 @@ def test_a_worker_killed_mid_run_has_its_episodes_re_run(cluster: Any) -> None:
     from distributed import Client
 
     setup = EvalSetup(episodes=8, seed=3)
-    humans = [HumanModel.parse("compliant")]
+    humans = [SimulatedPerson.parse("compliant")]
     expected = evaluate(setup, ["mars"], humans)
     killed: list[int] = []
     with Client(cluster.scheduler_address) as client:
