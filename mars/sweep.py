@@ -28,7 +28,8 @@ from typing import Any
 
 from planner.config import DRONE_PLANNERS, VARIANTS
 from planner.errors import PlannerError
-from planner.evaluate import EvalSetup, HumanModel
+from planner.evaluate import EvalSetup
+from planner.humans import SimulatedPerson
 
 
 class SweepError(Exception):
@@ -181,7 +182,7 @@ def parse_spec(data: Any) -> Spec:
     humans: list[str] = []
     for text in _listed(data, "humans", ("compliant", "greedy", "random")):
         try:
-            label = HumanModel.parse(text).label
+            label = SimulatedPerson.parse(text).label
         except (PlannerError, ValueError):
             raise SweepError(f"humans: expected compliant[:C] with C in [0, 1], greedy or random, got {text!r}") \
                 from None

@@ -187,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
     progress = None if args.no_progress else _Progress(sys.stderr.isatty())
     check_cluster_options(args)
     t0 = time.monotonic()
-    n_episodes = len(planners) * len(humans) * setup.episodes
+    n_episodes = len(planners) * len(humans) * setup.n_episodes
     workers = chosen_workers(args, n_episodes)
     with episode_runner(args, n_episodes, announce=not args.no_progress) as runner:
         results = evaluate(setup, planners, humans, guidance=args.guidance, progress=progress, runner=runner)

@@ -15,7 +15,8 @@ from mars.cli import CliError
 from mars.commands._cluster import add_cluster_options, check_cluster_options, episode_runner
 from mars.commands.eval import _Progress
 from mars.sweep import Config, Spec, SweepError, load_spec, make_row, read_table, write_table
-from planner.evaluate import HumanModel, evaluate
+from planner.evaluate import evaluate
+from planner.humans import SimulatedPerson
 
 
 def register(subparsers: Any) -> None:
@@ -105,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
                     progress(offset + k, n_episodes)
 
             t0 = time.monotonic()
-            results = evaluate(setup, planners, [HumanModel.parse(h) for h in humans], guidance=group[0].guidance,
+            results = evaluate(setup, planners, [SimulatedPerson.parse(h) for h in humans], guidance=group[0].guidance,
                                progress=step, runner=runner)
             wall_s = (time.monotonic() - t0) / len(results)
             stamp = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")

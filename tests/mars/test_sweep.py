@@ -13,7 +13,8 @@ import pytest
 from PIL import Image
 
 from mars.sweep import COLUMNS, Spec, SweepError, parse_spec, read_csv, read_table
-from planner.evaluate import EvalSetup, HumanModel, evaluate
+from planner.evaluate import EvalSetup, evaluate
+from planner.humans import SimulatedPerson
 
 ROOT = Path(__file__).resolve().parents[2]
 GAME = {"grid": "5x4", "targets": 2, "episodes": 3, "seed": 7}
@@ -128,7 +129,7 @@ def test_a_sweep_writes_its_table_and_plots_and_a_rerun_reuses_the_finished_rows
 
     # the row is what evaluate() gives for that configuration on the same maps
     direct = evaluate(EvalSetup(cols=5, rows=4, targets=2, fp=0.2, episodes=3, seed=7), ["lawnmower"],
-                      [HumanModel.parse("greedy")])[0]
+                      [SimulatedPerson.parse("greedy")])[0]
     row = next(r for r in rows if (r["fp"], r["drone_planner"], r["human"]) == (0.2, "lawnmower", "greedy"))
     assert row["mean_moves_over_oracle"] == direct["mean_moves_over_oracle"]
     assert row["detonations_per_round"] == direct["detonations_per_round"]
