@@ -106,8 +106,8 @@ def run(args: argparse.Namespace) -> int:
                     progress(offset + k, n_episodes)
 
             t0 = time.monotonic()
-            results = evaluate(setup, planners, [SimulatedPerson.parse(h) for h in humans], guidance=group[0].guidance,
-                               progress=step, runner=runner)
+            people = [SimulatedPerson.parse(h) for h in humans]
+            results = evaluate(setup, planners, people, guidance=group[0].guidance, progress=step, runner=runner)
             wall_s = (time.monotonic() - t0) / len(results)
             stamp = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
             by_pair = {(r["drone_planner"], r["human"]): r for r in results}

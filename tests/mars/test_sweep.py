@@ -1,9 +1,12 @@
 """``mars sweep``: spec validation, configuration hashes, real tiny sweeps (the table, its reuse on a re-run, CSV
-against Parquet, the plots) and the same table on a Dask LocalCluster."""
+against Parquet, the plots), the same table on a Dask LocalCluster, and a worker killed mid-sweep."""
 
 from __future__ import annotations
 
 import json
+import os
+import re
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -12,7 +15,7 @@ from typing import Any
 import pytest
 from PIL import Image
 
-from mars.sweep import COLUMNS, Spec, SweepError, parse_spec, read_csv, read_table
+from mars.sweep import COLUMNS, RESULT_COLUMNS, Spec, SweepError, parse_spec, read_csv, read_table
 from planner.evaluate import EvalSetup, evaluate
 from planner.humans import SimulatedPerson
 
@@ -165,3 +168,36 @@ def test_a_sweep_on_two_dask_workers_gives_the_same_table(tmp_path: Path) -> Non
 
     assert results(tmp_path / "here") == results(tmp_path / "cluster")
     assert len(results(tmp_path / "here")) == 4
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(600)  # a hang bound: a LocalCluster and a sweep on a loaded machine
+def test_a_worker_killed_mid_sweep_has_its_episodes_re_run(tmp_path: Path) -> None:
+    from distributed import Client, LocalCluster
+
+    spec = _spec(game={**GAME, "episodes": 8}, planners=["mars"], humans=["compliant"])
+    path = tmp_path / "spec.json"
+    path.write_text(json.dumps(spec), encoding="utf-8")
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      host="127.0.0.1") as cluster, Client(cluster.scheduler_address) as client:
+        pids = list(client.run(os.getpid).values())
+        killed: list[int] = []
+        lines: list[str] = []
+        with subprocess.Popen([sys.executable, "-m", "mars", "sweep", str(path), "--out", str(tmp_path / "out"),
+                               "--scheduler", cluster.scheduler_address, "--no-plots"], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) as proc:
+            assert proc.stderr is not None
+            for line in proc.stderr:  # the progress lines (one per tenth, not a terminal) say how far it is
+                lines.append(line)
+                done = re.search(r"\] (\d+)/16 episodes", line)
+                if done and int(done.group(1)) >= 2 and not killed:  # the sweep is under way on both workers
+                    os.kill(pids[0], signal.SIGKILL)
+                    killed.append(pids[0])
+            assert proc.wait(timeout=300) == 0, "".join(lines)[-2000:]
+    assert killed and any("16/16 episodes" in line for line in lines)
+    rows = read_table(tmp_path / "out")
+    for fp in (0.05, 0.2):
+        expected = evaluate(EvalSetup(cols=5, rows=4, targets=2, fp=fp, episodes=8, seed=7), ["mars"],
+                            [SimulatedPerson.parse("compliant")])[0]
+        row = next(r for r in rows if r["fp"] == fp)
+        assert {k: row[k] for k in RESULT_COLUMNS} == {k: expected[k] for k in RESULT_COLUMNS}
