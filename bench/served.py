@@ -72,11 +72,12 @@ def serve(db: Path) -> Iterator[httpx.Client]:
 
 
 def play_served(http: httpx.Client, mission_id: str, scenario: Scenario, person: SimulatedPerson,
-                rng: np.random.Generator, *, cells_per_leg: int = 3, max_turns: int | None = None) -> list[dict[str, Any]]:
+                rng: np.random.Generator, *, cells_per_leg: int = 3, max_turns: int | None = None,
+                guidance: str = "mars") -> list[dict[str, Any]]:
     """Play one round of ``scenario`` through the HTTP API as a headset would; returns the mission's event log
     (``event_to_dict`` form, store order)."""
     body = {"mission_id": mission_id, "pacing": "turns", "condition": "combined",
-            "drones": len(scenario.drone_starts), "cells_per_leg": cells_per_leg,
+            "drones": len(scenario.drone_starts), "cells_per_leg": cells_per_leg, "guidance": guidance,
             "simulation": {"scenario": scenario.to_dict()}}
     r = http.post("/api/v1/missions", json=body)
     r.raise_for_status()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -52,7 +51,7 @@ def plan_step(state: MissionState, memory: GuidanceMemory | None, config: Planne
         goals_left=state.goals_left, fp_rate=state.sensor.fp_rate, fn_rate=state.sensor.fn_rate,
         memory=memory, config=config, new_events=new_events, robots=robots,
         targets_known=state.config.targets_known, walls=state.config.walls if state.config.area is not None else None,
-        sample_seed=(zlib.crc32(state.config.mission_id.encode()), state.n_events),
+        sample_seed=(state.n_events,),
     )
 
 
@@ -68,7 +67,8 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
     ``targets_known``: ``goals_left`` is the exact number of targets left (the study's rule); the ``"mars"``
     and ``"hindsight"`` variants then plan on the PMF held to that number (the shown PMF and the explanations
     stay on ``pmf``). ``sample_seed`` (with ``config.seed``) seeds the ``"hindsight"`` layouts; :func:`plan_step`
-    passes the mission id and event count, so a restart replays to the same recommendation.
+    passes the mission's event count, so a restart replays to the same recommendation and a round served over
+    HTTP draws the same layouts as the same round in the evaluator (whatever the mission is called).
     """
     pmf = np.asarray(pmf, dtype=np.float64)
     plan_pmf = pmf
