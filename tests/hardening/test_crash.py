@@ -190,7 +190,8 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
             run += 1
         readings = [e["event"] for e in seen if e["event"]["type"] == "Reading" and e["event"]["source"] == "mavlink"]
         keys = Counter((r["system_id"], r["seq"]) for r in readings)
-        assert readings and max(keys.values()) == 1, "a detection was stored twice"
+        # (a game can end before the drone read anything: seed 27's person finds the one target at once)
+        assert max(keys.values(), default=1) == 1, f"a detection was stored twice: {keys.most_common(3)}"
         assert acked_mavlink <= set(keys)
         v = fleet.vehicles[1]
         # Each reading is stored or still being resent: the vehicle resends until acknowledged (since the sim's
