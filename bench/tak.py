@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pytak
 
-from api.planning import PlanView
+from api.plan_view import PlanView
 from api.service import MissionRuntime, MissionService
 from api.tak import TakEndpoint, TakOptions, attach
 from api.tak.cot import Cot, to_xml

@@ -21,7 +21,7 @@ from importlib import metadata
 from typing import Any
 
 from api.errors import InvalidRequest, MissionEnded
-from api.planning import PlanView
+from api.plan_view import PlanView
 from api.service import MissionRuntime, MissionService
 from api.tak.cot import Cot
 from api.tak.link import TakEndpoint, TakLink

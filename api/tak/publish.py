@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from api.heatmap import colours
-from api.planning import AlertView, PlanView
+from api.plan_view import AlertView, PlanView
 from api.tak.cot import Cot, argb, element, iso_time
 from api.views import CellCentres
 from mission import Grid, MissionState

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from api.planning import AlertView, PlanView
+from api.plan_view import AlertView, PlanView
 from api.tak.publish import MissionPicture
 from api.views import CellCentres
 from mission import (

@@ -10,7 +10,7 @@ import takproto
 from hypothesis import given
 from hypothesis import strategies as st
 
-from api.planning import AlertView, PlanView
+from api.plan_view import AlertView, PlanView
 from api.tak.cot import Cot, argb, iso_time, parse_time, rgb_of, to_mesh, to_stream, to_xml
 from api.tak.parse import parse_frame
 from api.tak.publish import (
