@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from api.service import MissionRuntime, MissionService
@@ -79,13 +80,16 @@ async def test_team_member_sees_drone_route_pin_and_alerts(service: MissionServi
             drone_now = runtime.centres.cell(runtime.state.drones[1])
             await member.wait_for(lambda c: c.uid == "mars.m1.drone.1" and (c.lat_deg, c.lon_deg) == (
                 drone_now["lat_deg"], drone_now["lon_deg"]), after=mark)
-            # readings that make a likely target: an alert as GeoChat and as a point
-            await runtime.submit([Reading(time.time(), 1, 5, True, source="http") for _ in range(3)])
+            # readings that make a likely target of a cell no drone has read yet: an alert as GeoChat and a point
+            pmf = runtime.state.pmf()
+            unread = np.isclose(pmf, 2 / GRID.n_cells) & ~runtime.state.belief.resolved  # still at the prior
+            r, c = (int(v) for v in np.argwhere(unread)[-1])
+            await runtime.submit([Reading(time.time(), r, c, True, source="http") for _ in range(3)])
             chat = await member.wait_for(lambda c: c.type == "b-t-f")
-            assert "likely target at cell (1, 5)" in chat.xml_detail
-            await member.wait_for(mine("m1", "alert.likely_target.1.5"))
+            assert f"likely target at cell ({r}, {c})" in chat.xml_detail
+            await member.wait_for(mine("m1", f"alert.likely_target.{r}.{c}"))
             # heatmap cells
-            heat = await member.wait_for(mine("m1", "heat.1.5"))
+            heat = await member.wait_for(mine("m1", f"heat.{r}.{c}"))
             assert "fillColor" in heat.xml_detail
             health = bridge.status()
             assert health["links"][0]["state"] == "connected" and health["links"][0]["sent"] > 0
