@@ -84,7 +84,7 @@ $(TAK_SERVER)/.installed:
 tak-server: $(TAK_SERVER)/.installed
 
 test-tak-server: $(STAMP) $(TAK_SERVER)/.installed
-	MARS_OTS_VENV=$(TAK_SERVER)/venv $(BIN)/python -m pytest -n 0 tests/tak/test_real_server.py
+	MARS_OTS_VENV=$(abspath $(TAK_SERVER))/venv $(BIN)/python -m pytest -n 0 tests/tak/test_real_server.py
 
 bench-tak-server: $(STAMP) $(TAK_SERVER)/.installed
-	MARS_OTS_VENV=$(TAK_SERVER)/venv $(BIN)/python -m tests.tak.ots
+	MARS_OTS_VENV=$(abspath $(TAK_SERVER))/venv $(BIN)/python -m tests.tak.ots

@@ -121,6 +121,7 @@ def _as(user: str, command: str, env: dict[str, str] | None = None, **kw: object
 
 @contextlib.contextmanager
 def open_tak_server(venv: Path) -> Iterator[OpenTakServer]:
+    venv = venv.resolve()  # the servers run in their own folder
     root = Path(tempfile.mkdtemp(prefix="mars-ots-"))
     root.chmod(0o755)
     pg, rmq, data, home = root / "pg", root / "rmq", root / "data", root / "home"

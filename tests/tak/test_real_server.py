@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from api.service import MissionService
-from api.tak import TakEndpoint, TakOptions, attach
+from api.tak import PublishOptions, TakEndpoint, TakOptions, attach
 from mission import MissionConfig, PersonMoved
 from tests.tak import ots
 from tests.tak.member import Member
@@ -25,7 +25,9 @@ from tests.tak.serve_proc import ROOT
 pytestmark = [pytest.mark.anyio, pytest.mark.integration]
 
 
-@pytest.fixture(scope="module")
+# one fresh server per test: after the demo test, the same server instance relayed nothing to the next test's
+# bridge (both tests pass alone; cause not found, see docs/tak.md)
+@pytest.fixture
 def tak_server() -> Iterator[ots.OpenTakServer]:
     why = ots.missing()
     if why is not None:
@@ -64,7 +66,8 @@ async def test_member_position_moves_the_person_through_opentakserver(
     try:
         runtime = await service.create(MissionConfig(mission_id="ots", grid=GRID, pacing="live",
                                                      tak_person_callsign="Walker"))
-        options = TakOptions(endpoints=[TakEndpoint.parse(url)], backoff_s=0.2, max_backoff_s=1.0)
+        options = TakOptions(endpoints=[TakEndpoint.parse(url)], backoff_s=0.2, max_backoff_s=1.0,
+                             publish=PublishOptions(sender_uid="MARS-person-test"))
         async with attach(service, options), Member(url, uid="ANDROID-w", callsign="Walker") as member:
             await member.wait_for(lambda c: c.uid == "mars.ots.route")  # the server relays to the member
             target = runtime.centres.cell((1, 2))
