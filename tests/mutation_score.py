@@ -34,6 +34,7 @@ EQUIVALENT: dict[str, str] = {
     "mavlink_io.command.x__p__mutmut_6": _PADDING,
     "mavlink_io.command.x__p__mutmut_7": _PADDING,
     "mavlink_io.command.x_reposition__mutmut_10": "drops frame=GLOBAL_RELATIVE_ALT, which is CommandSpec's default",
+    "mission.metrics.x_compute_metrics__mutmut_10": "t0 = None on MissionCreated: the next line sets t0 = e.t_s",
 }
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}

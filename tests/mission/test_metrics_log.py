@@ -43,3 +43,20 @@ def test_a_log_without_moves_or_creation_has_no_rates() -> None:
         0, None, None, None)
     assert m.total_time_s == 4.0  # from the first event when the log has no MissionCreated
     assert compute_metrics([]).total_time_s == 0.0
+
+
+def test_counts_add_up_past_one_and_short_times_are_kept() -> None:
+    log = [
+        MissionCreated(t_s=0.0, config=CREATED.config),
+        PersonActed(t_s=0.1, row=1, col=1, outcome="target"),
+        PersonActed(t_s=0.2, row=1, col=2, outcome="target"),
+        PersonActed(t_s=0.3, row=1, col=3, outcome="empty"),
+        PersonActed(t_s=0.4, row=1, col=4, outcome="empty"),
+        PersonActed(t_s=0.45, row=1, col=5, outcome="empty"),
+        Detonation(t_s=0.48, row=2, col=2),
+        Detonation(t_s=0.5, row=2, col=3),
+    ]
+    m = compute_metrics(log)
+    assert (m.targets_found, m.false_acts, m.detonations, m.acts) == (2, 3, 2, 5)
+    assert m.total_time_s == pytest.approx(0.5)  # under a second stays under a second
+    assert compute_metrics(log[:1]).total_time_s == 0.0  # created, nothing played yet
