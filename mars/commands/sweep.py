@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import datetime
 import json
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +17,7 @@ from mars.cli import CliError
 from mars.commands._cluster import add_cluster_options, check_cluster_options, episode_runner
 from mars.commands.eval import _Progress
 from mars.sweep import Config, Spec, SweepError, load_spec, make_row, read_table, write_table
-from planner.evaluate import evaluate
+from planner.evaluate import Runner, evaluate
 from planner.humans import SimulatedPerson
 
 
@@ -34,13 +36,18 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _groups(todo: Sequence[Config]) -> list[tuple[list[Config], list[str], list[str]]]:
+Group = tuple[list[Config], list[str], list[str]]
+#: How many ``evaluate`` calls share a cluster at once, so its workers do not idle at the tail of each call.
+GROUPS_IN_FLIGHT = 8
+
+
+def _groups(todo: Sequence[Config]) -> list[Group]:
     """The configurations to play as few ``evaluate`` calls: per (game, guidance), one call for the whole
     planners x persons product when all of it is to play, else one call per drone planner."""
     by_game: dict[str, list[Config]] = {}
     for c in todo:
         by_game.setdefault(json.dumps([c.game, c.guidance], sort_keys=True), []).append(c)
-    out: list[tuple[list[Config], list[str], list[str]]] = []
+    out: list[Group] = []
     for configs in by_game.values():
         planners = list(dict.fromkeys(c.drone_planner for c in configs))
         humans = list(dict.fromkeys(c.human for c in configs))
@@ -64,6 +71,35 @@ def _summary(spec: Spec, rows: Sequence[dict[str, Any]]) -> str:
     lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in table]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+def _play(group: Group, runner: Runner | None, step: Callable[[int, int], None]) \
+        -> tuple[list[Config], list[dict[str, Any]], float]:
+    configs, planners, humans = group
+    t0 = time.monotonic()
+    people = [SimulatedPerson.parse(h) for h in humans]
+    results = evaluate(configs[0].setup(), planners, people, guidance=configs[0].guidance, progress=step,
+                       runner=runner)
+    return configs, results, time.monotonic() - t0
+
+
+def _played(groups: Sequence[Group], runner: Runner | None, step: Callable[[int, int], None]) \
+        -> Iterator[tuple[list[Config], list[dict[str, Any]], float]]:
+    """Each group's configurations, results and wall time, as each group finishes. In this process the groups
+    play one after the other; on a cluster, up to :data:`GROUPS_IN_FLIGHT` ``evaluate`` calls submit their
+    episodes at once (the Dask client is thread-safe)."""
+    if runner is None:
+        for group in groups:
+            yield _play(group, None, step)
+        return
+    pool = concurrent.futures.ThreadPoolExecutor(min(GROUPS_IN_FLIGHT, max(len(groups), 1)),
+                                                 thread_name_prefix="mars-sweep")
+    try:
+        futures = [pool.submit(_play, group, runner, step) for group in groups]
+        for future in concurrent.futures.as_completed(futures):
+            yield future.result()
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _save(rows: Sequence[dict[str, Any]], out: Path) -> tuple[Path, Path]:
@@ -96,24 +132,22 @@ def run(args: argparse.Namespace) -> int:
     def table() -> list[dict[str, Any]]:
         return [done[c.hash] for c in configs if c.hash in done] + kept
 
+    lock = threading.Lock()
+
+    def step(k: int, total: int) -> None:  # one more episode done, in any group
+        nonlocal played
+        with lock:
+            played += 1
+            if progress is not None:
+                progress(played, n_episodes)
+
     with episode_runner(args, n_episodes) as runner:
-        for group, planners, humans in _groups(todo):
-            setup = group[0].setup()
-            offset = played
-
-            def step(k: int, total: int, offset: int = offset) -> None:
-                if progress is not None:
-                    progress(offset + k, n_episodes)
-
-            t0 = time.monotonic()
-            people = [SimulatedPerson.parse(h) for h in humans]
-            results = evaluate(setup, planners, people, guidance=group[0].guidance, progress=step, runner=runner)
-            wall_s = (time.monotonic() - t0) / len(results)
+        for group, results, wall_s in _played(_groups(todo), runner, step):
             stamp = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
             by_pair = {(r["drone_planner"], r["human"]): r for r in results}
             for c in group:
-                done[c.hash] = make_row(c, by_pair[(c.drone_planner, c.human)], wall_s=wall_s, played_at=stamp)
-            played += len(results) * setup.episodes
+                done[c.hash] = make_row(c, by_pair[(c.drone_planner, c.human)], wall_s=wall_s / len(results),
+                                        played_at=stamp)
             _save(table(), args.out)  # after every group, so an interrupted sweep keeps what it finished
     rows = table()
     parquet, csv_path = _save(rows, args.out)
