@@ -10,44 +10,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from enum import Enum, IntEnum
+from enum import Enum
 
-from mavlink_io.items import Cmd, MissionItem
+from mavlink_io.enums import (
+    AMSL_FRAMES,
+    FENCE_CIRCLE_COMMANDS,
+    FENCE_POLYGON_COMMANDS,
+    NAV_COMMANDS,
+    RELATIVE_FRAMES,
+    LandedState,
+    MavCmd,
+    MavFrame,
+    MavResult,
+    MissionState,
+)
+from mavlink_io.items import MissionItem
 from sim_vehicle.kinematics import Limits, LocalFrame, State, Target, horizontal_distance_m, step
 from sim_vehicle.modes import Flavour, Mode
 
-RELATIVE_FRAMES = frozenset({3, 6})
-AMSL_FRAMES = frozenset({0, 5})
-NAV_COMMANDS = frozenset({16, 17, 18, 19, 20, 21, 22})
-
-
-class Landed(IntEnum):
-    """``MAV_LANDED_STATE``."""
-
-    ON_GROUND = 1
-    IN_AIR = 2
-    TAKEOFF = 3
-    LANDING = 4
-
-
-class Result(IntEnum):
-    """``MAV_RESULT`` of an operation."""
-
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
-
-
-class MissionState(IntEnum):
-    """``MISSION_STATE``."""
-
-    NO_MISSION = 1
-    NOT_STARTED = 2
-    ACTIVE = 3
-    PAUSED = 4
-    COMPLETE = 5
 
 
 class EventKind(Enum):
@@ -128,17 +108,17 @@ def fence_from_items(frame: LocalFrame, items: list[MissionItem]) -> Fence:
     while i < len(items):
         it = items[i]
         n, e, _ = frame.to_local(it.lat_deg, it.lon_deg)
-        if it.command in (5001, 5002):
+        if it.command in FENCE_POLYGON_COMMANDS:
             count = max(3, int(it.param1))
             verts = []
             for vert in items[i:i + count]:
                 vn, ve, _ = frame.to_local(vert.lat_deg, vert.lon_deg)
                 verts.append((vn, ve))
-            (inc_p if it.command == 5001 else exc_p).append(tuple(verts))
+            (inc_p if it.command == MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION else exc_p).append(tuple(verts))
             i += count
             continue
-        if it.command in (5003, 5004):
-            (inc_c if it.command == 5003 else exc_c).append((n, e, float(it.param1)))
+        if it.command in FENCE_CIRCLE_COMMANDS:
+            (inc_c if it.command == MavCmd.NAV_FENCE_CIRCLE_INCLUSION else exc_c).append((n, e, float(it.param1)))
         i += 1
     return Fence(tuple(inc_p), tuple(exc_p), tuple(inc_c), tuple(exc_c))
 
@@ -156,7 +136,7 @@ class FlightController:
         self.home = (self.state.north_m, self.state.east_m, self.state.up_m)
         self.ground_up_m = self.state.up_m
         self.armed = False
-        self.landed = Landed.ON_GROUND
+        self.landed = LandedState.ON_GROUND
         self.mode = Mode.HOLD
         self.hold_point: tuple[float, float, float] | None = None
         self.speed_m_s: float | None = None  # None: cruise speed
@@ -179,7 +159,7 @@ class FlightController:
     # -- derived state ------------------------------------------------------------------------------
     @property
     def in_air(self) -> bool:
-        return self.landed != Landed.ON_GROUND
+        return self.landed != LandedState.ON_GROUND
 
     @property
     def rel_alt_m(self) -> float:
@@ -213,28 +193,28 @@ class FlightController:
             self._emit(EventKind.MODE_CHANGED, text=mode.value)
 
     # -- commands -----------------------------------------------------------------------------------
-    def arm(self, *, force: bool = False) -> tuple[Result, str]:
+    def arm(self, *, force: bool = False) -> tuple[MavResult, str]:
         if self.armed:
-            return Result.ACCEPTED, ""
+            return MavResult.ACCEPTED, ""
         ok, why = self.armable()
         if not ok and not force:
-            return Result.DENIED, why
+            return MavResult.DENIED, why
         self.armed = True
-        if self.landed == Landed.ON_GROUND:
+        if self.landed == LandedState.ON_GROUND:
             self.set_home_here()
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
-    def disarm(self, *, force: bool = False) -> tuple[Result, str]:
+    def disarm(self, *, force: bool = False) -> tuple[MavResult, str]:
         if not self.armed:
-            return Result.ACCEPTED, ""
+            return MavResult.ACCEPTED, ""
         if self.in_air and not force:
-            return Result.DENIED, "in air"
+            return MavResult.DENIED, "in air"
         self._disarm()
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
     def _disarm(self) -> None:
         self.armed = False
-        self.landed = Landed.ON_GROUND
+        self.landed = LandedState.ON_GROUND
         self.state = replace(self.state, vn_m_s=0.0, ve_m_s=0.0, vu_m_s=0.0)
         self._emit(EventKind.DISARMED)
 
@@ -246,41 +226,41 @@ class FlightController:
         self.home = self.frame.to_local(lat_deg, lon_deg, alt_m)
         self._emit(EventKind.HOME_CHANGED)
 
-    def takeoff(self, rel_alt_m: float | None = None) -> tuple[Result, str]:
+    def takeoff(self, rel_alt_m: float | None = None) -> tuple[MavResult, str]:
         if not self.armed:
-            return Result.DENIED, "not armed"
+            return MavResult.DENIED, "not armed"
         if not self.gps_ok:
-            return Result.DENIED, "no GPS fix"
+            return MavResult.DENIED, "no GPS fix"
         alt = self.settings.takeoff_alt_m if rel_alt_m is None or not math.isfinite(rel_alt_m) else rel_alt_m
         self.hold_point = (self.state.north_m, self.state.east_m, self.home[2] + max(alt, 1.0))
-        if self.landed == Landed.ON_GROUND:
-            self.landed = Landed.TAKEOFF
+        if self.landed == LandedState.ON_GROUND:
+            self.landed = LandedState.TAKEOFF
         self._set_mode(Mode.TAKEOFF)
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
-    def land(self) -> tuple[Result, str]:
+    def land(self) -> tuple[MavResult, str]:
         if not self.in_air:
-            return Result.ACCEPTED, ""
+            return MavResult.ACCEPTED, ""
         self._set_mode(Mode.LAND)
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
-    def rtl(self) -> tuple[Result, str]:
+    def rtl(self) -> tuple[MavResult, str]:
         if not self.in_air:
-            return Result.DENIED, "on ground"
+            return MavResult.DENIED, "on ground"
         if not self.gps_ok:
-            return Result.DENIED, "no GPS fix"
+            return MavResult.DENIED, "no GPS fix"
         self._rtl_phase = "climb"
         self._set_mode(Mode.RTL)
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
-    def hold(self) -> tuple[Result, str]:
+    def hold(self) -> tuple[MavResult, str]:
         self.hold_point = (self.state.north_m, self.state.east_m, self.state.up_m) if self.in_air else None
         if self.mode is Mode.MISSION and self.mission_state == MissionState.ACTIVE:
             self.mission_state = MissionState.PAUSED
         self._set_mode(Mode.HOLD if self.flavour is Flavour.PX4 or self.mode is not Mode.GUIDED else Mode.GUIDED)
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
-    def set_mode(self, mode: Mode) -> tuple[Result, str]:
+    def set_mode(self, mode: Mode) -> tuple[MavResult, str]:
         if mode is Mode.MISSION:
             return self.start_mission()
         if mode is Mode.TAKEOFF:
@@ -291,21 +271,21 @@ class FlightController:
             return self.rtl()
         if mode in (Mode.HOLD, Mode.GUIDED):
             if not self.gps_ok:
-                return Result.DENIED, "no GPS fix"
+                return MavResult.DENIED, "no GPS fix"
             self.hold()
             self._set_mode(mode)
-            return Result.ACCEPTED, ""
+            return MavResult.ACCEPTED, ""
         self.hold_point = None
         self._set_mode(mode)
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
     def reposition(self, lat_deg: float, lon_deg: float, alt_m: float | None, *, amsl: bool,
-                   speed_m_s: float | None = None) -> tuple[Result, str]:
+                   speed_m_s: float | None = None) -> tuple[MavResult, str]:
         """Guided go-to (``DO_REPOSITION``); ``alt_m`` AMSL when ``amsl`` else relative to home."""
         if not self.in_air:
-            return Result.DENIED, "on ground"
+            return MavResult.DENIED, "on ground"
         if not self.gps_ok:
-            return Result.DENIED, "no GPS fix"
+            return MavResult.DENIED, "no GPS fix"
         cur_lat, cur_lon, _ = self.position()
         lat = lat_deg if math.isfinite(lat_deg) else cur_lat
         lon = lon_deg if math.isfinite(lon_deg) else cur_lon
@@ -320,13 +300,13 @@ class FlightController:
             self.mission_state = MissionState.PAUSED
         self._set_mode(Mode.HOLD if self.flavour is Flavour.PX4 else Mode.GUIDED)
         self.hold_point = (n, e, max(up, self.ground_up_m + 1.0))
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
-    def change_speed(self, speed_m_s: float) -> tuple[Result, str]:
+    def change_speed(self, speed_m_s: float) -> tuple[MavResult, str]:
         if not math.isfinite(speed_m_s) or speed_m_s == 0:
-            return Result.DENIED, "bad speed"
+            return MavResult.DENIED, "bad speed"
         self.speed_m_s = None if speed_m_s < 0 else min(speed_m_s, self.limits.max_speed_m_s)
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
     # -- mission ------------------------------------------------------------------------------------
     def load_mission(self, items: list[MissionItem]) -> None:
@@ -350,14 +330,14 @@ class FlightController:
     def set_rally(self, points: list[tuple[float, float]]) -> None:
         self.rally = list(points)
 
-    def start_mission(self, first: int | None = None, last: int | None = None) -> tuple[Result, str]:
+    def start_mission(self, first: int | None = None, last: int | None = None) -> tuple[MavResult, str]:
         if not self._executable():
-            return Result.DENIED, "no mission"
+            return MavResult.DENIED, "no mission"
         if not self.gps_ok:
-            return Result.DENIED, "no GPS fix"
+            return MavResult.DENIED, "no GPS fix"
         if first is not None and first > 0:
             if first >= len(self.mission):
-                return Result.DENIED, "bad first item"
+                return MavResult.DENIED, "bad first item"
             self.current_seq = first
             self._item_phase = "nav"
         self._mission_last = last if last is not None and last > 0 else -1
@@ -368,28 +348,28 @@ class FlightController:
         self.mission_state = MissionState.ACTIVE
         self._set_mode(Mode.MISSION)
         self._emit(EventKind.CURRENT_CHANGED, self.current_seq)
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
-    def set_current(self, seq: int) -> tuple[Result, str]:
+    def set_current(self, seq: int) -> tuple[MavResult, str]:
         if not 0 <= seq < len(self.mission):
-            return Result.DENIED, "no such item"
+            return MavResult.DENIED, "no such item"
         self.current_seq = max(seq, self.first_item) if self.flavour is Flavour.ARDUPILOT else seq
         self._item_phase = "nav"
         if self.mission_state == MissionState.COMPLETE:
             self.mission_state = MissionState.NOT_STARTED
         self._emit(EventKind.CURRENT_CHANGED, self.current_seq)
-        return Result.ACCEPTED, ""
+        return MavResult.ACCEPTED, ""
 
     def _item_target(self, item: MissionItem) -> tuple[float, float, float]:
         """Local target of a positional item (missing lat/lon: here; missing alt: current altitude)."""
-        if item.frame == 2 or (item.lat_deg == 0.0 and item.lon_deg == 0.0) or not (
+        if item.frame == MavFrame.MISSION or (item.lat_deg == 0.0 and item.lon_deg == 0.0) or not (
                 math.isfinite(item.lat_deg) and math.isfinite(item.lon_deg)):
             n, e = self.state.north_m, self.state.east_m
             if self.hold_point is not None:  # where the previous item left the vehicle
                 n, e = self.hold_point[0], self.hold_point[1]
         else:
             n, e, _ = self.frame.to_local(item.lat_deg, item.lon_deg)
-        if not math.isfinite(item.alt_m) or item.frame == 2:
+        if not math.isfinite(item.alt_m) or item.frame == MavFrame.MISSION:
             up = self.state.up_m
         elif item.frame in AMSL_FRAMES:
             up = item.alt_m - self.frame.alt0_m
@@ -419,11 +399,11 @@ class FlightController:
                 return self._hold_target()
             item = self.mission[self.current_seq]
             cmd = item.command
-            if cmd == Cmd.DO_CHANGE_SPEED:
+            if cmd == MavCmd.DO_CHANGE_SPEED:
                 self.change_speed(item.param2)
                 self._advance()
                 continue
-            if cmd == Cmd.DO_SET_HOME:
+            if cmd == MavCmd.DO_SET_HOME:
                 if item.param1 >= 1:
                     self.set_home_here()
                 else:
@@ -442,56 +422,56 @@ class FlightController:
     def _nav_item(self, item: MissionItem) -> Target | None:
         speed = self.speed_m_s or self.settings.cruise_speed_m_s
         cmd = item.command
-        if cmd == Cmd.NAV_RETURN_TO_LAUNCH:
+        if cmd == MavCmd.NAV_RETURN_TO_LAUNCH:
             self._reached(self.current_seq)
             self._advance()
             self._rtl_phase = "climb"
             self._set_mode(Mode.RTL)
             return None
-        if cmd == Cmd.NAV_LAND:
+        if cmd == MavCmd.NAV_LAND:
             n, e, _ = self._item_target(item)
             if self._item_phase == "nav":
                 if horizontal_distance_m(self.state, n, e) > self.settings.acceptance_radius_m:
                     return Target(n, e, self.state.up_m, speed)
                 self._item_phase = "descend"
-            if self.landed == Landed.ON_GROUND:
+            if self.landed == LandedState.ON_GROUND:
                 self._reached(self.current_seq)
                 self._advance()
                 return None
-            self.landed = Landed.LANDING
+            self.landed = LandedState.LANDING
             return Target(n, e, self.ground_up_m - 1.0, speed, descent_m_s=self.limits.land_m_s)
         n, e, up = self._item_target(item)
-        if cmd == Cmd.NAV_TAKEOFF:
+        if cmd == MavCmd.NAV_TAKEOFF:
             n, e = self.state.north_m, self.state.east_m
             if self.hold_point is not None and self._item_phase == "climb":
                 n, e = self.hold_point[0], self.hold_point[1]
             if self._item_phase == "nav":
                 self._item_phase = "climb"
                 self.hold_point = (n, e, up)
-                if self.landed == Landed.ON_GROUND:
-                    self.landed = Landed.TAKEOFF
+                if self.landed == LandedState.ON_GROUND:
+                    self.landed = LandedState.TAKEOFF
             if self.state.up_m >= up - 0.5:
                 self._reached(self.current_seq)
                 self._advance()
             return Target(n, e, up, speed)
-        if self.landed == Landed.ON_GROUND:
-            self.landed = Landed.TAKEOFF  # implicit takeoff: climb first, then go
+        if self.landed == LandedState.ON_GROUND:
+            self.landed = LandedState.TAKEOFF  # implicit takeoff: climb first, then go
         if self._item_phase == "nav":
             if self.rel_alt_m < min(self.settings.takeoff_alt_m, up - self.home[2]) - 0.5:
                 climb_to = self.home[2] + min(self.settings.takeoff_alt_m, up - self.home[2])
                 return Target(self.state.north_m, self.state.east_m, climb_to, speed)
-            radius = item.param2 if cmd == Cmd.NAV_WAYPOINT and item.param2 > 0 else self.settings.acceptance_radius_m
+            radius = item.param2 if cmd == MavCmd.NAV_WAYPOINT and item.param2 > 0 else self.settings.acceptance_radius_m
             close = horizontal_distance_m(self.state, n, e) <= radius and abs(self.state.up_m - up) <= max(1.0, radius)
             if not close:
                 return Target(n, e, up, speed)
             self._reached(self.current_seq)
             self.hold_point = (n, e, up)
-            if cmd == Cmd.NAV_LOITER_UNLIM:
+            if cmd == MavCmd.NAV_LOITER_UNLIM:
                 self._item_phase = "forever"
             elif cmd == 19:  # NAV_LOITER_TIME
                 self._item_phase = "hold"
                 self._hold_until_s = self.t_s + max(0.0, item.param1)
-            elif cmd == Cmd.NAV_WAYPOINT and item.param1 > 0:
+            elif cmd == MavCmd.NAV_WAYPOINT and item.param1 > 0:
                 self._item_phase = "hold"
                 self._hold_until_s = self.t_s + item.param1
             else:
@@ -526,7 +506,7 @@ class FlightController:
             if horizontal_distance_m(self.state, home_n, home_e) > 1.0:
                 return Target(home_n, home_e, getattr(self, "_rtl_cruise_up", cruise_up), speed)
             self._rtl_phase = "land"
-        self.landed = Landed.LANDING
+        self.landed = LandedState.LANDING
         return Target(home_n, home_e, self.ground_up_m - 1.0, speed, descent_m_s=self.limits.land_m_s)
 
     def _target(self) -> Target | None:
@@ -543,12 +523,12 @@ class FlightController:
         if self.mode is Mode.LAND:
             if not self.in_air:
                 return None
-            self.landed = Landed.LANDING
+            self.landed = LandedState.LANDING
             return Target(None, None, self.ground_up_m - 1.0, 0.0, descent_m_s=self.limits.land_m_s)
         if self.mode is Mode.TAKEOFF:
             target = self._hold_target()
             if target is not None and self.state.up_m >= target.up_m - 0.3:
-                self.landed = Landed.IN_AIR
+                self.landed = LandedState.IN_AIR
                 self._set_mode(Mode.HOLD if self.flavour is Flavour.PX4 else Mode.GUIDED)
             return target
         return self._hold_target()
@@ -590,12 +570,12 @@ class FlightController:
                                     * (1.0 if self.in_air else 0.1))
         if self.armed and self.in_air:
             new = step(self.state, target, dt_s, self.limits)
-            if self.landed == Landed.TAKEOFF and new.up_m - self.ground_up_m > 0.5:
-                self.landed = Landed.IN_AIR
-            if new.up_m <= self.ground_up_m and new.vu_m_s <= 0 and self.landed in (Landed.LANDING, Landed.IN_AIR):
+            if self.landed == LandedState.TAKEOFF and new.up_m - self.ground_up_m > 0.5:
+                self.landed = LandedState.IN_AIR
+            if new.up_m <= self.ground_up_m and new.vu_m_s <= 0 and self.landed in (LandedState.LANDING, LandedState.IN_AIR):
                 new = replace(new, up_m=self.ground_up_m, vn_m_s=0.0, ve_m_s=0.0, vu_m_s=0.0)
                 self.state = new
-                self.landed = Landed.ON_GROUND
+                self.landed = LandedState.ON_GROUND
                 self._emit(EventKind.LANDED)
                 if self.mode is Mode.MISSION:
                     self._mission_target()  # completes a NAV_LAND item

@@ -16,15 +16,13 @@ from typing import Any
 
 from mavlink_io import codec
 from mavlink_io.dialect import mars as mavlink
+from mavlink_io.enums import AMSL_FRAMES, LandedState, MavCmd, MavFrame, MavResult, MissionState
 from mavlink_io.items import MissionItem, MissionType
 from sim_vehicle.fence_check import mission_problem
 from sim_vehicle.flight import (
     EventKind,
     FlightController,
     FlightEvent,
-    Landed,
-    MissionState,
-    Result,
     Settings,
     fence_from_items,
 )
@@ -110,7 +108,8 @@ class _Command:
 
 
 #: Mission commands whose position the flight passes through (waypoints, loiters, land, takeoff).
-_FENCED_COMMANDS = frozenset({16, 17, 18, 19, 21, 22, 31})
+_FENCED_COMMANDS = frozenset({MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_UNLIM, MavCmd.NAV_LOITER_TURNS,
+                              MavCmd.NAV_LOITER_TIME, MavCmd.NAV_LAND, MavCmd.NAV_TAKEOFF, MavCmd.NAV_LOITER_TO_ALT})
 
 
 class SimVehicle:
@@ -268,7 +267,7 @@ class SimVehicle:
             self.fc.set_current(int(msg.seq))
             return [self._mission_current()]
         if name == "SET_POSITION_TARGET_GLOBAL_INT":
-            self.fc.reposition(msg.lat_int / 1e7, msg.lon_int / 1e7, float(msg.alt), amsl=msg.coordinate_frame in (0, 5))
+            self.fc.reposition(msg.lat_int / 1e7, msg.lon_int / 1e7, float(msg.alt), amsl=msg.coordinate_frame in AMSL_FRAMES)
             return []
         if name == "FILE_TRANSFER_PROTOCOL":
             return self._ftp_nak(msg, peer)
@@ -310,7 +309,7 @@ class SimVehicle:
         result, text = self._execute(cmd, peer, extra)
         self._last_cmd[key] = (int(result), wall_s)
         out = [self._ack(cmd.command, result, peer)]
-        if text and result not in (Result.ACCEPTED, Result.UNSUPPORTED):
+        if text and result not in (MavResult.ACCEPTED, MavResult.UNSUPPORTED):
             out.append(self._statustext(4, f"command {cmd.command} rejected: {text}"))
         return out + extra
 
@@ -327,7 +326,7 @@ class SimVehicle:
             if rel is not None and rel < 1.0:
                 rel = None  # PX4 takes an AMSL altitude below home as "use MIS_TAKEOFF_ALT"
             if self.flavour is Flavour.ARDUPILOT and fc.mode is not Mode.GUIDED:
-                return Result.FAILED, "takeoff needs GUIDED"
+                return MavResult.FAILED, "takeoff needs GUIDED"
             return fc.takeoff(rel)
         if c == 21:
             return fc.land()
@@ -339,25 +338,25 @@ class SimVehicle:
             else:
                 mode = decode(self.flavour, _int(p[1]))
             if mode is None:
-                return Result.UNSUPPORTED, "unknown mode"
+                return MavResult.UNSUPPORTED, "unknown mode"
             return fc.set_mode(mode)
         if c == MAV_CMD_MISSION_START:
             first = _int(p[0], None)
             last = _int(p[1], None)
             if not fc.armed and self.flavour is Flavour.ARDUPILOT:
-                return Result.DENIED, "not armed"
+                return MavResult.DENIED, "not armed"
             return fc.start_mission(first, last)
         if c == MAV_CMD_DO_SET_MISSION_CURRENT:
             seq = _int(p[0], -1)
             if seq < 0:
-                return Result.ACCEPTED, ""
+                return MavResult.ACCEPTED, ""
             res = fc.set_current(seq)
             extra.append(self._mission_current())
             return res
         if c == MAV_CMD_DO_REPOSITION:
             speed = p[0] if p[0] > 0 else None
             if cmd.is_int:
-                amsl = cmd.frame in (0, 5)
+                amsl = cmd.frame in AMSL_FRAMES
             else:
                 amsl = True
             return fc.reposition(p[4], p[5], p[6], amsl=amsl, speed_m_s=speed)
@@ -366,18 +365,18 @@ class SimVehicle:
         if c == MAV_CMD_DO_PAUSE_CONTINUE:
             if p[0] < 0.5:
                 return fc.hold()
-            return fc.start_mission() if fc.mission_state == MissionState.PAUSED else (Result.DENIED, "not paused")
+            return fc.start_mission() if fc.mission_state == MissionState.PAUSED else (MavResult.DENIED, "not paused")
         if c == MAV_CMD_DO_SET_HOME:
             if p[0] >= 0.5:
                 fc.set_home_here()
             else:
                 fc.set_home(p[4], p[5], p[6])
             extra.append(self._home_position())
-            return Result.ACCEPTED, ""
+            return MavResult.ACCEPTED, ""
         if c == MAV_CMD_SET_MESSAGE_INTERVAL:
             msg_id, interval_us = _int(p[0]), p[1] if math.isfinite(p[1]) else 0.0
             if msg_id not in DEFAULT_RATES_S and msg_id not in self._rates:
-                return Result.UNSUPPORTED, "message not produced"
+                return MavResult.UNSUPPORTED, "message not produced"
             if interval_us < 0:
                 self._rates[msg_id] = 0.0
             elif interval_us == 0:
@@ -385,29 +384,29 @@ class SimVehicle:
             else:
                 self._rates[msg_id] = max(interval_us / 1e6, 0.01)
             self._next_due[msg_id] = 0.0
-            return Result.ACCEPTED, ""
+            return MavResult.ACCEPTED, ""
         if c == MAV_CMD_REQUEST_MESSAGE:
             built = self._build(_int(p[0], -1))
             if built is None:
-                return Result.UNSUPPORTED, "message not produced"
+                return MavResult.UNSUPPORTED, "message not produced"
             extra.append(Out(built.msg, peer) if _int(p[0]) == AUTOPILOT_VERSION else built)
-            return Result.ACCEPTED, ""
+            return MavResult.ACCEPTED, ""
         if c == MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             extra.append(Out(self._autopilot_version(), peer))
-            return Result.ACCEPTED, ""
+            return MavResult.ACCEPTED, ""
         if c == MAV_CMD_GET_HOME_POSITION:
             extra.append(self._home_position())
-            return Result.ACCEPTED, ""
+            return MavResult.ACCEPTED, ""
         if c == MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
             if fc.armed:
-                return Result.DENIED, "armed"
+                return MavResult.DENIED, "armed"
             if _int(p[0]) == 1:
                 self._reboot_requested = True
-                return Result.ACCEPTED, ""
-            return Result.UNSUPPORTED, ""
+                return MavResult.ACCEPTED, ""
+            return MavResult.UNSUPPORTED, ""
         if c == MAV_CMD_NAV_LOITER_UNLIM:
             return fc.hold()
-        return Result.UNSUPPORTED, ""
+        return MavResult.UNSUPPORTED, ""
 
     # -- outgoing messages --------------------------------------------------------------------------
     def _param_value(self, index: int, peer: Peer | None) -> Out:
@@ -619,12 +618,12 @@ def _param_name(raw: object) -> str:
 
 def _as_command(msg: Any) -> _Command:
     if msg.get_type() == "COMMAND_INT":
-        x = msg.x / 1e7 if msg.frame != 2 else float(msg.x)
-        y = msg.y / 1e7 if msg.frame != 2 else float(msg.y)
+        x = msg.x / 1e7 if msg.frame != MavFrame.MISSION else float(msg.x)
+        y = msg.y / 1e7 if msg.frame != MavFrame.MISSION else float(msg.y)
         params = (msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z)
         return _Command(int(msg.command), tuple(float(v) for v in params), int(msg.frame), 0, True)  # type: ignore[arg-type]
     params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
     return _Command(int(msg.command), tuple(float(v) for v in params), 0, int(msg.confirmation), False)  # type: ignore[arg-type]
 
 
-__all__ = ["Landed", "SimVehicle", "VehicleConfig"]
+__all__ = ["LandedState", "SimVehicle", "VehicleConfig"]

@@ -36,7 +36,7 @@ def _imports(path: Path) -> set[str]:
 
 
 # the link side: the simulator speaks over the same transports, with the same signing, as the ground station
-SIM_MAY_USE = {"dialect", "codec", "items", "urls", "transport", "signing", "framing"}
+SIM_MAY_USE = {"dialect", "codec", "enums", "items", "urls", "transport", "signing", "framing"}
 
 
 def _mavlink_io_modules(path: Path) -> set[str]:
