@@ -46,6 +46,7 @@ from api.service import MissionRuntime, MissionService
 from mavlink_io.client import MavlinkClient
 from mavlink_io.codec import Message
 from mavlink_io.command import ArduCopterMode, Px4Mode
+from mavlink_io.enums import MissionState
 from mavlink_io.errors import CommandRejectedError, MavlinkIoError
 from mavlink_io.geofence import area_fence_items
 from mavlink_io.items import Cmd, Frame
@@ -73,7 +74,6 @@ log = logging.getLogger(__name__)
 Phase = Literal["person", "drones"]
 _BOOT_TYPES = frozenset({"ATTITUDE", "SYSTEM_TIME"})
 _WANTED = TELEMETRY_TYPES | _BOOT_TYPES
-_MISSION_ACTIVE, _MISSION_COMPLETE = 3, 5  # MISSION_STATE
 _REBOOT_MARGIN_MS = 2000
 #: Unstorable detections closer together than this form one burst, logged once per reason.
 _BURST_QUIET_S = 10.0
@@ -629,12 +629,12 @@ class VehicleAdapter:
         if leg is None or not leg.started or leg.done.is_set() or int(_field(msg, "total")) != leg.n_items:
             return
         seq, state = int(_field(msg, "seq")), int(_field(msg, "mission_state"))
-        if state in (_MISSION_ACTIVE, _MISSION_COMPLETE):
+        if state in (MissionState.ACTIVE, MissionState.COMPLETE):
             leg.running.set()
-        if state == _MISSION_ACTIVE:
+        if state == MissionState.ACTIVE:
             for s in range(leg.first_seq, seq):  # the vehicle is past these: their reached messages were lost
                 leg.note_reached(s, t_s)
-        elif state == _MISSION_COMPLETE and leg.cells:
+        elif state == MissionState.COMPLETE and leg.cells:
             pos = d.tel.positions.get(d.system_id)
             here = d.tel.grid.cell_of(pos.lat_deg, pos.lon_deg) if pos is not None and d.tel.grid else None
             if here == leg.cells[-1]:

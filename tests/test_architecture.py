@@ -126,3 +126,18 @@ def test_the_truth_check_catches_a_reader(tmp_path: Path) -> None:
     bad.write_text("def f(self, s):\n    return self.scenario.targets, s.has_target(1, 2), "
                    "Scenario.random(g, 3).targets\n", encoding="utf-8")
     assert len(_truth_reads(bad)) == 3
+
+
+# -- one table per MAVLink code (mavlink_io/enums.py), the simulated vehicle's included ---------------------------
+def _defines_int_enum(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    return [node.name for node in ast.walk(tree) if isinstance(node, ast.ClassDef)
+            and any(ast.unparse(b).endswith("IntEnum") for b in node.bases)]
+
+
+def test_the_simulated_vehicle_takes_its_mavlink_codes_from_the_one_table() -> None:
+    own = {str(p.relative_to(ROOT)): names for p in sorted((ROOT / "sim_vehicle").rglob("*.py"))
+           if (names := _defines_int_enum(p))}
+    assert own == {}
+    users = [p for p in (ROOT / "sim_vehicle").rglob("*.py") if "enums" in _mavlink_io_modules(p)]
+    assert users, "sim_vehicle imports mavlink_io.enums"
