@@ -49,14 +49,17 @@ def register(subparsers: Any) -> None:
     p.add_argument("--targets", type=int, default=4, metavar="K", help="hidden targets (default 4)")
     p.add_argument("--human", default="compliant", metavar="MODEL",
                    help="the simulated person: compliant (default), compliant:P (follows with probability P), "
-                        "greedy (walks to the most likely cell) or random")
+                        "greedy (walks to the most likely cell) or random; browser: you play, in the viewer")
     p.add_argument("--guidance", default="mars", choices=VARIANTS, help="the person's planner (default mars)")
     p.add_argument("--drone-planner", default=None, choices=DRONE_PLANNERS,
                    help="the drones' planner (default: the guidance's own)")
     p.add_argument("--port", type=int, default=None,
                    help=f"HTTP port (default {DEFAULT_PORT}, or a free one if it is busy; 0: a free one)")
     p.add_argument("--db", type=Path, default=None, help="SQLite event store (default: a file in a new temp dir)")
-    p.add_argument("--once", action="store_true", help="exit when the round ends instead of serving the viewer")
+    p.add_argument("--once", action="store_true",
+                   help="play as fast as possible and exit when the round ends (no pacing, no serving afterwards)")
+    p.add_argument("--turn-s", type=float, default=None, metavar="S",
+                   help="wall seconds a turn takes at least, so a person can watch it live (default 1; 0 with --once)")
     p.add_argument("--max-turns", type=int, default=400, help="end the round after this many turns (default 400)")
     _tak.add_arguments(p)
     p.add_argument("--loss", type=float, default=0.0, metavar="P",
@@ -85,6 +88,7 @@ class DemoOptions:
     delay_ms: float = 0.0
     pacing: str = "turns"
     live_step_s: float = 0.3
+    turn_s: float = 0.0  # wall seconds a turn takes at least (the person's pace for a watcher)
     guidance: str = "mars"
     drone_planner: str | None = None  # live pacing: wall seconds between the person's actions
     tak: Any = None  # the TAK bridge's create_app extension (--tak), or None
@@ -207,6 +211,15 @@ class DemoRun:
     def viewer_url(self) -> str:
         return f"{self.base_url}/?mission={self.mission_id}&token={self.settings.viewer_token}"
 
+    @property
+    def player_url(self) -> str:
+        """The viewer with the operator token: it may move and act (``--human browser``)."""
+        return f"{self.base_url}/?mission={self.mission_id}&token={self.settings.operator_token}"
+
+    @property
+    def store_kept(self) -> bool:
+        return self._tmp is None
+
     async def play(self, *, out: Callable[[str], None] = print,
                    on_turn: Callable[[DemoRun, TurnRecord], Awaitable[None]] | None = None,
                    on_action: Callable[[DemoRun, int], Awaitable[None]] | None = None) -> DemoResult:
@@ -219,7 +232,7 @@ class DemoRun:
         from planner.humans import SimulatedPerson
 
         opts = self.opts
-        person = SimulatedPerson.parse(opts.human)
+        person = None if opts.human == BROWSER else SimulatedPerson.parse(opts.human)
         rng = np.random.default_rng([opts.seed, 1])
         headers = {"Authorization": f"Bearer {self.settings.operator_token}"}
         result = DemoResult(self.mission_id)
@@ -234,20 +247,32 @@ class DemoRun:
             r.raise_for_status()
             mission = r.json()
             view = await self._wait_person_phase(http, base)  # the round's first drone turn
+            next_action_at = 0.0
+            seen_seq = 0  # --human browser: the person's actions up to this event were played
             for turn in range(1, opts.max_turns + 1):
                 if mission["status"] == "ended":
                     break
-                guidance = (await http.get(f"{base}/guidance")).json()
-                pmf = (await http.get(f"{base}/pmf", params={"format": "json"})).json()
-                here = (mission["person"]["row"], mission["person"]["col"])
-                action = person.choose(np.asarray(pmf["p"]), np.asarray(pmf["resolved"]), here,
-                                       guidance["next_action"], rng)
                 flown_before = view["turns_flown"]
-                r = await http.post(f"{base}/actions", json={"action": action})
-                if r.status_code == 409:
-                    break
-                r.raise_for_status()
-                acted = r.json()
+                if person is None:  # a person in the browser: wait for their action, whenever it comes
+                    browser_acted = await self._wait_browser_action(http, base, seen_seq)
+                    if browser_acted is None:
+                        break
+                    acted, seen_seq = browser_acted
+                    action = acted["action"]
+                else:
+                    guidance = (await http.get(f"{base}/guidance")).json()
+                    pmf = (await http.get(f"{base}/pmf", params={"format": "json"})).json()
+                    here = (mission["person"]["row"], mission["person"]["col"])
+                    action = person.choose(np.asarray(pmf["p"]), np.asarray(pmf["resolved"]), here,
+                                           guidance["next_action"], rng)
+                    # paced so the round can be watched live: an action at most every turn_s seconds
+                    await asyncio.sleep(max(0.0, next_action_at - time.time()))
+                    r = await http.post(f"{base}/actions", json={"action": action})
+                    if r.status_code == 409:
+                        break
+                    r.raise_for_status()
+                    acted = r.json()
+                    next_action_at = time.time() + opts.turn_s  # from the reply: after the action was stored
                 if on_action is not None:
                     await on_action(self, turn)
                 if opts.pacing == "live":  # nobody waits for the drones: the person walks at their own pace
@@ -268,12 +293,34 @@ class DemoRun:
         result.wall_s = time.perf_counter() - t0
         return result
 
+    async def _wait_browser_action(self, http: Any, base: str, since: int) -> tuple[dict[str, Any], int] | None:
+        """The person's first action from the browser stored after event ``since``, described as ``POST
+        .../actions`` answers it, and its seq (``None`` when the mission ended first). The person may act at
+        any time, even before the demo asks: each action is taken once, in order."""
+        while True:
+            page = (await http.get(f"{base}/events", params={"since": since, "limit": 1000})).json()
+            items = page["items"]
+            for i, item in enumerate(items):
+                event = item["event"]
+                if event["type"] in ("PersonMoved", "PersonActed"):
+                    detonated = any(e["event"]["type"] == "Detonation" for e in items[i + 1:i + 2])
+                    return ({"action": event.get("direction", "act"), "outcome": event.get("outcome"),
+                             "detonation": detonated}, int(item["seq"]))
+            if (await http.get(base)).json()["status"] == "ended":
+                return None
+            if items:
+                since = int(items[-1]["seq"])
+            await asyncio.sleep(0.05)
+
     async def _wait_person_phase(self, http: Any, base: str) -> dict[str, Any]:
         while True:
             view: dict[str, Any] = (await http.get(f"{base}/turn")).json()
             if view["phase"] == "person" or view["status"] == "ended":
                 return view
             await asyncio.sleep(0.02)
+
+
+BROWSER = "browser"  # --human browser: a person plays in the viewer, the demo waits for their actions
 
 
 def _turn_line(rec: TurnRecord, targets: int) -> str:
@@ -288,6 +335,12 @@ def _turn_line(rec: TurnRecord, targets: int) -> str:
                      if cells) or "drones hold"
     return (f"turn {rec.turn:3d}  person {what:<18} {legs:<40}  found {rec.found}/{targets}  "
             f"detonations {rec.detonations}")
+
+
+def _store_line(demo: DemoRun) -> str:
+    if demo.store_kept:
+        return f"store {demo.db_path} is kept (replay it: mars replay {demo.db_path})"
+    return f"store {demo.db_path} is temporary and deleted at exit (--db FILE keeps it)"
 
 
 def metrics_table(metrics: dict[str, Any]) -> str:
@@ -330,12 +383,16 @@ def run(args: argparse.Namespace) -> int:
     from planner.humans import SimulatedPerson
 
     try:
-        SimulatedPerson.parse(args.human)
+        if args.human != BROWSER:
+            SimulatedPerson.parse(args.human)
     except ConfigError as exc:
         raise CliError(f"--human: {str(exc).removeprefix('human: ')}") from None
+    turn_s = args.turn_s if args.turn_s is not None else (0.0 if args.once else 1.0)
+    if not 0.0 <= turn_s <= 60.0:
+        raise CliError(f"--turn-s: expected 0 to 60 seconds, got {args.turn_s}")
     opts = DemoOptions(seed=args.seed, speedup=args.speedup, drones=args.drones, cols=cols, rows=rows,
                        targets=args.targets, human=args.human, port=args.port, db=args.db, max_turns=args.max_turns,
-                       loss=args.loss, guidance=args.guidance, drone_planner=args.drone_planner,
+                       loss=args.loss, turn_s=turn_s, guidance=args.guidance, drone_planner=args.drone_planner,
                        tak=_tak.extension(args))
     from mission.errors import StoreError
 
@@ -357,6 +414,13 @@ async def _main(opts: DemoOptions, *, once: bool) -> None:
               f"service on {demo.base_url}, store {demo.db_path}", file=sys.stderr)
         print(f"mars demo: {opts.cols}x{opts.rows} grid, {opts.targets} hidden targets, person {opts.human}, "
               "turns pacing", file=sys.stderr, flush=True)
+        # the links first: the round can be watched (or played) live
+        print(f"viewer: {demo.viewer_url}", flush=True)
+        print(f"headset (WebXR): {demo.viewer_url.replace('/?', '/xr/?', 1)}", flush=True)
+        if opts.human == BROWSER:
+            print(f"play: {demo.player_url}  (arrow keys or WASD move, Space acts; the demo waits for you)",
+                  flush=True)
+        print(f"mars demo: {_store_line(demo)}", file=sys.stderr, flush=True)
         try:
             result = await demo.play(out=lambda line: print(line, flush=True))
         except Exception:
@@ -372,6 +436,7 @@ async def _main(opts: DemoOptions, *, once: bool) -> None:
         print(metrics_table(result.metrics))
         print(f"\nviewer: {demo.viewer_url}", flush=True)
         print(f"headset (WebXR): {demo.viewer_url.replace('/?', '/xr/?', 1)}", flush=True)
+        print(f"mars demo: {_store_line(demo)}", file=sys.stderr, flush=True)
         if once:
             return
         print("serving the viewer; Ctrl-C to stop", file=sys.stderr, flush=True)

@@ -199,8 +199,10 @@ def test_ctrl_c_mid_demo_round_exits_cleanly(tmp_path: Path) -> None:
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env) as proc:
         assert proc.stdout is not None
         try:
-            line = proc.stdout.readline()  # the first turn: the round is under way
-            assert line.startswith("turn"), line
+            line = proc.stdout.readline()
+            while line.startswith(("viewer:", "headset")):  # the links come first
+                line = proc.stdout.readline()
+            assert line.startswith("turn"), line  # the first turn: the round is under way
             proc.send_signal(signal.SIGINT)
             _, err = proc.communicate(timeout=120)
         finally:
