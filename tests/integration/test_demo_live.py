@@ -4,6 +4,7 @@ with ``--db``, and a round a person plays from the browser."""
 from __future__ import annotations
 
 import asyncio
+import itertools
 import subprocess
 import sys
 from pathlib import Path
@@ -48,7 +49,7 @@ def test_turns_are_paced_for_a_watcher() -> None:
 
     acted_at = asyncio.run(main())  # when the service stored each of the person's actions
     assert len(acted_at) == 3
-    assert all(b - a >= 0.6 for a, b in zip(acted_at, acted_at[1:])), acted_at  # at most one per --turn-s
+    assert all(b - a >= 0.6 for a, b in itertools.pairwise(acted_at)), acted_at  # at most one per --turn-s
 
 
 def test_a_person_plays_the_round_from_the_browser() -> None:
