@@ -52,7 +52,7 @@ def _eval_rows(episodes: int, tmp: Path) -> list[dict[str, Any]]:
                  "unit": "episodes/s", "baseline": None, "baseline_value": None, "ratio": None, "goal": None,
                  "met": None})
     runs: list[tuple[str, list[str]]] = [(f"{n} local worker processes", ["--workers", str(n)]) for n in (2, 3)]
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,  # type: ignore[no-untyped-call]
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",  # type: ignore[no-untyped-call]
                       host="127.0.0.1", silence_logs=logging.ERROR) as cluster:
         runs.append(("a running Dask LocalCluster (2 workers), --scheduler", ["--scheduler",
                                                                                cluster.scheduler_address]))

@@ -48,7 +48,7 @@ def dask_runner(*, workers: int | None = None, scheduler: str | None = None,
             client = dist.Client(scheduler, timeout="10s")
         else:
             cluster = dist.LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=True,
-                                   dashboard_address=None, host="127.0.0.1", scheduler_port=0, silence_logs=logging.ERROR)
+                                   dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0", host="127.0.0.1", scheduler_port=0, silence_logs=logging.ERROR)
             client = dist.Client(cluster)
     except (OSError, TimeoutError) as exc:
         if cluster is not None:

@@ -31,11 +31,13 @@ class Deployment:
     app: FastAPI
     server: uvicorn.Server
     sock: socket.socket
+    tls: bool = False
 
     @property
     def url(self) -> str:
         host, port = self.sock.getsockname()[:2]
-        return f"http://[{host}]:{port}" if self.sock.family == socket.AF_INET6 else f"http://{host}:{port}"
+        scheme = "https" if self.tls else "http"
+        return f"{scheme}://[{host}]:{port}" if self.sock.family == socket.AF_INET6 else f"{scheme}://{host}:{port}"
 
     def close(self) -> None:
         self.store.close()
@@ -60,11 +62,11 @@ def listen(host: str, port: int) -> socket.socket:
 
 def build(settings: Settings, sock: socket.socket, *, vehicle_urls: Sequence[str] = (),
           vehicle_options: Mapping[str, Any] | None = None, extensions: Sequence[Any] = (),
-          basemap: Any = None) -> Deployment:
+          basemap: Any = None, tls: tuple[str, str] | None = None) -> Deployment:
     """The service on the store at ``settings.db_path``, flying its missions with the vehicles on
     ``vehicle_urls`` (``vehicle_options`` for :class:`api.vehicles.VehicleAdapter`; simulated drones when there
     are none), other adapters (``extensions``, e.g. the TAK bridge) and the viewer's ``basemap``, behind the app
-    and a uvicorn server for ``sock``."""
+    and a uvicorn server for ``sock`` (HTTPS with ``tls``: certificate and key files)."""
     import uvicorn
 
     from api.app import create_app
@@ -86,5 +88,6 @@ def build(settings: Settings, sock: socket.socket, *, vehicle_urls: Sequence[str
     vehicles = VehicleAdapter(service, vehicle_urls, **(vehicle_options or {})) if vehicle_urls else None
     app = create_app(settings, service, vehicles=vehicles, extensions=extensions)
     install_basemap(app, basemap)
+    tls_options = {"ssl_certfile": tls[0], "ssl_keyfile": tls[1]} if tls is not None else {}
     return Deployment(settings=settings, store=store, service=service, vehicles=vehicles, app=app,
-                      server=uvicorn.Server(uvicorn_config(app, settings)), sock=sock)
+                      server=uvicorn.Server(uvicorn_config(app, settings, **tls_options)), sock=sock, tls=tls is not None)

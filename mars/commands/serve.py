@@ -13,12 +13,15 @@ import contextlib
 import logging
 import signal
 import sys
+import tempfile
+from pathlib import Path
 from typing import Any
 
 from mars.cli import CliError
 from mars.commands import _tak
 from mars.commands._link import URL_FORMS, add_signing_option, check_url, signing_key
 from mars.composition import build, listen
+from mars.tls import TlsFiles, check_files, self_signed
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +44,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--port", type=int, default=None, help="TCP port, 0 for any free one (default: $MARS_PORT or 8000)")
     p.add_argument("--operator-token", default=None, help="token for writes (default: $MARS_OPERATOR_TOKEN or random)")
     p.add_argument("--viewer-token", default=None, help="token for reads (default: $MARS_VIEWER_TOKEN or random)")
+    tls = p.add_argument_group("HTTPS (a headset's browser offers WebXR only to https:// or localhost)")
+    tls.add_argument("--tls-cert", default=None, metavar="FILE", help="serve HTTPS with this PEM certificate")
+    tls.add_argument("--tls-key", default=None, metavar="FILE", help="the certificate's PEM private key")
+    tls.add_argument("--tls-self-signed", action="store_true",
+                     help="serve HTTPS with a self-signed certificate made at start (the headset asks once to accept "
+                          "it; check the printed fingerprint)")
     add_signing_option(p)
     _tak.add_arguments(p)
     p.set_defaults(func=run)
@@ -53,6 +62,23 @@ _FLAGS = {"port": "--port", "host": "--host", "db_path": "--db", "operator_token
 
 def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
+
+
+def _tls(args: argparse.Namespace, host: str) -> tuple[TlsFiles | None, tempfile.TemporaryDirectory[str] | None]:
+    """The certificate and key to serve HTTPS with (and the folder of a self-signed pair, removed at the end)."""
+    if args.tls_self_signed:
+        if args.tls_cert or args.tls_key:
+            raise CliError("--tls-self-signed and --tls-cert/--tls-key exclude each other")
+        folder = tempfile.TemporaryDirectory(prefix="mars-tls-")
+        return self_signed(Path(folder.name), host), folder
+    if bool(args.tls_cert) != bool(args.tls_key):
+        raise CliError("--tls-cert and --tls-key go together")
+    if args.tls_cert:
+        try:
+            return check_files(args.tls_cert, args.tls_key), None
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+    return None, None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,10 +110,12 @@ def run(args: argparse.Namespace) -> int:
             basemap = open_basemap(args.basemap)
         except BasemapError as exc:
             raise CliError(str(exc)) from None
+    tls_files, tls_dir = _tls(args, settings.host)
     tak = _tak.extension(args)
     deployment = build(settings, listen(settings.host, settings.port), vehicle_urls=urls,
                        vehicle_options={"signing_key": key} if key is not None else None,
-                       extensions=[tak] if tak is not None else (), basemap=basemap)
+                       extensions=[tak] if tak is not None else (), basemap=basemap,
+                       tls=(str(tls_files.cert), str(tls_files.key)) if tls_files is not None else None)
     base = deployment.url
     # SIGTERM (systemd, docker stop) stops like Ctrl-C: uvicorn shuts down, re-raises the signal, and this handler
     # turns it into the KeyboardInterrupt below, so the store is closed and "stopped" printed (was: exit 143)
@@ -95,7 +123,10 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, _interrupt)
     try:
         print(f"mars serve: listening on {base} (store {redact(str(settings.db_path))})", file=sys.stderr)
-        if settings.host not in ("127.0.0.1", "::1", "localhost"):
+        if tls_files is not None:
+            print(f"mars serve: HTTPS certificate {tls_files.cert} (SHA-256 {tls_files.fingerprint()})",
+                  file=sys.stderr)
+        elif settings.host not in ("127.0.0.1", "::1", "localhost"):
             print(f"mars serve: warning: {settings.host} is reachable from the network and this server speaks plain "
                   "HTTP: tokens and guidance travel unencrypted (put a TLS proxy in front)", file=sys.stderr)
         if not args.operator_token and not given["op"]:
@@ -118,5 +149,7 @@ def run(args: argparse.Namespace) -> int:
         pass
     finally:
         deployment.close()
+        if tls_dir is not None:
+            tls_dir.cleanup()
     print("mars serve: stopped", file=sys.stderr)
     return 0

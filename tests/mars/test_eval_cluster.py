@@ -27,7 +27,7 @@ GAME = ["--episodes", "5", "--drone-planner", "mars,lawnmower", "--human", "comp
 def cluster() -> Iterator[Any]:
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
                       host="127.0.0.1") as c:
         yield c
 

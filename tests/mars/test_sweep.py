@@ -178,7 +178,7 @@ def test_a_worker_killed_mid_sweep_has_its_episodes_re_run(tmp_path: Path) -> No
     spec = _spec(game={**GAME, "episodes": 8}, planners=["mars"], humans=["compliant"])
     path = tmp_path / "spec.json"
     path.write_text(json.dumps(spec), encoding="utf-8")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
                       host="127.0.0.1") as cluster, Client(cluster.scheduler_address) as client:
         pids = list(client.run(os.getpid).values())
         killed: list[int] = []
