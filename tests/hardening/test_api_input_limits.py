@@ -70,11 +70,12 @@ async def test_a_422_for_a_large_bad_body_stays_small(client: httpx.AsyncClient)
                                              ({"row": 1, "col": 1.5, "present": True}, "col"),
                                              ({"row": 1, "col": 1, "present": 1}, "present")])
 async def test_detections_take_strict_types(client: httpx.AsyncClient, item: dict[str, object], field: str) -> None:
+    before = (await client.get("/api/v1/missions/m1", headers=OP)).json()["readings"]
     for body in (item, {"detections": [item]}):
         r = await client.post("/api/v1/missions/m1/detections", headers=OP, json=body)
         assert r.status_code == 422, r.text
         assert r.json()["detail"][0]["loc"][-1] == field
-    assert (await client.get("/api/v1/missions/m1", headers=OP)).json()["readings"] == 0
+    assert (await client.get("/api/v1/missions/m1", headers=OP)).json()["readings"] == before  # nothing stored
 
 
 async def test_a_perfect_sensor_contradicted_is_flagged_not_reset(client: httpx.AsyncClient) -> None:
