@@ -41,8 +41,8 @@ from typing import Any, Literal, Self
 from api.errors import MissionEnded
 from api.hub import ALL_CONDITIONS
 from api.plan_view import PlanView
-from api.views import turn_view
 from api.service import MissionRuntime, MissionService
+from api.views import turn_view
 from mavlink_io.client import MavlinkClient
 from mavlink_io.codec import Message
 from mavlink_io.command import ArduCopterMode, Px4Mode
@@ -570,10 +570,13 @@ class VehicleAdapter:
         else:
             m = d.mission
             if m is None:
-                if not self._listed(d):
+                if self._listed(d):
+                    return  # listed by a mission not bound yet: not acknowledged, the vehicle resends it
+                m = self._ended_home(d)  # a reading resent after its mission ended (a restart between)
+                if m is None:
                     self._unstorable(d, det.seq, "no_mission")
                     self._ack(link, det)
-                return  # listed by a mission not bound yet: not acknowledged, the vehicle resends it
+                    return
             stored = m.stored.setdefault(d.drone_id, set())
             if det.seq in stored:
                 self.stats["duplicates"] += 1  # stored before (perhaps before a restart): acknowledge again
@@ -594,6 +597,15 @@ class VehicleAdapter:
         """Whether a running mission of the service flies drone ``d`` (it may not have been bound to it yet)."""
         return any(not r.state.ended and r.drone_source == "vehicles" and d.drone_id in r.state.drones
                    for r in self.service.missions())
+
+    def _ended_home(self, d: Drone) -> MissionLink | None:
+        """The newest ended mission that flew drone ``d``: a reading it still resends belongs there (stored as a
+        late reading, so that what is acknowledged is stored even across a restart after the end)."""
+        runtimes = [r for r in self.service.missions()
+                    if r.state.ended and r.drone_source == "vehicles" and d.drone_id in r.state.drones]
+        if not runtimes:
+            return None
+        return self._mission(max(runtimes, key=lambda r: r.state.t_start_s))
 
     def _unstorable(self, d: Drone, seq: int, reason: str) -> None:
         """Count a detection that can never be stored (it is acknowledged so it is not resent forever); the

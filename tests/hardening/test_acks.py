@@ -58,7 +58,7 @@ class RawVehicle:
                 data = self.sock.recv(4096)
                 got += [m.seq for m in Codec.parse(data) if m.get_type() == "MARS_DETECTION_ACK"]
                 self.sock.setblocking(False)
-        except (BlockingIOError, TimeoutError, socket.timeout):
+        except (BlockingIOError, TimeoutError):
             pass
         self.acked += got
         return got
@@ -186,3 +186,27 @@ def test_a_detection_that_can_never_be_stored_is_acknowledged_counted_and_shown(
     _drained(loop, adapter)
     assert vehicle.collect_acks(block_s=5.0) == [9]
     assert _stored(store) == [] and adapter.unstorable == {"off_grid": 1}
+
+
+def test_a_reading_resent_after_a_restart_that_followed_the_end_is_stored_in_its_mission(
+        loop: LoopThread, rig: tuple[MissionService, VehicleAdapter, RawVehicle, EventStore]) -> None:
+    """Crash-test seed 27's case: the game ended, the service was killed before it heard the drone's last reading,
+    and the vehicle resends it to the restarted service, where no running mission lists the drone any more."""
+    service, adapter, _, store = rig
+    loop.run(service.get(MID).person_action("act", outcome="target"))
+    loop.run(adapter.close())
+    second = VehicleAdapter(service, ["udpin://127.0.0.1:0"], leg_timeout_s=5.0, command_timeout_s=0.2)
+    loop.run(second.start())
+    try:
+        again = RawVehicle(second.links[0].local_address[:2])
+        try:
+            again.heartbeat()
+            loop.run(second.links[0].wait_vehicle(1, timeout_s=5.0))
+            again.detect(3, 2, 5)
+            _drained(loop, second)
+            assert again.collect_acks(block_s=5.0) == [3]
+            assert 3 in _stored(store) and second.unstorable == {}
+        finally:
+            again.close()
+    finally:
+        loop.run(second.close())

@@ -161,7 +161,7 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
                     replays += quiet
                 _wait_link(serve.http)
                 if run == KILLS_PER_RUN or ended:  # the last life: fly on to the end, no more kills
-                    for _ in range(30):
+                    for _ in range(120):  # a bound, not a goal: the round ends when the targets are resolved
                         body = person.act()
                         if body is None or body["mission"]["status"] == "ended":
                             break
