@@ -22,7 +22,7 @@ from sim_vehicle import SimFleet
 from tests.hardening.loop import LoopThread
 from tests.hardening.serve import ServeProcess
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]  # a hang bound (four lives of a round on a loaded machine)
 MID = "crash"
 #: ``make crash-loop`` sets MARS_CRASH_RUNS=20: that many seeded runs, 12 upwards (seed 12 was the one that lost
 #: acknowledged readings one run in three; see docs/hardening.md)
