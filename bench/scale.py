@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bench.pgcluster import PgCluster, PostgresUnavailable
+from bench._pgcluster import PgCluster, PostgresUnavailable
 from mission import MissionConfig, MissionCreated, Reading, Scenario, Store, open_store, replay
 from mission.scenario import STUDY_GRID
 

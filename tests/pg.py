@@ -1,4 +1,4 @@
-"""A session's throwaway PostgreSQL cluster (:class:`bench.pgcluster.PgCluster`), for the tests that run the
+"""A session's throwaway PostgreSQL cluster (:class:`bench._pgcluster.PgCluster`), for the tests that run the
 store's contract, the crash tests and ``mars serve --db postgresql://...`` against PostgreSQL as well as SQLite.
 Import the fixture into a test module: ``from tests.pg import pg_cluster  # noqa: F401``."""
 
@@ -8,7 +8,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from bench.pgcluster import PgCluster
+from bench._pgcluster import PgCluster
 
 
 @pytest.fixture(scope="session")

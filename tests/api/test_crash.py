@@ -16,7 +16,7 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
-from bench.pgcluster import PgCluster
+from bench._pgcluster import PgCluster
 from tests.api.conftest import OPERATOR, VIEWER
 from tests.pg import pg_cluster  # noqa: F401 -- the fixture
 from tests.waiting import wait_until

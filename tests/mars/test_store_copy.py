@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.pgcluster import PgCluster
+from bench._pgcluster import PgCluster
 from mission import EventStore, PersonMoved, Reading, Snapshot, open_store, replay
 from tests.mission.store_contract import created
 from tests.pg import pg_cluster  # noqa: F401 -- the fixture

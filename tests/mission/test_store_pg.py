@@ -14,7 +14,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from bench.pgcluster import PgCluster
+from bench._pgcluster import PgCluster
 from mission import MissionConfig, Reading, Store, StoreError, StoreUnavailableError, open_store, replay
 from mission.pgstore import PgStore
 from mission.storage import redact
