@@ -26,33 +26,10 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+from mavlink_io.enums import MavMissionResult
 
-class MissionResult(IntEnum):
-    """``MAV_MISSION_RESULT``."""
-
-    ACCEPTED = 0
-    ERROR = 1
-    UNSUPPORTED_FRAME = 2
-    UNSUPPORTED = 3
-    NO_SPACE = 4
-    INVALID = 5
-    INVALID_PARAM1 = 6
-    INVALID_PARAM2 = 7
-    INVALID_PARAM3 = 8
-    INVALID_PARAM4 = 9
-    INVALID_PARAM5_X = 10
-    INVALID_PARAM6_Y = 11
-    INVALID_PARAM7 = 12
-    INVALID_SEQUENCE = 13
-    DENIED = 14
-    OPERATION_CANCELLED = 15
-
-    @classmethod
-    def of(cls, value: int) -> MissionResult | int:
-        try:
-            return cls(value)
-        except ValueError:
-            return value
+#: ``MAV_MISSION_RESULT``: the one table in :mod:`mavlink_io.enums` (the name this module's users know).
+MissionResult = MavMissionResult
 
 
 class CommandResult(IntEnum):

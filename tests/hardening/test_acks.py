@@ -10,6 +10,7 @@ reading; before the fix the adapter acknowledged those readings and dropped them
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import socket
 from collections.abc import Iterator
 from pathlib import Path
@@ -154,13 +155,9 @@ def test_a_reading_refused_for_a_passing_reason_is_not_acknowledged_and_its_rese
     assert _stored(store) == [5] and adapter.stats["duplicates"] == 1
 
 
-def test_de_duplication_is_seeded_from_the_store_after_a_restart(
-        loop: LoopThread, rig: tuple[MissionService, VehicleAdapter, RawVehicle, EventStore]) -> None:
-    service, adapter, vehicle, store = rig
-    vehicle.detect(7, 1, 1)
-    _drained(loop, adapter)
-    assert vehicle.collect_acks(block_s=5.0) == [7]
-    loop.run(adapter.close())
+@contextlib.contextmanager
+def _restarted(loop: LoopThread, service: MissionService) -> Iterator[tuple[VehicleAdapter, RawVehicle]]:
+    """A new vehicle adapter on the same service (the restart's), with the raw vehicle heard on its link."""
     second = VehicleAdapter(service, ["udpin://127.0.0.1:0"], leg_timeout_s=5.0, command_timeout_s=0.2)
     loop.run(second.start())
     try:
@@ -168,15 +165,26 @@ def test_de_duplication_is_seeded_from_the_store_after_a_restart(
         try:
             again.heartbeat()
             loop.run(second.links[0].wait_vehicle(1, timeout_s=5.0))
-            again.detect(7, 1, 1)  # the ack before the restart was lost: the resend is only acknowledged
-            again.detect(8, 1, 2)
-            _drained(loop, second)
-            assert sorted(again.collect_acks(block_s=5.0)) == [7, 8]
-            assert _stored(store) == [7, 8]
+            yield second, again
         finally:
             again.close()
     finally:
         loop.run(second.close())
+
+
+def test_de_duplication_is_seeded_from_the_store_after_a_restart(
+        loop: LoopThread, rig: tuple[MissionService, VehicleAdapter, RawVehicle, EventStore]) -> None:
+    service, adapter, vehicle, store = rig
+    vehicle.detect(7, 1, 1)
+    _drained(loop, adapter)
+    assert vehicle.collect_acks(block_s=5.0) == [7]
+    loop.run(adapter.close())
+    with _restarted(loop, service) as (second, again):
+        again.detect(7, 1, 1)  # the ack before the restart was lost: the resend is only acknowledged
+        again.detect(8, 1, 2)
+        _drained(loop, second)
+        assert sorted(again.collect_acks(block_s=5.0)) == [7, 8]
+        assert _stored(store) == [7, 8]
 
 
 def test_a_detection_that_can_never_be_stored_is_acknowledged_counted_and_shown(
@@ -195,18 +203,8 @@ def test_a_reading_resent_after_a_restart_that_followed_the_end_is_stored_in_its
     service, adapter, _, store = rig
     loop.run(service.get(MID).person_action("act", outcome="target"))
     loop.run(adapter.close())
-    second = VehicleAdapter(service, ["udpin://127.0.0.1:0"], leg_timeout_s=5.0, command_timeout_s=0.2)
-    loop.run(second.start())
-    try:
-        again = RawVehicle(second.links[0].local_address[:2])
-        try:
-            again.heartbeat()
-            loop.run(second.links[0].wait_vehicle(1, timeout_s=5.0))
-            again.detect(3, 2, 5)
-            _drained(loop, second)
-            assert again.collect_acks(block_s=5.0) == [3]
-            assert 3 in _stored(store) and second.unstorable == {}
-        finally:
-            again.close()
-    finally:
-        loop.run(second.close())
+    with _restarted(loop, service) as (second, again):
+        again.detect(3, 2, 5)
+        _drained(loop, second)
+        assert again.collect_acks(block_s=5.0) == [3]
+        assert 3 in _stored(store) and second.unstorable == {}
