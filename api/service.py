@@ -61,7 +61,7 @@ from mission import (
     initial_state,
 )
 from mission.rules import person_action
-from planner.turns import MARKERS, DroneTurn, PlanKind, drone_turn, fold, markers
+from planner.turns import MARKERS, DroneTurn, PlanKind, drone_turn, fold, input_plan, markers
 
 log = logging.getLogger(__name__)
 
@@ -149,9 +149,11 @@ class MissionRuntime:
         self._listeners.append(listener)
 
     # -- input ------------------------------------------------------------------------------------------------
-    async def submit(self, events: Event | Sequence[Event], *, plan: PlanKind | None = "legs") -> list[int]:
-        """Check, store, fold, plan (a ``plan`` plan; ``None``: none) and broadcast ``events``; returns their
-        store seqs.
+    async def submit(self, events: Event | Sequence[Event], *, plan: PlanKind | Literal["input"] | None = "input"
+                     ) -> list[int]:
+        """Check, store, fold, plan (a ``plan`` plan; ``"input"``: the plan the pacing asks for after these inputs,
+        :func:`planner.turns.input_plan`, decided under the lock; ``None``: none) and broadcast ``events``;
+        returns their store seqs.
 
         Raises :class:`MissionEnded` after the end, ``mission.EventError`` for an event that does not fit (then
         nothing is stored).
@@ -162,8 +164,11 @@ class MissionRuntime:
         await self._notify(planned)  # outside the lock: a listener may submit in turn
         return seqs
 
-    async def _submit_locked(self, batch: list[Event], *, plan: PlanKind | None
+    async def _submit_locked(self, batch: list[Event], *, plan: PlanKind | Literal["input"] | None
                              ) -> tuple[list[int], tuple[PlanView, frozenset[int]] | None]:
+        if plan == "input":
+            plan = input_plan(self.config.pacing, self.plan.kind if self.plan is not None else None, batch,
+                              vehicles=self.drone_source == "vehicles")
         if self.state.ended and not all(accepted_after_end(e) for e in batch):
             raise MissionEnded(self.mission_id, self.state.end_reason or "")
         before = self.state
@@ -394,13 +399,13 @@ class MissionService:
         if runtime.plan is None:
             await runtime.open()
             return
-        inputs = any(isinstance(e, _PLANNED_INPUTS) for e in runtime.pending)
-        acted = any(isinstance(e, (PersonMoved, PersonActed)) for e in runtime.pending)
-        # readings of a turn whose legs the vehicles still fly are planned when that turn ends
-        mid_turn = runtime.config.pacing == "turns" and runtime.plan.kind == "legs" and not acted
-        if inputs and not mid_turn:
+        if not any(isinstance(e, _PLANNED_INPUTS) for e in runtime.pending):
+            return
+        kind = input_plan(runtime.config.pacing, runtime.plan.kind, runtime.pending,  # as the live input would have
+                          vehicles=runtime.drone_source == "vehicles")
+        if kind is not None:
             async with runtime.lock:
-                await runtime._replan("legs")
+                await runtime._replan(kind)
 
     def _rebuild(self, mission_id: str) -> MissionRuntime:
         """Replay a mission's log from its newest usable snapshot (or from the start), re-planning where it planned."""

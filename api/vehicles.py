@@ -581,9 +581,9 @@ class VehicleAdapter:
             if det.seq in stored:
                 self.stats["duplicates"] += 1  # stored before (perhaps before a restart): acknowledge again
             else:
-                # live: a reading re-plans now; turns: the turn's end plans the guidance on all its readings
-                plan: PlanKind | None = "legs" if m.pacing == "live" else None
-                seqs = await self._submit(m, [dataclasses.replace(det.reading, system_id=d.drone_id)], plan=plan)
+                # live: a reading re-plans now; turns: the turn's end plans the guidance on all its readings, and a
+                # reading resent after that end re-plans the guidance (planner.turns.input_plan, as a replay does)
+                seqs = await self._submit(m, [dataclasses.replace(det.reading, system_id=d.drone_id)], plan="input")
                 if seqs is None:
                     return  # the store failed: no acknowledgement, the vehicle resends
                 if not seqs:
@@ -653,7 +653,8 @@ class VehicleAdapter:
                 for s in range(leg.first_seq, leg.last_seq + 1):
                     leg.note_reached(s, t_s)
 
-    async def _submit(self, m: MissionLink, batch: list[Event], *, plan: PlanKind | None) -> list[int] | None:
+    async def _submit(self, m: MissionLink, batch: list[Event], *, plan: PlanKind | Literal["input"] | None
+                      ) -> list[int] | None:
         """Store ``batch``; ``[]`` when the mission does not take it (ended, or an event that does not fit),
         ``None`` when the store failed (nothing may be acknowledged then)."""
         if not batch:

@@ -53,6 +53,22 @@ def flight(state: MissionState, legs: Mapping[int, Sequence[Cell]], environment:
     return out
 
 
+def input_plan(pacing: str, current: PlanKind | None, inputs: Sequence[Event], *, vehicles: bool) -> PlanKind | None:
+    """The plan that stored ``inputs`` (readings, person actions, detonations) ask for, given the ``current``
+    plan's kind; the one rule for a live input and for a replay that finds inputs stored after the last plan.
+
+    An input re-plans the legs, except in turns pacing with ``vehicles`` flying the turns (the drones' legs are
+    real flights there): a person's action starts the drones' turn (a legs plan); other inputs while the drones
+    fly (the current plan is a legs plan) wait for the turn's end, which plans the guidance on all of them; an
+    input after the turn's end (a reading resent late, a detector over HTTP) re-plans the person's guidance only:
+    it never starts a drone turn the person did not ask for.
+    """
+    if not vehicles or pacing != "turns" or current is None or any(isinstance(e, (PersonMoved, PersonActed))
+                                                                   for e in inputs):
+        return "legs"
+    return None if current == "legs" else "guidance"
+
+
 def fold(state: MissionState, events: Sequence[Event]) -> MissionState:
     for event in events:
         state = apply(state, event)

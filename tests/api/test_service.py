@@ -37,7 +37,7 @@ async def test_plan_listeners_see_every_plan_and_may_submit_in_turn(tmp_path: Pa
         runtime = await service.create(_config())
         assert len(seen) == 1 and seen[0][2] == frozenset({1})  # the first leg is a change
         with anyio.fail_after(10):
-            await runtime.submit([Reading(time.time(), 0, 1, True, source="http")])
+            await runtime.submit([Reading(time.time(), 0, 1, True, source="http")], plan="legs")
         assert len(seen) == 2 and runtime.state.vehicles[1].battery_pct == 80.0
         # vehicles fly the legs: a person action does not simulate the flight
         await runtime.person_action("E")
@@ -87,3 +87,47 @@ async def test_live_pacing_flies_simulated_drones_in_real_time(tmp_path: Path) -
         n = runtime.state.readings
         await anyio.sleep(0.1)
         assert runtime.state.readings == n  # stopped with the service
+
+
+def _legs_and_markers(store: EventStore, mission_id: str) -> list[str]:
+    return [type(e).__name__ for _, e in store.events(mission_id) if type(e).__name__ in ("LegAssigned", "GuidancePlanned")]
+
+
+async def _turn_flown(runtime: MissionRuntime) -> None:
+    """The vehicles' turn as the adapter ends it: the drone over its leg's last cell, then the guidance plan."""
+    from mission import DroneMoved, ItemReached
+
+    assert runtime.plan is not None and runtime.plan.kind == "legs"
+    r, c = runtime.plan.robot_legs[1][-1]
+    await runtime.submit([DroneMoved(time.time(), 1, r, c), ItemReached(time.time(), 1, 3)], plan="guidance")
+
+
+async def test_a_reading_after_the_turns_end_replans_the_guidance_and_a_restart_serves_the_same(tmp_path: Path) -> None:
+    """A vehicle's reading resent after its turn ended: the person's guidance takes it now, no drone turn starts,
+    and a restart rebuilds the PMF and the guidance that were served (not a legs plan the person did not ask for)."""
+    with EventStore(tmp_path / "s.db") as store:
+        runtime = await MissionService(store, drone_source="vehicles").create(_config())
+        await _turn_flown(runtime)
+        await runtime.submit([Reading(time.time(), 3, 8, False, source="mavlink", system_id=1, seq=5)])
+        assert runtime.plan is not None and runtime.plan.kind == "guidance"
+        assert _legs_and_markers(store, "svc") == ["LegAssigned", "GuidancePlanned", "GuidancePlanned"]
+        served = (runtime.pmf_view(), runtime.guidance_view())
+    with EventStore(tmp_path / "s.db") as store:
+        service = MissionService(store, drone_source="vehicles")
+        await service.start()
+        again = service.get("svc")
+        assert (again.pmf_view(), again.guidance_view()) == served
+        assert _legs_and_markers(store, "svc") == ["LegAssigned", "GuidancePlanned", "GuidancePlanned"]
+
+
+async def test_a_crash_between_a_late_reading_and_its_plan_plans_the_guidance_not_a_drone_turn(tmp_path: Path) -> None:
+    with EventStore(tmp_path / "s.db") as store:
+        runtime = await MissionService(store, drone_source="vehicles").create(_config())
+        await _turn_flown(runtime)
+        store.append_many("svc", [Reading(time.time(), 3, 8, False, source="mavlink", system_id=1, seq=5)])
+    with EventStore(tmp_path / "s.db") as store:
+        service = MissionService(store, drone_source="vehicles")
+        await service.start()
+        assert _legs_and_markers(store, "svc") == ["LegAssigned", "GuidancePlanned", "GuidancePlanned"]
+        again = service.get("svc")
+        assert again.plan is not None and again.plan.kind == "guidance" and again.state.readings == 1

@@ -41,7 +41,7 @@ class Serve:
         env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER}
         with log.open("a") as err:
             proc = await asyncio.create_subprocess_exec(
-                sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db), "--vehicle", vehicle_url,
+                sys.executable, "-m", "mars", "-v", "serve", "--port", "0", "--db", str(db), "--vehicle", vehicle_url,
                 *extra, cwd=ROOT, env=env, stdout=asyncio.subprocess.DEVNULL, stderr=err)
         start = log.stat().st_size if log.exists() else 0
         for _ in range(600):
@@ -162,7 +162,8 @@ def test_kill9_mid_flight_and_between_turns_resumes_with_the_vehicle(tmp_path: P
 
             serve = await Serve.start(db, vehicle, log)
             async with await _client(serve) as http:
-                assert await _view(http) == quiet, "the PMF or the guidance changed across the restart"
+                view = await _view(http)
+                assert view == quiet, f"the PMF or the guidance changed across the restart; log:\n{log.read_text()[-4000:]}"
                 after = await _events(http)
                 assert after[: len(before)] == before
                 await _until(_link_back, http, before[-1]["seq"])

@@ -16,6 +16,7 @@ from mission import (
     LegAssigned,
     MissionConfig,
     MissionCreated,
+    PersonActed,
     PersonMoved,
     Reading,
     Scenario,
@@ -26,7 +27,7 @@ from planner import PlannerConfig
 from planner.errors import ConfigError
 from planner.evaluate import EvalSetup, evaluate, parse_maps
 from planner.humans import SimulatedPerson
-from planner.turns import drone_turn, fold, owed_legs, plan
+from planner.turns import drone_turn, fold, input_plan, owed_legs, plan
 
 SCENARIO = Scenario(grid=STUDY_GRID, targets=((1, 1), (3, 7)), drone_starts=((4, 8), (0, 8)), noise_seed=4)
 
@@ -64,6 +65,19 @@ def test_owed_legs_are_the_unflown_rest_of_the_last_turn() -> None:
     assert owed_legs([*legs, GuidancePlanned(2.0)], {1: (4, 8), 2: (0, 8)}) is None  # the turn ended
     assert owed_legs([*legs, PersonMoved(2.0, "S", 1, 0)], {1: (4, 8)}) is None  # its legs are not planned yet
     assert owed_legs([], {}) is None
+
+
+def test_an_input_plans_what_its_pacing_and_the_turn_phase_ask_for() -> None:
+    reading, moved = Reading(1.0, 2, 2, False), PersonMoved(1.0, "S", 1, 0)
+    acted = PersonActed(1.0, 1, 0, "empty")
+    for current in ("legs", "guidance"):  # live, or no vehicles flying the turns: every input re-plans the legs
+        assert input_plan("live", current, [reading], vehicles=True) == "legs"
+        assert input_plan("turns", current, [reading], vehicles=False) == "legs"
+    assert input_plan("turns", "guidance", [moved], vehicles=True) == "legs"  # an action starts the drones' turn
+    assert input_plan("turns", "legs", [reading, acted], vehicles=True) == "legs"
+    assert input_plan("turns", "legs", [reading], vehicles=True) is None  # the drones fly: the turn's end plans
+    assert input_plan("turns", "guidance", [reading], vehicles=True) == "guidance"  # after it: no drone turn
+    assert input_plan("turns", None, [reading], vehicles=True) == "legs"  # no plan yet: the round's first
 
 
 def test_the_simulated_person_parses_its_models_and_takes_only_legal_actions() -> None:
