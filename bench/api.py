@@ -29,8 +29,9 @@ from websockets.client import ClientProtocol
 from websockets.frames import Frame, Opcode
 from websockets.uri import parse_uri
 
+from bench.report import MIN_P99_SAMPLES
+
 _SEQ = re.compile(rb'^\{"type":"(\w+)","seq":(\d+)')
-MIN_P99_SAMPLES = 1000
 
 
 def detection(i: int) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from bench.report import MIN_P99_SAMPLES
 from mission import (
     Belief,
     DroneMoved,
@@ -49,8 +50,9 @@ MEMORY_GOAL_MB = 300.0
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=7, help="timed steps per case (median reported)")
     parser.add_argument("--variant", default="mars", choices=("mars", "mars-paper"))
-    parser.add_argument("--sampling-repeats", type=int, default=60,
-                        help="timed steps of the belief-sampling planner per case (median and p99)")
+    parser.add_argument("--sampling-repeats", type=int, default=MIN_P99_SAMPLES,
+                        help="timed steps of the belief-sampling planner per case up to 32x32, a tenth of it beyond "
+                             f"(median; p99 only from {MIN_P99_SAMPLES} steps or more)")
     parser.add_argument("--sampling-only", action="store_true",
                         help="only the belief-sampling rows (hindsight + lookahead beside the mars MDP step)")
 
@@ -185,11 +187,14 @@ def sampling_rows(repeats: int, quick: bool) -> tuple[list[dict[str, Any]], list
         gc.collect()
         t_s, _ = _time_steps(state, sampling, n, cold=False, seed=2)
         t_m, _ = _time_steps(state, mdp, max(3, n // 4), cold=False, seed=2)
-        med, p99 = statistics.median(t_s) * 1e3, float(np.percentile(t_s, 99)) * 1e3
+        med = statistics.median(t_s) * 1e3
+        p99 = float(np.percentile(t_s, 99)) * 1e3 if n >= MIN_P99_SAMPLES else None  # else one or two steps decide it
         med_m = statistics.median(t_m) * 1e3
         cases.append({"grid": label, "drones": drones, "planner": "hindsight+lookahead", "median_ms": med,
-                      "p99_ms": p99, "mdp_median_ms": med_m, "repeats": n})
+                      "p99_ms": p99, "max_ms": max(t_s) * 1e3, "mdp_median_ms": med_m, "repeats": n})
         for name, value in (("median", med), ("p99", p99)):
+            if value is None:
+                continue
             rows_out.append({"figure": f"one hindsight+lookahead step {label}, {drones} drone(s), {name}",
                              "value": value, "unit": "ms", "baseline": "mars MDP step (median)",
                              "baseline_value": med_m, "ratio": value / med_m if med_m else None,
@@ -268,7 +273,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         rows_out.append({"figure": "peak traced memory, 512x512 step", "value": peak_mb, "unit": "MB",
                          "baseline": None, "baseline_value": None, "ratio": None,
                          "goal": f"< {MEMORY_GOAL_MB:g} MB", "met": peak_mb < MEMORY_GOAL_MB})
-    s_rows, s_cases = sampling_rows(max(1, getattr(args, "sampling_repeats", 60)), bool(args.quick))
+    s_rows, s_cases = sampling_rows(max(1, getattr(args, "sampling_repeats", MIN_P99_SAMPLES)), bool(args.quick))
     rows_out += s_rows
     gap = joint_gap(5 if args.quick else 40)
     rows_out.append({"figure": "decentralized eq. 1 legs equal to the exact joint MDP's (9x5, 2 drones)",

@@ -6,8 +6,11 @@ import os
 import platform
 import sys
 from collections.abc import Sequence
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from typing import Any
+
+#: A p99 is reported only from at least this many samples (fewer: one or two samples decide it).
+MIN_P99_SAMPLES = 1000
 
 ROW_KEYS = ("figure", "value", "unit", "baseline", "baseline_value", "ratio", "goal", "met")
 
@@ -88,7 +91,7 @@ def render_table(results: Sequence[dict[str, Any]]) -> str:
 
 
 def render_report(results: Sequence[dict[str, Any]], *, command: str, failures: Sequence[str] = ()) -> str:
-    when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    when = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     parts = [
         "# MARS benchmarks",
         "",
