@@ -13,6 +13,11 @@
   whether a copy was kept (a copy seen but not stored must not make its resend look like a duplicate).
   A detection with row/col -1 is placed with the grid; one that cannot be placed can never be stored.
 
+``observe(msg, t_s)`` is the same parsing as one typed observation, for a consumer that keeps its own per-leg
+state (the vehicle adapter): ``MISSION_ITEM_REACHED`` -> :class:`ItemReachedIn` (every copy: a leg uploaded again
+reuses seqs), ``MISSION_CURRENT`` -> :class:`MissionStatusIn`, boot time (``ATTITUDE``/``SYSTEM_TIME``) running
+backwards -> :class:`RebootIn`, ``MARS_DETECTION`` -> :class:`DetectionIn`; positions and battery as above.
+
 Send an acknowledgement only after its reading is stored: an acknowledged detection must survive a restart.
 :func:`events` does exactly that over a :class:`~mavlink_io.link.Link` for a consumer that keeps what it is given
 (link states become :class:`~mission.events.LinkStateChanged` too).
@@ -29,6 +34,7 @@ from dataclasses import dataclass
 from mavlink_io import codec
 from mavlink_io.codec import Message
 from mavlink_io.dialect import mars as mavlink
+from mavlink_io.enums import MissionState
 from mavlink_io.link import Link, LinkState
 from mission.events import BatteryStatus, DroneMoved, Event, ItemReached, LinkStateChanged, Reading
 from mission.grid import Grid
@@ -37,6 +43,11 @@ log = logging.getLogger(__name__)
 
 TELEMETRY_TYPES = frozenset({"GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "SYS_STATUS", "BATTERY_STATUS",
                              "MARS_DETECTION", "MISSION_CURRENT"})
+BOOT_TYPES = frozenset({"ATTITUDE", "SYSTEM_TIME"})
+#: what :meth:`TelemetryIn.observe` reads (the boot time of these tells a reboot)
+OBSERVED_TYPES = TELEMETRY_TYPES | BOOT_TYPES
+#: a boot time this much (and at least half) below the last one is a reboot, not reordered datagrams
+REBOOT_MARGIN_MS = 2000
 
 
 def _on_earth(lat_deg: float, lon_deg: float) -> bool:
@@ -56,66 +67,150 @@ class MissionProgress:
 
 @dataclass(frozen=True, slots=True)
 class DetectionIn:
-    """One received ``MARS_DETECTION``: ``reading`` to store (then send ``ack``), or ``None`` with ``unstorable``
-    naming why it can never be stored (then send ``ack`` at once, so the vehicle stops resending it)."""
+    """One received ``MARS_DETECTION`` of vehicle ``system_id``: ``reading`` to store (then send ``ack``), or
+    ``None`` with ``unstorable`` naming why it can never be stored (then send ``ack`` at once, so the vehicle stops
+    resending it)."""
 
     seq: int
     reading: Reading | None
     ack: Message
     unstorable: str | None = None
+    system_id: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class ItemReachedIn:
+    """One ``MISSION_ITEM_REACHED`` copy: vehicle ``system_id`` reached mission item ``seq``."""
+
+    t_s: float
+    system_id: int
+    seq: int
+
+
+@dataclass(frozen=True, slots=True)
+class MissionStatusIn:
+    """One ``MISSION_CURRENT``: the active item ``seq``, the mission size ``total`` (0 if the vehicle does not say)
+    and ``state`` (``MISSION_STATE``; UNKNOWN if the vehicle does not say)."""
+
+    t_s: float
+    system_id: int
+    seq: int
+    total: int
+    state: MissionState
+
+    @property
+    def active(self) -> bool:
+        return self.state is MissionState.ACTIVE
+
+    @property
+    def complete(self) -> bool:
+        return self.state is MissionState.COMPLETE
+
+
+@dataclass(frozen=True, slots=True)
+class RebootIn:
+    """Vehicle ``system_id`` rebooted: its boot time went back from ``last_boot_ms`` to ``boot_ms``."""
+
+    t_s: float
+    system_id: int
+    boot_ms: int
+    last_boot_ms: int
+
+
+#: what :meth:`TelemetryIn.observe` makes of one message
+Observation = DroneMoved | BatteryStatus | ItemReachedIn | MissionStatusIn | RebootIn | DetectionIn
+
+
+def _mission_state(value: int) -> MissionState:
+    try:
+        return MissionState(value)
+    except ValueError:
+        return MissionState.UNKNOWN
 
 
 class TelemetryIn:
+    """``grid`` places positions and detections; ``grids`` overrides it per system id (vehicles of one link may
+    fly missions on different grids)."""
+
     def __init__(self, mav: mavlink.MAVLink, *, grid: Grid | None = None) -> None:
         self.mav = mav
         self.grid = grid
+        self.grids: dict[int, Grid] = {}
         self.positions: dict[int, codec.Position] = {}
         self.progress: dict[int, MissionProgress] = {}
         self.reached: dict[int, int] = {}
         self._cells: dict[int, tuple[int, int] | None] = {}
         self._battery: dict[int, tuple[int, float]] = {}
+        self._boot_ms: dict[int, int] = {}
+
+    def grid_of(self, system_id: int) -> Grid | None:
+        return self.grids.get(system_id, self.grid)
+
+    def cell_of(self, system_id: int) -> tuple[int, int] | None:
+        """The grid cell vehicle ``system_id`` was last seen over (``None``: unknown or off the grid)."""
+        pos, grid = self.positions.get(system_id), self.grid_of(system_id)
+        return grid.cell_of(pos.lat_deg, pos.lon_deg) if pos is not None and grid is not None else None
 
     def handle(self, msg: Message, t_s: float) -> tuple[list[Event], list[Message]]:
+        obs = self.observe(msg, t_s)
+        if isinstance(obs, (DroneMoved, BatteryStatus)):
+            return [obs], []
+        if isinstance(obs, ItemReachedIn):
+            if self.reached.get(obs.system_id) == obs.seq:
+                return [], []
+            self.reached[obs.system_id] = obs.seq
+            return [ItemReached(t_s, obs.system_id, obs.seq)], []
+        if isinstance(obs, MissionStatusIn):
+            self.progress[obs.system_id] = MissionProgress(obs.seq, obs.total, obs.complete)
+            return [], []
+        if isinstance(obs, DetectionIn):
+            return ([obs.reading] if obs.reading is not None else []), [obs.ack]
+        return [], []
+
+    def observe(self, msg: Message, t_s: float) -> Observation | None:
+        """What one message says (``None``: nothing new, or not a telemetry message)."""
         sysid = msg.get_srcSystem()
         kind = msg.get_type()
         if kind == "GLOBAL_POSITION_INT":
             pos = codec.position_from_wire(msg)
             if not _on_earth(pos.lat_deg, pos.lon_deg):
-                return [], []  # a corrupt or hostile position: not a place, not kept
+                return None  # a corrupt or hostile position: not a place, not kept
             self.positions[sysid] = pos
-            if self.grid is None:
-                return [], []
-            cell = self.grid.cell_of(pos.lat_deg, pos.lon_deg)
+            grid = self.grid_of(sysid)
+            if grid is None:
+                return None
+            cell = grid.cell_of(pos.lat_deg, pos.lon_deg)
             if cell is None or cell == self._cells.get(sysid):
                 self._cells[sysid] = cell
-                return [], []
+                return None
             self._cells[sysid] = cell
-            return [DroneMoved(t_s, sysid, cell[0], cell[1])], []
+            return DroneMoved(t_s, sysid, cell[0], cell[1])
         if kind == "MISSION_ITEM_REACHED":
-            seq = int(msg.seq)
-            if self.reached.get(sysid) == seq:
-                return [], []
-            self.reached[sysid] = seq
-            return [ItemReached(t_s, sysid, seq)], []
+            return ItemReachedIn(t_s, sysid, int(msg.seq))
         if kind == "MISSION_CURRENT":
-            self.progress[sysid] = MissionProgress(int(msg.seq), int(getattr(msg, "total", 0)),
-                                                   int(getattr(msg, "mission_state", 0)) == 5)
-            return [], []
+            return MissionStatusIn(t_s, sysid, int(msg.seq), int(getattr(msg, "total", 0)),
+                                   _mission_state(int(getattr(msg, "mission_state", 0))))
+        if kind in BOOT_TYPES:
+            boot_ms = int(getattr(msg, "time_boot_ms", 0))
+            last = self._boot_ms.get(sysid)
+            self._boot_ms[sysid] = boot_ms
+            if last is not None and boot_ms + REBOOT_MARGIN_MS < last and boot_ms < last // 2:
+                return RebootIn(t_s, sysid, boot_ms, last)
+            return None
         if kind in ("SYS_STATUS", "BATTERY_STATUS"):
             bat = codec.battery_from_wire(msg)
             key = (-1 if math.isnan(bat.remaining_pct) else round(bat.remaining_pct), bat.voltage_v)
-            last = self._battery.get(sysid)
-            if last is not None and last[0] == key[0] and (
-                    (math.isnan(last[1]) and math.isnan(key[1])) or abs(last[1] - key[1]) < 0.1):
-                return [], []
+            last_bat = self._battery.get(sysid)
+            if last_bat is not None and last_bat[0] == key[0] and (
+                    (math.isnan(last_bat[1]) and math.isnan(key[1])) or abs(last_bat[1] - key[1]) < 0.1):
+                return None
             self._battery[sysid] = key
             pct = None if math.isnan(bat.remaining_pct) else bat.remaining_pct  # unknown is None in the log
             volt = None if math.isnan(bat.voltage_v) else bat.voltage_v
-            return [BatteryStatus(t_s, sysid, pct, volt)], []
+            return BatteryStatus(t_s, sysid, pct, volt)
         if kind == "MARS_DETECTION":
-            det = self.detection(msg, t_s)
-            return ([det.reading] if det.reading is not None else []), [det.ack]
-        return [], []
+            return self.detection(msg, t_s)
+        return None
 
     def detection(self, msg: Message, t_s: float) -> DetectionIn:
         """What one copy of a ``MARS_DETECTION`` is (no de-duplication here: see the module's docstring)."""
@@ -124,15 +219,16 @@ class TelemetryIn:
         ack = codec.detection_ack_to_wire(self.mav, det.seq, target_system=sysid,
                                           target_component=msg.get_srcComponent())
         row, col = det.row, det.col
-        if row < 0 or col < 0 or (self.grid is not None and not self.grid.contains(row, col)):
-            cell = self.grid.cell_of(det.lat_deg, det.lon_deg) \
-                if self.grid is not None and _on_earth(det.lat_deg, det.lon_deg) else None
+        grid = self.grid_of(sysid)
+        if row < 0 or col < 0 or (grid is not None and not grid.contains(row, col)):
+            cell = grid.cell_of(det.lat_deg, det.lon_deg) \
+                if grid is not None and _on_earth(det.lat_deg, det.lon_deg) else None
             if cell is None:
-                return DetectionIn(det.seq, None, ack, unstorable="off_grid")
+                return DetectionIn(det.seq, None, ack, unstorable="off_grid", system_id=sysid)
             row, col = cell
         reading = Reading(t_s, row, col, det.present, source="mavlink", system_id=sysid, seq=det.seq,
                           confidence=det.confidence)
-        return DetectionIn(det.seq, reading, ack)
+        return DetectionIn(det.seq, reading, ack, system_id=sysid)
 
     @staticmethod
     def link_event(system_id: int, state: LinkState, t_s: float) -> LinkStateChanged:

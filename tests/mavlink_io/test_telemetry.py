@@ -77,3 +77,60 @@ def test_reached_items_battery_and_link_state() -> None:
     lower = wire(v.mav.sys_status_encode(0, 0, 0, 500, 12400, -1, 75, 0, 0, 0, 0, 0, 0), v)
     assert tel.handle(lower, 4.0)[0] == [BatteryStatus(4.0, 3, 75.0, 12.4)]
     assert TelemetryIn.link_event(3, LinkState.LOST, 5.0) == LinkStateChanged(5.0, 3, "lost")
+
+
+# -- observe: one typed observation per message, for a consumer that keeps its own per-leg state ---------------
+def test_observe_gives_every_reached_copy_and_the_mission_status_typed() -> None:
+    from mavlink_io.enums import MissionState
+    from mavlink_io.telemetry import ItemReachedIn, MissionStatusIn
+
+    tel, v = TelemetryIn(GCS.mav), Codec(7, 1)
+    reached = wire(v.mav.mission_item_reached_encode(3), v)
+    assert tel.observe(reached, 1.0) == ItemReachedIn(1.0, 7, 3)
+    assert tel.observe(reached, 1.5) == ItemReachedIn(1.5, 7, 3)  # a leg uploaded again reuses seqs: not dropped
+    status = tel.observe(wire(v.mav.mission_current_encode(2, 5, int(MissionState.ACTIVE)), v), 2.0)
+    assert status == MissionStatusIn(2.0, 7, 2, 5, MissionState.ACTIVE)
+    assert isinstance(status, MissionStatusIn) and status.active and not status.complete
+    done = tel.observe(wire(v.mav.mission_current_encode(4, 5, int(MissionState.COMPLETE)), v), 3.0)
+    assert isinstance(done, MissionStatusIn) and done.complete and not done.active
+    odd = tel.observe(wire(v.mav.mission_current_encode(4, 5, 200), v), 3.5)  # a state this dialect lacks
+    assert isinstance(odd, MissionStatusIn) and odd.state is MissionState.UNKNOWN
+    # handle() keeps its own view: repeats dropped, the progress kept
+    assert tel.handle(reached, 4.0)[0] == [ItemReached(4.0, 7, 3)] and tel.handle(reached, 4.1)[0] == []
+    tel.handle(wire(v.mav.mission_current_encode(4, 5, int(MissionState.COMPLETE)), v), 4.2)
+    assert tel.progress[7].complete
+
+
+def test_a_boot_time_that_runs_backwards_is_a_reboot_and_reordered_datagrams_are_not() -> None:
+    from mavlink_io.telemetry import RebootIn
+
+    tel, v = TelemetryIn(GCS.mav), Codec(3, 1)
+
+    def attitude(boot_ms: int) -> codec.Message:
+        return wire(v.mav.attitude_encode(boot_ms, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), v)
+
+    assert tel.observe(attitude(60_000), 1.0) is None  # the first boot time: nothing to compare with
+    assert tel.observe(attitude(59_000), 1.1) is None  # an older datagram arriving late
+    assert tel.observe(attitude(61_000), 1.2) is None
+    assert tel.observe(attitude(1_500), 1.3) == RebootIn(1.3, 3, 1_500, 61_000)
+    assert tel.observe(wire(v.mav.system_time_encode(0, 1_600), v), 1.4) is None  # counting up again
+    assert tel.observe(wire(v.mav.system_time_encode(0, 100), v), 1.5) is None  # within the margin: not a reboot
+    other = Codec(4, 1)
+    assert tel.observe(wire(other.mav.attitude_encode(10, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), other), 1.6) is None
+
+
+def test_a_vehicle_can_fly_on_its_own_grid() -> None:
+    from mavlink_io.telemetry import DetectionIn
+
+    other = Grid(GridSpec(rows=3, cols=3, cell_size_m=4.0, origin_lat_deg=47.3977, origin_lon_deg=8.5456))
+    tel, v1, v2 = TelemetryIn(GCS.mav, grid=GRID), Codec(1, 1), Codec(2, 1)
+    tel.grids[2] = other
+    det = codec.Detection(seq=1, time_s=0.0, lat_deg=0.0, lon_deg=0.0, alt_m=0.0, row=4, col=8, present=True,
+                          confidence=0.9)
+    on_main = tel.observe(wire(codec.detection_to_wire(v1.mav, det), v1), 1.0)
+    on_other = tel.observe(wire(codec.detection_to_wire(v2.mav, det), v2), 1.0)
+    assert isinstance(on_main, DetectionIn) and on_main.reading is not None and on_main.system_id == 1
+    assert isinstance(on_other, DetectionIn) and on_other.reading is None and on_other.unstorable == "off_grid"
+    assert on_other.system_id == 2
+    assert tel.observe(position(v2, 1, 1), 2.0) == DroneMoved(2.0, 2, 1, 1)
+    assert tel.cell_of(2) == (1, 1) and tel.cell_of(1) is None
