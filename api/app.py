@@ -23,8 +23,16 @@ from api.limits import BodySizeLimit
 from api.routes import ROUTERS
 from api.service import MissionService
 from api.settings import Settings
-from mission import (ActionError, EventError, OutsideGridError, SpecError, StoreError, StoreUnavailableError,
-                     open_store)
+from mission import (
+    ActionError,
+    EventError,
+    NotOwnerError,
+    OutsideGridError,
+    SpecError,
+    StoreError,
+    StoreUnavailableError,
+    open_store,
+)
 
 log = logging.getLogger(__name__)
 STATIC_DIR = Path(__file__).with_name("static")
@@ -118,6 +126,8 @@ def _install_handlers(app: FastAPI) -> None:
             log.error("%s", exc)
             return JSONResponse({"detail": f"{exc}. Nothing of this request was stored; retry once GET "
                                            "/api/v1/health reports ok"}, 503, headers={"Retry-After": "5"})
+        if isinstance(exc, NotOwnerError):  # another server owns the mission (a shared PostgreSQL store)
+            return JSONResponse({"detail": str(exc), "owner": exc.owner}, 409)
         if "already exists" in str(exc):
             return JSONResponse({"detail": str(exc)}, 409)
         log.error("event store: %s", exc)

@@ -15,7 +15,7 @@ import inspect
 import logging
 import time
 from collections import deque
-from collections.abc import Awaitable, Callable, Sequence
+from collections.abc import Awaitable, Callable, Iterable, Sequence
 from typing import Any, Literal
 
 import anyio
@@ -49,6 +49,7 @@ from mission import (
     MissionConfig,
     MissionCreated,
     MissionState,
+    NotOwnerError,
     OperatorCommand,
     PersonActed,
     PersonMoved,
@@ -105,6 +106,9 @@ class MissionRuntime:
         self.lock = asyncio.Lock()
         self._listeners: list[PlanListener] = []
         self.snapshot_seq = last_event_seq  # the event of the newest snapshot (or the start)
+        #: the server that owns this mission when it is another one (a shared PostgreSQL store, see
+        #: :mod:`api.followers`): this server then serves it read-only, following the store
+        self.owned_by: str | None = None
 
     @property
     def simulated_turns(self) -> bool:
@@ -148,6 +152,32 @@ class MissionRuntime:
     def add_plan_listener(self, listener: PlanListener) -> None:
         self._listeners.append(listener)
 
+    def check_writable(self) -> None:
+        """Raise :class:`NotOwnerError` (409) when another server owns this mission."""
+        if self.owned_by is not None:
+            raise NotOwnerError(self.mission_id, self.owned_by,
+                                f"mission {self.mission_id!r} is owned by server {self.owned_by!r}; this server serves "
+                                "it read-only: send changes to that server, or take the mission over (POST "
+                                f"/api/v1/missions/{self.mission_id}/takeover) once its lease expired")
+
+    def replay(self, pairs: Iterable[tuple[int, Event]], previous: Event) -> Event:
+        """Fold stored ``(seq, event)`` pairs, re-planning where the log planned (as a restart does); ``previous``
+        is the event before the first (plan markers come in groups). Returns the last event folded."""
+        for seq, event in pairs:
+            kind: PlanKind | None = None
+            if isinstance(event, LegAssigned) and not isinstance(previous, LegAssigned):
+                kind = "legs"
+            elif isinstance(event, GuidancePlanned):
+                kind = "guidance"
+            if kind is not None:
+                plan = make_plan(kind, self.state, self.memory, self.planner_config, tuple(self.pending))
+                if isinstance(event, LegAssigned) and tuple(plan.robot_legs.get(event.system_id, ())) != event.cells:
+                    log.warning("mission %s: re-planned legs differ from the log at event %d", self.mission_id, seq)
+                self._adopt(plan)
+            previous = event
+            self._folded([event], apply(self.state, event), seq)
+        return previous
+
     # -- input ------------------------------------------------------------------------------------------------
     async def submit(self, events: Event | Sequence[Event], *, plan: PlanKind | Literal["input"] | None = "input"
                      ) -> list[int]:
@@ -159,6 +189,7 @@ class MissionRuntime:
         nothing is stored).
         """
         batch = [events] if not isinstance(events, Sequence) else list(events)
+        self.check_writable()
         async with self.lock:
             seqs, planned = await self._submit_locked(batch, plan=plan)
         await self._notify(planned)  # outside the lock: a listener may submit in turn
@@ -291,6 +322,7 @@ class MissionRuntime:
     async def open(self) -> None:
         """The round's first plan: in simulated turns the first drone turn (the drones fly before the person's
         first action), else a legs plan (vehicles fly it)."""
+        self.check_writable()
         async with self.lock:
             before = self.state
             if self.simulated_turns:
@@ -317,6 +349,7 @@ class MissionRuntime:
         """A move ("N", "S", "E", "W") or "act" by the person (:func:`mission.rules.person_action`), then the
         turn: in simulated turns the drones fly and read and the guidance is planned, in the same durable batch;
         otherwise a legs plan (vehicles fly it). Raises ``mission.ActionError`` for an action the rules refuse."""
+        self.check_writable()
         async with self.lock:
             state = self.state
             if state.ended:
@@ -376,8 +409,12 @@ class MissionService:
         self.plan_listeners.append(listener)
 
     async def start(self) -> None:
-        """Rebuild every mission in the store by replaying its log (planning where the log says it planned)."""
+        """Rebuild every mission in the store by replaying its log (planning where the log says it planned).
+        On a shared PostgreSQL store, only the missions this server owns (:mod:`api.followers` serves the others)."""
+        owns: Callable[[str], bool] | None = getattr(self.store, "owns", None)
         for mission_id in self.store.missions():
+            if owns is not None and not owns(mission_id):
+                continue
             try:
                 runtime = await anyio.to_thread.run_sync(self._rebuild, mission_id)
             except Exception:  # one unreadable mission must not keep the others (and the server) down
@@ -422,19 +459,7 @@ class MissionService:
             restore(runtime, image)
             if image.in_marks:  # the snapshot was taken inside a group of LegAssigned
                 previous = LegAssigned(0.0, 0, ())
-        for seq, event in self.store.iter_events(mission_id, since=runtime.last_event_seq):
-            kind: PlanKind | None = None
-            if isinstance(event, LegAssigned) and not isinstance(previous, LegAssigned):
-                kind = "legs"
-            elif isinstance(event, GuidancePlanned):
-                kind = "guidance"
-            if kind is not None:
-                plan = make_plan(kind, runtime.state, runtime.memory, runtime.planner_config, tuple(runtime.pending))
-                if isinstance(event, LegAssigned) and tuple(plan.robot_legs.get(event.system_id, ())) != event.cells:
-                    log.warning("mission %s: re-planned legs differ from the log at event %d", mission_id, seq)
-                runtime._adopt(plan)
-            previous = event
-            runtime._folded([event], apply(runtime.state, event), seq)
+        runtime.replay(self.store.iter_events(mission_id, since=runtime.last_event_seq), previous)
         if runtime.state.ended:
             runtime._ended_plan()
         runtime.hub.reset(runtime.last_event_seq * SEQ_PER_EVENT)
@@ -460,6 +485,11 @@ class MissionService:
         task = asyncio.create_task(fly(runtime, speedup=self.live_speedup), name=f"flight-{runtime.mission_id}")
         self._flights[runtime.mission_id] = task
         task.add_done_callback(lambda t: self._flight_done(runtime.mission_id, t))
+
+    def _stop_flight(self, mission_id: str) -> None:
+        task = self._flights.pop(mission_id, None)
+        if task is not None:
+            task.cancel()
 
     def _flight_done(self, mission_id: str, task: asyncio.Task[None]) -> None:
         self._flights.pop(mission_id, None)

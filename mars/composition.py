@@ -62,11 +62,14 @@ def listen(host: str, port: int) -> socket.socket:
 
 def build(settings: Settings, sock: socket.socket, *, vehicle_urls: Sequence[str] = (),
           vehicle_options: Mapping[str, Any] | None = None, extensions: Sequence[Any] = (),
-          basemap: Any = None, tls: tuple[str, str] | None = None) -> Deployment:
+          basemap: Any = None, tls: tuple[str, str] | None = None, server_id: str | None = None,
+          lease_s: float | None = None) -> Deployment:
     """The service on the store at ``settings.db_path``, flying its missions with the vehicles on
     ``vehicle_urls`` (``vehicle_options`` for :class:`api.vehicles.VehicleAdapter`; simulated drones when there
     are none), other adapters (``extensions``, e.g. the TAK bridge) and the viewer's ``basemap``, behind the app
-    and a uvicorn server for ``sock`` (HTTPS with ``tls``: certificate and key files)."""
+    and a uvicorn server for ``sock`` (HTTPS with ``tls``: certificate and key files). On PostgreSQL the server is
+    ``server_id`` (default: host, pid, random) holding leases of ``lease_s`` seconds, and serves the missions of the
+    other servers on the database read-only (:mod:`api.followers`)."""
     import uvicorn
 
     from api.app import create_app
@@ -76,9 +79,22 @@ def build(settings: Settings, sock: socket.socket, *, vehicle_urls: Sequence[str
     from api.vehicles import VehicleAdapter
     from mission import open_store
     from mission.errors import StoreError
+    from mission.storage import is_url
 
+    shared = is_url(str(settings.db_path))
+    if not shared and (server_id is not None or lease_s is not None):
+        sock.close()
+        raise CliError("--server-id and --lease-s are for a shared PostgreSQL store (--db postgresql://...); a SQLite "
+                       "file has one server")
     try:
-        store = open_store(str(settings.db_path))
+        if shared:
+            from mission.pgleases import DEFAULT_LEASE_S
+            from mission.pgstore import PgStore
+
+            store: Store = PgStore(str(settings.db_path), server_id=server_id,
+                                   lease_s=DEFAULT_LEASE_S if lease_s is None else lease_s)
+        else:
+            store = open_store(str(settings.db_path))
     except StoreError as exc:
         sock.close()
         raise CliError(str(exc)) from None
@@ -86,7 +102,15 @@ def build(settings: Settings, sock: socket.socket, *, vehicle_urls: Sequence[str
                              drone_source="vehicles" if vehicle_urls else "simulated",
                              live_speedup=settings.live_speedup)
     vehicles = VehicleAdapter(service, vehicle_urls, **(vehicle_options or {})) if vehicle_urls else None
+    followers = None
+    if shared:
+        from api.followers import Followers
+
+        assert isinstance(store, PgStore)
+        followers = Followers(service, store)
+        extensions = [*extensions, followers]
     app = create_app(settings, service, vehicles=vehicles, extensions=extensions)
+    app.state.followers = followers
     install_basemap(app, basemap)
     tls_options = {"ssl_certfile": tls[0], "ssl_keyfile": tls[1]} if tls is not None else {}
     return Deployment(settings=settings, store=store, service=service, vehicles=vehicles, app=app,

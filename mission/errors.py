@@ -9,6 +9,7 @@ Hierarchy::
      +-- StoreError         the event store is unusable (wrong schema, closed, corrupt row)
           +-- StoreBusyError         another writer holds the store (one writer per store)
           +-- StoreUnavailableError  a write could not be made durable (disk full, file deleted); ``reason``
+          +-- NotOwnerError          another server holds the mission's lease (a shared PostgreSQL store)
      +-- ActionError        a person's action the game's rules refuse; ``field`` is "action" or "outcome"
 """
 
@@ -49,6 +50,15 @@ class StoreUnavailableError(StoreError):
     def __init__(self, reason: str) -> None:
         super().__init__(f"event store unavailable: {reason}")
         self.reason = reason
+
+
+class NotOwnerError(StoreError):
+    """A write to a mission whose lease another server holds; nothing was written. ``owner`` names it."""
+
+    def __init__(self, mission_id: str, owner: str, message: str) -> None:
+        super().__init__(message)
+        self.mission_id = mission_id
+        self.owner = owner
 
 
 class ActionError(MissionError, ValueError):

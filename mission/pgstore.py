@@ -5,11 +5,15 @@ SQLite store's is (the service calls it from worker threads), so the synchronous
 
 - Durable before acknowledged: every write is one transaction, committed with the server's default
   ``synchronous_commit=on`` (the commit returns once the WAL is flushed); a batch is all or none.
-- Gap-free per-mission seqs: one writer per store (below) numbers the events; the primary key (mission_id, seq)
+- Gap-free per-mission seqs: one writer per mission (below) numbers its events; the primary key (mission_id, seq)
   refuses any overlap all the same.
-- One writer per store: the writer holds a session-level advisory lock for its lifetime; a second writer is
-  refused with :class:`~mission.errors.StoreBusyError`. The server drops the lock when the writer's session ends
-  (a ``mars serve`` killed with SIGKILL: when its TCP connection closes).
+- One writer per mission, several servers per database (:mod:`mission.pgleases`): the server that creates a
+  mission owns its lease, and every write checks the lease in its own transaction (a server that lost the lease
+  cannot write: :class:`~mission.errors.NotOwnerError`). Each writer holds a session-level advisory lock on its
+  ``server_id``: a second process with the same id is refused with :class:`~mission.errors.StoreBusyError`. The
+  server drops the lock when the writer's session ends (a ``mars serve`` killed with SIGKILL: when its TCP
+  connection closes); its leases run out ``lease_s`` after their last renewal, and another server may take over.
+- Every write sends a NOTIFY hint (``mars_events``) at commit; :meth:`PgStore.listen` follows them.
 - The server going away makes writes fail with :class:`~mission.errors.StoreUnavailableError` (nothing of the
   write acknowledged) and :meth:`PgStore.health` report why; the store reconnects (and takes the lock again) on
   the next call once the server is back.
@@ -28,14 +32,15 @@ from typing import Any, Self, TypeVar
 
 import psycopg
 
-from mission.errors import EventError, StoreBusyError, StoreError, StoreUnavailableError
+from mission import pgleases
+from mission.errors import EventError, NotOwnerError, StoreBusyError, StoreError, StoreUnavailableError
 from mission.events import Event, MissionCreated, event_to_dict
 from mission.storage import Snapshot, decode_events, intact_snapshots, redact
 
 T = TypeVar("T")
-SCHEMA_VERSION = 1
-#: The advisory lock key of the writer (one writer per database); a constant: "MARS" in ASCII.
-WRITER_LOCK_KEY = 0x4D415253
+SCHEMA_VERSION = 2
+#: The transaction lock that serialises migrations of servers starting at once: "MARS" in ASCII.
+MIGRATION_LOCK_KEY = 0x4D415253
 _MIGRATIONS: dict[int, str] = {
     1: """
     CREATE TABLE missions (
@@ -59,16 +64,24 @@ _MIGRATIONS: dict[int, str] = {
         PRIMARY KEY (mission_id, seq)
     );
     """,
+    2: pgleases.MIGRATION,
 }
 
 
 class PgStore:
-    """Append-only event logs in one PostgreSQL database. ``writer=False``: read only, no lock."""
+    """Append-only event logs in one PostgreSQL database. ``writer=False``: read only, no lock.
 
-    def __init__(self, url: str, *, writer: bool = True, connect_timeout_s: float = 10.0) -> None:
+    A writer is the server ``server_id`` (default: host, pid and a random part); it writes the missions whose
+    lease it holds, each lease lasting ``lease_s`` unless renewed (:meth:`renew`, or any write)."""
+
+    def __init__(self, url: str, *, writer: bool = True, connect_timeout_s: float = 10.0,
+                 server_id: str | None = None, lease_s: float = pgleases.DEFAULT_LEASE_S) -> None:
         self.url = url
         self.path = redact(url)
         self.writer = writer
+        self.server_id = pgleases.check_server_id(server_id) if server_id is not None else \
+            pgleases.default_server_id()
+        self.lease_s = pgleases.check_lease_s(lease_s)
         self.connect_timeout_s = connect_timeout_s
         self._lock = threading.Lock()
         self._last: dict[str, int] = {}
@@ -85,15 +98,9 @@ class PgStore:
         conn = psycopg.connect(self.url, connect_timeout=max(1, int(self.connect_timeout_s)), autocommit=True)
         try:
             if self.writer:
-                got = conn.execute("SELECT pg_try_advisory_lock(%s)", (WRITER_LOCK_KEY,)).fetchone()
-                if not got or not got[0]:
-                    holder = conn.execute(
-                        "SELECT a.pid, a.client_addr FROM pg_locks l JOIN pg_stat_activity a ON a.pid = l.pid "
-                        "WHERE l.locktype = 'advisory' AND l.objid = %s LIMIT 1", (WRITER_LOCK_KEY,)).fetchone()
-                    who = f"server pid {holder[0]}" if holder else "unknown"
-                    raise StoreBusyError(f"{self.path} is already open for writing by another process ({who}): "
-                                         "one writer per store; stop the other mars serve or use another database")
+                pgleases.hold_identity(conn, self.server_id, self.path)
                 self._migrate(conn)
+                pgleases.claim_free(conn, self.server_id, self.lease_s)
             else:
                 self._check_version(conn)
         except BaseException:
@@ -104,6 +111,7 @@ class PgStore:
 
     def _migrate(self, conn: psycopg.Connection[Any]) -> None:
         with conn.transaction():
+            conn.execute("SELECT pg_advisory_xact_lock(%s)", (MIGRATION_LOCK_KEY,))
             conn.execute("CREATE TABLE IF NOT EXISTS mars_schema (version INTEGER NOT NULL)")
             row = conn.execute("SELECT version FROM mars_schema").fetchone()
             version = 0 if row is None else int(row[0])
@@ -122,8 +130,8 @@ class PgStore:
             row = conn.execute("SELECT version FROM mars_schema").fetchone()
         except psycopg.errors.UndefinedTable:
             raise StoreError(f"{self.path} holds no MARS event store") from None
-        if row is None or int(row[0]) != SCHEMA_VERSION:
-            raise StoreError(f"{self.path}: expected schema version {SCHEMA_VERSION}, got {row and row[0]}")
+        if row is None or not 1 <= int(row[0]) <= SCHEMA_VERSION:  # reading needs no leases: version 1 reads too
+            raise StoreError(f"{self.path}: expected schema version 1 to {SCHEMA_VERSION}, got {row and row[0]}")
 
     def _live(self) -> psycopg.Connection[Any]:
         """The connection, reconnecting after the server went away (the caller holds the lock)."""
@@ -169,7 +177,7 @@ class PgStore:
             conn = self._live()
             with conn.transaction():
                 result = body(conn)
-        except psycopg.errors.UniqueViolation:
+        except (psycopg.errors.UniqueViolation, NotOwnerError):
             raise
         except (psycopg.OperationalError, psycopg.errors.DiskFull, psycopg.errors.InsufficientResources) as exc:
             self._unavailable = f"cannot store in {self.path}: {_first_line(exc)}"
@@ -205,6 +213,8 @@ class PgStore:
         def body(conn: psycopg.Connection[Any]) -> None:
             conn.execute("INSERT INTO missions VALUES (%s, %s)", (mission_id, float(event.t_s)))
             _insert(conn, mission_id, 1, event)
+            pgleases.create(conn, mission_id, self.server_id, self.lease_s)
+            pgleases.notify(conn, mission_id, 1)
 
         with self._lock:
             try:
@@ -229,9 +239,11 @@ class PgStore:
             seqs = list(range(last + 1, last + 1 + len(batch)))
 
             def body(conn: psycopg.Connection[Any]) -> None:
+                pgleases.hold(conn, mission_id, self.server_id, self.lease_s)
                 with conn.cursor() as cur:
                     cur.executemany("INSERT INTO events VALUES (%s, %s, %s, %s, %s)",
                                     [(mission_id, seq, *row) for seq, row in zip(seqs, rows)])
+                pgleases.notify(conn, mission_id, seqs[-1])
 
             try:
                 self._transaction(body)
@@ -245,6 +257,7 @@ class PgStore:
         digest = hashlib.sha256(snapshot.payload).hexdigest()
 
         def body(conn: psycopg.Connection[Any]) -> None:
+            pgleases.hold(conn, snapshot.mission_id, self.server_id, self.lease_s)
             conn.execute("INSERT INTO snapshots VALUES (%s, %s, %s, %s, %s) ON CONFLICT (mission_id, seq) DO UPDATE "
                          "SET format = EXCLUDED.format, sha256 = EXCLUDED.sha256, payload = EXCLUDED.payload",
                          (snapshot.mission_id, snapshot.seq, snapshot.format, digest, snapshot.payload))
@@ -264,6 +277,41 @@ class PgStore:
             raise StoreError(f"unknown mission {mission_id!r}")
         self._last[mission_id] = int(row[0])
         return int(row[0])
+
+    # -- leases (several servers on one database) ----------------------------------------------------------
+    def lease(self, mission_id: str) -> pgleases.Lease | None:
+        """Who owns ``mission_id`` now (``None``: no such mission, or a store from before leases)."""
+        with self._lock:
+            return self._read(lambda conn: pgleases.read_lease(conn, mission_id))
+
+    def owns(self, mission_id: str) -> bool:
+        lease = self.lease(mission_id)
+        return lease is not None and lease.owner == self.server_id
+
+    def renew(self) -> set[str]:
+        """Renew every lease this server holds; returns their missions (one taken over elsewhere is missing)."""
+        with self._lock:
+            return self._transaction(lambda conn: pgleases.renew(conn, self.server_id, self.lease_s))
+
+    def take_over(self, mission_id: str, *, force: bool = False) -> pgleases.Lease:
+        """Own ``mission_id`` once its lease expired (``force``: even before; the old owner's next write is
+        refused); raises :class:`NotOwnerError` while another server's lease runs. Returns the previous lease."""
+        with self._lock:
+            self._last.pop(mission_id, None)
+            return self._transaction(lambda conn: pgleases.take_over(conn, mission_id, self.server_id, self.lease_s,
+                                                                     force=force))
+
+    def release(self, mission_ids: Iterable[str]) -> None:
+        """Give up this server's leases of ``mission_ids``: the next server to open the store claims them."""
+        ids = list(mission_ids)
+        with self._lock:
+            self._transaction(lambda conn: pgleases.release(conn, self.server_id, ids))
+
+    def listen(self, on_hint: Callable[[str, int], None], on_connect: Callable[[], None],
+               stop: threading.Event) -> None:
+        """Block until ``stop``, calling ``on_hint(mission_id, last_seq)`` for every write committed by any server
+        (on a connection of its own); ``on_connect()`` after each (re)connection."""
+        pgleases.listen(self.url, on_hint, on_connect, stop)
 
     # -- reading ---------------------------------------------------------------------------------------------
     def missions(self) -> list[str]:

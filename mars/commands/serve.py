@@ -50,6 +50,13 @@ def register(subparsers: Any) -> None:
     tls.add_argument("--tls-self-signed", action="store_true",
                      help="serve HTTPS with a self-signed certificate made at start (the headset asks once to accept "
                           "it; check the printed fingerprint)")
+    shared = p.add_argument_group("several servers on one PostgreSQL store (a command post; docs/scale.md)")
+    shared.add_argument("--server-id", default=None, metavar="ID",
+                        help="this server's name on the database: it owns the missions it creates, and a restart "
+                             "with the same ID owns them again at once (default: host, pid and a random part)")
+    shared.add_argument("--lease-s", type=float, default=None, metavar="S",
+                        help="seconds a mission's lease lasts without renewal: another server may take the mission "
+                             "over that long after this one stopped (default: 15)")
     add_signing_option(p)
     _tak.add_arguments(p)
     p.set_defaults(func=run)
@@ -115,14 +122,17 @@ def run(args: argparse.Namespace) -> int:
     deployment = build(settings, listen(settings.host, settings.port), vehicle_urls=urls,
                        vehicle_options={"signing_key": key} if key is not None else None,
                        extensions=[tak] if tak is not None else (), basemap=basemap,
-                       tls=(str(tls_files.cert), str(tls_files.key)) if tls_files is not None else None)
+                       tls=(str(tls_files.cert), str(tls_files.key)) if tls_files is not None else None,
+                       server_id=args.server_id, lease_s=args.lease_s)
     base = deployment.url
     # SIGTERM (systemd, docker stop) stops like Ctrl-C: uvicorn shuts down, re-raises the signal, and this handler
     # turns it into the KeyboardInterrupt below, so the store is closed and "stopped" printed (was: exit 143)
     with contextlib.suppress(ValueError):  # not the main thread: leave signals alone
         signal.signal(signal.SIGTERM, _interrupt)
     try:
-        print(f"mars serve: listening on {base} (store {redact(str(settings.db_path))})", file=sys.stderr)
+        server_id = getattr(deployment.store, "server_id", None)
+        print(f"mars serve: listening on {base} (store {redact(str(settings.db_path))}"
+              f"{f', server id {server_id}' if server_id else ''})", file=sys.stderr)
         if tls_files is not None:
             print(f"mars serve: HTTPS certificate {tls_files.cert} (SHA-256 {tls_files.fingerprint()})",
                   file=sys.stderr)

@@ -66,6 +66,9 @@ def copy_missions(src: Store, dst: Store, mission_ids: list[str]) -> dict[str, i
             raise StoreError(f"mission {mission_id!r}: the copy in {dst.path} does not read back equal")
         if not np.array_equal(replay(back).pmf(), replay(events).pmf()):
             raise StoreError(f"mission {mission_id!r}: the copy replays to another PMF")
+        release = getattr(dst, "release", None)  # a shared PostgreSQL store: the next server to open it owns them
+        if release is not None:
+            release([mission_id])
         copied[mission_id] = len(events)
     return copied
 

@@ -26,9 +26,15 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 class Serve:
-    def __init__(self, db: Path | str) -> None:
+    """``mars serve --port 0 --db DB [OPTIONS]`` as a child process, up once it answers; ``http`` is an operator
+    client. On PostgreSQL it is server ``crash-test`` unless ``options`` name one: a restart is the same server,
+    so it owns its missions again at once."""
+
+    def __init__(self, db: Path | str, *options: str) -> None:
         env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER}
-        self.proc = subprocess.Popen([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db)],
+        if isinstance(db, str) and "--server-id" not in options:
+            options = ("--server-id", "crash-test", *options)
+        self.proc = subprocess.Popen([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db), *options],
                                      cwd=ROOT, env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
         assert self.proc.stderr is not None
         deadline = time.monotonic() + 30

@@ -35,7 +35,7 @@ class TestPgStore(StoreContract):
         return pg.create_database()
 
     def open_store(self, location: str) -> Store:
-        return PgStore(location)
+        return PgStore(location, server_id="contract")  # one writer per server id: the contract's "store"
 
 
 def test_open_store_picks_the_backend_by_location(pg: PgCluster, tmp_path: object) -> None:
@@ -72,7 +72,7 @@ def test_a_writer_killed_with_sigkill_releases_the_store(pg: PgCluster) -> None:
         import sys, time
         from mission.pgstore import PgStore
         from tests.mission.store_contract import created
-        store = PgStore({url!r})
+        store = PgStore({url!r}, server_id="a")
         store.create_mission(created())
         print("ready", flush=True)
         time.sleep(120)
@@ -81,13 +81,14 @@ def test_a_writer_killed_with_sigkill_releases_the_store(pg: PgCluster) -> None:
                             cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))))
     try:
         assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
-        with pytest.raises(StoreError, match="another process"):
-            PgStore(url)
+        with pytest.raises(StoreError, match="another process as server id 'a'"):
+            PgStore(url, server_id="a")
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
-        store = PgStore(url)  # the server ends the dead writer's session, and its lock with it
+        store = PgStore(url, server_id="a")  # the server ends the dead writer's session, and its lock with it
         try:
             assert store.missions() == ["m1"] and store.last_seq("m1") == 1
+            assert store.append("m1", Reading(101.0, 0, 0, True)) == 2  # the same id still owns its mission
         finally:
             store.close()
     finally:

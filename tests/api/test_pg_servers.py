@@ -1,0 +1,109 @@
+"""Two ``mars serve`` on one PostgreSQL (a command post, issue #17 item 4), as real processes on a throwaway
+cluster: each owns the missions it created and serves the other's read-only; a headset on server B watches a
+mission of server A and receives every guidance A's own headset receives; A killed with SIGKILL, its lease runs
+out, B takes the mission over and the mission goes on there with nothing acknowledged lost."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+from typing import Any
+
+import pytest
+from websockets.sync.client import ClientConnection, connect
+
+from bench._pgcluster import PgCluster
+from tests.api.conftest import VIEWER
+from tests.api.test_crash import Serve
+from tests.pg import pg_cluster  # noqa: F401 -- the fixture
+from tests.waiting import wait_until
+
+pytestmark = pytest.mark.integration
+LEASE_S = "3"  # short, so that the test waits little for A's lease to run out; A renews it every second
+
+
+def _headset(stack: contextlib.ExitStack, server: Serve, mission_id: str) -> ClientConnection:
+    ws = stack.enter_context(connect(f"{server.url.replace('http', 'ws')}/api/v1/missions/{mission_id}/stream?"
+                                     f"token={VIEWER}"))
+    first = json.loads(ws.recv(timeout=30))
+    assert first["type"] == "snapshot"
+    return ws
+
+
+def _next_guidance(ws: ClientConnection) -> dict[str, Any]:
+    while True:
+        msg = json.loads(ws.recv(timeout=30))
+        if msg.get("type") == "guidance":
+            return msg  # type: ignore[no-any-return]
+
+
+def _views(server: Serve, mission_id: str) -> dict[str, Any]:
+    return {p: server.http.get(f"/api/v1/missions/{mission_id}{p}").json() for p in ("/pmf", "/guidance", "/vehicles")}
+
+
+def test_a_headset_on_b_follows_a_mission_of_a_then_b_takes_it_over(pg_cluster: PgCluster) -> None:  # noqa: F811
+    url = pg_cluster.create_database("post")
+    a = Serve(url, "--server-id", "team-a", "--lease-s", LEASE_S)
+    b = Serve(url, "--server-id", "team-b", "--lease-s", LEASE_S)
+    stack = contextlib.ExitStack()
+    try:
+        assert a.http.post("/api/v1/missions", json={"mission_id": "red", "simulation": {"seed": 21}}).status_code == 201
+        assert b.http.post("/api/v1/missions", json={"mission_id": "blue"}).status_code == 201
+        for server in (a, b):  # every server lists every mission (B learns of A's by its commit's hint)
+            wait_until(lambda s=server: {m["mission_id"] for m in s.http.get("/api/v1/missions").json()["items"]}
+                       == {"red", "blue"}, "both missions on both servers", timeout_s=60)
+        lease = b.http.get("/api/v1/missions/red/lease").json()
+        assert lease["owner"] == "team-a" and lease["read_only"] and not lease["here"] and lease["server_id"] == "team-b"
+        assert a.http.get("/api/v1/missions/red/lease").json()["here"]
+
+        on_a, on_b = _headset(stack, a, "red"), _headset(stack, b, "red")
+        acked: list[int] = []
+        guidance_b: list[dict[str, Any]] = []
+        for action in ["E", "S", "E", "act", "S"]:
+            r = a.http.post("/api/v1/missions/red/actions", json={"action": action})
+            if r.status_code == 422:  # an act on a resolved cell or a wall: try the next action
+                continue
+            assert r.status_code == 200, r.text
+            acked.append(r.json()["last_seq"])
+            seen_a, seen_b = _next_guidance(on_a), _next_guidance(on_b)
+            assert seen_b["data"] == seen_a["data"]  # the headset on B gets each guidance A's headset gets
+            guidance_b.append(seen_b)
+        assert len(acked) >= 3
+        assert [g["seq"] for g in guidance_b] == sorted({g["seq"] for g in guidance_b})  # strictly increasing
+        wait_until(lambda: b.http.get("/api/v1/missions/red").json()["last_event_seq"] == acked[-1],
+                   "B to fold A's last action")
+        assert _views(b, "red") == _views(a, "red")  # B reads A's mission as A serves it
+
+        refused = b.http.post("/api/v1/missions/red/actions", json={"action": "N"})
+        assert refused.status_code == 409 and "owned by server 'team-a'" in refused.json()["detail"]
+        assert "read-only" in refused.json()["detail"]
+        early = b.http.post("/api/v1/missions/red/takeover")  # A is alive and renews its lease
+        assert early.status_code == 409 and "lease runs" in early.json()["detail"]
+        log_before = a.http.get("/api/v1/missions/red/events?limit=1000").json()["items"]
+        views_before = _views(a, "red")
+        views_mission = a.http.get("/api/v1/missions/red").json()
+    except BaseException:
+        stack.close()
+        a.stop()
+        b.stop()
+        raise
+    a.kill9()
+    try:
+        wait_until(lambda: b.http.get("/api/v1/missions/red/lease").json()["expired"], "A's lease to run out",
+                   timeout_s=60)
+        took = b.http.post("/api/v1/missions/red/takeover")
+        assert took.status_code == 200, took.text
+        assert took.json()["previous_owner"] == "team-a" and took.json()["here"] and not took.json()["read_only"]
+        assert _views(b, "red") == views_before
+        log_after = b.http.get("/api/v1/missions/red/events?limit=1000").json()["items"]
+        assert log_after[:len(log_before)] == log_before and max(acked) <= log_after[-1]["seq"]  # nothing lost
+
+        r = b.http.post("/api/v1/missions/red/actions", json={"action": "N"})  # the mission goes on, on B
+        assert r.status_code == 200, r.text
+        assert r.json()["first_seq"] == log_after[-1]["seq"] + 1  # gap-free across the owners
+        assert r.json()["mission"]["actions"] == views_mission["actions"] + 1
+        after = _next_guidance(on_b)  # the same headset, still connected, gets B's own guidance now
+        assert after["seq"] > guidance_b[-1]["seq"]
+    finally:
+        stack.close()
+        b.stop()
