@@ -60,10 +60,10 @@ def _pct(values: list[float], q: float) -> float:
 class _Server:
     """`mars serve` on an ephemeral port, in its own process (so its memory can be measured alone)."""
 
-    def __init__(self, db: Path, operator: str, viewer: str) -> None:
+    def __init__(self, db: Path | str, operator: str, viewer: str, *options: str) -> None:
         env = {**os.environ, "MARS_OPERATOR_TOKEN": operator, "MARS_VIEWER_TOKEN": viewer}
         root = Path(__file__).resolve().parents[1]
-        self.proc = subprocess.Popen([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db)],
+        self.proc = subprocess.Popen([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db), *options],
                                      cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         assert self.proc.stderr is not None
         deadline = time.monotonic() + 60

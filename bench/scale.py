@@ -1,6 +1,8 @@
 """Beyond one machine: ``mars eval`` episodes per second on 1, 2 and 3 worker processes and through a running Dask
 ``LocalCluster`` (the same episodes, the same run), and the event store's append and replay rates on SQLite and
-PostgreSQL side by side (a throwaway PostgreSQL cluster on a free loopback port, as the tests make).
+PostgreSQL side by side (a throwaway PostgreSQL cluster on a free loopback port, as the tests make), and on that
+cluster two ``mars serve`` of a command post: how soon a headset on one server gets the guidance of an action the
+other acknowledged (:mod:`bench._follow`).
 
 The eval figures time whole ``mars eval`` commands (start-up, the local cluster's start, the episodes, the JSON),
 which is what a user waits for; every configuration plays the same episodes and must return the same results.
@@ -19,6 +21,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bench._follow import follow_rows
 from bench._pgcluster import PgCluster, PostgresUnavailable
 from mission import MissionConfig, MissionCreated, Reading, Scenario, Store, open_store, replay
 from mission.scenario import STUDY_GRID
@@ -29,6 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=40, help="episodes per eval configuration (default 40)")
     parser.add_argument("--events", type=int, default=5000, help="events appended and replayed per store")
+    parser.add_argument("--follow-actions", type=int, default=200,
+                        help="actions on server A timed to a headset on server B (default 200)")
 
 
 def _eval(episodes: int, extra: list[str], out: Path) -> tuple[float, list[dict[str, Any]]]:
@@ -84,7 +89,7 @@ def _store_rates(store: Store, events: int) -> tuple[float, float]:
     return events / append_s, (events + 1) / replay_s
 
 
-def _store_rows(events: int, tmp: Path) -> list[dict[str, Any]]:
+def _store_rows(events: int, tmp: Path, follow_actions: int) -> list[dict[str, Any]]:
     sqlite = open_store(str(tmp / "bench.db"))
     with contextlib.closing(sqlite):
         sq_append, sq_replay = _store_rates(sqlite, events)
@@ -94,6 +99,7 @@ def _store_rows(events: int, tmp: Path) -> list[dict[str, Any]]:
             store = open_store(pg.create_database("bench"))
             with contextlib.closing(store):
                 pg_append, pg_replay = _store_rates(store, events)
+            follow = follow_rows(pg, follow_actions)
     except PostgresUnavailable as exc:
         raise RuntimeError(f"PostgreSQL: {exc}") from None
     for what, pg_value, sq_value in (("appended (durable, batches of 10 events)", pg_append, sq_append),
@@ -104,20 +110,23 @@ def _store_rows(events: int, tmp: Path) -> list[dict[str, Any]]:
         rows.append({"figure": f"store: events/s {what}, {events} events, PostgreSQL 15 on loopback",
                      "value": pg_value, "unit": "events/s", "baseline": "SQLite, same run",
                      "baseline_value": sq_value, "ratio": pg_value / sq_value, "goal": None, "met": None})
-    return rows
+    return rows + follow
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
     episodes = 6 if args.quick else args.episodes
     events = 200 if args.quick else args.events
+    follow_actions = 20 if args.quick else args.follow_actions
     with tempfile.TemporaryDirectory(prefix="mars-bench-scale-") as name:
         tmp = Path(name)
-        rows = _store_rows(events, tmp) + _eval_rows(episodes, tmp)
+        rows = _store_rows(events, tmp, follow_actions) + _eval_rows(episodes, tmp)
     return {
         "name": "scale",
         "rows": rows,
         "notes": "eval: whole `mars eval` commands on the study game (9x5, 4 targets, compliant person, mars "
                  "planner), the same episodes in every configuration (checked equal); a local cluster's start-up "
                  "is in its time. Store: one mission, readings appended 10 per transaction, then loaded and "
-                 "folded; PostgreSQL is a throwaway cluster on 127.0.0.1 with fsync on.",
+                 "folded; PostgreSQL is a throwaway cluster on 127.0.0.1 with fsync on. Command post: two mars serve on "
+                 "that cluster, a simulated study mission of A, the person stepping E/W on A, one WebSocket "
+                 "headset on B.",
     }

@@ -7,6 +7,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import subprocess
+import sys
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -14,7 +17,7 @@ from websockets.sync.client import ClientConnection, connect
 
 from bench._pgcluster import PgCluster
 from tests.api.conftest import VIEWER
-from tests.api.test_crash import Serve
+from tests.api.test_crash import ROOT, Serve
 from tests.pg import pg_cluster  # noqa: F401 -- the fixture
 from tests.waiting import wait_until
 
@@ -107,3 +110,44 @@ def test_a_headset_on_b_follows_a_mission_of_a_then_b_takes_it_over(pg_cluster: 
     finally:
         stack.close()
         b.stop()
+
+
+def test_force_takes_a_live_mission_and_its_old_owner_follows_it_read_only(pg_cluster: PgCluster) -> None:  # noqa: F811
+    url = pg_cluster.create_database("force")
+    a = Serve(url, "--server-id", "team-a", "--lease-s", LEASE_S)
+    b = Serve(url, "--server-id", "team-b", "--lease-s", LEASE_S)
+    try:
+        assert a.http.post("/api/v1/missions", json={"mission_id": "green", "simulation": {"seed": 5}}).status_code == 201
+        wait_until(lambda: b.http.get("/api/v1/missions/green").status_code == 200, "B to list A's mission",
+                   timeout_s=60)
+        viewer = b.http.post("/api/v1/missions/green/takeover?force=true", headers={"Authorization": f"Bearer {VIEWER}"})
+        assert viewer.status_code == 403  # taking a mission over is the operator's
+        took = b.http.post("/api/v1/missions/green/takeover?force=true")
+        assert took.status_code == 200 and took.json()["previous_owner"] == "team-a"
+        # A's heartbeat finds its lease gone: A serves the mission read-only from then on, and its writes are refused
+        wait_until(lambda: a.http.get("/api/v1/missions/green/lease").json()["read_only"], "A to follow the mission",
+                   timeout_s=60)
+        refused = a.http.post("/api/v1/missions/green/actions", json={"action": "E"})
+        assert refused.status_code == 409 and "owned by server 'team-b'" in refused.json()["detail"]
+        r = b.http.post("/api/v1/missions/green/actions", json={"action": "E"})
+        assert r.status_code == 200, r.text
+        last = r.json()["last_seq"]
+        wait_until(lambda: a.http.get("/api/v1/missions/green").json()["last_event_seq"] == last,
+                   "A to fold B's action")
+        assert _views(a, "green") == _views(b, "green")
+    finally:
+        a.stop()
+        b.stop()
+
+
+def test_leases_are_for_a_shared_postgresql_store(tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(tmp_path / "x.db"),
+                           "--server-id", "a"], cwd=ROOT, capture_output=True, text=True, timeout=60, check=False)
+    assert proc.returncode == 2 and "--server-id and --lease-s are for a shared PostgreSQL store" in proc.stderr
+    one = Serve(tmp_path / "field.db")  # a SQLite server owns every mission: no leases, no takeover
+    try:
+        assert one.http.post("/api/v1/missions", json={"mission_id": "solo"}).status_code == 201
+        r = one.http.post("/api/v1/missions/solo/takeover")
+        assert r.status_code == 404 and "only on a shared PostgreSQL store" in r.json()["detail"]
+    finally:
+        one.stop()

@@ -58,6 +58,7 @@ def test_scale_benchmark_compares_workers_and_stores_in_one_run(tmp_path: Path) 
     result = json.loads(out.read_text())
     figures = [row["figure"] for row in result["rows"]]
     assert sum("PostgreSQL" in f for f in figures) == 2 and sum("SQLite" in f for f in figures) == 2
+    assert sum("guidance on a headset of server B" in f for f in figures) == 2  # the command post's rows
     assert any("3 local worker processes" in f for f in figures) and any("LocalCluster" in f for f in figures)
     assert all(row["value"] > 0 for row in result["rows"])
     assert all(row["baseline"] == "1 worker, same run" for row in result["rows"] if "local worker" in row["figure"])
