@@ -75,6 +75,7 @@ class Followers:
         def connected() -> None:
             loop.call_soon_threadsafe(self._reconnected)
 
+        self.service.adapter_status["shared_store"] = self.status
         await self._sync()  # the missions of the other servers are served from the start
         self._thread = threading.Thread(target=self.store.listen, args=(hint, connected, self._stop),
                                         name="mars-pg-listen", daemon=True)
@@ -92,6 +93,14 @@ class Followers:
                 await task
         if self._thread is not None:
             await anyio.to_thread.run_sync(self._thread.join, 10.0)
+
+    def status(self) -> dict[str, Any]:
+        """For ``GET /api/v1/health``: this server's id and its own and followed missions."""
+        runtimes = self.service.missions()
+        return {"server_id": self.server_id, "lease_s": self.store.lease_s,
+                "owned": sum(r.owned_by is None for r in runtimes),
+                "followed": sum(r.owned_by is not None for r in runtimes), "hints": self.hints,
+                "listening": self._thread is not None and self._thread.is_alive()}
 
     # -- hints ---------------------------------------------------------------------------------------------
     def _hinted(self, mission_id: str, seq: int) -> None:
@@ -118,8 +127,11 @@ class Followers:
                     await self._sync()
                 while self._dirty:
                     await self._follow(self._dirty.pop())
-            except StoreError as exc:  # the database went away: the listener's reconnection triggers a rescan
+            except StoreError as exc:  # the database went away: look again in a moment
                 log.warning("following the shared store: %s", exc)
+                self._rescan = True
+                await asyncio.sleep(1.0)
+                self._wake.set()
 
     async def _sync(self) -> None:
         """Follow every mission of the store this server does not serve yet, and catch every follower up."""

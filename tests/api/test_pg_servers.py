@@ -58,6 +58,9 @@ def test_a_headset_on_b_follows_a_mission_of_a_then_b_takes_it_over(pg_cluster: 
         lease = b.http.get("/api/v1/missions/red/lease").json()
         assert lease["owner"] == "team-a" and lease["read_only"] and not lease["here"] and lease["server_id"] == "team-b"
         assert a.http.get("/api/v1/missions/red/lease").json()["here"]
+        shared = b.http.get("/api/v1/health").json()["adapters"]["shared_store"]
+        assert shared["server_id"] == "team-b" and shared["owned"] == 1 and shared["followed"] == 1
+        assert shared["listening"] and shared["hints"] >= 1
 
         on_a, on_b = _headset(stack, a, "red"), _headset(stack, b, "red")
         acked: list[int] = []
