@@ -133,3 +133,22 @@ def test_every_commit_sends_a_hint_to_listeners(two: tuple[PgStore, PgStore]) ->
     finally:
         stop.set()
         listener.join(10)
+
+
+def test_missions_copied_in_are_free_for_the_next_server(url: str, tmp_path: object) -> None:
+    from pathlib import Path
+
+    from mars.commands.store import copy_missions
+    from mission import EventStore
+
+    src = EventStore(Path(str(tmp_path)) / "field.db")
+    try:
+        src.create_mission(created("m1"))
+        src.append("m1", _reading(101.0))
+        with PgStore(url, server_id="copy") as dst:
+            assert copy_missions(src, dst, ["m1"]) == {"m1": 2}
+            assert dst.lease("m1").owner == ""  # type: ignore[union-attr]
+    finally:
+        src.close()
+    with PgStore(url, server_id="team") as team:
+        assert team.owns("m1") and team.append("m1", _reading(102.0)) == 3
