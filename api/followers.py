@@ -137,16 +137,18 @@ class Followers:
         """Follow every mission of the store this server does not serve yet, and catch every follower up."""
         for mission_id in await anyio.to_thread.run_sync(self.store.missions):
             if mission_id not in self.service.unreadable:
-                await self._follow(mission_id)
+                await self._follow(mission_id, whole=True)
 
-    async def _follow(self, mission_id: str) -> None:
+    async def _follow(self, mission_id: str, *, whole: bool = False) -> None:
+        """Serve ``mission_id`` here if it is new, else fold what its owner committed since: up to the last hinted
+        commit (``whole``: everything, for a rescan after hints may have been lost)."""
         if mission_id not in self.service:
             await self._add(mission_id)
             return
         runtime = self.service.get(mission_id)
         if runtime.owned_by is not None:
             async with runtime.lock:
-                await self._catch_up(runtime, whole=False)
+                await self._catch_up(runtime, whole=whole)
 
     async def _add(self, mission_id: str) -> None:
         lease = await anyio.to_thread.run_sync(self.store.lease, mission_id)
@@ -176,7 +178,7 @@ class Followers:
         mission_id = runtime.mission_id
         commits = sorted(s for s in self._commits.pop(mission_id, []) if s > runtime.last_event_seq)
         if not commits and not whole:
-            commits = [0]  # no hint to go by (a rescan): everything, as one
+            commits = [0]  # no hint to go by: everything, as one
         for end in commits:
             since = runtime.last_event_seq
             read = functools.partial(self.store.events, mission_id, since=since, limit=end - since if end else None)

@@ -31,6 +31,8 @@ import psycopg
 from mission.errors import NotOwnerError, StoreError
 
 CHANNEL = "mars_events"
+#: The ``application_name`` of a listener's connection, before its server id (see ``pg_stat_activity``).
+LISTENER_NAME = "mars-listen"
 #: Seconds a lease lasts unless renewed (the heartbeat renews it every third of this).
 DEFAULT_LEASE_S = 15.0
 LEASE_RANGE_S = (0.2, 86400.0)
@@ -167,12 +169,12 @@ def release(conn: psycopg.Connection[Any], server_id: str, mission_ids: list[str
 
 
 def listen(url: str, on_hint: Callable[[str, int], None], on_connect: Callable[[], None], stop: threading.Event,
-           *, poll_s: float = 0.5, retry_s: float = 1.0) -> None:
+           *, name: str = LISTENER_NAME, poll_s: float = 0.5, retry_s: float = 1.0) -> None:
     """Until ``stop``: ``on_hint(mission_id, last_seq)`` for each change hint, on a connection of its own;
     ``on_connect()`` after each (re)connection (hints sent while disconnected are lost: catch up then)."""
     while not stop.is_set():
         try:
-            with psycopg.connect(url, autocommit=True, connect_timeout=5) as conn:
+            with psycopg.connect(url, autocommit=True, connect_timeout=5, application_name=name[:63]) as conn:
                 conn.execute(f"LISTEN {CHANNEL}")
                 on_connect()
                 while not stop.is_set():

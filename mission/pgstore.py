@@ -311,7 +311,7 @@ class PgStore:
                stop: threading.Event) -> None:
         """Block until ``stop``, calling ``on_hint(mission_id, last_seq)`` for every write committed by any server
         (on a connection of its own); ``on_connect()`` after each (re)connection."""
-        pgleases.listen(self.url, on_hint, on_connect, stop)
+        pgleases.listen(self.url, on_hint, on_connect, stop, name=f"{pgleases.LISTENER_NAME} {self.server_id}")
 
     # -- reading ---------------------------------------------------------------------------------------------
     def missions(self) -> list[str]:

@@ -154,3 +154,36 @@ def test_leases_are_for_a_shared_postgresql_store(tmp_path: Path) -> None:
         assert r.status_code == 404 and "only on a shared PostgreSQL store" in r.json()["detail"]
     finally:
         one.stop()
+
+
+def test_a_live_mission_taken_over_flies_on_from_the_new_owner(pg_cluster: PgCluster,  # noqa: F811
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MARS_LIVE_SPEEDUP", "5")  # the simulated drones fly a cell in about 0.4 s
+    url = pg_cluster.create_database("live")
+    a = Serve(url, "--server-id", "team-a", "--lease-s", LEASE_S)
+    b = Serve(url, "--server-id", "team-b", "--lease-s", LEASE_S)
+    try:
+        body = {"mission_id": "live", "pacing": "live", "simulation": {"seed": 2}}
+        assert a.http.post("/api/v1/missions", json=body).status_code == 201
+
+        def seq_on_b() -> int:
+            r = b.http.get("/api/v1/missions/live")
+            return int(r.json()["last_event_seq"]) if r.status_code == 200 else 0
+
+        wait_until(lambda: seq_on_b() > 10, "B to follow A's drones", timeout_s=60)
+    except BaseException:
+        a.stop()
+        b.stop()
+        raise
+    a.kill9()
+    try:
+        wait_until(lambda: b.http.get("/api/v1/missions/live/lease").json()["expired"], "A's lease to run out",
+                   timeout_s=60)
+        took = b.http.post("/api/v1/missions/live/takeover")
+        assert took.status_code == 200, took.text
+        at = took.json()["last_event_seq"]
+        wait_until(lambda: seq_on_b() > at + 4, "B's own drones to fly on", timeout_s=60)  # nobody else writes
+        kinds = {e["event"]["type"] for e in b.http.get(f"/api/v1/missions/live/events?since={at}").json()["items"]}
+        assert "DroneMoved" in kinds and "Reading" in kinds
+    finally:
+        b.stop()

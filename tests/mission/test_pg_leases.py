@@ -152,3 +152,26 @@ def test_missions_copied_in_are_free_for_the_next_server(url: str, tmp_path: obj
         src.close()
     with PgStore(url, server_id="team") as team:
         assert team.owns("m1") and team.append("m1", _reading(102.0)) == 3
+
+
+def test_a_listener_whose_connection_is_cut_reconnects_and_says_so(two: tuple[PgStore, PgStore], url: str) -> None:
+    a, b = two
+    hints: list[tuple[str, int]] = []
+    connections: list[float] = []
+    stop = threading.Event()
+    listener = threading.Thread(target=b.listen, args=(lambda m, s: hints.append((m, s)),
+                                                       lambda: connections.append(1.0), stop))
+    listener.start()
+    try:
+        wait_until(lambda: len(connections) == 1, "the listener to connect", timeout_s=30)
+        with psycopg.connect(url, autocommit=True) as admin:  # the database drops the listener's session
+            cut = admin.execute("SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE application_name = %s",
+                                ("mars-listen b",)).fetchall()
+        assert cut == [(True,)]
+        # on_connect again: the follower then catches up from the table (hints sent meanwhile are lost)
+        wait_until(lambda: len(connections) == 2, "the listener to reconnect", timeout_s=30)
+        a.create_mission(created("m1"))
+        wait_until(lambda: ("m1", 1) in hints, "a hint after the reconnection", timeout_s=30)
+    finally:
+        stop.set()
+        listener.join(10)
