@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from mission import (
     initial_state,
 )
 from mission.environment import uniform
+from mission.events import MissionEnded as MissionEndedEvent
 from mission.rules import legal_actions, person_action, valid_actions
 from mission.scenario import STUDY_GRID
 
@@ -116,3 +118,40 @@ def test_the_environment_answers_outcomes_and_scores_without_showing_the_truth()
     unseeded = Scenario(grid=STUDY_GRID, targets=((0, 1),))
     assert Environment.of_mission("a", unseeded).seed != Environment.of_mission("b", unseeded).seed
     assert Scenario.from_dict(SCENARIO.to_dict()) == SCENARIO
+
+
+def _walled_state():  # type: ignore[no-untyped-def]
+    """The study grid with (0, 2) outside the search area and (1, 1) in a no-go zone; the person at (0, 1)."""
+    from mission.area import AreaSpec, SearchArea
+
+    spec = AreaSpec.parse({"type": "Polygon", "coordinates": [[[8.0, 47.0], [8.1, 47.0], [8.1, 47.1], [8.0, 47.0]]]})
+    inside, blocked = np.ones(STUDY_GRID.shape, bool), np.zeros(STUDY_GRID.shape, bool)
+    inside[0, 2], blocked[1, 1] = False, True
+    scenario = dataclasses.replace(SCENARIO, area=SearchArea(spec, STUDY_GRID, inside, blocked))
+    return dataclasses.replace(_state(scenario), person=(0, 1))
+
+
+def test_no_move_enters_a_wall_and_the_valid_actions_say_so() -> None:
+    state = _walled_state()
+    for action, where in (("E", "outside the search area at (0, 2)"), ("S", "a no-go zone at (1, 1)")):
+        with pytest.raises(ActionError, match=re.escape(f"would enter {where}")) as err:
+            person_action(state, action, t_s=1.0)
+        assert err.value.field == "action"
+    assert valid_actions(state) == ["W", "act"]  # not E (outside) nor S (no-go); N leaves the grid
+    assert legal_actions(state.belief.resolved, (0, 1), walls=state.config.walls) == ["W", "act"]
+    assert legal_actions(state.belief.resolved, (0, 1)) == ["S", "E", "W", "act"]  # no walls given: none
+
+
+def test_an_ended_paused_or_personless_mission_refuses_every_action_on_the_action_field() -> None:
+    state = _state()
+    ended = apply(state, MissionEndedEvent(1.0, "operator"))
+    paused = apply(state, OperatorCommand(1.0, "pause"))
+    personless = dataclasses.replace(state, person=None)
+    for refused, text in ((ended, r"the mission has ended \("), (paused, "the mission is paused; resume it first"),
+                          (personless, "this mission has no person on the grid")):
+        for action in ("S", "act"):
+            with pytest.raises(ActionError, match=text) as err:
+                person_action(refused, action, t_s=2.0, outcome="empty")
+            assert err.value.field == "action" and str(err.value).startswith("action: ")
+        assert valid_actions(refused) == []
+    assert valid_actions(state) == ["S", "E", "act"]

@@ -65,6 +65,9 @@ def test_owed_legs_are_the_unflown_rest_of_the_last_turn() -> None:
     assert owed_legs([*legs, GuidancePlanned(2.0)], {1: (4, 8), 2: (0, 8)}) is None  # the turn ended
     assert owed_legs([*legs, PersonMoved(2.0, "S", 1, 0)], {1: (4, 8)}) is None  # its legs are not planned yet
     assert owed_legs([], {}) is None
+    read = Reading(2.0, 4, 6, False, source="mavlink", system_id=1, seq=0)
+    assert owed_legs([*legs, read], {1: (4, 6), 2: (2, 7)}) == {1: ((4, 5),)}  # readings of the turn in flight
+    assert owed_legs([*legs, GuidancePlanned(2.0), read], {1: (4, 8)}) is None  # a reading after the turn's end
 
 
 def test_an_input_plans_what_its_pacing_and_the_turn_phase_ask_for() -> None:
