@@ -18,6 +18,8 @@ from mutmut.stats import status_by_exit_code
 _DEAD_FIELDS = "the control message's type and conditions are never read: pump() dispatches on seq -1 alone"
 _FALSY = "False -> None: read only as a truth value (a type error mypy --strict reports, not a behaviour)"
 _PADDING = "pads with more zeros than 7 - len(values): only the first seven are ever read"
+_CAST = "typing.cast(None, x) for cast(T, x): cast returns x unchanged at run time"
+_TRUTH_ONLY = "np.asarray without dtype=bool: the masks are only read as truth values, which bool or int give alike"
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
@@ -35,6 +37,12 @@ EQUIVALENT: dict[str, str] = {
     "mavlink_io.command.x__p__mutmut_7": _PADDING,
     "mavlink_io.command.x_reposition__mutmut_10": "drops frame=GLOBAL_RELATIVE_ALT, which is CommandSpec's default",
     "mission.metrics.x_compute_metrics__mutmut_10": "t0 = None on MissionCreated: the next line sets t0 = e.t_s",
+    "mission.rules.x_person_action__mutmut_82": _CAST,
+    "mission.rules.x_person_action__mutmut_146": _CAST,
+    "mission.rules.x_legal_actions__mutmut_3": _TRUTH_ONLY,
+    "mission.rules.x_legal_actions__mutmut_5": _TRUTH_ONLY,
+    "mission.rules.x_legal_actions__mutmut_13": _TRUTH_ONLY,
+    "mission.rules.x_legal_actions__mutmut_15": _TRUTH_ONLY,
 }
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}

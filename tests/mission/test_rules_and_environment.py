@@ -147,11 +147,33 @@ def test_an_ended_paused_or_personless_mission_refuses_every_action_on_the_actio
     ended = apply(state, MissionEndedEvent(1.0, "operator"))
     paused = apply(state, OperatorCommand(1.0, "pause"))
     personless = dataclasses.replace(state, person=None)
-    for refused, text in ((ended, r"the mission has ended \("), (paused, "the mission is paused; resume it first"),
+    for refused, text in ((ended, "the mission has ended (operator)"), (paused, "the mission is paused; resume it first"),
                           (personless, "this mission has no person on the grid")):
         for action in ("S", "act"):
-            with pytest.raises(ActionError, match=text) as err:
+            with pytest.raises(ActionError) as err:
                 person_action(refused, action, t_s=2.0, outcome="empty")
-            assert err.value.field == "action" and str(err.value).startswith("action: ")
+            assert err.value.field == "action" and str(err.value) == f"action: {text}"
         assert valid_actions(refused) == []
     assert valid_actions(state) == ["S", "E", "act"]
+
+
+def test_every_refusal_says_exactly_why_and_a_field_act_records_what_was_reported() -> None:
+    env = Environment.of_mission("rules", SCENARIO)
+    state = _state()
+    for action, outcome, environment, message in [
+            ("S", "target", env, "outcome: only an 'act' has an outcome"),
+            ("act", "empty", env, "outcome: this mission is simulated: its scenario decides the outcome"),
+            ("act", None, None, "outcome: an 'act' in a field mission needs the outcome: 'target' or 'empty'"),
+            ("act", "TARGET", None, "outcome: an 'act' in a field mission needs the outcome: 'target' or 'empty'")]:
+        with pytest.raises(ActionError) as err:
+            person_action(state, action, t_s=1.0, outcome=outcome, environment=environment)
+        assert str(err.value) == message
+    for outcome in ("target", "empty"):  # the person's report, and the recommendation they were shown
+        assert person_action(state, "act", t_s=1.0, outcome=outcome, recommended="act") == [
+            PersonActed(1.0, 0, 0, outcome, recommended="act")]  # type: ignore[arg-type]
+
+
+def test_a_reading_is_present_on_a_target_for_u_in_fn_1_and_off_target_for_u_in_0_fp() -> None:
+    env = Environment(SCENARIO, seed=1)  # fn 0.05, fp 0.2: P(present | target) = 1 - fn, P(present | empty) = fp
+    assert env.present(0, 1, 0.05) and not env.present(0, 1, 0.05 - 1e-12)  # (0, 1) holds a target
+    assert not env.present(2, 2, 0.2) and env.present(2, 2, 0.2 - 1e-12)
