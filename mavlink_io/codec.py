@@ -23,8 +23,6 @@ from mavlink_io.dialect import mars as mavlink
 from mavlink_io.framing import frame_size
 from mavlink_io.items import MissionItem
 
-#: Frames whose x/y are latitude/longitude (MAV_FRAME_GLOBAL*, including the *_INT and terrain variants).
-GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 
 #: A decoded or to-be-packed pymavlink message. Typed ``Any`` because the generated classes carry their fields

@@ -21,20 +21,10 @@ from enum import IntEnum
 from mavlink_io import codec
 from mavlink_io.codec import Message
 from mavlink_io.dialect import mars as mavlink
+from mavlink_io.enums import MavCmd, MavFrame
 from mavlink_io.errors import CommandRejectedError, CommandResult, CommandTimeoutError
-from mavlink_io.items import Frame
 
 NAN = math.nan
-
-
-class MavCmd(IntEnum):
-    NAV_TAKEOFF = 22
-    DO_SET_MODE = 176
-    DO_REPOSITION = 192
-    DO_SET_MISSION_CURRENT = 224
-    MISSION_START = 300
-    COMPONENT_ARM_DISARM = 400
-    REQUEST_MESSAGE = 512
 
 
 class Px4Mode(IntEnum):
@@ -91,7 +81,7 @@ class CommandSpec:
     command: int
     params: tuple[float, float, float, float, float, float, float] = (0.0,) * 7
     use_int: bool = False
-    frame: int = Frame.GLOBAL_RELATIVE_ALT
+    frame: int = MavFrame.GLOBAL_RELATIVE_ALT
 
 
 class CommandTransaction:
@@ -213,7 +203,7 @@ def reposition(lat_deg: float, lon_deg: float, alt_m: float, *, speed_m_s: float
     """``MAV_CMD_DO_REPOSITION`` as ``COMMAND_INT`` (altitude above home), switching to a guided mode."""
     flags = float(mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE)
     return CommandSpec(MavCmd.DO_REPOSITION, _p(speed_m_s, flags, 0.0, yaw_deg, lat_deg, lon_deg, alt_m),
-                       use_int=True, frame=Frame.GLOBAL_RELATIVE_ALT)
+                       use_int=True, frame=MavFrame.GLOBAL_RELATIVE_ALT)
 
 
 def request_message(message_id: int) -> CommandSpec:

@@ -25,10 +25,15 @@ class MavCmd(IntEnum):
     DO_CHANGE_SPEED = 178
     DO_SET_HOME = 179
     DO_REPOSITION = 192
+    DO_PAUSE_CONTINUE = 193
     DO_SET_MISSION_CURRENT = 224
+    PREFLIGHT_REBOOT_SHUTDOWN = 246
     MISSION_START = 300
     COMPONENT_ARM_DISARM = 400
+    GET_HOME_POSITION = 410
+    SET_MESSAGE_INTERVAL = 511
     REQUEST_MESSAGE = 512
+    REQUEST_AUTOPILOT_CAPABILITIES = 520
     NAV_FENCE_POLYGON_VERTEX_INCLUSION = 5001
     NAV_FENCE_POLYGON_VERTEX_EXCLUSION = 5002
     NAV_FENCE_CIRCLE_INCLUSION = 5003
@@ -89,7 +94,8 @@ class MavMissionResult(IntEnum):
 
 
 class MavResult(IntEnum):
-    """``MAV_RESULT``."""
+    """``MAV_RESULT`` (this dialect has no ``CANCELLED`` (6) nor ``COMMAND_UNSUPPORTED_MAV_FRAME`` (9): an ack
+    carrying one of those is kept as its plain number by :meth:`of`)."""
 
     ACCEPTED = 0
     TEMPORARILY_REJECTED = 1
@@ -153,3 +159,8 @@ FENCE_POLYGON_COMMANDS = frozenset({MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
                                     MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION})
 FENCE_CIRCLE_COMMANDS = frozenset({MavCmd.NAV_FENCE_CIRCLE_INCLUSION, MavCmd.NAV_FENCE_CIRCLE_EXCLUSION})
 FENCE_COMMANDS = FENCE_POLYGON_COMMANDS | FENCE_CIRCLE_COMMANDS
+#: commands whose x/y are a position (waypoint, loiter, landing, fence vertex or centre, rally point)
+POSITIONAL_COMMANDS = frozenset({MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_UNLIM, MavCmd.NAV_LOITER_TURNS,
+                                 MavCmd.NAV_LOITER_TIME, MavCmd.NAV_LAND, MavCmd.NAV_TAKEOFF,
+                                 MavCmd.NAV_LOITER_TO_ALT, MavCmd.NAV_SPLINE_WAYPOINT, MavCmd.NAV_RALLY_POINT}
+                                | FENCE_COMMANDS)

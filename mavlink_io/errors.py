@@ -26,32 +26,12 @@ from __future__ import annotations
 
 from enum import IntEnum
 
-from mavlink_io.enums import MavMissionResult
+from mavlink_io.enums import MavMissionResult, MavResult
 
 #: ``MAV_MISSION_RESULT``: the one table in :mod:`mavlink_io.enums` (the name this module's users know).
 MissionResult = MavMissionResult
-
-
-class CommandResult(IntEnum):
-    """``MAV_RESULT``."""
-
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
-    IN_PROGRESS = 5
-    CANCELLED = 6
-    COMMAND_LONG_ONLY = 7
-    COMMAND_INT_ONLY = 8
-    COMMAND_UNSUPPORTED_MAV_FRAME = 9
-
-    @classmethod
-    def of(cls, value: int) -> CommandResult | int:
-        try:
-            return cls(value)
-        except ValueError:
-            return value
+#: ``MAV_RESULT``: likewise the one table.
+CommandResult = MavResult
 
 
 def _name(code: int) -> str:

@@ -8,43 +8,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from enum import IntEnum
 
+from mavlink_io.enums import MavCmd, MavFrame, MavMissionType
 
-class MissionType(IntEnum):
-    """``MAV_MISSION_TYPE``."""
-
-    MISSION = 0
-    FENCE = 1
-    RALLY = 2
-    ALL = 255
-
-
-class Frame(IntEnum):
-    """The ``MAV_FRAME`` values MARS writes (others are read and kept as plain ints)."""
-
-    GLOBAL = 0
-    MISSION = 2
-    GLOBAL_RELATIVE_ALT = 3
-    GLOBAL_INT = 5
-    GLOBAL_RELATIVE_ALT_INT = 6
-
-
-class Cmd(IntEnum):
-    """The ``MAV_CMD`` values MARS writes."""
-
-    NAV_WAYPOINT = 16
-    NAV_LOITER_UNLIM = 17
-    NAV_RETURN_TO_LAUNCH = 20
-    NAV_LAND = 21
-    NAV_TAKEOFF = 22
-    DO_CHANGE_SPEED = 178
-    DO_SET_HOME = 179
-    NAV_FENCE_POLYGON_VERTEX_INCLUSION = 5001
-    NAV_FENCE_POLYGON_VERTEX_EXCLUSION = 5002
-    NAV_FENCE_CIRCLE_INCLUSION = 5003
-    NAV_FENCE_CIRCLE_EXCLUSION = 5004
-    NAV_RALLY_POINT = 5100
+#: the short names :mod:`mavlink_io` and its users know; each is the one table of :mod:`mavlink_io.enums`
+MissionType = MavMissionType
+Frame = MavFrame
+Cmd = MavCmd
 
 
 @dataclass(frozen=True, slots=True)

@@ -17,6 +17,7 @@ from pyproj import Geod
 
 from mavlink_io.codec import Message
 from mavlink_io.dialect import mars as mavlink
+from mavlink_io.enums import LandedState, MissionState
 from mavlink_io.items import Cmd, MissionItem
 from mavlink_io.waypoints import MissionPlan, has_home_item
 
@@ -75,18 +76,18 @@ class FlightWatch:
 
     def on_landed_state(self, state: int) -> str | None:
         """``state`` is a ``MAV_LANDED_STATE``."""
-        if state == mavlink.MAV_LANDED_STATE_IN_AIR:
+        if state == LandedState.IN_AIR:
             self.was_in_air = True
-        elif self.was_in_air and not self._ending() and state in (mavlink.MAV_LANDED_STATE_ON_GROUND,
-                                                                  mavlink.MAV_LANDED_STATE_LANDING):
-            what = "landed" if state == mavlink.MAV_LANDED_STATE_ON_GROUND else "is landing"
+        elif self.was_in_air and not self._ending() and state in (LandedState.ON_GROUND,
+                                                                  LandedState.LANDING):
+            what = "landed" if state == LandedState.ON_GROUND else "is landing"
             return f"the vehicle {what} at item {self.current_seq} of {self.last_seq + 1}"
         return None
 
     def feed(self, msg: Message) -> str | None:
         name = msg.get_type()
         if name == "MISSION_CURRENT":
-            self.on_current(int(msg.seq), complete=getattr(msg, "mission_state", 0) == 5)
+            self.on_current(int(msg.seq), complete=getattr(msg, "mission_state", 0) == MissionState.COMPLETE)
         elif name == "HEARTBEAT":
             return self.on_armed(bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED))
         elif name == "EXTENDED_SYS_STATE":

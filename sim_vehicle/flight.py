@@ -468,7 +468,7 @@ class FlightController:
             self.hold_point = (n, e, up)
             if cmd == MavCmd.NAV_LOITER_UNLIM:
                 self._item_phase = "forever"
-            elif cmd == 19:  # NAV_LOITER_TIME
+            elif cmd == MavCmd.NAV_LOITER_TIME:
                 self._item_phase = "hold"
                 self._hold_until_s = self.t_s + max(0.0, item.param1)
             elif cmd == MavCmd.NAV_WAYPOINT and item.param1 > 0:

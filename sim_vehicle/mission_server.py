@@ -30,15 +30,17 @@ from typing import Any
 
 from mavlink_io import codec
 from mavlink_io.dialect import mars as mavlink
-from mavlink_io.items import Cmd, MissionItem, MissionType
+from mavlink_io.enums import (
+    FENCE_COMMANDS, POSITIONAL_COMMANDS, MavCmd, MavFrame, MavMissionResult, MavMissionType,
+)
+from mavlink_io.items import MissionItem
 from sim_vehicle.outbox import Out, Peer
 
-SUPPORTED_FRAMES = frozenset({0, 2, 3, 5, 6})
-FENCE_COMMANDS = frozenset({5001, 5002, 5003, 5004})
-RALLY_COMMANDS = frozenset({int(Cmd.NAV_RALLY_POINT)})
-#: Commands whose x/y are a position that must be valid.
-POSITIONAL = frozenset({16, 17, 18, 19, 21, 22, 31, 82, 5001, 5002, 5003, 5004, 5100})
-TYPES = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+#: the frames this vehicle accepts in an uploaded item (others: ``MAV_MISSION_UNSUPPORTED_FRAME``)
+SUPPORTED_FRAMES = frozenset({MavFrame.GLOBAL, MavFrame.MISSION, MavFrame.GLOBAL_RELATIVE_ALT,
+                              MavFrame.GLOBAL_INT, MavFrame.GLOBAL_RELATIVE_ALT_INT})
+RALLY_COMMANDS = frozenset({MavCmd.NAV_RALLY_POINT})
+TYPES = (MavMissionType.MISSION, MavMissionType.FENCE, MavMissionType.RALLY)
 
 
 @dataclass(slots=True)
@@ -96,7 +98,7 @@ class MissionServer:
         self.current_seq = 0
 
     # -- state --------------------------------------------------------------------------------------
-    def items(self, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
+    def items(self, mission_type: int = MavMissionType.MISSION) -> list[MissionItem]:
         return list(self._lists[int(mission_type)])
 
     def set_items(self, mission_type: int, items: list[MissionItem]) -> None:
@@ -116,7 +118,7 @@ class MissionServer:
         self.current_seq = 0
 
     def _changed(self, mission_type: int) -> None:
-        if mission_type == MissionType.MISSION:
+        if mission_type == MavMissionType.MISSION:
             self.current_seq = 0
         if self._on_change is not None:
             self._on_change(mission_type)
@@ -134,7 +136,7 @@ class MissionServer:
 
     def _count(self, mission_type: int) -> int:
         count = len(self._lists[mission_type])
-        if mission_type == MissionType.MISSION and self._home_item is not None:
+        if mission_type == MavMissionType.MISSION and self._home_item is not None:
             count = max(count, 1)  # ArduPilot always reports its home at seq 0
         return count
 
@@ -146,11 +148,11 @@ class MissionServer:
         return [self._request(up, now_s)]
 
     def _item_msg(self, peer: Peer, mission_type: int, seq: int) -> Out:
-        if mission_type == MissionType.MISSION and seq == 0 and self._home_item is not None:
+        if mission_type == MavMissionType.MISSION and seq == 0 and self._home_item is not None:
             item = self._home_item()
         else:
             item = self._lists[mission_type][seq]
-        item = replace(item, current=mission_type == 0 and seq == self.current_seq)
+        item = replace(item, current=mission_type == MavMissionType.MISSION and seq == self.current_seq)
         msg = codec.item_to_int(self._mav, item, target_system=peer.system_id, target_component=peer.component_id)
         return Out(msg, peer)
 
@@ -171,36 +173,36 @@ class MissionServer:
         rep = self._ack_repeat
         if rep is not None and now_s >= rep[3]:
             peer, mtype, left, _ = rep
-            out.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
+            out.append(self._ack(peer, MavMissionResult.ACCEPTED, mtype))
             self._ack_repeat = (peer, mtype, left - 1, now_s + self.config.item_timeout_s) if left > 1 else None
         up = self._upload
         if up is None or now_s - up.last_send_s < self.config.item_timeout_s:
             return out
         if now_s - up.progress_s >= self.config.give_up_s:
             self._upload = None
-            return out + [self._ack(up.peer, mavlink.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)]
+            return out + [self._ack(up.peer, MavMissionResult.OPERATION_CANCELLED, up.mission_type)]
         return out + [self._request(up, now_s)]
 
     # -- upload -------------------------------------------------------------------------------------
     def _on_count(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
         if mtype not in self._lists:
-            return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
+            return [self._ack(peer, MavMissionResult.UNSUPPORTED, mtype)]
         count = int(msg.count)
         up = self._upload
         if up is not None and _key(up.peer) == _key(peer) and up.mission_type == mtype and up.count == count \
                 and not up.items:
             return self._re_request(up, now_s)  # a resent count: our first request may have been lost
         if up is not None and _key(up.peer) != _key(peer):
-            return [self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype)]  # someone else is uploading
+            return [self._ack(peer, MavMissionResult.DENIED, mtype)]  # someone else is uploading
         self._upload = None
         if count > self._capacity[mtype]:
-            return [self._ack(peer, mavlink.MAV_MISSION_NO_SPACE, mtype)]
+            return [self._ack(peer, MavMissionResult.NO_SPACE, mtype)]
         if count == 0:
             self._lists[mtype] = []
             self._done = (_key(peer), mtype, 0)
             self._changed(mtype)
-            return [self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype)]
+            return [self._ack(peer, MavMissionResult.ACCEPTED, mtype)]
         self._done = None
         self._upload = _Upload(peer, mtype, count, progress_s=now_s)
         return [self._request(self._upload, now_s)]
@@ -211,17 +213,17 @@ class MissionServer:
         up = self._upload
         if up is None or _key(up.peer) != _key(peer) or up.mission_type != mtype:
             if self._done is not None and self._done == (_key(peer), mtype, seq + 1):
-                return [self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype)]  # our ACK was lost
+                return [self._ack(peer, MavMissionResult.ACCEPTED, mtype)]  # our ACK was lost
             return []
         expected = len(up.items)
         if seq < expected:
             return self._re_request(up, now_s)  # a resend (or duplicate) of an item we have
         if seq > expected:
             self._upload = None
-            return [self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype)]
+            return [self._ack(peer, MavMissionResult.INVALID_SEQUENCE, mtype)]
         item = codec.item_from_wire(msg)
         result = self._validate(item, mtype)
-        if result != mavlink.MAV_MISSION_ACCEPTED:
+        if result != MavMissionResult.ACCEPTED:
             self._upload = None
             return [self._ack(peer, result, mtype)]
         up.items.append(item)
@@ -230,32 +232,32 @@ class MissionServer:
             return [self._request(up, now_s)]
         self._upload = None
         if self._check is not None and self._check(mtype, up.items) is not None:
-            return [self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype)]
+            return [self._ack(peer, MavMissionResult.DENIED, mtype)]
         self._lists[mtype] = [it.with_seq(i) for i, it in enumerate(up.items)]
         self._done = (_key(peer), mtype, up.count)
         if self.config.ack_repeats > 0:
             self._ack_repeat = (peer, mtype, self.config.ack_repeats, now_s + self.config.item_timeout_s)
         self._changed(mtype)
-        return [self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype)]
+        return [self._ack(peer, MavMissionResult.ACCEPTED, mtype)]
 
     @staticmethod
     def _validate(item: MissionItem, mtype: int) -> int:
         if item.frame not in SUPPORTED_FRAMES:
-            return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
-        if mtype == MissionType.FENCE and item.command not in FENCE_COMMANDS:
-            return mavlink.MAV_MISSION_UNSUPPORTED
-        if mtype == MissionType.RALLY and item.command not in RALLY_COMMANDS:
-            return mavlink.MAV_MISSION_UNSUPPORTED
-        if mtype == MissionType.MISSION and (item.command in FENCE_COMMANDS or item.command in RALLY_COMMANDS):
-            return mavlink.MAV_MISSION_UNSUPPORTED
-        if item.command in POSITIONAL and item.frame != 2:
+            return MavMissionResult.UNSUPPORTED_FRAME
+        if mtype == MavMissionType.FENCE and item.command not in FENCE_COMMANDS:
+            return MavMissionResult.UNSUPPORTED
+        if mtype == MavMissionType.RALLY and item.command not in RALLY_COMMANDS:
+            return MavMissionResult.UNSUPPORTED
+        if mtype == MavMissionType.MISSION and (item.command in FENCE_COMMANDS | RALLY_COMMANDS):
+            return MavMissionResult.UNSUPPORTED
+        if item.command in POSITIONAL_COMMANDS and item.frame != MavFrame.MISSION:
             if not (math.isfinite(item.lat_deg) and -90.0 <= item.lat_deg <= 90.0):
-                return mavlink.MAV_MISSION_INVALID_PARAM5_X
+                return MavMissionResult.INVALID_PARAM5_X
             if not (math.isfinite(item.lon_deg) and -180.0 <= item.lon_deg <= 180.0):
-                return mavlink.MAV_MISSION_INVALID_PARAM6_Y
+                return MavMissionResult.INVALID_PARAM6_Y
             if not math.isfinite(item.alt_m):
-                return mavlink.MAV_MISSION_INVALID_PARAM7
-        return mavlink.MAV_MISSION_ACCEPTED
+                return MavMissionResult.INVALID_PARAM7
+        return MavMissionResult.ACCEPTED
 
     # -- download and clear -------------------------------------------------------------------------
     def _copies(self, peer: Peer, what: str, mtype: int, seq: int, now_s: float) -> int:
@@ -269,7 +271,7 @@ class MissionServer:
     def _on_request_list(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
         if mtype not in self._lists:
-            return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
+            return [self._ack(peer, MavMissionResult.UNSUPPORTED, mtype)]
         count = self._count(mtype)
         out = Out(self._mav.mission_count_encode(peer.system_id, peer.component_id, count, mtype), peer)
         return [out] * self._copies(peer, "list", mtype, 0, now_s)
@@ -277,10 +279,10 @@ class MissionServer:
     def _on_request(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
         if mtype not in self._lists:
-            return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
+            return [self._ack(peer, MavMissionResult.UNSUPPORTED, mtype)]
         seq = int(msg.seq)
         if not 0 <= seq < self._count(mtype):
-            return [self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype)]
+            return [self._ack(peer, MavMissionResult.INVALID_SEQUENCE, mtype)]
         return [self._item_msg(peer, mtype, seq)] * self._copies(peer, "item", mtype, seq, now_s)
 
     def _on_ack(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
@@ -291,17 +293,17 @@ class MissionServer:
 
     def _on_clear(self, msg: Any, peer: Peer, now_s: float) -> list[Out]:
         mtype = int(getattr(msg, "mission_type", 0))
-        if mtype == MissionType.ALL:
+        if mtype == MavMissionType.ALL:
             types = [int(t) for t in TYPES]
         elif mtype in self._lists:
             types = [mtype]
         else:
-            return [self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype)]
+            return [self._ack(peer, MavMissionResult.UNSUPPORTED, mtype)]
         for t in types:
             self._lists[t] = []
             self._changed(t)
         self._done = None
-        return [self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype)]
+        return [self._ack(peer, MavMissionResult.ACCEPTED, mtype)]
 
 
 _HANDLERS: dict[str, Callable[[MissionServer, Any, Peer, float], list[Out]]] = {

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from enum import Enum
 
+from mavlink_io.dialect import mars as mavlink
+
 
 class Flavour(str, Enum):
     PX4 = "px4"
@@ -15,7 +17,7 @@ class Flavour(str, Enum):
 
     @property
     def mav_autopilot(self) -> int:
-        return 12 if self is Flavour.PX4 else 3  # MAV_AUTOPILOT_PX4 / MAV_AUTOPILOT_ARDUPILOTMEGA
+        return mavlink.MAV_AUTOPILOT_PX4 if self is Flavour.PX4 else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
 
 
 class Mode(str, Enum):
@@ -84,9 +86,10 @@ def decode(flavour: Flavour, custom_mode: int, sub_mode: int | None = None) -> M
 
 def base_mode_flags(mode: Mode) -> int:
     """MAV_MODE_FLAG bits other than armed and custom-mode-enabled."""
-    stabilize, guided, auto = 16, 8, 4
+    stabilize, guided, auto = (mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED, mavlink.MAV_MODE_FLAG_GUIDED_ENABLED,
+                               mavlink.MAV_MODE_FLAG_AUTO_ENABLED)
     if mode is Mode.MANUAL:
-        return stabilize | 64
+        return stabilize | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
     if mode in (Mode.MISSION, Mode.RTL, Mode.LAND, Mode.TAKEOFF):
         return stabilize | guided | auto
     return stabilize | guided

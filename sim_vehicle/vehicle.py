@@ -16,8 +16,10 @@ from typing import Any
 
 from mavlink_io import codec
 from mavlink_io.dialect import mars as mavlink
-from mavlink_io.enums import AMSL_FRAMES, LandedState, MavCmd, MavFrame, MavResult, MissionState
-from mavlink_io.items import MissionItem, MissionType
+from mavlink_io.enums import (
+    AMSL_FRAMES, LandedState, MavCmd, MavFrame, MavMissionType, MavResult, MissionState,
+)
+from mavlink_io.items import MissionItem
 from sim_vehicle.fence_check import mission_problem
 from sim_vehicle.flight import (
     EventKind,
@@ -38,9 +40,19 @@ log = logging.getLogger(__name__)
 COMPONENT_ID = 1
 MAX_PHYSICS_STEP_S = 0.05
 
-# Message ids the vehicle can stream or send on request.
-HEARTBEAT, SYS_STATUS, SYSTEM_TIME, GPS_RAW_INT, ATTITUDE, GLOBAL_POSITION_INT = 0, 1, 2, 24, 30, 33
-MISSION_CURRENT, VFR_HUD, AUTOPILOT_VERSION, BATTERY_STATUS, HOME_POSITION, EXTENDED_SYS_STATE = 42, 74, 148, 147, 242, 245
+# Message ids the vehicle can stream or send on request (the dialect's numbers).
+HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
+SYS_STATUS = mavlink.MAVLINK_MSG_ID_SYS_STATUS
+SYSTEM_TIME = mavlink.MAVLINK_MSG_ID_SYSTEM_TIME
+GPS_RAW_INT = mavlink.MAVLINK_MSG_ID_GPS_RAW_INT
+ATTITUDE = mavlink.MAVLINK_MSG_ID_ATTITUDE
+GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+MISSION_CURRENT = mavlink.MAVLINK_MSG_ID_MISSION_CURRENT
+VFR_HUD = mavlink.MAVLINK_MSG_ID_VFR_HUD
+AUTOPILOT_VERSION = mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+BATTERY_STATUS = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS
+HOME_POSITION = mavlink.MAVLINK_MSG_ID_HOME_POSITION
+EXTENDED_SYS_STATE = mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
 
 #: Default stream intervals in seconds (0: only on request).
 DEFAULT_RATES_S: dict[int, float] = {
@@ -61,21 +73,8 @@ CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | mavlink.MAV_PROT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
                 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-                | 8192)  # MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
 
-MAV_CMD_DO_REPOSITION = 192
-MAV_CMD_DO_PAUSE_CONTINUE = 193
-MAV_CMD_DO_SET_MODE = 176
-MAV_CMD_DO_SET_MISSION_CURRENT = 224
-MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
-MAV_CMD_MISSION_START = 300
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_GET_HOME_POSITION = 410
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
-MAV_CMD_REQUEST_MESSAGE = 512
-MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
-MAV_CMD_DO_SET_HOME = 179
-MAV_CMD_NAV_LOITER_UNLIM = 17
 ARM_FORCE_MAGIC = 21196
 
 
@@ -189,11 +188,12 @@ class SimVehicle:
 
     def _home_item(self) -> MissionItem:
         lat, lon, alt = self.fc.home_position()
-        return MissionItem(seq=0, command=16, frame=0, lat_deg=lat, lon_deg=lon, alt_m=alt)
+        return MissionItem(seq=0, command=MavCmd.NAV_WAYPOINT, frame=MavFrame.GLOBAL, lat_deg=lat, lon_deg=lon,
+                           alt_m=alt)
 
     def _refuses(self, mission_type: int, items: list[MissionItem]) -> str | None:
         """A mission that leaves the geofence is refused, with a STATUSTEXT saying why (as PX4 does)."""
-        if mission_type != MissionType.MISSION:
+        if mission_type != MavMissionType.MISSION:
             return None
         points = [self._frame.to_local(it.lat_deg, it.lon_deg)[:2] for it in items
                   if it.command in _FENCED_COMMANDS and math.isfinite(it.lat_deg) and math.isfinite(it.lon_deg)
@@ -207,11 +207,11 @@ class SimVehicle:
 
     def _list_changed(self, mission_type: int) -> None:
         items = self.server.items(mission_type)
-        if mission_type == MissionType.MISSION:
+        if mission_type == MavMissionType.MISSION:
             self.fc.load_mission(items)
-        elif mission_type == MissionType.FENCE:
+        elif mission_type == MavMissionType.FENCE:
             self.fc.fence = fence_from_items(self._frame, items)
-        elif mission_type == MissionType.RALLY:
+        elif mission_type == MavMissionType.RALLY:
             self.fc.set_rally([self._frame.to_local(it.lat_deg, it.lon_deg)[:2] for it in items])
 
     # -- receive ------------------------------------------------------------------------------------
@@ -317,10 +317,10 @@ class SimVehicle:
         p = cmd.params
         c = cmd.command
         fc = self.fc
-        if c == MAV_CMD_COMPONENT_ARM_DISARM:
+        if c == MavCmd.COMPONENT_ARM_DISARM:
             force = _int(p[1]) == ARM_FORCE_MAGIC
             return fc.arm(force=force) if p[0] >= 0.5 else fc.disarm(force=force)
-        if c == 22:  # NAV_TAKEOFF: param7 is AMSL on PX4, relative on ArduPilot; NaN means the default
+        if c == MavCmd.NAV_TAKEOFF:  # param7 is AMSL on PX4, relative on ArduPilot; NaN means the default
             alt = p[6]
             rel = None if not math.isfinite(alt) else (alt - fc.home_position()[2] if self.flavour is Flavour.PX4 else alt)
             if rel is not None and rel < 1.0:
@@ -328,11 +328,11 @@ class SimVehicle:
             if self.flavour is Flavour.ARDUPILOT and fc.mode is not Mode.GUIDED:
                 return MavResult.FAILED, "takeoff needs GUIDED"
             return fc.takeoff(rel)
-        if c == 21:
+        if c == MavCmd.NAV_LAND:
             return fc.land()
-        if c == 20:
+        if c == MavCmd.NAV_RETURN_TO_LAUNCH:
             return fc.rtl()
-        if c == MAV_CMD_DO_SET_MODE:
+        if c == MavCmd.DO_SET_MODE:
             if self.flavour is Flavour.PX4:
                 mode = decode(self.flavour, _int(p[1]), _int(p[2]))
             else:
@@ -340,40 +340,40 @@ class SimVehicle:
             if mode is None:
                 return MavResult.UNSUPPORTED, "unknown mode"
             return fc.set_mode(mode)
-        if c == MAV_CMD_MISSION_START:
+        if c == MavCmd.MISSION_START:
             first = _int(p[0], None)
             last = _int(p[1], None)
             if not fc.armed and self.flavour is Flavour.ARDUPILOT:
                 return MavResult.DENIED, "not armed"
             return fc.start_mission(first, last)
-        if c == MAV_CMD_DO_SET_MISSION_CURRENT:
+        if c == MavCmd.DO_SET_MISSION_CURRENT:
             seq = _int(p[0], -1)
             if seq < 0:
                 return MavResult.ACCEPTED, ""
             res = fc.set_current(seq)
             extra.append(self._mission_current())
             return res
-        if c == MAV_CMD_DO_REPOSITION:
+        if c == MavCmd.DO_REPOSITION:
             speed = p[0] if p[0] > 0 else None
             if cmd.is_int:
                 amsl = cmd.frame in AMSL_FRAMES
             else:
                 amsl = True
             return fc.reposition(p[4], p[5], p[6], amsl=amsl, speed_m_s=speed)
-        if c == 178:  # DO_CHANGE_SPEED
+        if c == MavCmd.DO_CHANGE_SPEED:
             return fc.change_speed(p[1])
-        if c == MAV_CMD_DO_PAUSE_CONTINUE:
+        if c == MavCmd.DO_PAUSE_CONTINUE:
             if p[0] < 0.5:
                 return fc.hold()
             return fc.start_mission() if fc.mission_state == MissionState.PAUSED else (MavResult.DENIED, "not paused")
-        if c == MAV_CMD_DO_SET_HOME:
+        if c == MavCmd.DO_SET_HOME:
             if p[0] >= 0.5:
                 fc.set_home_here()
             else:
                 fc.set_home(p[4], p[5], p[6])
             extra.append(self._home_position())
             return MavResult.ACCEPTED, ""
-        if c == MAV_CMD_SET_MESSAGE_INTERVAL:
+        if c == MavCmd.SET_MESSAGE_INTERVAL:
             msg_id, interval_us = _int(p[0]), p[1] if math.isfinite(p[1]) else 0.0
             if msg_id not in DEFAULT_RATES_S and msg_id not in self._rates:
                 return MavResult.UNSUPPORTED, "message not produced"
@@ -385,26 +385,26 @@ class SimVehicle:
                 self._rates[msg_id] = max(interval_us / 1e6, 0.01)
             self._next_due[msg_id] = 0.0
             return MavResult.ACCEPTED, ""
-        if c == MAV_CMD_REQUEST_MESSAGE:
+        if c == MavCmd.REQUEST_MESSAGE:
             built = self._build(_int(p[0], -1))
             if built is None:
                 return MavResult.UNSUPPORTED, "message not produced"
             extra.append(Out(built.msg, peer) if _int(p[0]) == AUTOPILOT_VERSION else built)
             return MavResult.ACCEPTED, ""
-        if c == MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+        if c == MavCmd.REQUEST_AUTOPILOT_CAPABILITIES:
             extra.append(Out(self._autopilot_version(), peer))
             return MavResult.ACCEPTED, ""
-        if c == MAV_CMD_GET_HOME_POSITION:
+        if c == MavCmd.GET_HOME_POSITION:
             extra.append(self._home_position())
             return MavResult.ACCEPTED, ""
-        if c == MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
+        if c == MavCmd.PREFLIGHT_REBOOT_SHUTDOWN:
             if fc.armed:
                 return MavResult.DENIED, "armed"
             if _int(p[0]) == 1:
                 self._reboot_requested = True
                 return MavResult.ACCEPTED, ""
             return MavResult.UNSUPPORTED, ""
-        if c == MAV_CMD_NAV_LOITER_UNLIM:
+        if c == MavCmd.NAV_LOITER_UNLIM:
             return fc.hold()
         return MavResult.UNSUPPORTED, ""
 
