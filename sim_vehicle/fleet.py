@@ -30,8 +30,9 @@ from sim_vehicle.faults import FaultyChannel, LinkFaults
 from sim_vehicle.flight import Settings
 from sim_vehicle.modes import Flavour
 from sim_vehicle.outbox import Out, Peer
+from sim_vehicle.reports import DEFAULT_RATES_S
 from sim_vehicle.sensor import NoisySensor, PassTracker
-from sim_vehicle.vehicle import DEFAULT_RATES_S, SimVehicle, VehicleConfig
+from sim_vehicle.vehicle import SimVehicle, VehicleConfig
 
 log = logging.getLogger(__name__)
 

@@ -14,10 +14,7 @@ from enum import Enum
 
 from mavlink_io.enums import (
     AMSL_FRAMES,
-    FENCE_CIRCLE_COMMANDS,
-    FENCE_POLYGON_COMMANDS,
     NAV_COMMANDS,
-    RELATIVE_FRAMES,
     LandedState,
     MavCmd,
     MavFrame,
@@ -25,9 +22,9 @@ from mavlink_io.enums import (
     MissionState,
 )
 from mavlink_io.items import MissionItem
+from sim_vehicle.fence import Fence
 from sim_vehicle.kinematics import Limits, LocalFrame, State, Target, horizontal_distance_m, step
 from sim_vehicle.modes import Flavour, Mode
-
 
 
 class EventKind(Enum):
@@ -60,67 +57,6 @@ class Settings:
     battery_crit_frac: float = 0.10
     battery_emergency_frac: float = 0.05
     battery_endurance_s: float = 1800.0  # flight time on a full battery
-
-
-@dataclass(frozen=True, slots=True)
-class Fence:
-    """Geofence in local metres: inclusion/exclusion polygons (lists of (north, east)) and circles."""
-
-    include_polygons: tuple[tuple[tuple[float, float], ...], ...] = ()
-    exclude_polygons: tuple[tuple[tuple[float, float], ...], ...] = ()
-    include_circles: tuple[tuple[float, float, float], ...] = ()
-    exclude_circles: tuple[tuple[float, float, float], ...] = ()
-
-    @property
-    def empty(self) -> bool:
-        return not (self.include_polygons or self.exclude_polygons or self.include_circles or self.exclude_circles)
-
-    def breached(self, north_m: float, east_m: float) -> bool:
-        if self.empty:
-            return False
-        inside_any = [(_in_polygon(north_m, east_m, p)) for p in self.include_polygons]
-        inside_any += [math.hypot(north_m - n, east_m - e) <= r for n, e, r in self.include_circles]
-        if inside_any and not any(inside_any):
-            return True
-        if any(_in_polygon(north_m, east_m, p) for p in self.exclude_polygons):
-            return True
-        return any(math.hypot(north_m - n, east_m - e) < r for n, e, r in self.exclude_circles)
-
-
-def _in_polygon(y: float, x: float, poly: tuple[tuple[float, float], ...]) -> bool:
-    inside = False
-    n = len(poly)
-    for i in range(n):
-        y1, x1 = poly[i]
-        y2, x2 = poly[(i + 1) % n]
-        if (y1 > y) != (y2 > y) and x < (x2 - x1) * (y - y1) / (y2 - y1) + x1:
-            inside = not inside
-    return inside
-
-
-def fence_from_items(frame: LocalFrame, items: list[MissionItem]) -> Fence:
-    """Fence items (MAV_CMD_NAV_FENCE_*: polygon vertices grouped by their vertex count in param1)."""
-    inc_p: list[tuple[tuple[float, float], ...]] = []
-    exc_p: list[tuple[tuple[float, float], ...]] = []
-    inc_c: list[tuple[float, float, float]] = []
-    exc_c: list[tuple[float, float, float]] = []
-    i = 0
-    while i < len(items):
-        it = items[i]
-        n, e, _ = frame.to_local(it.lat_deg, it.lon_deg)
-        if it.command in FENCE_POLYGON_COMMANDS:
-            count = max(3, int(it.param1))
-            verts = []
-            for vert in items[i:i + count]:
-                vn, ve, _ = frame.to_local(vert.lat_deg, vert.lon_deg)
-                verts.append((vn, ve))
-            (inc_p if it.command == MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION else exc_p).append(tuple(verts))
-            i += count
-            continue
-        if it.command in FENCE_CIRCLE_COMMANDS:
-            (inc_c if it.command == MavCmd.NAV_FENCE_CIRCLE_INCLUSION else exc_c).append((n, e, float(it.param1)))
-        i += 1
-    return Fence(tuple(inc_p), tuple(exc_p), tuple(inc_c), tuple(exc_c))
 
 
 class FlightController:

@@ -4,7 +4,8 @@
 :meth:`SimVehicle.tick` advances the physics by a slice of sim time and returns the telemetry due. Link-level
 timing (heartbeat and stream rates, mission-protocol timeouts) runs on the wall clock the caller passes in, so
 a time-accelerated vehicle still looks like a 1 Hz heartbeat to a ground station; flight, battery and the
-detection resend interval run on sim time.
+detection resend interval run on sim time. The messages it sends are built by :mod:`sim_vehicle.reports`, the
+commands it flies are applied by :mod:`sim_vehicle.commands`.
 """
 
 from __future__ import annotations
@@ -15,68 +16,28 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mavlink_io import codec
-from mavlink_io.dialect import mars as mavlink
-from mavlink_io.enums import (
-    AMSL_FRAMES, LandedState, MavCmd, MavFrame, MavMissionType, MavResult, MissionState,
-)
+from mavlink_io.enums import AMSL_FRAMES, MavCmd, MavFrame, MavMissionType, MavResult
 from mavlink_io.items import MissionItem
-from sim_vehicle.fence_check import mission_problem
+from sim_vehicle.commands import Command, fly, param_int
+from sim_vehicle.fence import fence_from_items, mission_problem
 from sim_vehicle.flight import (
     EventKind,
     FlightController,
     FlightEvent,
     Settings,
-    fence_from_items,
 )
 from sim_vehicle.kinematics import Limits, LocalFrame, State
 from sim_vehicle.mission_server import MissionServer, ServerConfig
-from sim_vehicle.modes import Flavour, Mode, base_mode_flags, decode, encode
+from sim_vehicle.modes import Flavour, decode
 from sim_vehicle.outbox import Out, Peer
 from sim_vehicle.params import ParamTable
+from sim_vehicle.reports import AUTOPILOT_VERSION, DEFAULT_RATES_S, HEARTBEAT, Reports, time_boot_ms
 from sim_vehicle.sensor import DetectionOutbox, NoisySensor, PassTracker, Reading
 
 log = logging.getLogger(__name__)
 
 COMPONENT_ID = 1
 MAX_PHYSICS_STEP_S = 0.05
-
-# Message ids the vehicle can stream or send on request (the dialect's numbers).
-HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
-SYS_STATUS = mavlink.MAVLINK_MSG_ID_SYS_STATUS
-SYSTEM_TIME = mavlink.MAVLINK_MSG_ID_SYSTEM_TIME
-GPS_RAW_INT = mavlink.MAVLINK_MSG_ID_GPS_RAW_INT
-ATTITUDE = mavlink.MAVLINK_MSG_ID_ATTITUDE
-GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
-MISSION_CURRENT = mavlink.MAVLINK_MSG_ID_MISSION_CURRENT
-VFR_HUD = mavlink.MAVLINK_MSG_ID_VFR_HUD
-AUTOPILOT_VERSION = mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
-BATTERY_STATUS = mavlink.MAVLINK_MSG_ID_BATTERY_STATUS
-HOME_POSITION = mavlink.MAVLINK_MSG_ID_HOME_POSITION
-EXTENDED_SYS_STATE = mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
-
-#: Default stream intervals in seconds (0: only on request).
-DEFAULT_RATES_S: dict[int, float] = {
-    HEARTBEAT: 1.0, SYS_STATUS: 1.0, SYSTEM_TIME: 1.0, GPS_RAW_INT: 1.0, ATTITUDE: 0.25, GLOBAL_POSITION_INT: 0.1,
-    MISSION_CURRENT: 1.0, VFR_HUD: 1.0, BATTERY_STATUS: 1.0, EXTENDED_SYS_STATE: 1.0, HOME_POSITION: 5.0,
-}
-
-_SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-            | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-            | mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-            | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION | mavlink.MAV_SYS_STATUS_SENSOR_YAW_POSITION
-            | mavlink.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-            | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | mavlink.MAV_SYS_STATUS_AHRS
-            | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY | mavlink.MAV_SYS_STATUS_PREARM_CHECK)
-_GPS_DEPENDENT = mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-
-CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
-                | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-                | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
-
-ARM_FORCE_MAGIC = 21196
-
 
 @dataclass(frozen=True, slots=True)
 class VehicleConfig:
@@ -95,15 +56,6 @@ class VehicleConfig:
     boot_s: float = 1.0  # wall seconds of silence after a reboot
     detection_resend_s: float = 0.5  # sim seconds between resends of an unacknowledged detection
     detection_max_sends: int | None = None  # None: resend (with back-off) until acknowledged
-
-
-@dataclass(frozen=True, slots=True)
-class _Command:
-    command: int
-    params: tuple[float, float, float, float, float, float, float]  # param1..7; 5/6 in degrees
-    frame: int
-    confirmation: int
-    is_int: bool
 
 
 #: Mission commands whose position the flight passes through (waypoints, loiters, land, takeoff).
@@ -126,6 +78,7 @@ class SimVehicle:
         self.detections = DetectionOutbox(resend_s=config.detection_resend_s, max_sends=config.detection_max_sends)
         self.readings_made = 0
         self.uid = 0x4D415253_0000_0000 | config.system_id
+        self.reports = Reports(self.mav, config.flavour, self.uid)
         self._frame = LocalFrame(config.home_lat_deg, config.home_lon_deg, config.home_alt_m)
         self._start_state = State()
         self._boot(0.0)
@@ -184,7 +137,7 @@ class SimVehicle:
         return self._sim_s
 
     def time_boot_ms(self) -> int:
-        return int(self._sim_s * 1000.0) & 0xFFFFFFFF
+        return time_boot_ms(self._sim_s)
 
     def _home_item(self) -> MissionItem:
         lat, lon, alt = self.fc.home_position()
@@ -236,7 +189,7 @@ class SimVehicle:
                 out, self._pending = [*out, *self._pending], []
             return out
         if name in ("COMMAND_LONG", "COMMAND_INT"):
-            return self._on_command(_as_command(msg), peer, wall_s)
+            return self._on_command(Command.of(msg), peer, wall_s)
         if name == "MARS_DETECTION_ACK":
             self.detections.ack(int(msg.seq))
             return []
@@ -300,7 +253,7 @@ class SimVehicle:
     def _ack(self, cmd: int, result: int, peer: Peer) -> Out:
         return Out(self.mav.command_ack_encode(cmd, int(result), 0, 0, peer.system_id, peer.component_id), peer)
 
-    def _on_command(self, cmd: _Command, peer: Peer, wall_s: float) -> list[Out]:
+    def _on_command(self, cmd: Command, peer: Peer, wall_s: float) -> list[Out]:
         key = ((peer.system_id, peer.component_id, peer.address), cmd.command)
         last = self._last_cmd.get(key)
         if cmd.confirmation > 0 and last is not None and wall_s - last[1] < 3.0:
@@ -313,68 +266,17 @@ class SimVehicle:
             out.append(self._statustext(4, f"command {cmd.command} rejected: {text}"))
         return out + extra
 
-    def _execute(self, cmd: _Command, peer: Peer, extra: list[Out]) -> tuple[int, str]:
-        p = cmd.params
-        c = cmd.command
-        fc = self.fc
-        if c == MavCmd.COMPONENT_ARM_DISARM:
-            force = _int(p[1]) == ARM_FORCE_MAGIC
-            return fc.arm(force=force) if p[0] >= 0.5 else fc.disarm(force=force)
-        if c == MavCmd.NAV_TAKEOFF:  # param7 is AMSL on PX4, relative on ArduPilot; NaN means the default
-            alt = p[6]
-            rel = None if not math.isfinite(alt) else (alt - fc.home_position()[2] if self.flavour is Flavour.PX4 else alt)
-            if rel is not None and rel < 1.0:
-                rel = None  # PX4 takes an AMSL altitude below home as "use MIS_TAKEOFF_ALT"
-            if self.flavour is Flavour.ARDUPILOT and fc.mode is not Mode.GUIDED:
-                return MavResult.FAILED, "takeoff needs GUIDED"
-            return fc.takeoff(rel)
-        if c == MavCmd.NAV_LAND:
-            return fc.land()
-        if c == MavCmd.NAV_RETURN_TO_LAUNCH:
-            return fc.rtl()
-        if c == MavCmd.DO_SET_MODE:
-            if self.flavour is Flavour.PX4:
-                mode = decode(self.flavour, _int(p[1]), _int(p[2]))
-            else:
-                mode = decode(self.flavour, _int(p[1]))
-            if mode is None:
-                return MavResult.UNSUPPORTED, "unknown mode"
-            return fc.set_mode(mode)
-        if c == MavCmd.MISSION_START:
-            first = _int(p[0], None)
-            last = _int(p[1], None)
-            if not fc.armed and self.flavour is Flavour.ARDUPILOT:
-                return MavResult.DENIED, "not armed"
-            return fc.start_mission(first, last)
-        if c == MavCmd.DO_SET_MISSION_CURRENT:
-            seq = _int(p[0], -1)
-            if seq < 0:
-                return MavResult.ACCEPTED, ""
-            res = fc.set_current(seq)
-            extra.append(self._mission_current())
-            return res
-        if c == MavCmd.DO_REPOSITION:
-            speed = p[0] if p[0] > 0 else None
-            if cmd.is_int:
-                amsl = cmd.frame in AMSL_FRAMES
-            else:
-                amsl = True
-            return fc.reposition(p[4], p[5], p[6], amsl=amsl, speed_m_s=speed)
-        if c == MavCmd.DO_CHANGE_SPEED:
-            return fc.change_speed(p[1])
-        if c == MavCmd.DO_PAUSE_CONTINUE:
-            if p[0] < 0.5:
-                return fc.hold()
-            return fc.start_mission() if fc.mission_state == MissionState.PAUSED else (MavResult.DENIED, "not paused")
-        if c == MavCmd.DO_SET_HOME:
-            if p[0] >= 0.5:
-                fc.set_home_here()
-            else:
-                fc.set_home(p[4], p[5], p[6])
-            extra.append(self._home_position())
-            return MavResult.ACCEPTED, ""
+    def _execute(self, cmd: Command, peer: Peer, extra: list[Out]) -> tuple[int, str]:
+        flown = fly(self.fc, self.flavour, cmd)
+        p, c = cmd.params, cmd.command
+        if flown is not None:
+            if c == MavCmd.DO_SET_MISSION_CURRENT and param_int(p[0], -1) >= 0:
+                extra.append(self._mission_current())
+            elif c == MavCmd.DO_SET_HOME:
+                extra.append(self._home_position())
+            return flown
         if c == MavCmd.SET_MESSAGE_INTERVAL:
-            msg_id, interval_us = _int(p[0]), p[1] if math.isfinite(p[1]) else 0.0
+            msg_id, interval_us = param_int(p[0]), p[1] if math.isfinite(p[1]) else 0.0
             if msg_id not in DEFAULT_RATES_S and msg_id not in self._rates:
                 return MavResult.UNSUPPORTED, "message not produced"
             if interval_us < 0:
@@ -386,26 +288,24 @@ class SimVehicle:
             self._next_due[msg_id] = 0.0
             return MavResult.ACCEPTED, ""
         if c == MavCmd.REQUEST_MESSAGE:
-            built = self._build(_int(p[0], -1))
+            built = self._build(param_int(p[0], -1))
             if built is None:
                 return MavResult.UNSUPPORTED, "message not produced"
-            extra.append(Out(built.msg, peer) if _int(p[0]) == AUTOPILOT_VERSION else built)
+            extra.append(Out(built.msg, peer) if param_int(p[0]) == AUTOPILOT_VERSION else built)
             return MavResult.ACCEPTED, ""
         if c == MavCmd.REQUEST_AUTOPILOT_CAPABILITIES:
-            extra.append(Out(self._autopilot_version(), peer))
+            extra.append(Out(self.reports.autopilot_version(), peer))
             return MavResult.ACCEPTED, ""
         if c == MavCmd.GET_HOME_POSITION:
             extra.append(self._home_position())
             return MavResult.ACCEPTED, ""
         if c == MavCmd.PREFLIGHT_REBOOT_SHUTDOWN:
-            if fc.armed:
+            if self.fc.armed:
                 return MavResult.DENIED, "armed"
-            if _int(p[0]) == 1:
+            if param_int(p[0]) == 1:
                 self._reboot_requested = True
                 return MavResult.ACCEPTED, ""
             return MavResult.UNSUPPORTED, ""
-        if c == MavCmd.NAV_LOITER_UNLIM:
-            return fc.hold()
         return MavResult.UNSUPPORTED, ""
 
     # -- outgoing messages --------------------------------------------------------------------------
@@ -417,125 +317,15 @@ class SimVehicle:
     def _statustext(self, severity: int, text: str) -> Out:
         return Out(self.mav.statustext_encode(severity, text.encode()[:50]))
 
-    def _heartbeat(self) -> mavlink.MAVLink_message:
-        fc = self.fc
-        base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | base_mode_flags(fc.mode)
-        if fc.armed:
-            base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
-        if fc.failsafe and fc.in_air:
-            status = mavlink.MAV_STATE_CRITICAL
-        else:
-            status = mavlink.MAV_STATE_ACTIVE if fc.in_air else mavlink.MAV_STATE_STANDBY
-        return self.mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, self.flavour.mav_autopilot, base,
-                                         encode(self.flavour, fc.mode), status, 3)
-
-    def _sys_status(self) -> mavlink.MAVLink_message:
-        fc = self.fc
-        present = _SENSORS | (mavlink.MAV_SYS_STATUS_GEOFENCE if not fc.fence.empty else 0)
-        health = present | mavlink.MAV_SYS_STATUS_GEOFENCE
-        if fc.fence_breached:
-            health &= ~mavlink.MAV_SYS_STATUS_GEOFENCE
-        if not fc.gps_ok:
-            health &= ~_GPS_DEPENDENT
-        if not fc.armable()[0]:
-            health &= ~mavlink.MAV_SYS_STATUS_PREARM_CHECK
-        volts, amps = self._battery_electrics()
-        return self.mav.sys_status_encode(present, present, health, 200, int(volts * 1000), int(amps * 100),
-                                          round(fc.battery_frac * 100), 0, 0, 0, 0, 0, 0)
-
-    def _battery_electrics(self) -> tuple[float, float]:
-        frac = self.fc.battery_frac
-        volts = 4 * (3.5 + 0.7 * frac)
-        amps = 15.0 if self.fc.in_air else (1.0 if self.fc.armed else 0.3)
-        return volts, amps
-
-    def _battery_status(self) -> mavlink.MAVLink_message:
-        volts, amps = self._battery_electrics()
-        cell_mv = int(volts / 4 * 1000)
-        cells = [cell_mv] * 4 + [65535] * 6
-        consumed = int((1.0 - self.fc.battery_frac) * 5000)
-        return self.mav.battery_status_encode(0, 1, 1, 32767, cells, int(amps * 100), consumed, -1,
-                                              round(self.fc.battery_frac * 100))
-
-    def _global_position(self) -> mavlink.MAVLink_message:
-        fc = self.fc
-        lat, lon, alt = fc.position()
-        s = fc.state
-        pos = codec.Position(time_s=self._sim_s, lat_deg=lat, lon_deg=lon, alt_m=alt, relative_alt_m=fc.rel_alt_m,
-                             vn_m_s=s.vn_m_s, ve_m_s=s.ve_m_s, vd_m_s=-s.vu_m_s, heading_deg=s.heading_deg)
-        return codec.position_to_wire(self.mav, pos)
-
-    def _gps_raw(self) -> mavlink.MAVLink_message:
-        fc = self.fc
-        lat, lon, alt = fc.position()
-        s = fc.state
-        if not fc.gps_ok:
-            return self.mav.gps_raw_int_encode(int(self._sim_s * 1e6), 1, 0, 0, 0, 65535, 65535, 65535, 65535, 0)
-        cog = int(s.heading_deg * 100) % 36000
-        return self.mav.gps_raw_int_encode(int(self._sim_s * 1e6), 3, codec.deg_to_e7(lat), codec.deg_to_e7(lon),
-                                           codec.m_to_mm(alt), 80, 120, int(s.ground_speed_m_s * 100), cog, 14)
-
-    def _attitude(self) -> mavlink.MAVLink_message:
-        s = self.fc.state
-        yaw = math.radians(((s.heading_deg + 180.0) % 360.0) - 180.0)
-        pitch = -min(0.3, s.ground_speed_m_s / 50.0)
-        return self.mav.attitude_encode(self.time_boot_ms(), 0.0, pitch, yaw, 0.0, 0.0, 0.0)
-
-    def _vfr_hud(self) -> mavlink.MAVLink_message:
-        s = self.fc.state
-        _, _, alt = self.fc.position()
-        throttle = 50 if self.fc.in_air else 0
-        return self.mav.vfr_hud_encode(s.ground_speed_m_s, s.ground_speed_m_s, int(s.heading_deg) % 360, throttle,
-                                       alt, s.vu_m_s)
-
     def _mission_current(self) -> Out:
-        fc = self.fc
-        total = len(fc.mission)
-        state = fc.mission_state if total else MissionState.NO_MISSION
-        mode = 1 if fc.mode is Mode.MISSION else (2 if total else 0)
-        return Out(self.mav.mission_current_encode(fc.current_seq, total, int(state), mode))
+        return Out(self.reports.mission_current(self.fc))
 
     def _home_position(self) -> Out:
-        lat, lon, alt = self.fc.home_position()
-        hn, he, hu = self.fc.home
-        msg = self.mav.home_position_encode(codec.deg_to_e7(lat), codec.deg_to_e7(lon), codec.m_to_mm(alt),
-                                            hn, he, -hu, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
-                                            int(self._sim_s * 1e6))
-        return Out(msg)
-
-    def _autopilot_version(self) -> mavlink.MAVLink_message:
-        version = (1 << 24) | (15 << 16) | (0 << 8) | 255  # 1.15.0 release
-        return self.mav.autopilot_version_encode(CAPABILITIES, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
-                                                 0x4D41, 0x5253, self.uid)
+        return Out(self.reports.home_position(self.fc, self._sim_s))
 
     def _build(self, msg_id: int) -> Out | None:
-        """One message of the given id (``None``: this vehicle does not produce it now)."""
-        if msg_id == HEARTBEAT:
-            return Out(self._heartbeat())
-        if msg_id == SYS_STATUS:
-            return Out(self._sys_status())
-        if msg_id == SYSTEM_TIME:
-            return Out(self.mav.system_time_encode(0, self.time_boot_ms()))
-        if msg_id == GPS_RAW_INT:
-            return Out(self._gps_raw())
-        if msg_id == ATTITUDE:
-            return Out(self._attitude())
-        if msg_id == GLOBAL_POSITION_INT:
-            return Out(self._global_position()) if self.fc.gps_ok else None
-        if msg_id == MISSION_CURRENT:
-            return self._mission_current()
-        if msg_id == VFR_HUD:
-            return Out(self._vfr_hud())
-        if msg_id == BATTERY_STATUS:
-            return Out(self._battery_status())
-        if msg_id == EXTENDED_SYS_STATE:
-            landed = int(self.fc.landed)
-            return Out(self.mav.extended_sys_state_encode(0, landed))
-        if msg_id == HOME_POSITION:
-            return self._home_position()
-        if msg_id == AUTOPILOT_VERSION:
-            return Out(self._autopilot_version())
-        return None
+        msg = self.reports.build(msg_id, self.fc, self._sim_s)
+        return None if msg is None else Out(msg)
 
     def _detection(self, r: Reading) -> Out:
         det = codec.Detection(seq=r.seq, time_s=r.t_s, lat_deg=r.lat_deg, lon_deg=r.lon_deg, alt_m=r.alt_m,
@@ -603,27 +393,10 @@ class SimVehicle:
         return []
 
 
-def _int(value: float, default: int | None = 0) -> int:
-    """A command parameter as an int (NaN, the "unset" value, gives ``default``)."""
-    if not math.isfinite(value):
-        return default  # type: ignore[return-value]
-    return int(value)
-
-
 def _param_name(raw: object) -> str:
     if isinstance(raw, bytes):
         raw = raw.decode("ascii", "replace")
     return str(raw).split("\x00", 1)[0]
 
 
-def _as_command(msg: Any) -> _Command:
-    if msg.get_type() == "COMMAND_INT":
-        x = msg.x / 1e7 if msg.frame != MavFrame.MISSION else float(msg.x)
-        y = msg.y / 1e7 if msg.frame != MavFrame.MISSION else float(msg.y)
-        params = (msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z)
-        return _Command(int(msg.command), tuple(float(v) for v in params), int(msg.frame), 0, True)  # type: ignore[arg-type]
-    params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
-    return _Command(int(msg.command), tuple(float(v) for v in params), 0, int(msg.confirmation), False)  # type: ignore[arg-type]
-
-
-__all__ = ["LandedState", "SimVehicle", "VehicleConfig"]
+__all__ = ["SimVehicle", "VehicleConfig"]
