@@ -8,7 +8,7 @@ from fastapi import APIRouter
 
 from api.deps import OperatorDep, ServiceDep
 from api.routes._common import WRITE_ERRORS
-from api.schemas import ActionIn, ActionOut
+from api.schemas.inputs import ActionIn, ActionOut
 
 router = APIRouter(prefix="/missions/{mission_id}", tags=["inputs"])
 

@@ -10,7 +10,7 @@ from fastapi import APIRouter, Body
 from api.deps import OperatorDep, ServiceDep
 from api.errors import InvalidRequest
 from api.routes._common import WRITE_ERRORS
-from api.schemas import Accepted, CellDetection, DetectionBatch, DetectionIn
+from api.schemas.inputs import Accepted, CellDetection, DetectionBatch, DetectionIn
 from mission import Reading
 
 router = APIRouter(prefix="/missions/{mission_id}", tags=["inputs"])

@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query
 
 from api.deps import ServiceDep, ViewerDep
 from api.routes._common import READ_ERRORS
-from api.schemas import EventsPage
+from api.schemas.status import EventsPage
 from mission import event_to_dict
 
 router = APIRouter(prefix="/missions/{mission_id}", tags=["log"])

@@ -8,7 +8,7 @@ from fastapi import APIRouter
 
 from api.deps import ServiceDep, ViewerDep
 from api.routes._common import READ_ERRORS
-from api.schemas import GuidanceOut
+from api.schemas.guidance import GuidanceOut
 
 router = APIRouter(prefix="/missions/{mission_id}", tags=["guidance"])
 

@@ -10,7 +10,7 @@ from fastapi import APIRouter
 
 from api.deps import ServiceDep, VehiclesDep, ViewerDep
 from api.heatmap import colormap_spec
-from api.schemas import ErrorOut, HealthOut, WhoAmI
+from api.schemas.status import ErrorOut, HealthOut, WhoAmI
 
 router = APIRouter(tags=["health"])
 

@@ -9,7 +9,7 @@ from fastapi import APIRouter
 
 from api.deps import ServiceDep, ViewerDep
 from api.routes._common import READ_ERRORS
-from api.schemas import MetricsOut
+from api.schemas.status import MetricsOut
 from mission import compute_metrics
 
 router = APIRouter(prefix="/missions/{mission_id}", tags=["log"])

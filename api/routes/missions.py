@@ -13,7 +13,7 @@ from fastapi import APIRouter, Body, status
 from api.deps import OperatorDep, ServiceDep, SettingsDep, ViewerDep
 from api.errors import InvalidRequest
 from api.routes._common import READ_ERRORS, WRITE_ERRORS
-from api.schemas import CommandIn, EndIn, MissionCreate, MissionList, MissionOut, SetCondition
+from api.schemas.missions import CommandIn, EndIn, MissionCreate, MissionList, MissionOut, SetCondition
 from api.service import MissionService
 from mission import (STUDY_GRID, AreaSpec, GridSpec, MissionConfig, Scenario, SearchArea, SensorModel, SpecError,
                      lay_grid)

@@ -12,7 +12,7 @@ from api.deps import ServiceDep, ViewerDep
 from api.heatmap import heatmap_png, pmf_geojson
 from api.kmz import pmf_kmz
 from api.routes._common import READ_ERRORS
-from api.schemas import PmfOut
+from api.schemas.guidance import PmfOut
 
 KMZ = "application/vnd.google-earth.kmz"
 router = APIRouter(prefix="/missions/{mission_id}", tags=["guidance"])

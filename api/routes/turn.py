@@ -8,7 +8,7 @@ from fastapi import APIRouter
 
 from api.deps import ServiceDep, VehiclesDep, ViewerDep
 from api.routes._common import READ_ERRORS
-from api.schemas import TurnOut
+from api.schemas.guidance import TurnOut
 
 router = APIRouter(prefix="/missions/{mission_id}", tags=["vehicles"])
 
