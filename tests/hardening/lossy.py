@@ -1,6 +1,6 @@
 """A ``mars demo`` round with the link engineer's lossy UDP proxy between the service and the simulated fleet.
 
-:class:`ProxiedRound` is :class:`mars.commands.demo.DemoRun` (same fleet, composition root, adapter, uvicorn
+:class:`ProxiedRound` is :class:`mars.demo_run.DemoRun` (same fleet, composition root, adapter, uvicorn
 server and simulated person) except that the vehicle adapter reaches the fleet through a :class:`LossyProxy`
 with the spec's default transfer timeouts, and every
 reading a simulated vehicle produces is recorded as ``(system id, seq, row, col, present)``: the sim's own
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mars.commands.demo import DemoOptions, DemoRun
+from mars.demo_run import DemoOptions, DemoRun
 from sim_vehicle.sensor import Reading as SimReading
 from tests.mavlink_io.lossy_proxy import Faults, LossyProxy
 

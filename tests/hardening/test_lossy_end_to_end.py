@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from mars.commands.demo import DemoOptions
+from mars.demo_run import DemoOptions
 from mission import Reading
 from tests.hardening.lossy import ProxiedRound
 from tests.mavlink_io.lossy_proxy import Faults

@@ -12,7 +12,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from mars.commands.demo import DemoOptions, DemoRun
+from mars.demo_run import DemoOptions, DemoRun
 from mission import EventStore, PersonActed, PersonMoved
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]

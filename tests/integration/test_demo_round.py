@@ -13,7 +13,8 @@ from typing import Any
 import httpx
 import pytest
 
-from mars.commands.demo import DemoOptions, DemoRun, metrics_table
+from mars.commands.demo import metrics_table
+from mars.demo_run import DemoOptions, DemoRun
 from mission import LinkStateChanged, Reading
 from tests.waiting import until
 
