@@ -15,7 +15,7 @@ from pydantic import BaseModel
 
 from api.deps import OperatorDep, ViewerDep
 from api.routes._common import READ_ERRORS, WRITE_ERRORS
-from api.schemas import ErrorOut
+from api.schemas.status import ErrorOut
 
 if TYPE_CHECKING:  # psycopg is imported only by servers on PostgreSQL
     from api.followers import Followers
