@@ -40,6 +40,16 @@ def _next_guidance(ws: ClientConnection) -> dict[str, Any]:
             return msg  # type: ignore[no-any-return]
 
 
+def _kill_and_take_over(a: Serve, b: Serve, mission_id: str) -> dict[str, Any]:
+    """SIGKILL ``a``; once its lease of ``mission_id`` ran out, take the mission over on ``b``."""
+    a.kill9()
+    wait_until(lambda: b.http.get(f"/api/v1/missions/{mission_id}/lease").json()["expired"], "A's lease to run out",
+               timeout_s=60)
+    took = b.http.post(f"/api/v1/missions/{mission_id}/takeover")
+    assert took.status_code == 200, took.text
+    return took.json()  # type: ignore[no-any-return]
+
+
 def _views(server: Serve, mission_id: str) -> dict[str, Any]:
     return {p: server.http.get(f"/api/v1/missions/{mission_id}{p}").json() for p in ("/pmf", "/guidance", "/vehicles")}
 
@@ -93,13 +103,9 @@ def test_a_headset_on_b_follows_a_mission_of_a_then_b_takes_it_over(pg_cluster: 
         a.stop()
         b.stop()
         raise
-    a.kill9()
     try:
-        wait_until(lambda: b.http.get("/api/v1/missions/red/lease").json()["expired"], "A's lease to run out",
-                   timeout_s=60)
-        took = b.http.post("/api/v1/missions/red/takeover")
-        assert took.status_code == 200, took.text
-        assert took.json()["previous_owner"] == "team-a" and took.json()["here"] and not took.json()["read_only"]
+        took = _kill_and_take_over(a, b, "red")
+        assert took["previous_owner"] == "team-a" and took["here"] and not took["read_only"]
         assert _views(b, "red") == views_before
         log_after = b.http.get("/api/v1/missions/red/events?limit=1000").json()["items"]
         assert log_after[:len(log_before)] == log_before and max(acked) <= log_after[-1]["seq"]  # nothing lost
@@ -175,13 +181,8 @@ def test_a_live_mission_taken_over_flies_on_from_the_new_owner(pg_cluster: PgClu
         a.stop()
         b.stop()
         raise
-    a.kill9()
     try:
-        wait_until(lambda: b.http.get("/api/v1/missions/live/lease").json()["expired"], "A's lease to run out",
-                   timeout_s=60)
-        took = b.http.post("/api/v1/missions/live/takeover")
-        assert took.status_code == 200, took.text
-        at = took.json()["last_event_seq"]
+        at = _kill_and_take_over(a, b, "live")["last_event_seq"]
         wait_until(lambda: seq_on_b() > at + 4, "B's own drones to fly on", timeout_s=60)  # nobody else writes
         kinds = {e["event"]["type"] for e in b.http.get(f"/api/v1/missions/live/events?since={at}").json()["items"]}
         assert "DroneMoved" in kinds and "Reading" in kinds
