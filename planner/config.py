@@ -80,6 +80,13 @@ class PlannerConfig:
     #: actions charged, in the layouts without a target there, for stepping onto a cell likely enough that the
     #: person must act on it before leaving (a wasted act)
     sample_enter_cost: float = 0.0
+    #: hysteresis of the ``"hindsight"`` route: the previous route is kept unless the new one costs less, in the
+    #: same layouts, by ``sample_hysteresis_margin`` actions plus ``sample_hysteresis_se`` standard errors of the
+    #: paired difference; both routes priced over their first ``sample_hysteresis_steps`` actions, each followed
+    #: by the best walk on in every layout (0: the whole routes)
+    sample_hysteresis_margin: float = 0.1
+    sample_hysteresis_se: float = 0.0
+    sample_hysteresis_steps: int = 1
     #: the look-ahead drone's discount of its second leg (squared for the third)
     lookahead_gamma: float = 0.8
     #: weight of the discounted best cell anywhere at the end of the second leg
@@ -122,8 +129,10 @@ class PlannerConfig:
             raise ConfigError("sample_detonation_cost", f"must be >= 0, got {self.sample_detonation_cost}")
         if not 0.0 <= self.lookahead_gamma < 1.0:
             raise ConfigError("lookahead_gamma", f"must be in [0, 1), got {self.lookahead_gamma}")
-        if self.hysteresis_margin < 0:
-            raise ConfigError("hysteresis_margin", f"must be >= 0, got {self.hysteresis_margin}")
+        for name in ("hysteresis_margin", "sample_hysteresis_margin", "sample_hysteresis_se",
+                     "sample_hysteresis_steps"):
+            if getattr(self, name) < 0:
+                raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
 
     @property
     def drones(self) -> str:

@@ -10,8 +10,12 @@ comparison), so small differences are real differences of the plans, not samplin
 The route shown (up to and including the first act) follows the least-cost action from each cell in turn, on the
 same layouts, never stepping back onto a cell already on it, never acting where no layout has a target.
 Hysteresis: the previous route's remainder is kept unless the new route costs less, on the same layouts, by
-``hysteresis_margin`` actions plus twice the standard error of the paired difference (so a new draw of layouts
-alone does not flip the route).
+``sample_hysteresis_margin`` actions (plus ``sample_hysteresis_se`` standard errors of the paired difference),
+both priced over their first ``sample_hysteresis_steps`` actions followed by the best walk on. Every plan of a
+mission draws its layouts from the same random numbers (:func:`planner.step.plan_step`), so a plan differs from
+the last only where the belief did and a fresh draw alone does not flip the route. Whole routes are not compared:
+a kept route walks on to its act however the readings of the turn changed the cells after its first step, and
+that made the person act on cells the drone had just read empty (docs/planner.md, "Hysteresis on the next action").
 """
 
 from __future__ import annotations
@@ -246,10 +250,10 @@ def plan_route(layouts: Layouts, start: Cell, open_cells: BoolArray, *, max_step
     return Route(start=start, actions=tuple(actions), path=tuple(path)), best_cost
 
 
-def _follow(layouts: Layouts, route: Route) -> _Walker:
+def _follow(layouts: Layouts, route: Route, steps: int = 0) -> _Walker:
     w = layouts.start(route.start)
     step = 1
-    for name in route.actions:
+    for name in route.actions[:steps or None]:
         if name == "act":
             w = layouts.acted(w)
         else:
@@ -258,9 +262,10 @@ def _follow(layouts: Layouts, route: Route) -> _Walker:
     return w
 
 
-def route_costs(layouts: Layouts, route: Route) -> FloatArray:
-    """``(layouts,)``: the cost of following ``route`` (then the best walk on) in each layout."""
-    return layouts.costs(_follow(layouts, route))
+def route_costs(layouts: Layouts, route: Route, steps: int = 0) -> FloatArray:
+    """``(layouts,)``: the cost of following ``route`` (its first ``steps`` actions; 0: all), then the best walk
+    on, in each layout."""
+    return layouts.costs(_follow(layouts, route, steps))
 
 
 def next_act(layouts: Layouts, route: Route, open_cells: BoolArray, max_steps: int,
@@ -318,15 +323,17 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
         old = None
     route, kept, kept_line = new, False, None
     if old is not None and old.actions != new.actions:
-        # paired: the same layouts price both routes; switch only when the new one is shorter by the margin
-        # and by more than twice the standard error of the difference (no flips on sampling noise)
-        diff = route_costs(layouts, old) - route_costs(layouts, new)
+        # paired: the same layouts price both routes' next actions; switch only when the new one is shorter by
+        # the margin (and the standard errors of the difference asked for)
+        steps = config.sample_hysteresis_steps
+        diff = route_costs(layouts, old, steps) - route_costs(layouts, new, steps)
         gain = float(diff.mean()) if diff.size else 0.0
-        noise = 2.0 * float(diff.std(ddof=1)) / np.sqrt(diff.size) if diff.size > 1 else 0.0
-        if gain <= config.hysteresis_margin + noise:
+        noise = config.sample_hysteresis_se * float(diff.std(ddof=1)) / np.sqrt(diff.size) if diff.size > 1 else 0.0
+        margin = config.sample_hysteresis_margin + noise
+        if gain <= margin:
             route, kept = old, True
             kept_line = (f"Route kept: the new one was only {max(gain, 0.0):.2f} actions shorter in the same "
-                         f"{layouts.size} layouts (margin {config.hysteresis_margin + noise:.2f}).")
+                         f"{layouts.size} layouts (margin {margin:.2f}).")
     elif old is not None:
         route = old
     a = route.act_cell

@@ -27,6 +27,8 @@ FloatArray = npt.NDArray[np.floating]
 BoolArray = npt.NDArray[np.bool_]
 OPPOSITE = {"N": "S", "S": "N", "E": "W", "W": "E"}
 _DIRECTION = {(-1, 0): "N", (1, 0): "S", (0, 1): "E", (0, -1): "W"}
+#: The ``"hindsight"`` layouts' seed (followed by ``plan_arrays``' ``sample_seed``; :func:`plan_step` adds none).
+LAYOUT_SEED = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,7 +53,6 @@ def plan_step(state: MissionState, memory: GuidanceMemory | None, config: Planne
         goals_left=state.goals_left, fp_rate=state.sensor.fp_rate, fn_rate=state.sensor.fn_rate,
         memory=memory, config=config, new_events=new_events, robots=robots,
         targets_known=state.config.targets_known, walls=state.config.walls if state.config.area is not None else None,
-        sample_seed=(state.n_events,),
     )
 
 
@@ -66,9 +67,11 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
 
     ``targets_known``: ``goals_left`` is the exact number of targets left (the study's rule); the ``"mars"``
     and ``"hindsight"`` variants then plan on the PMF held to that number (the shown PMF and the explanations
-    stay on ``pmf``). ``sample_seed`` (with ``config.seed``) seeds the ``"hindsight"`` layouts; :func:`plan_step`
-    passes the mission's event count, so a restart replays to the same recommendation and a round served over
-    HTTP draws the same layouts as the same round in the evaluator (whatever the mission is called).
+    stay on ``pmf``). ``sample_seed`` (after :data:`LAYOUT_SEED`) seeds the ``"hindsight"`` layouts.
+    :func:`plan_step` passes none: every plan of a mission draws its layouts from the same random numbers (common
+    random numbers), so two plans differ only where the belief did, not by a fresh draw; a restart replays to the
+    same recommendations, and a round served over HTTP draws the evaluator's layouts (whatever the mission is
+    called and whatever ``config.seed`` is: that seeds the random-walk drones only).
     """
     pmf = np.asarray(pmf, dtype=np.float64)
     plan_pmf = pmf
@@ -88,7 +91,7 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
                     memory=dataclasses.replace(mem, pmf=pmf.copy(), person=person, turn=mem.turn + 1))
     solutions: dict[str, object] = dict(mem.solutions)
     count = k if targets_known and abs(goals_left - k) < 1e-6 else None
-    rng = np.random.default_rng([config.seed, *[int(x) & 0xFFFFFFFF for x in sample_seed]])
+    rng = np.random.default_rng([LAYOUT_SEED, *[int(x) & 0xFFFFFFFF for x in sample_seed]])
     guidance, route, last_move, switchbacks = _guidance(plan_pmf, pmf, resolved, person, goals_left, mem, config,
                                                          new_events, solutions, _Sampling(count, rng), walls)
     legs = _legs(pmf, plan_pmf, drones if robots else {}, person, route, fp_rate, fn_rate, mem, config, solutions,

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mission import STUDY_GRID, MissionConfig, MissionCreated, Reading, Scenario, apply, initial_state
-from mission.events import Event, PersonMoved
+from mission.events import Event, GuidancePlanned, PersonMoved
 from mission.state import MissionState
 from planner import GuidanceMemory, PlannerConfig, plan_arrays, plan_step
 from tests.planner.test_tour import brute_walk
@@ -115,26 +115,59 @@ def test_replaying_the_same_events_gives_the_same_guidance() -> None:
     assert first == again
 
 
-def test_hysteresis_keeps_the_route_on_a_tie_and_switches_on_a_clear_gain() -> None:
+def _two_goals() -> tuple[np.ndarray, Cell, Cell, GuidanceMemory]:
+    """One target, equally likely at (0, 4) and (4, 0), four steps from the person either way."""
     pmf = np.full((5, 9), 0.001)
     pmf[0, 4] = 0.9
     pmf[4, 0] = 0.9
-    plan = _plan(pmf, (0, 0), 1)
+    plan = _plan(pmf, (0, 0), 1, seed=())
     first = plan.guidance.act_cell
     assert first in {(0, 4), (4, 0)}
-    other = (4, 0) if first == (0, 4) else (0, 4)
-    # new layouts (another event seq) and a little noise on the other cell: not better by the margin -> kept
-    for seq in range(3, 9):
+    return pmf, first, (4, 0) if first == (0, 4) else (0, 4), plan.memory
+
+
+def test_hysteresis_keeps_the_route_on_a_near_tie_and_switches_on_a_clear_gain() -> None:
+    pmf, first, other, memory = _two_goals()
+    # the next plans draw from the same random numbers (as plan_step does): a little more weight on the other
+    # cell moves a few layouts, not the route
+    for nudge in range(1, 7):
         pmf2 = pmf.copy()
-        pmf2[other] = 0.9 + 0.001 * seq
-        kept = _plan(pmf2, (0, 0), 1, memory=plan.memory, seed=(1, seq)).guidance
+        pmf2[other] = 0.9 + 0.001 * nudge
+        kept = _plan(pmf2, (0, 0), 1, memory=memory, seed=()).guidance
         assert kept.act_cell == first and not kept.changed
     # the first goal nearly ruled out -> switch, and the explanation says from where
     pmf3 = pmf.copy()
     pmf3[first] = 0.01
-    moved = _plan(pmf3, (0, 0), 1, memory=plan.memory, seed=(1, 4)).guidance
+    moved = _plan(pmf3, (0, 0), 1, memory=memory, seed=()).guidance
     assert moved.act_cell == other and moved.changed
     assert any(line.startswith(f"Changed from ({first[0]}, {first[1]})") for line in moved.explanation)
+
+
+def test_hysteresis_with_the_standard_error_term_survives_fresh_draws() -> None:
+    # fresh layouts every plan (another sample seed) make a 50/50 choice flip by sampling noise alone; the
+    # standard-error term of the paired difference keeps the route
+    strict = HS.with_(sample_hysteresis_se=2.0, sample_hysteresis_margin=0.5)
+    pmf, first, other, _ = _two_goals()
+    memory = _plan(pmf, (0, 0), 1, seed=(), config=strict).memory
+    flips = 0
+    for seq in range(3, 9):
+        pmf2 = pmf.copy()
+        pmf2[other] = 0.9 + 0.001 * seq
+        kept = _plan(pmf2, (0, 0), 1, memory=memory, seed=(1, seq), config=strict).guidance
+        assert kept.act_cell == first and not kept.changed
+        loose = _plan(pmf2, (0, 0), 1, memory=memory, seed=(1, seq), config=HS.with_(sample_hysteresis_margin=0.0))
+        flips += loose.guidance.act_cell != first
+    assert flips > 0  # without either term the fresh draws do flip it (so the test above can fail)
+
+
+def test_plan_steps_on_the_same_belief_draw_the_same_layouts() -> None:
+    # later in the mission (more events, the same belief): the same layouts, so the same shares, to the percent
+    state = _state()
+    first = plan_step(state, None, HS).guidance
+    for _ in range(3):
+        state = apply(state, GuidancePlanned(t_s=1.0))
+        again = plan_step(state, None, HS).guidance
+        assert (again.actions, again.explanation) == (first.actions, first.explanation)
 
 
 def test_unknown_count_and_many_targets_still_give_a_route() -> None:
