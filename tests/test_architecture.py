@@ -211,3 +211,72 @@ def test_the_code_table_check_catches_a_copy(tmp_path: Path) -> None:
     spec.loader.exec_module(module)
     assert _mavlink_code_tables(module) == ["Result copies MAV_RESULT (ACCEPTED, DENIED)",
                                             "Frame copies MAV_FRAME (GLOBAL_RELATIVE_ALT_INT)"]
+
+
+# -- no module in api/ parses MAVLink messages: mavlink_io turns them into typed observations --------------------
+#: a pymavlink message's methods: its type and header
+_MESSAGE_METHODS = {"get_type", "get_srcSystem", "get_srcComponent", "get_msgId", "get_seq", "get_header",
+                    "get_payload", "get_fieldnames"}
+#: what only mavlink_io may import: the wire message type, the dialect, the wire codec and framing
+_WIRE_MODULES = {"pymavlink", "mavlink_io.dialect", "mavlink_io.codec", "mavlink_io.framing"}
+
+
+def _mavlink_message_names() -> frozenset[str]:
+    from mavlink_io.dialect import mars
+
+    return frozenset(cls.msgname for cls in mars.mavlink_map.values())
+
+
+def _message_reads(path: Path) -> list[str]:
+    """Where a file parses a MAVLink message: calls a message method (``msg.get_type()``), reads a field by name
+    (``getattr(msg, "seq")``, ``_field(msg, "seq")``), names a message type (``"MISSION_CURRENT"``, as a type
+    test or a subscription filter does before it reads ``msg.seq``) or imports the wire types (``Message``, the
+    dialect, the codec)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    names = _mavlink_message_names()
+    found: list[str] = []
+    for node in ast.walk(tree):
+        where = f"line {getattr(node, 'lineno', 0)}"
+        if isinstance(node, ast.Call):
+            func = node.func
+            method = isinstance(func, ast.Attribute) and func.attr in _MESSAGE_METHODS
+            by_name = isinstance(func, ast.Name) and func.id in ("getattr", "_field") and len(node.args) >= 2 \
+                and "msg" in ast.unparse(node.args[0]).lower()
+            if method or by_name:
+                found.append(f"{where}: {ast.unparse(node)}")
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in names:
+            found.append(f"{where}: {node.value!r}")
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            if node.module in _WIRE_MODULES or node.module.startswith("pymavlink"):
+                found.append(f"{where}: from {node.module} import ...")
+            elif node.module == "mavlink_io" and any(a.name in ("codec", "dialect", "framing") for a in node.names):
+                found.append(f"{where}: from mavlink_io import {', '.join(a.name for a in node.names)}")
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name in _WIRE_MODULES or alias.name.startswith("pymavlink"):
+                    found.append(f"{where}: import {alias.name}")
+    return found
+
+
+def test_no_api_module_parses_mavlink_messages() -> None:
+    bad = []
+    for path in sorted((ROOT / "api").rglob("*.py")):
+        bad += [f"{path.relative_to(ROOT)} {where}" for where in _message_reads(path)]
+    assert bad == []
+    assert _message_reads(ROOT / "mavlink_io" / "telemetry.py")  # the check sees the place that does parse
+
+
+def test_the_message_check_catches_a_parser(tmp_path: Path) -> None:
+    bad = tmp_path / "m.py"
+    bad.write_text("from mavlink_io.codec import Message\n"
+                   "def f(msg, d):\n"
+                   "    if msg.get_type() == 'MISSION_CURRENT':\n"
+                   "        return _field(msg, 'total'), getattr(msg, 'mission_state', 0)\n"
+                   "    link.add_handler(on_reached, types={'MISSION_ITEM_REACHED'})\n"
+                   "    return d.tel.observe(msg, 0.0), d.get_srcSystem(), {'seq': 1, 'kind': 'done'}\n",
+                   encoding="utf-8")
+    found = _message_reads(bad)
+    for part in ("mavlink_io.codec", "msg.get_type()", "'MISSION_CURRENT'", "_field(msg, 'total')",
+                 "getattr(msg, 'mission_state'", "'MISSION_ITEM_REACHED'", "d.get_srcSystem()"):
+        assert any(part in f for f in found), (part, found)
+    assert len(found) == 7, found  # handing a message to mavlink_io, or a plain dict, is not parsing one

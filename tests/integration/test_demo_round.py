@@ -111,7 +111,7 @@ def test_vehicle_reboot_mid_leg_is_detected_and_its_leg_reuploaded() -> None:
             assert "rebooted" in states and states.index("connected", states.index("rebooted")) > 0
             assert run.adapter.stats["reboots"] == 1
             leg = seen["leg"]
-            assert leg.uploads == 2 and leg.done.is_set() and not leg.timed_out  # uploaded again, verified, flown
+            assert leg.uploads == 2 and leg.done and not leg.timed_out  # uploaded again, verified, flown
             assert 0 <= seen["reached_before"] < len(leg.cells) - 1
             assert run.fleet.status(1).in_air and run.fleet.status(1).armed
             _assert_each_detection_stored_once(run)
@@ -184,7 +184,7 @@ def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on() -> None:
             assert "lost" in states and "reconnected" in states[states.index("lost"):], states
             assert run.adapter.stats["losses"] == 1
             leg = seen["leg"]
-            assert leg.done.is_set() and not leg.timed_out
+            assert leg.done and not leg.timed_out
             # it flew its leg to the end while out of contact: once back, its mission status says so
             assert leg.uploads == 1, leg.to_dict()
             assert result.turns[1].legs["1"] == [list(c) for c in leg.cells]
@@ -207,7 +207,7 @@ def test_turns_complete_over_a_lossy_link() -> None:
             await _settled(run)
             stats = run.adapter.stats
             assert stats["leg_timeouts"] == 0
-            assert all(leg.done.is_set() for leg in run.adapter.missions[run.mission_id].legs.values())
+            assert all(leg.done for leg in run.adapter.missions[run.mission_id].legs.values())
             assert stats["uploads"] >= len([t for t in result.turns if t.legs])
             _assert_each_detection_stored_once(run)
             return result
@@ -264,8 +264,8 @@ def test_a_vehicle_lost_past_the_leg_timeout_flies_the_next_turns_leg_once_it_is
             result = await run.play(out=lambda _l: None, on_action=outage)
             assert run.adapter.stats["leg_timeouts"] == 1
             lost, nxt = seen["lost_leg"], seen["next_leg"]
-            assert lost.timed_out and not lost.done.is_set()
-            assert nxt.done.is_set() and not nxt.timed_out and nxt.uploads >= 1, nxt.to_dict()
+            assert lost.timed_out and not lost.done
+            assert nxt.done and not nxt.timed_out and nxt.uploads >= 1, nxt.to_dict()
             assert result.turns[2].legs["1"] == [list(c) for c in nxt.cells]
             return result
 
