@@ -77,6 +77,7 @@ class Followers:
 
         self.service.adapter_status["shared_store"] = self.status
         await self._sync()  # the missions of the other servers are served from the start
+        await anyio.to_thread.run_sync(self._warn_orphans)
         self._thread = threading.Thread(target=self.store.listen, args=(hint, connected, self._stop),
                                         name="mars-pg-listen", daemon=True)
         self._thread.start()
@@ -168,6 +169,17 @@ class Followers:
         self.service._missions[mission_id] = runtime
         log.info("following mission %s of server %s at event %d", mission_id, runtime.owned_by,
                  runtime.last_event_seq)
+
+    def _warn_orphans(self) -> None:
+        """Say which followed missions nobody writes any more (their owner's lease ran out): a server restarted
+        without its ``--server-id`` finds its own missions so."""
+        for runtime in self.service.missions():
+            lease = self.store.lease(runtime.mission_id) if runtime.owned_by is not None else None
+            if lease is not None and lease.expired and not runtime.state.ended:
+                log.warning("mission %s is owned by server %r, whose lease ran out %.0f s ago: it is read-only here "
+                            "until taken over (POST /api/v1/missions/%s/takeover), or until a server started with "
+                            "--server-id %s writes it again", runtime.mission_id, lease.owner or "nobody",
+                            -lease.expires_in_s, runtime.mission_id, lease.owner)
 
     def _event_at(self, mission_id: str, seq: int) -> Event:
         return self.store.events(mission_id, since=seq - 1, limit=1)[0][1]

@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import contextlib
 import json
+import select
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +18,7 @@ import pytest
 from websockets.sync.client import ClientConnection, connect
 
 from bench._pgcluster import PgCluster
+from mission.pgstore import PgStore
 from tests.api.conftest import VIEWER
 from tests.api.test_crash import ROOT, Serve
 from tests.pg import pg_cluster  # noqa: F401 -- the fixture
@@ -188,3 +191,41 @@ def test_a_live_mission_taken_over_flies_on_from_the_new_owner(pg_cluster: PgClu
         assert "DroneMoved" in kinds and "Reading" in kinds
     finally:
         b.stop()
+
+
+def _stderr_until(server: Serve, text: str, timeout_s: float = 60) -> str:
+    """``server``'s further stderr lines until one holds ``text`` (an AssertionError with them after the bound)."""
+    assert server.proc.stderr is not None
+    seen: list[str] = []
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([server.proc.stderr], [], [], 0.5)
+        if ready:
+            line = server.proc.stderr.readline()
+            seen.append(line)
+            if text in line:
+                return line
+            if not line:
+                break
+    raise AssertionError(f"{text!r} never appeared in:\n{''.join(seen)}")
+
+
+def test_a_server_restarted_under_another_id_serves_its_old_missions_read_only_and_says_so(
+        pg_cluster: PgCluster) -> None:  # noqa: F811
+    url = pg_cluster.create_database("orphan")
+    first = Serve(url, "--server-id", "first", "--lease-s", "0.5")
+    try:
+        assert first.http.post("/api/v1/missions", json={"mission_id": "old"}).status_code == 201
+    finally:
+        first.kill9()
+    with PgStore(url, writer=False) as reader:
+        wait_until(lambda: reader.lease("old").expired, "the first server's lease to run out")  # type: ignore[union-attr]
+    second = Serve(url, "--server-id", "second")
+    try:
+        line = _stderr_until(second, "mission old is owned by server 'first', whose lease ran out")
+        assert "--server-id first" in line
+        assert second.http.post("/api/v1/missions/old/end", json={"reason": "x"}).status_code == 409
+        assert second.http.post("/api/v1/missions/old/takeover").status_code == 200
+        assert second.http.post("/api/v1/missions/old/end", json={"reason": "done"}).status_code == 200
+    finally:
+        second.stop()
