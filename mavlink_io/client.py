@@ -29,7 +29,8 @@ from mavlink_io.errors import (
 )
 from mavlink_io.items import MissionItem, MissionType
 from mavlink_io.link import Link, Vehicle
-from mavlink_io.mission_protocol import Clear, Download, Timeouts, Upload
+from mavlink_io.mission_download import Download
+from mavlink_io.mission_protocol import Clear, Timeouts, Upload
 from mavlink_io.telemetry import MissionProgress, TelemetryIn
 from mavlink_io.urls import LinkUrl
 from mission.events import Event

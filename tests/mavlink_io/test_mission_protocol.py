@@ -11,7 +11,8 @@ from mavlink_io import codec
 from mavlink_io.codec import Codec
 from mavlink_io.errors import MissionRejectedError, MissionResult, MissionTimeoutError
 from mavlink_io.items import Cmd, MissionItem, MissionType, missions_match
-from mavlink_io.mission_protocol import Clear, Download, Timeouts, Upload
+from mavlink_io.mission_download import Download
+from mavlink_io.mission_protocol import Clear, Timeouts, Upload
 from tests.mavlink_io.memnet import Faults, MemNet, StrictSequentialPeer, VehiclePeer
 
 GCS = Codec(250, 190)
