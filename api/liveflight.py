@@ -62,3 +62,41 @@ async def fly(runtime: MissionRuntime, *, speedup: float = 1.0) -> None:
             return
         except EventError:  # the person ended or reshaped the mission between our look and our submit
             log.debug("mission %s: simulated flight step refused", runtime.mission_id, exc_info=True)
+
+
+class LiveFlights:
+    """The simulated live flights of a service's missions, one background task each (the base of
+    :class:`api.service.MissionService`)."""
+
+    drone_source: str
+    live_speedup: float
+
+    def __init__(self) -> None:
+        self._flights: dict[str, asyncio.Task[None]] = {}
+
+    def _start_flight(self, runtime: MissionRuntime) -> None:
+        """Live pacing, simulated drones, a scenario: fly the drones in real time (see :mod:`api.liveflight`)."""
+        cfg = runtime.config
+        if (cfg.pacing != "live" or self.drone_source != "simulated" or cfg.scenario is None or runtime.state.ended
+                or runtime.mission_id in self._flights):
+            return
+        task = asyncio.create_task(fly(runtime, speedup=self.live_speedup), name=f"flight-{runtime.mission_id}")
+        self._flights[runtime.mission_id] = task
+        task.add_done_callback(lambda t: self._flight_done(runtime.mission_id, t))
+
+    def _stop_flight(self, mission_id: str) -> None:
+        task = self._flights.pop(mission_id, None)
+        if task is not None:
+            task.cancel()
+
+    def _flight_done(self, mission_id: str, task: asyncio.Task[None]) -> None:
+        self._flights.pop(mission_id, None)
+        if not task.cancelled() and task.exception() is not None:
+            log.error("mission %s: simulated flight stopped: %r", mission_id, task.exception())
+
+    async def stop(self) -> None:
+        """Stop the background flights (the lifespan calls this at shut-down)."""
+        tasks = list(self._flights.values())
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)

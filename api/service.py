@@ -4,7 +4,9 @@ Every input goes through :meth:`MissionRuntime.submit`: the events are checked a
 changes nothing), appended to the store (durable before anything is acknowledged), folded into the state, then
 the mission is planned off the event loop and the changes are broadcast on the mission's :class:`Hub`. The turn
 (Algorithm 1) and the rules of an action are :mod:`planner.turns` and :mod:`mission.rules`, the functions the
-evaluator plays; docs/architecture.md describes the order and how the log records where plans were made.
+evaluator plays; docs/architecture.md describes the order and how the log records where plans were made. What a
+runtime shows and publishes is :class:`api.runtime_views.RuntimeViews`, the live simulated flights
+:class:`api.liveflight.LiveFlights`, its snapshots :mod:`api.snapshots`.
 """
 
 from __future__ import annotations
@@ -21,31 +23,22 @@ from typing import Any, Literal
 import anyio
 
 from api.errors import InvalidRequest, MissionEnded, MissionNotFound
-from api.hub import ALL_CONDITIONS, Client, Hub, encode
+from api.hub import Hub
 from api.plan_view import AlertView, PlanView, default_config, make_plan, view_plan_of
-from api.snapshots import capture, newest_image, restore
+from api.liveflight import LiveFlights
+from api.runtime_views import SEQ_PER_EVENT, DroneSource, RuntimeViews
+from api.snapshots import newest_image, restore, save_if_due
 from api.views import (
     PATH_CONDITIONS,
-    PMF_CONDITIONS,
     CellCentres,
-    guidance_view,
-    mission_view,
-    pmf_view,
-    snapshot_view,
-    turn_view,
-    vehicle_view,
 )
 from mission import (
-    BatteryStatus,
     Detonation,
-    DroneMoved,
     Environment,
     Event,
     Grid,
     GuidancePlanned,
-    ItemReached,
     LegAssigned,
-    LinkStateChanged,
     MissionConfig,
     MissionCreated,
     MissionState,
@@ -55,7 +48,6 @@ from mission import (
     PersonMoved,
     Reading,
     Store,
-    StoreError,
     accepted_after_end,
     apply,
     fold_flagging,
@@ -66,20 +58,14 @@ from planner.turns import MARKERS, DroneTurn, PlanKind, drone_turn, fold, input_
 
 log = logging.getLogger(__name__)
 
-DroneSource = Literal["simulated", "vehicles"]
 PlanListener = Callable[["MissionRuntime", PlanView, frozenset[int]], Awaitable[None] | None]
-#: Stream seq = SEQ_PER_EVENT * (store seq of the last event folded) + a counter: strictly increasing, and it
-#: stays so across restarts because the store's seq does.
-SEQ_PER_EVENT = 1000
-_VEHICLE_EVENTS = (DroneMoved, LegAssigned, ItemReached, BatteryStatus, LinkStateChanged)
-#: What a vehicle may still report after the mission ended (it is still flying home).
 #: Inputs that are always followed by a plan; a restart that finds one of them after the last plan re-plans.
 _PLANNED_INPUTS = (Reading, PersonMoved, PersonActed, Detonation)
 #: Events between snapshots: a restart replays at most about this many (~1 ms each) after loading the newest.
 SNAPSHOT_EVERY = 500
 
 
-class MissionRuntime:
+class MissionRuntime(RuntimeViews):
     """One running mission. Use :meth:`MissionService.create` or :meth:`MissionService.start` to get one."""
 
     def __init__(self, service: MissionService, state: MissionState, *, last_event_seq: int,
@@ -114,40 +100,6 @@ class MissionRuntime:
     def simulated_turns(self) -> bool:
         """Turns pacing played here: simulated drones read the environment within the person's request."""
         return self.drone_source == "simulated" and self.config.pacing == "turns" and self.environment is not None
-
-    # -- views ------------------------------------------------------------------------------------------------
-    def mission_view(self) -> dict[str, Any]:
-        return mission_view(self.state, self.centres, last_event_seq=self.last_event_seq,
-                            planner=self.plan.planner if self.plan else "none", drone_source=self.drone_source)
-
-    def guidance_view(self) -> dict[str, Any]:
-        return guidance_view(self.state, self.plan, self.centres)
-
-    def pmf_view(self) -> dict[str, Any]:
-        return pmf_view(self.state)
-
-    def vehicles_view(self) -> list[dict[str, Any]]:
-        src = "simulated" if self.drone_source == "simulated" else "vehicle"
-        return [vehicle_view(self.state, sid, self.centres, source=src) for sid in sorted(self.state.drones)]
-
-    def turn_view(self) -> dict[str, Any]:
-        """The turn phase of a mission whose drones fly here (simulated): always the person's turn."""
-        return turn_view(self.state, phase="person", turns_flown=self.turns_flown)
-
-    def snapshot(self, condition: str) -> dict[str, Any]:
-        return snapshot_view(condition, self.mission_view(), self.vehicles_view(),
-                             self.pmf_view() if condition in PMF_CONDITIONS else None,
-                             self.guidance_view(), self.alerts)
-
-    def snapshot_text(self, client: Client, reason: str = "resync") -> str:
-        """The wire text of a snapshot for ``client``; marks the client as up to date (no await inside).
-
-        ``reason``: "connect" (a new client), "resume-gap" (``?since=`` could not be served from the history),
-        "resync" (the client fell behind, asked for one, or the mission's condition changed).
-        """
-        client.last_seq = self.hub.last_seq
-        data = {"reason": reason, **self.snapshot(client.condition)}
-        return encode(self.hub.last_seq, "snapshot", self.mission_id, data)
 
     def add_plan_listener(self, listener: PlanListener) -> None:
         self._listeners.append(listener)
@@ -243,21 +195,8 @@ class MissionRuntime:
         self.state = after
         self.last_event_seq = seqs[-1] if seqs else self.last_event_seq
         self._adopt(plan)
-        await self._snapshot_if_due(in_marks=kind == "legs")
+        await save_if_due(self, self.service.snapshot_every, in_marks=kind == "legs")
         return _changed_legs(state, after)
-
-    async def _snapshot_if_due(self, *, in_marks: bool) -> None:
-        """Right after a plan, every ``snapshot_every`` events: save the runtime (a failure only costs restart time)."""
-        every = self.service.snapshot_every
-        if not every or self.last_event_seq - self.snapshot_seq < every:
-            return
-        seq = self.last_event_seq
-        try:
-            await anyio.to_thread.run_sync(lambda: self.service.store.save_snapshot(capture(self, in_marks=in_marks)))
-        except StoreError as exc:
-            log.warning("mission %s: no snapshot at event %d: %s", self.mission_id, seq, exc)
-        else:
-            self.snapshot_seq = seq
 
     def _adopt(self, plan: PlanView) -> None:
         self.plan = plan
@@ -281,30 +220,7 @@ class MissionRuntime:
         self._adopt(view_plan_of(turn.legs, "legs", new_events, variant=variant))
         self.pending.extend(flown)
         self._adopt(view_plan_of(turn.guidance, "guidance", flown, variant=variant))
-        await self._snapshot_if_due(in_marks=False)
-
-    def _broadcast(self, before: MissionState, batch: Sequence[Event], replanned: bool) -> None:
-        hub = self.hub
-        hub.advance(self.last_event_seq * SEQ_PER_EVENT)
-        if self.state.condition != before.condition:
-            hub.set_condition(self.state.condition)
-        # the recommendation first: it is what a headset waits for (arrow and combined)
-        if replanned or self.state.ended != before.ended:
-            hub.publish("guidance", self.guidance_view(), PATH_CONDITIONS)
-        if replanned and self.plan is not None:
-            for alert in self.plan.alerts:
-                hub.publish("alert", alert.to_dict(), ALL_CONDITIONS)
-        if self.state.belief is not before.belief:
-            hub.publish("pmf", self.pmf_view(), PMF_CONDITIONS)
-        moved = {e.system_id for e in batch if isinstance(e, _VEHICLE_EVENTS)}
-        moved |= {sid for sid, status in self.state.vehicles.items() if before.vehicles.get(sid) != status}
-        src = "simulated" if self.drone_source == "simulated" else "vehicle"
-        for sid in sorted(moved):
-            hub.publish("vehicle", vehicle_view(self.state, sid, self.centres, source=src))
-        # readings alone change only counters: the pmf message carries them, no mission message is needed
-        if (any(not isinstance(e, (*_VEHICLE_EVENTS, Reading)) for e in batch) or self.state.ended != before.ended
-                or self.state.paused != before.paused):
-            hub.publish("mission", self.mission_view(), ALL_CONDITIONS)
+        await save_if_due(self, self.service.snapshot_every, in_marks=False)
 
     async def _notify(self, planned: tuple[PlanView, frozenset[int]] | None) -> None:
         if planned is None:
@@ -384,12 +300,13 @@ def _changed_legs(before: MissionState, after: MissionState) -> frozenset[int]:
                      if before.vehicles.get(sid, None) is None or before.vehicles[sid].leg != after.vehicles[sid].leg)
 
 
-class MissionService:
+class MissionService(LiveFlights):
     """All missions of one store. ``start()`` rebuilds them; ``create()`` adds one."""
 
     def __init__(self, store: Store, *, queue_size: int = 64, history: int = 1024,
                  drone_source: DroneSource = "simulated", live_speedup: float = 1.0,
                  snapshot_every: int = SNAPSHOT_EVERY) -> None:
+        super().__init__()
         self.store = store
         #: events between snapshots of a mission (0: none, every restart replays the whole log)
         self.snapshot_every = snapshot_every
@@ -397,7 +314,6 @@ class MissionService:
         self.history = history
         self.drone_source: DroneSource = drone_source
         self.live_speedup = live_speedup
-        self._flights: dict[str, asyncio.Task[None]] = {}
         self.plan_listeners: list[PlanListener] = []
         #: status of each attached adapter by name (e.g. "tak"), shown in ``GET /api/v1/health``
         self.adapter_status: dict[str, Callable[[], dict[str, Any]]] = {}
@@ -473,35 +389,6 @@ class MissionService:
         await runtime.open()
         self._start_flight(runtime)
         return runtime
-
-    def _start_flight(self, runtime: MissionRuntime) -> None:
-        """Live pacing, simulated drones, a scenario: fly the drones in real time (see :mod:`api.liveflight`)."""
-        cfg = runtime.config
-        if (cfg.pacing != "live" or self.drone_source != "simulated" or cfg.scenario is None or runtime.state.ended
-                or runtime.mission_id in self._flights):
-            return
-        from api.liveflight import fly
-
-        task = asyncio.create_task(fly(runtime, speedup=self.live_speedup), name=f"flight-{runtime.mission_id}")
-        self._flights[runtime.mission_id] = task
-        task.add_done_callback(lambda t: self._flight_done(runtime.mission_id, t))
-
-    def _stop_flight(self, mission_id: str) -> None:
-        task = self._flights.pop(mission_id, None)
-        if task is not None:
-            task.cancel()
-
-    def _flight_done(self, mission_id: str, task: asyncio.Task[None]) -> None:
-        self._flights.pop(mission_id, None)
-        if not task.cancelled() and task.exception() is not None:
-            log.error("mission %s: simulated flight stopped: %r", mission_id, task.exception())
-
-    async def stop(self) -> None:
-        """Stop the background flights (the lifespan calls this at shut-down)."""
-        tasks = list(self._flights.values())
-        for task in tasks:
-            task.cancel()
-        await asyncio.gather(*tasks, return_exceptions=True)
 
     def get(self, mission_id: str) -> MissionRuntime:
         try:

@@ -22,8 +22,10 @@ from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import anyio
+
 from api.plan_view import AlertView, PlanView
-from mission import Event, MissionState, Snapshot, Store
+from mission import Event, MissionState, Snapshot, Store, StoreError
 
 if TYPE_CHECKING:
     from api.service import MissionRuntime
@@ -66,6 +68,20 @@ def capture(runtime: MissionRuntime, *, in_marks: bool) -> Snapshot:
                          runtime.memory, tuple(runtime.pending), runtime.turns_flown, tuple(runtime.alerts))
     return Snapshot(runtime.mission_id, runtime.last_event_seq, snapshot_format(),
                     pickle.dumps(image, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+async def save_if_due(runtime: MissionRuntime, every: int, *, in_marks: bool) -> None:
+    """Right after a plan, every ``every`` events (0: never): save the runtime's snapshot in its store (off the
+    loop, with the runtime's lock held); a failure only costs restart time."""
+    if not every or runtime.last_event_seq - runtime.snapshot_seq < every:
+        return
+    seq = runtime.last_event_seq
+    try:
+        await anyio.to_thread.run_sync(lambda: runtime.service.store.save_snapshot(capture(runtime, in_marks=in_marks)))
+    except StoreError as exc:
+        log.warning("mission %s: no snapshot at event %d: %s", runtime.mission_id, seq, exc)
+    else:
+        runtime.snapshot_seq = seq
 
 
 def newest_image(store: Store, mission_id: str, *, last_seq: int) -> RuntimeImage | None:

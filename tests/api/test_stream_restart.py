@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 from websockets.sync.client import connect
 
-from api.service import SEQ_PER_EVENT
+from api.runtime_views import SEQ_PER_EVENT
 from tests.api.conftest import LiveServer, make_settings
 
 pytestmark = pytest.mark.integration
