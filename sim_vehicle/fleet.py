@@ -27,7 +27,7 @@ from mission.grid import Grid
 from mission.scenario import STUDY_GRID, Scenario, default_starts
 from sim_vehicle.errors import SimConfigError, SimStateError, UnknownVehicleError
 from sim_vehicle.faults import FaultyChannel, LinkFaults
-from sim_vehicle.flight import Settings
+from sim_vehicle.flight_state import FlightSettings
 from sim_vehicle.modes import Flavour
 from sim_vehicle.outbox import Out, Peer
 from sim_vehicle.reports import DEFAULT_RATES_S
@@ -75,7 +75,7 @@ class SimFleet:
     def __init__(self, scenario: Scenario | None = None, url: str = "udpin://127.0.0.1:0", n: int = 1, *,
                  speedup: float = 1.0, flavour: Flavour | str = Flavour.PX4, seed: int | None = None,
                  faults: LinkFaults | None = None, rates_s: dict[int, float] | None = None,
-                 tick_hz: float = 50.0, settings: Settings | None = None, alt_tol_m: float = 2.0,
+                 tick_hz: float = 50.0, settings: FlightSettings | None = None, alt_tol_m: float = 2.0,
                  signing_key: bytes | None = None) -> None:
         if not 1 <= n <= MAX_VEHICLES:
             raise SimConfigError("n", f"must be in 1..{MAX_VEHICLES}, got {n}")
@@ -99,7 +99,7 @@ class SimFleet:
         self.tick_s = 1.0 / tick_hz
         rates = dict(DEFAULT_RATES_S)
         rates.update(rates_s or {})
-        base = settings or Settings(takeoff_alt_m=self.scenario.survey_alt_m)
+        base = settings or FlightSettings(takeoff_alt_m=self.scenario.survey_alt_m)
         starts = list(self.scenario.drone_starts)
         if len(starts) < n:
             starts += list(default_starts(self.scenario.grid, n)[1][len(starts):])
@@ -110,7 +110,7 @@ class SimFleet:
             lat, lon = (float(v) for v in self.grid.cell_center(*starts[i]))
             cfg = VehicleConfig(system_id=sid, home_lat_deg=lat, home_lon_deg=lon,
                                 home_alt_m=self.scenario.grid.origin_alt_m, flavour=self.flavour,
-                                settings=Settings(**{k: getattr(base, k) for k in base.__dataclass_fields__}),
+                                settings=FlightSettings(**{k: getattr(base, k) for k in base.__dataclass_fields__}),
                                 rates_s=tuple(rates.items()), survey_alt_m=self.scenario.survey_alt_m,
                                 alt_tol_m=alt_tol_m)
             rng = np.random.default_rng(vehicle_seeds[i])

@@ -10,7 +10,7 @@ import math
 import struct
 from dataclasses import dataclass
 
-from sim_vehicle.flight import Settings
+from sim_vehicle.flight_state import FlightSettings
 from sim_vehicle.modes import Flavour
 
 REAL32, INT32 = 9, 6  # MAV_PARAM_TYPE
@@ -20,7 +20,7 @@ REAL32, INT32 = 9, 6  # MAV_PARAM_TYPE
 class ParamDef:
     name: str
     kind: int
-    setting: str | None = None  # attribute of Settings it drives (None: stored only)
+    setting: str | None = None  # attribute of FlightSettings it drives (None: stored only)
     scale: float = 1.0  # wire value = setting * scale
     default: float = 0.0  # for stored-only parameters
 
@@ -52,7 +52,7 @@ _APM = (
 class ParamTable:
     """Named parameters of one vehicle, read and written through the MAVLink parameter protocol."""
 
-    def __init__(self, flavour: Flavour, settings: Settings, *, system_id: int) -> None:
+    def __init__(self, flavour: Flavour, settings: FlightSettings, *, system_id: int) -> None:
         self.flavour = flavour
         self.settings = settings
         self.defs = _PX4 if flavour is Flavour.PX4 else _APM

@@ -20,12 +20,8 @@ from mavlink_io.enums import AMSL_FRAMES, MavCmd, MavFrame, MavMissionType, MavR
 from mavlink_io.items import MissionItem
 from sim_vehicle.commands import Command, fly, param_int
 from sim_vehicle.fence import fence_from_items, mission_problem
-from sim_vehicle.flight import (
-    EventKind,
-    FlightController,
-    FlightEvent,
-    Settings,
-)
+from sim_vehicle.flight import FlightController
+from sim_vehicle.flight_state import EventKind, FlightEvent, FlightSettings
 from sim_vehicle.kinematics import Limits, LocalFrame, State
 from sim_vehicle.mission_server import MissionServer, ServerConfig
 from sim_vehicle.modes import Flavour, decode
@@ -49,7 +45,7 @@ class VehicleConfig:
     home_alt_m: float = 0.0
     flavour: Flavour = Flavour.PX4
     limits: Limits = field(default_factory=Limits)
-    settings: Settings = field(default_factory=Settings)
+    settings: FlightSettings = field(default_factory=FlightSettings)
     rates_s: tuple[tuple[int, float], ...] = tuple(DEFAULT_RATES_S.items())
     survey_alt_m: float = 20.0
     alt_tol_m: float = 2.0
@@ -86,7 +82,7 @@ class SimVehicle:
     # -- lifecycle ----------------------------------------------------------------------------------
     def _boot(self, wall_s: float, state: State | None = None) -> None:
         cfg = self.config
-        settings = Settings(**{k: getattr(cfg.settings, k) for k in cfg.settings.__dataclass_fields__})
+        settings = FlightSettings(**{k: getattr(cfg.settings, k) for k in cfg.settings.__dataclass_fields__})
         self.fc = FlightController(self._frame, flavour=cfg.flavour, limits=cfg.limits, settings=settings,
                                    start=state or self._start_state)
         if state is not None:

@@ -17,7 +17,7 @@ from websockets.asyncio.client import connect
 
 from mission import STUDY_GRID, Scenario
 from sim_vehicle import SimFleet
-from sim_vehicle.flight import Settings as FlightSettings
+from sim_vehicle.flight_state import FlightSettings
 from tests.hardening.conftest import VIEWER
 from tests.hardening.loop import LoopThread
 from tests.hardening.serve import ServeProcess

@@ -16,7 +16,7 @@ from mission.grid import Grid, geodesic_distance_m
 from mission.environment import Environment
 from mission.scenario import STUDY_GRID, Scenario
 from mission.sensor import SensorModel
-from sim_vehicle.flight import Settings
+from sim_vehicle.flight_state import FlightSettings
 from sim_vehicle.modes import Flavour
 from sim_vehicle.sensor import NoisySensor, PassTracker
 from sim_vehicle.vehicle import SimVehicle, VehicleConfig
@@ -31,7 +31,7 @@ def _vehicle(system_id: int = 1, *, flavour: Flavour = Flavour.PX4, targets: fro
              fp: float = 0.0, fn: float = 0.0, seed: int = 0) -> SimVehicle:
     cfg = VehicleConfig(system_id=system_id, home_lat_deg=HOME[0], home_lon_deg=HOME[1],
                         home_alt_m=STUDY_GRID.origin_alt_m, flavour=flavour,
-                        settings=Settings(takeoff_alt_m=SURVEY_ALT), survey_alt_m=SURVEY_ALT)
+                        settings=FlightSettings(takeoff_alt_m=SURVEY_ALT), survey_alt_m=SURVEY_ALT)
     truth = Environment(Scenario(grid=STUDY_GRID, targets=tuple(targets), sensor=SensorModel(fp, fn)), seed=0)
     sensor = NoisySensor(truth, rng=seed)
     tracker = PassTracker(GRID, survey_alt_m=SURVEY_ALT, alt_tol_m=2.0)
