@@ -1,25 +1,7 @@
 """Settings of the guidance service: a frozen dataclass that fails fast, read from the environment on request.
 
 Nothing is read at import time: call :meth:`Settings.from_env` (the CLI does) or build one directly (tests do).
-
-Environment variables (all optional):
-
-=========================  ==========================================================  ===============
-variable                   meaning                                                     default
-=========================  ==========================================================  ===============
-``MARS_OPERATOR_TOKEN``    bearer token for writes (create missions, detections, act)  random per run
-``MARS_VIEWER_TOKEN``      bearer token for reads and the stream                       random per run
-``MARS_DB``                SQLite event store path                                     ``mars.db``
-``MARS_HOST``              bind address                                                ``127.0.0.1``
-``MARS_PORT``              TCP port                                                    ``8000``
-``MARS_MAX_BODY_BYTES``    largest accepted request body                               ``1048576``
-``MARS_WS_QUEUE``          messages buffered per WebSocket client before a resync      ``64``
-``MARS_WS_HISTORY``        messages kept per mission for ``?since=`` resume            ``1024``
-``MARS_WS_PING_S``         seconds between server pings on an idle stream              ``20``
-``MARS_MAX_GRID_CELLS``    largest grid a mission may have (planning time grows with it)  ``65536``
-``MARS_LIVE_SPEEDUP``      simulated drones of live missions fly this many times faster   ``1``
-``MARS_REQUEST_TIMEOUT_S`` seconds a request may take to arrive whole (then 408, closed)  ``10``
-=========================  ==========================================================  ===============
+The environment variables, their meaning and defaults are listed in docs/api.md ("Settings").
 """
 
 from __future__ import annotations

@@ -1,25 +1,7 @@
-"""Errors of :mod:`mavlink_io`, and the MAVLink result codes they carry.
+"""Errors of :mod:`mavlink_io`, and the MAVLink result codes they carry (the tables of :mod:`mavlink_io.enums`).
 
-Hierarchy::
-
-    MavlinkIoError
-     +-- UrlError                 a connection URL that cannot be used (``url``, ``reason``)
-     +-- LinkError                the transport (UDP, TCP, serial) failed or is closed
-     +-- SigningKeyError          a signing key that cannot be used (missing file, readable by others, empty)
-     +-- TimeoutError_            (also a builtin ``TimeoutError``) nothing came back in time
-     |    +-- VehicleNotFoundError  no heartbeat from the asked-for vehicle (``system_id``)
-     |    +-- MissionTimeoutError   a mission transfer step ran out of retries (``stage``, ``seq``)
-     |    +-- CommandTimeoutError   no COMMAND_ACK after all retries (``command``)
-     +-- MissionTransferError     a mission upload/download/clear failed
-     |    +-- MissionRejectedError  the vehicle answered with a MAV_MISSION_RESULT error (``result``)
-     |    +-- MissionVerifyError    the downloaded mission differs from the uploaded one (``seq``)
-     |    +-- MissionTimeoutError   (also above)
-     +-- CommandError             a command failed
-     |    +-- CommandRejectedError  COMMAND_ACK with a MAV_RESULT other than ACCEPTED (``command``, ``result``)
-     |    +-- CommandTimeoutError   (also above)
-     +-- BackendError             the MAVSDK backend reported a failure (``result`` is MAVSDK's result name)
-
-Every error carries structured fields; ``str()`` is one line that names them.
+Every error derives from :class:`MavlinkIoError` and carries structured fields; ``str()`` is one line that names
+them. The hierarchy is drawn in docs/mavlink.md ("Errors").
 """
 
 from __future__ import annotations

@@ -1,24 +1,7 @@
 """The ground station's MAVLink link: one transport (UDP, TCP or serial), a heartbeat, vehicle discovery, link
-states, and who may speak as which vehicle.
-
-Identity: MARS speaks as **system 250, component 190** (``MAV_COMP_ID_MISSIONPLANNER``), heartbeat type
-``MAV_TYPE_GCS`` with autopilot ``MAV_AUTOPILOT_INVALID``, once per second (``heartbeat_period_s``). Both ids are
-settable; pick a system id no vehicle and no other ground station on the network uses.
-
-* The URL forms are :mod:`mavlink_io.urls`'; the transports :mod:`mavlink_io.transport`'s. Listening URLs
-  (``udpin``, ``tcpin``) learn each vehicle's address from its frames; the others send to the one peer they name
-  (the heartbeat starts at once, so the vehicle learns us).
-* A *vehicle* is a system whose component 1 (the autopilot) sends ``HEARTBEAT``; several may share one link.
-  Each has a :class:`LinkState`: ``CONNECTING`` until its first heartbeat, ``CONNECTED``, ``LOST`` after
-  ``lost_after_s`` (3 s) without one, ``RECONNECTED`` when heartbeats return.
-* With a signing key every frame we send is signed and every frame received must carry a good signature and a
-  fresh timestamp (:mod:`mavlink_io.signing`); the others are refused and counted (:attr:`Link.refused`).
-  Without one, a system id is pinned to the address it was first heard from while frames keep coming from there
-  (``lost_after_s`` of silence, or a closed TCP connection, releases it); frames claiming it from elsewhere are
-  refused and counted. Each kind of refusal is logged once per burst.
-* Messages addressed to another system or component (``target_system``/``target_component`` non-zero and not
-  ours) are dropped; :meth:`Link.send` packs a message and sends it to the address of the vehicle it targets.
-* :meth:`Link.subscribe` gives a bounded queue of the messages of one vehicle (or all).
+states, and who may speak as which vehicle (the signing key, or without one the address a system id was first
+heard from). The identity, the link states and the refusal rules are described in docs/mavlink.md ("Ground-station
+identity and the link", "Message signing").
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ from mavlink_io.codec import Message
 from mavlink_io.dialect import mars as mavlink
 from mavlink_io.errors import MissionResult
 from mavlink_io.items import MissionItem, MissionType
-from mavlink_io.mission_protocol import Phase, Timeouts, Transfer
+from mavlink_io.mission_protocol import Timeouts, Transfer, TransferPhase
 
 log = logging.getLogger(__name__)
 _ROUND_MIN = 4  # resent requests needed to judge whether the vehicle serves out of order
@@ -53,24 +53,25 @@ class Download(Transfer):
         self._walk: int | None = None  # walking: the already-held seq last requested to resync the vehicle
 
     def start(self, now: float) -> list[Message]:
-        self._expect(Phase.IDLE)
+        self._expect(TransferPhase.IDLE)
         return self._list(now)
 
     def _list(self, now: float) -> list[Message]:
-        self.phase = Phase.AWAIT_COUNT
+        self.phase = TransferPhase.AWAIT_COUNT
         req = self.mav.mission_request_list_encode(self.target_system, self.target_component, self.mission_type)
         return self._arm(now, self.timeouts.step_s, [req])
 
     def _stage(self) -> tuple[str, int | None]:
-        if self.phase is Phase.AWAIT_COUNT:
+        if self.phase is TransferPhase.AWAIT_COUNT:
             return "MISSION_COUNT", None
         return "MISSION_ITEM_INT", min(self.inflight) if self.inflight else None
 
     def _timeout_now(self) -> float:
-        return self.timeouts.item_s if self.phase is Phase.AWAIT_ITEMS else self.timeouts.step_s
+        return self.timeouts.item_s if self.phase is TransferPhase.AWAIT_ITEMS else self.timeouts.step_s
 
     def _retries_now(self) -> int:
-        return self.timeouts.item_retries if self.phase is Phase.AWAIT_ITEMS else self.timeouts.retries
+        items = self.phase is TransferPhase.AWAIT_ITEMS
+        return self.timeouts.item_retries if items else self.timeouts.retries
 
     def _request(self, seq: int) -> Message:
         self.sent_at[seq] = self._now
@@ -107,12 +108,13 @@ class Download(Transfer):
         self._now = now
         # Judge the previous resend round: a vehicle that answers requests in any order answers most of them
         # (81% at 10% loss each way); one that serves strictly in sequence answers the first only.
-        if (self.phase is Phase.AWAIT_ITEMS and self.max_window > 1 and len(self._round) >= _ROUND_MIN
+        if (self.phase is TransferPhase.AWAIT_ITEMS and self.max_window > 1 and len(self._round) >= _ROUND_MIN
                 and self._round_answered * 4 < len(self._round)):
             log.info("download: vehicle %d serves requests strictly in order; one at a time from now on",
                      self.target_system)
             self.max_window = 1
-        if self.phase is Phase.AWAIT_ITEMS and self.attempts > self.timeouts.item_retries and self.restarts_left:
+        if (self.phase is TransferPhase.AWAIT_ITEMS and self.attempts > self.timeouts.item_retries
+                and self.restarts_left):
             self.restarts_left -= 1
             self.restarts += 1
             self.inflight.clear()
@@ -120,15 +122,15 @@ class Download(Transfer):
             log.info("download: item %s unanswered, starting over (keeping %d items)", self._stage()[1],
                      len(self.items))
             return self._list(now)
-        if self.phase is Phase.AWAIT_ITEMS and self.inflight and self.max_window == 1:
+        if self.phase is TransferPhase.AWAIT_ITEMS and self.inflight and self.max_window == 1:
             # Strictly in order: ask again for the lowest missing item only. (Such a vehicle ignores the others,
             # and counts each repeat of an item it already sent against its retries.)
             self.cwnd = 1
             self.inflight = {min(self.inflight)}
-        if self.phase is Phase.AWAIT_ITEMS:
+        if self.phase is TransferPhase.AWAIT_ITEMS:
             self._round = set(self.inflight)
             self._round_answered = 0
-        if self.phase is Phase.AWAIT_ITEMS and self.attempts >= 1 and self._walk is None \
+        if self.phase is TransferPhase.AWAIT_ITEMS and self.attempts >= 1 and self._walk is None \
                 and self._last_arrival is not None:
             nxt = self._last_arrival + 1
             if self.count is not None and nxt < self.count and nxt in self.items:
@@ -137,7 +139,7 @@ class Download(Transfer):
 
     def _resend(self) -> list[Message]:
         # Built only when needed: the in-flight set changes with every item.
-        return self._pending() if self.phase is Phase.AWAIT_ITEMS else list(self._last)
+        return self._pending() if self.phase is TransferPhase.AWAIT_ITEMS else list(self._last)
 
     def on_message(self, msg: Message, now: float) -> list[Message]:
         if self.done or not self._ours(msg):
@@ -145,7 +147,7 @@ class Download(Transfer):
         self._now = now
         kind = msg.get_type()
         if kind == "MISSION_COUNT":
-            if self.phase is not Phase.AWAIT_COUNT:
+            if self.phase is not TransferPhase.AWAIT_COUNT:
                 return []  # a duplicate count
             count = int(msg.count)
             if count != self.count:
@@ -155,7 +157,7 @@ class Download(Transfer):
             if count == 0:
                 self._finish([])
                 return [self._ack(MissionResult.ACCEPTED)]
-            self.phase = Phase.AWAIT_ITEMS
+            self.phase = TransferPhase.AWAIT_ITEMS
             self._last_arrival = None
             if 0 in self.items:  # resuming: a strictly sequential vehicle serves 0 first
                 self._walk = 0
@@ -163,7 +165,7 @@ class Download(Transfer):
             self._arm(now, self.timeouts.item_s, [])
             return self._pending()
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-            if self.phase is not Phase.AWAIT_ITEMS:
+            if self.phase is not TransferPhase.AWAIT_ITEMS:
                 return []
             assert self.count is not None
             seq = int(msg.seq)

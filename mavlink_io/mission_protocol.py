@@ -2,21 +2,11 @@
 
 A transfer is fed what the vehicle sent (:meth:`Transfer.on_message`) and the passing of time
 (:meth:`Transfer.on_timeout`, called when ``now >= transfer.deadline``); each call returns the messages to send.
-When :attr:`Transfer.done` is true, :attr:`Transfer.result` holds the outcome. Failures raise from the call that
-detects them: :class:`MissionRejectedError` (the vehicle's ``MAV_MISSION_RESULT``) or :class:`MissionTimeoutError`
-(a step ran out of retries). The thin asyncio driver is :func:`mavlink_io.driver.run`. This module
-holds the common :class:`Transfer`, :class:`Upload` and :class:`Clear`; :mod:`mavlink_io.mission_download` the
-download.
-
-Behaviour that survives lossy links (see docs/mavlink.md):
-
-* every request is answered, however often it comes and in whatever order (idempotent); requests for a seq
-  outside the mission are ignored, not fatal;
-* legacy ``MISSION_REQUEST`` is answered like ``MISSION_REQUEST_INT`` (with ``MISSION_ITEM_INT`` unless
-  ``legacy_items`` is set), and a legacy ``MISSION_ITEM`` is accepted in a download;
-* a stray ``MISSION_ACK(INVALID_SEQUENCE)`` does not end a transfer, and an ``ACCEPTED`` ack counts only once the
-  last item has been sent (a late ack of an earlier transfer cannot end this one);
-* on a timeout the last message is sent again, up to ``retries`` times per step.
+When :attr:`Transfer.done` is true, :attr:`Transfer.result` holds the outcome; failures raise
+:class:`MissionRejectedError` or :class:`MissionTimeoutError` from the call that detects them. The driver is
+:func:`mavlink_io.driver.run`. This module holds :class:`Transfer`, :class:`Upload` and :class:`Clear`;
+:mod:`mavlink_io.mission_download` the download. How each behaves on a lossy link: docs/mavlink.md ("Mission
+protocol").
 """
 
 from __future__ import annotations
@@ -58,7 +48,7 @@ class Timeouts:
             raise ValueError(f"window must be >= 1, got {self.window}")
 
 
-class Phase(Enum):
+class TransferPhase(Enum):
     IDLE = "idle"
     AWAIT_COUNT = "await_count"        # download: MISSION_REQUEST_LIST sent
     AWAIT_REQUEST = "await_request"    # upload: MISSION_COUNT or an item sent, waiting for the next request
@@ -79,7 +69,7 @@ class Transfer:
         self.target_component = target_component
         self.mission_type = int(mission_type)
         self.timeouts = timeouts or Timeouts()
-        self.phase = Phase.IDLE
+        self.phase = TransferPhase.IDLE
         self.deadline: float | None = None
         self.attempts = 0
         self.result: Any = None
@@ -88,9 +78,9 @@ class Transfer:
 
     @property
     def done(self) -> bool:
-        return self.phase is Phase.DONE
+        return self.phase is TransferPhase.DONE
 
-    def _expect(self, *phases: Phase) -> None:
+    def _expect(self, *phases: TransferPhase) -> None:
         if self.phase not in phases:
             raise RuntimeError(f"{self.operation}: expected phase {'/'.join(p.value for p in phases)}, "
                                f"got {self.phase.value}")
@@ -103,7 +93,7 @@ class Transfer:
         return msgs
 
     def _finish(self, result: Any) -> None:
-        self.phase = Phase.DONE
+        self.phase = TransferPhase.DONE
         self.deadline = None
         self.result = result
 
@@ -176,11 +166,11 @@ class Upload(Transfer):
         self.last_seq: int | None = None
 
     def start(self, now: float) -> list[Message]:
-        self._expect(Phase.IDLE)
+        self._expect(TransferPhase.IDLE)
         return self._count(now)
 
     def _count(self, now: float) -> list[Message]:
-        self.phase = Phase.AWAIT_REQUEST if self.items else Phase.AWAIT_ACK
+        self.phase = TransferPhase.AWAIT_REQUEST if self.items else TransferPhase.AWAIT_ACK
         self.sent.clear()
         self.last_seq = None
         count = self.mav.mission_count_encode(self.target_system, self.target_component, len(self.items),
@@ -192,7 +182,7 @@ class Upload(Transfer):
         its side), the upload starts over with ``MISSION_COUNT``, up to ``restarts`` times."""
         if (not self.done and self.deadline is not None and now >= self.deadline and self.restarts_left
                 and self.attempts > self.timeouts.retries and self.last_seq is not None
-                and self.phase is Phase.AWAIT_REQUEST):
+                and self.phase is TransferPhase.AWAIT_REQUEST):
             self.restarts_left -= 1
             self.restarts += 1
             log.info("upload: vehicle stopped requesting after item %d; starting over", self.last_seq)
@@ -210,7 +200,7 @@ class Upload(Transfer):
         return msg
 
     def _stage(self) -> tuple[str, int | None]:
-        if self.phase is Phase.AWAIT_ACK:
+        if self.phase is TransferPhase.AWAIT_ACK:
             return "MISSION_ACK", self.last_seq
         return "MISSION_REQUEST", None if self.last_seq is None else self.last_seq + 1
 
@@ -233,7 +223,7 @@ class Upload(Transfer):
                 return [reply]
             self.last_seq = seq
             final = seq == len(self.items) - 1
-            self.phase = Phase.AWAIT_ACK if final else Phase.AWAIT_REQUEST
+            self.phase = TransferPhase.AWAIT_ACK if final else TransferPhase.AWAIT_REQUEST
             # Mid-transfer the vehicle re-requests what it misses; a resent item would only be a duplicate
             # (some vehicles, MAVSDK's MissionRawServer among them, store duplicates). After the last item the
             # ack may be lost: resending that item makes the vehicle acknowledge again.
@@ -259,8 +249,8 @@ class Clear(Transfer):
     operation = "clear"
 
     def start(self, now: float) -> list[Message]:
-        self._expect(Phase.IDLE)
-        self.phase = Phase.AWAIT_ACK
+        self._expect(TransferPhase.IDLE)
+        self.phase = TransferPhase.AWAIT_ACK
         msg = self.mav.mission_clear_all_encode(self.target_system, self.target_component, self.mission_type)
         return self._arm(now, self.timeouts.step_s, [msg])
 

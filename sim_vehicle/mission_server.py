@@ -1,24 +1,9 @@
 """The vehicle side of the MAVLink mission protocol, as a pure state machine.
 
 :meth:`MissionServer.handle` takes one received message (and who sent it) and returns the replies;
-:meth:`MissionServer.tick` resends item requests whose answer did not come (spec: per-step timeout, a bounded
-number of retries, then the transfer is cancelled). No sockets, no clock: the caller passes ``now_s``.
-
-Behaviour (MAVLink mission microservice):
-
-* Upload: ``MISSION_COUNT`` -> ``MISSION_REQUEST_INT`` per item -> ``MISSION_ACK``. The new list replaces the
-  stored one only once every item has arrived. A duplicate ``MISSION_COUNT`` re-requests the expected item; a
-  duplicate item (seq already received) re-requests the expected one; the duplicate of the last item after the
-  transfer finished is re-acknowledged (the ACK was lost); a repeated request is not sent more often than every
-  half ``item_timeout_s``. An item ahead of the expected one ends the transfer
-  with ``MAV_MISSION_INVALID_SEQUENCE``. Too many items: ``NO_SPACE``; unknown frame: ``UNSUPPORTED_FRAME``;
-  a command that does not belong to the list's type: ``UNSUPPORTED``; a non-finite or out-of-range coordinate:
-  ``INVALID_PARAM5_X``/``INVALID_PARAM6_Y``/``INVALID_PARAM7``. ``MISSION_COUNT`` 0 clears.
-* Download: ``MISSION_REQUEST_LIST`` -> ``MISSION_COUNT``; each ``MISSION_REQUEST_INT`` (or the legacy
-  ``MISSION_REQUEST``) is answered with ``MISSION_ITEM_INT`` statelessly, so pipelined or repeated requests are
-  all served; a request past the end gets ``INVALID_SEQUENCE``. A request repeated by the same peer (its answer
-  was lost) is answered with two copies.
-* ``MISSION_CLEAR_ALL`` clears one type (or all, 255) and acknowledges.
+:meth:`MissionServer.tick` resends item requests whose answer did not come (a per-step timeout, a bounded number
+of retries, then the transfer is cancelled). No sockets, no clock: the caller passes ``now_s``. What it answers
+to what, and why (duplicates, lost acks, MAVSDK's quirks): docs/sim.md ("Mission protocol details").
 """
 
 from __future__ import annotations

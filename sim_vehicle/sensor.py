@@ -18,7 +18,7 @@ from mission.grid import Grid
 
 
 @dataclass(frozen=True, slots=True)
-class Reading:
+class SensorReading:
     """One sensor reading of one cell. ``confidence`` in [0, 1]; ``alt_m`` above mean sea level."""
 
     seq: int
@@ -77,7 +77,7 @@ class PassTracker:
 
 @dataclass(slots=True)
 class _Pending:
-    reading: Reading
+    reading: SensorReading
     next_send_s: float
     sends: int
 
@@ -109,7 +109,7 @@ class DetectionOutbox:
         self.next_seq = (self.next_seq + 1) % 2**32
         return seq
 
-    def add(self, reading: Reading, now_s: float) -> None:
+    def add(self, reading: SensorReading, now_s: float) -> None:
         """Queue a reading; it is due at once."""
         if len(self._pending) >= self.capacity:
             oldest = next(iter(self._pending))
@@ -121,9 +121,9 @@ class DetectionOutbox:
         """Drop an acknowledged reading; False when it was not pending (a duplicate ACK)."""
         return self._pending.pop(seq, None) is not None
 
-    def due(self, now_s: float) -> list[Reading]:
+    def due(self, now_s: float) -> list[SensorReading]:
         """Readings to (re)send now; each call counts as a send."""
-        out: list[Reading] = []
+        out: list[SensorReading] = []
         for seq in list(self._pending):
             p = self._pending[seq]
             if now_s + 1e-9 < p.next_send_s:

@@ -28,7 +28,7 @@ from sim_vehicle.modes import Flavour, decode
 from sim_vehicle.outbox import Out, Peer
 from sim_vehicle.params import ParamTable
 from sim_vehicle.reports import AUTOPILOT_VERSION, DEFAULT_RATES_S, HEARTBEAT, Reports, time_boot_ms
-from sim_vehicle.sensor import DetectionOutbox, NoisySensor, PassTracker, Reading
+from sim_vehicle.sensor import DetectionOutbox, NoisySensor, PassTracker, SensorReading
 
 log = logging.getLogger(__name__)
 
@@ -323,7 +323,7 @@ class SimVehicle:
         msg = self.reports.build(msg_id, self.fc, self._sim_s)
         return None if msg is None else Out(msg)
 
-    def _detection(self, r: Reading) -> Out:
+    def _detection(self, r: SensorReading) -> Out:
         det = codec.Detection(seq=r.seq, time_s=r.t_s, lat_deg=r.lat_deg, lon_deg=r.lon_deg, alt_m=r.alt_m,
                               row=r.row, col=r.col, present=r.present, confidence=r.confidence)
         return Out(codec.detection_to_wire(self.mav, det))
@@ -368,8 +368,8 @@ class SimVehicle:
             return
         present, confidence = self.sensor.read(*cell)
         self.readings_made += 1
-        reading = Reading(seq=self.detections.new_seq(), t_s=self._sim_s, lat_deg=lat, lon_deg=lon, alt_m=alt,
-                          row=cell[0], col=cell[1], present=present, confidence=confidence)
+        reading = SensorReading(seq=self.detections.new_seq(), t_s=self._sim_s, lat_deg=lat, lon_deg=lon,
+                                alt_m=alt, row=cell[0], col=cell[1], present=present, confidence=confidence)
         self.detections.add(reading, self._sim_s)
 
     def _on_event(self, ev: FlightEvent) -> list[Out]:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from sim_vehicle.sensor import DetectionOutbox, Reading
+from sim_vehicle.sensor import DetectionOutbox, SensorReading
 
 
-def _reading(seq: int) -> Reading:
-    return Reading(seq=seq, t_s=0.0, lat_deg=47.0, lon_deg=8.0, alt_m=500.0, row=0, col=seq % 9, present=False,
-                   confidence=0.9)
+def _reading(seq: int) -> SensorReading:
+    return SensorReading(seq=seq, t_s=0.0, lat_deg=47.0, lon_deg=8.0, alt_m=500.0, row=0, col=seq % 9,
+                         present=False, confidence=0.9)
 
 
 def test_a_long_outage_delays_readings_but_loses_none() -> None:
