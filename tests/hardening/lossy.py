@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 from mars.demo_run import DemoOptions, DemoRun
-from sim_vehicle.sensor import Reading as SimReading
+from sim_vehicle.sensor import SensorReading
 from tests.mavlink_io.lossy_proxy import Faults, LossyProxy
 
 Produced = tuple[int, int, int, int, bool]
@@ -50,7 +50,7 @@ class ProxiedRound(DemoRun):
         outbox = vehicle.detections
         add = outbox.add
 
-        def recording_add(reading: SimReading, now_s: float) -> None:
+        def recording_add(reading: SensorReading, now_s: float) -> None:
             self.produced.append((sid, reading.seq, reading.row, reading.col, reading.present))
             add(reading, now_s)
 
