@@ -8,6 +8,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -81,6 +82,22 @@ class Serve:
             self.proc.stderr.close()
 
 
+def hammer_detections(url: str, mission_id: str, acked: list[int], stop: threading.Event) -> None:
+    """Post detections to ``mission_id`` one after another until ``stop`` or the server is gone; ``acked`` gets the
+    ``last_seq`` of each acknowledged one."""
+    with httpx.Client(base_url=url, headers={"Authorization": f"Bearer {OPERATOR}"}, timeout=5) as h:
+        i = 0
+        while not stop.is_set():
+            try:
+                r = h.post(f"/api/v1/missions/{mission_id}/detections",
+                           json={"row": i % 5, "col": (i * 2) % 9, "present": i % 3 == 0})
+            except httpx.TransportError:
+                return
+            if r.status_code == 200:
+                acked.append(r.json()["last_seq"])
+            i += 1
+
+
 @pytest.fixture(params=["sqlite", "postgresql"])
 def db(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Path | str]:
     """The same crash tests on both stores: a SQLite file, and a fresh database on a real PostgreSQL server."""
@@ -134,8 +151,6 @@ def test_kill_9_mid_mission_then_resume(db: Path | str) -> None:
 
 
 def test_kill_9_while_requests_are_in_flight(db: Path | str) -> None:
-    import threading
-
     import numpy as np
 
     from mission import open_store, replay
@@ -144,22 +159,9 @@ def test_kill_9_while_requests_are_in_flight(db: Path | str) -> None:
     acked: list[int] = []
     stop = threading.Event()
 
-    def hammer() -> None:
-        with httpx.Client(base_url=first.url, headers={"Authorization": f"Bearer {OPERATOR}"}, timeout=5) as h:
-            i = 0
-            while not stop.is_set():
-                try:
-                    r = h.post("/api/v1/missions/inflight/detections",
-                               json={"row": i % 5, "col": (i * 2) % 9, "present": i % 3 == 0})
-                except httpx.TransportError:
-                    return
-                if r.status_code == 200:
-                    acked.append(r.json()["last_seq"])
-                i += 1
-
     try:
         assert first.http.post("/api/v1/missions", json={"mission_id": "inflight"}).status_code == 201
-        worker = threading.Thread(target=hammer)
+        worker = threading.Thread(target=hammer_detections, args=(first.url, "inflight", acked, stop))
         worker.start()
         wait_until(lambda: len(acked) >= 5, "five acknowledged detections")  # then kill it mid-stream
     finally:

@@ -20,7 +20,7 @@ from websockets.sync.client import ClientConnection, connect
 from bench._pgcluster import PgCluster
 from mission.pgstore import PgStore
 from tests.api.conftest import VIEWER
-from tests.api.test_crash import ROOT, Serve
+from tests.api.test_crash import ROOT, Serve, hammer_detections
 from tests.pg import pg_cluster  # noqa: F401 -- the fixture
 from tests.waiting import wait_until
 
@@ -229,3 +229,43 @@ def test_a_server_restarted_under_another_id_serves_its_old_missions_read_only_a
         assert second.http.post("/api/v1/missions/old/end", json={"reason": "done"}).status_code == 200
     finally:
         second.stop()
+
+
+def test_a_killed_mid_stream_of_detections_b_takes_over_every_acknowledged_one(pg_cluster: PgCluster) -> None:  # noqa: F811
+    import threading
+
+    import numpy as np
+
+    from mission import replay
+
+    url = pg_cluster.create_database("inflight")
+    a = Serve(url, "--server-id", "team-a", "--lease-s", LEASE_S)
+    b = Serve(url, "--server-id", "team-b", "--lease-s", LEASE_S)
+    acked: list[int] = []
+    stop = threading.Event()
+
+    worker = threading.Thread(target=hammer_detections, args=(a.url, "field", acked, stop))
+    try:
+        assert a.http.post("/api/v1/missions", json={"mission_id": "field"}).status_code == 201
+        worker.start()
+        wait_until(lambda: len(acked) >= 5, "five acknowledged detections")
+        wait_until(lambda: b.http.get("/api/v1/missions/field").status_code == 200, "B to follow A's mission")
+    except BaseException:
+        stop.set()
+        a.stop()
+        b.stop()
+        raise
+    try:
+        _kill_and_take_over(a, b, "field")  # A dies between detections, with some in flight
+        stop.set()
+        worker.join(timeout=10)
+        log = b.http.get("/api/v1/missions/field/events?limit=1000").json()
+        assert max(acked) <= log["last_seq"]  # every detection A acknowledged is in B's mission
+        with PgStore(url, writer=False) as reader:
+            expected = replay(reader.load("field")).pmf()
+        assert np.array_equal(np.array(b.http.get("/api/v1/missions/field/pmf").json()["p"]), expected)
+        r = b.http.post("/api/v1/missions/field/detections", json={"row": 0, "col": 0, "present": True})
+        assert r.status_code == 200 and r.json()["last_seq"] > log["last_seq"]
+    finally:
+        stop.set()
+        b.stop()
