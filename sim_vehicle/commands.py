@@ -49,11 +49,11 @@ def param_int(value: float, default: int | None = 0) -> int:
 def fly(fc: FlightController, flavour: Flavour, cmd: Command) -> tuple[int, str] | None:
     """Apply a flight command: its ``MAV_RESULT`` and why it was refused, or ``None`` when ``cmd`` is not one."""
     p = cmd.params
-    c = cmd.command
-    if c == MavCmd.COMPONENT_ARM_DISARM:
+    command = cmd.command
+    if command == MavCmd.COMPONENT_ARM_DISARM:
         force = param_int(p[1]) == ARM_FORCE_MAGIC
         return fc.arm(force=force) if p[0] >= 0.5 else fc.disarm(force=force)
-    if c == MavCmd.NAV_TAKEOFF:  # param7 is AMSL on PX4, relative on ArduPilot; NaN means the default
+    if command == MavCmd.NAV_TAKEOFF:  # param7 is AMSL on PX4, relative on ArduPilot; NaN means the default
         alt = p[6]
         rel = None if not math.isfinite(alt) else (alt - fc.home_position()[2] if flavour is Flavour.PX4 else alt)
         if rel is not None and rel < 1.0:
@@ -61,34 +61,34 @@ def fly(fc: FlightController, flavour: Flavour, cmd: Command) -> tuple[int, str]
         if flavour is Flavour.ARDUPILOT and fc.mode is not Mode.GUIDED:
             return MavResult.FAILED, "takeoff needs GUIDED"
         return fc.takeoff(rel)
-    if c == MavCmd.NAV_LAND:
+    if command == MavCmd.NAV_LAND:
         return fc.land()
-    if c == MavCmd.NAV_RETURN_TO_LAUNCH:
+    if command == MavCmd.NAV_RETURN_TO_LAUNCH:
         return fc.rtl()
-    if c == MavCmd.NAV_LOITER_UNLIM:
+    if command == MavCmd.NAV_LOITER_UNLIM:
         return fc.hold()
-    if c == MavCmd.DO_SET_MODE:
+    if command == MavCmd.DO_SET_MODE:
         mode = decode(flavour, param_int(p[1]), param_int(p[2]) if flavour is Flavour.PX4 else None)
         if mode is None:
             return MavResult.UNSUPPORTED, "unknown mode"
         return fc.set_mode(mode)
-    if c == MavCmd.MISSION_START:
+    if command == MavCmd.MISSION_START:
         if not fc.armed and flavour is Flavour.ARDUPILOT:
             return MavResult.DENIED, "not armed"
         return fc.start_mission(param_int(p[0], None), param_int(p[1], None))
-    if c == MavCmd.DO_SET_MISSION_CURRENT:
+    if command == MavCmd.DO_SET_MISSION_CURRENT:
         seq = param_int(p[0], -1)
         return (MavResult.ACCEPTED, "") if seq < 0 else fc.set_current(seq)
-    if c == MavCmd.DO_REPOSITION:
+    if command == MavCmd.DO_REPOSITION:
         amsl = cmd.frame in AMSL_FRAMES if cmd.is_int else True
         return fc.reposition(p[4], p[5], p[6], amsl=amsl, speed_m_s=p[0] if p[0] > 0 else None)
-    if c == MavCmd.DO_CHANGE_SPEED:
+    if command == MavCmd.DO_CHANGE_SPEED:
         return fc.change_speed(p[1])
-    if c == MavCmd.DO_PAUSE_CONTINUE:
+    if command == MavCmd.DO_PAUSE_CONTINUE:
         if p[0] < 0.5:
             return fc.hold()
         return fc.start_mission() if fc.mission_state == MissionState.PAUSED else (MavResult.DENIED, "not paused")
-    if c == MavCmd.DO_SET_HOME:
+    if command == MavCmd.DO_SET_HOME:
         if p[0] >= 0.5:
             fc.set_home_here()
         else:

@@ -264,14 +264,14 @@ class SimVehicle:
 
     def _execute(self, cmd: Command, peer: Peer, extra: list[Out]) -> tuple[int, str]:
         flown = fly(self.fc, self.flavour, cmd)
-        p, c = cmd.params, cmd.command
+        p, command = cmd.params, cmd.command
         if flown is not None:
-            if c == MavCmd.DO_SET_MISSION_CURRENT and param_int(p[0], -1) >= 0:
+            if command == MavCmd.DO_SET_MISSION_CURRENT and param_int(p[0], -1) >= 0:
                 extra.append(self._mission_current())
-            elif c == MavCmd.DO_SET_HOME:
+            elif command == MavCmd.DO_SET_HOME:
                 extra.append(self._home_position())
             return flown
-        if c == MavCmd.SET_MESSAGE_INTERVAL:
+        if command == MavCmd.SET_MESSAGE_INTERVAL:
             msg_id, interval_us = param_int(p[0]), p[1] if math.isfinite(p[1]) else 0.0
             if msg_id not in DEFAULT_RATES_S and msg_id not in self._rates:
                 return MavResult.UNSUPPORTED, "message not produced"
@@ -283,19 +283,19 @@ class SimVehicle:
                 self._rates[msg_id] = max(interval_us / 1e6, 0.01)
             self._next_due[msg_id] = 0.0
             return MavResult.ACCEPTED, ""
-        if c == MavCmd.REQUEST_MESSAGE:
+        if command == MavCmd.REQUEST_MESSAGE:
             built = self._build(param_int(p[0], -1))
             if built is None:
                 return MavResult.UNSUPPORTED, "message not produced"
             extra.append(Out(built.msg, peer) if param_int(p[0]) == AUTOPILOT_VERSION else built)
             return MavResult.ACCEPTED, ""
-        if c == MavCmd.REQUEST_AUTOPILOT_CAPABILITIES:
+        if command == MavCmd.REQUEST_AUTOPILOT_CAPABILITIES:
             extra.append(Out(self.reports.autopilot_version(), peer))
             return MavResult.ACCEPTED, ""
-        if c == MavCmd.GET_HOME_POSITION:
+        if command == MavCmd.GET_HOME_POSITION:
             extra.append(self._home_position())
             return MavResult.ACCEPTED, ""
-        if c == MavCmd.PREFLIGHT_REBOOT_SHUTDOWN:
+        if command == MavCmd.PREFLIGHT_REBOOT_SHUTDOWN:
             if self.fc.armed:
                 return MavResult.DENIED, "armed"
             if param_int(p[0]) == 1:

@@ -280,3 +280,48 @@ def test_the_message_check_catches_a_parser(tmp_path: Path) -> None:
                  "getattr(msg, 'mission_state'", "'MISSION_ITEM_REACHED'", "d.get_srcSystem()"):
         assert any(part in f for f in found), (part, found)
     assert len(found) == 7, found  # handing a message to mavlink_io, or a plain dict, is not parsing one
+
+
+# no bare MAVLink numbers: a command, frame, mission type, result or message id is compared with (or passed
+# as) a table member or a dialect constant, never an integer literal
+_CODE_NAMES = ("command", "cmd", "frame", "mission_type", "msg_id", "msgid", "result", "mission_state")
+
+
+def _bare_codes(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+
+    def named(node: ast.expr) -> bool:
+        name = node.id if isinstance(node, ast.Name) else node.attr if isinstance(node, ast.Attribute) else ""
+        return name.lower().endswith(_CODE_NAMES)
+
+    def literal(node: ast.expr) -> bool:
+        if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+            return any(literal(e) for e in node.elts)
+        return isinstance(node, ast.Constant) and type(node.value) is int
+
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            if any(named(s) for s in sides) and any(literal(s) for s in sides):
+                found.append(f"line {node.lineno}: {ast.unparse(node)}")
+        elif (isinstance(node, ast.keyword) and node.arg in ("command", "frame", "mission_type")
+              and literal(node.value)):
+            found.append(f"line {node.lineno}: {node.arg}={ast.unparse(node.value)}")
+    return found
+
+
+def test_mavlink_io_and_sim_vehicle_write_no_bare_mavlink_numbers() -> None:
+    bare = {str(path.relative_to(ROOT)): where for package in CODE_PACKAGES
+            for path in sorted((ROOT / package).rglob("*.py")) if path.parent.name != "dialect"
+            and (where := _bare_codes(path))}
+    assert bare == {}
+
+
+def test_the_bare_number_check_catches_one(tmp_path: Path) -> None:
+    bad = tmp_path / "m.py"
+    bad.write_text("def f(item, msg):\n    if item.command == 16 or msg.frame in (0, 3):\n"
+                   "        return MissionItem(seq=0, command=16, frame=MavFrame.GLOBAL)\n"
+                   "    return item.command == MavCmd.NAV_LAND and msg.seq == 3\n", encoding="utf-8")
+    assert _bare_codes(bad) == [
+        "line 2: item.command == 16", "line 2: msg.frame in (0, 3)", "line 3: command=16"]

@@ -215,7 +215,8 @@ def _read_fence(r: _Reader, doc: dict[str, Any]) -> tuple[MissionItem, ...]:
         body = r.get(circle, "circle", where, dict)
         lat, lon = r.latlon(r.get(body, "center", f"{where}.circle", list), f"{where}.circle.center")
         radius = r.number(r.get(body, "radius", f"{where}.circle", (int, float)), f"{where}.circle.radius")
-        cmd = Cmd.NAV_FENCE_CIRCLE_INCLUSION if circle.get("inclusion", True) else 5004  # 5004: exclusion
+        inclusion = circle.get("inclusion", True)
+        cmd = Cmd.NAV_FENCE_CIRCLE_INCLUSION if inclusion else Cmd.NAV_FENCE_CIRCLE_EXCLUSION
         items.append(MissionItem(seq=0, command=cmd, frame=Frame.GLOBAL, autocontinue=False, param1=radius,
                                  lat_deg=lat, lon_deg=lon, mission_type=MissionType.FENCE))
     return renumber(items, 0) if items else ()

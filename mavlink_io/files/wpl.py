@@ -21,6 +21,7 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
+from mavlink_io.enums import FENCE_COMMANDS
 from mavlink_io.files._common import check_writable, cruise_speed_of, mission_current_seq, renumber
 from mavlink_io.files.errors import MalformedFileError
 from mavlink_io.items import Cmd, Frame, MissionItem, MissionType
@@ -29,7 +30,8 @@ from mavlink_io.waypoints import Flavour, Home, MissionPlan
 HEADER = "QGC WPL 110"
 _FIELDS = ("index", "current", "frame", "command", "param1", "param2", "param3", "param4", "latitude",
            "longitude", "altitude", "autocontinue")
-_FENCE_CMDS = range(5001, 5005)
+#: Mission Planner writes its home line with command 0 (not a MAV_CMD): read as a waypoint
+_HOME_LINE_COMMAND = 0
 
 
 def _fmt(value: float) -> str:
@@ -116,9 +118,9 @@ def read_wpl(path: str | Path) -> list[MissionItem]:
             raise MalformedFileError(path, f"out of range: {lon}", line=n, field="longitude")
         if seq != len(items):
             raise MalformedFileError(path, f"expected index {len(items)}, got {seq}", line=n, field="index")
-        if command == 0 and seq == 0:
-            command = Cmd.NAV_WAYPOINT  # Mission Planner's home line (mavwp does the same)
-        mission_type = (MissionType.FENCE if command in _FENCE_CMDS else
+        if command == _HOME_LINE_COMMAND and seq == 0:
+            command = Cmd.NAV_WAYPOINT  # as mavwp does
+        mission_type = (MissionType.FENCE if command in FENCE_COMMANDS else
                         MissionType.RALLY if command == Cmd.NAV_RALLY_POINT else MissionType.MISSION)
         items.append(MissionItem(seq=seq, command=command, frame=frame, current=bool(current),
                                  autocontinue=bool(auto), param1=params[0], param2=params[1], param3=params[2],
