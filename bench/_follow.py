@@ -18,7 +18,7 @@ from typing import Any
 import httpx
 from websockets.sync.client import connect
 
-from api.service import SEQ_PER_EVENT
+from api.runtime_views import SEQ_PER_EVENT
 from bench._pgcluster import PgCluster
 from bench.api import _pct, _Server
 

@@ -53,6 +53,10 @@ def _kill_and_take_over(a: Serve, b: Serve, mission_id: str) -> dict[str, Any]:
     return took.json()  # type: ignore[no-any-return]
 
 
+def _listed(server: Serve) -> set[str]:
+    return {m["mission_id"] for m in server.http.get("/api/v1/missions").json()["items"]}
+
+
 def _views(server: Serve, mission_id: str) -> dict[str, Any]:
     return {p: server.http.get(f"/api/v1/missions/{mission_id}{p}").json() for p in ("/pmf", "/guidance", "/vehicles")}
 
@@ -65,9 +69,8 @@ def test_a_headset_on_b_follows_a_mission_of_a_then_b_takes_it_over(pg_cluster: 
     try:
         assert a.http.post("/api/v1/missions", json={"mission_id": "red", "simulation": {"seed": 21}}).status_code == 201
         assert b.http.post("/api/v1/missions", json={"mission_id": "blue"}).status_code == 201
-        for server in (a, b):  # every server lists every mission (B learns of A's by its commit's hint)
-            wait_until(lambda s=server: {m["mission_id"] for m in s.http.get("/api/v1/missions").json()["items"]}
-                       == {"red", "blue"}, "both missions on both servers", timeout_s=60)
+        # every server lists every mission (each learns of the other's by its commit's hint)
+        wait_until(lambda: _listed(a) == _listed(b) == {"red", "blue"}, "both missions on both servers", timeout_s=60)
         lease = b.http.get("/api/v1/missions/red/lease").json()
         assert lease["owner"] == "team-a" and lease["read_only"] and not lease["here"] and lease["server_id"] == "team-b"
         assert a.http.get("/api/v1/missions/red/lease").json()["here"]
