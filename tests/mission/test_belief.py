@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -116,3 +118,26 @@ def test_sequential_closed_form_agrees_with_log_odds(prior: float, hits: list[bo
         p = float(posterior(p, h, STUDY))
     b = Belief.from_prior(np.full((1, 1), prior), STUDY).update([0] * len(hits), [0] * len(hits), hits)
     assert b.pmf()[0, 0] == pytest.approx(p, rel=1e-9, abs=1e-12)
+
+
+def test_entropy_is_float64_and_zero_just_outside_the_unit_interval() -> None:
+    h = binary_entropy_bits(np.array([-1e-12, 0.5, 1 + 1e-12, 1.5], dtype=np.float32))
+    assert h.dtype == np.float64 and list(h) == [0.0, 1.0, 0.0, 0.0]  # float noise past 0 or 1 is no uncertainty
+    assert binary_entropy_bits([0, 1]).dtype == np.float64
+    p = float(np.float32(0.1))  # computed in float64 even from float32 input
+    exact = -(p * math.log2(p) + (1 - p) * math.log2(1 - p))
+    assert float(binary_entropy_bits(np.float32(0.1))) == pytest.approx(exact, abs=1e-15)
+
+
+def test_only_a_perfect_sensor_contradicts_itself_and_only_on_an_open_cell() -> None:
+    perfect = Belief.uniform((2, 3), 1, SensorModel(0.0, 0.0))
+    seen = perfect.update([0, 1], [0, 1], [True, False])  # (0, 0) read present, (1, 1) read absent
+    assert seen.contradicts(0, 0, False) and not seen.contradicts(0, 0, True)
+    assert seen.contradicts(1, 1, True) and not seen.contradicts(1, 1, False)
+    assert not seen.contradicts(0, 2, True) and not seen.contradicts(0, 2, False)  # never read
+    assert not seen.resolve(0, 0).contradicts(0, 0, False)  # acted on: no reading matters any more
+    for row, col in ((2, 0), (0, 3), (-1, 0), (0, -1), (0.0, 0)):
+        assert not seen.contradicts(row, col, False)  # type: ignore[arg-type]  # not a cell: not for this check
+    for sensor in (SensorModel(0.01, 0.0), SensorModel(0.0, 0.01)):  # a noisy sensor never proves anything
+        noisy = Belief.uniform((2, 3), 1, sensor).update([0, 1], [0, 1], [True, False])
+        assert not noisy.contradicts(0, 0, False) and not noisy.contradicts(1, 1, True)

@@ -123,3 +123,15 @@ def test_mars_eval_plays_given_maps(tmp_path: Path, capsys: pytest.CaptureFixtur
         maps.write_text(text + "\n", encoding="utf-8")
         assert main(["eval", "--maps", str(maps)]) == 2
         assert error in capsys.readouterr().err
+
+
+def test_a_plan_names_the_new_readings_that_raised_a_likely_target() -> None:
+    state = _start()
+    first = plan("guidance", state, None, PlannerConfig())
+    readings = [Reading(1.0, 2, 4, True, source="mavlink", system_id=1, seq=i) for i in range(2)]
+    after = fold(state, readings)
+    told = plan("guidance", after, first.memory, PlannerConfig(), readings)
+    untold = plan("guidance", after, first.memory, PlannerConfig())
+    [alert] = [a for a in told.guidance.alerts if a.cell == (2, 4)]
+    assert alert.kind == "likely_target" and "drone 1" in alert.cause  # the T3 alert says which reading did it
+    assert [a.cause.split(":")[0] for a in untold.guidance.alerts if a.cell == (2, 4)] == ["belief update"]
