@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import subprocess
@@ -206,3 +207,17 @@ def test_an_unknown_battery_level_is_stored_as_none(tmp_path: Path) -> None:
     assert s.vehicles[1].battery_pct == 87.5
     s2 = apply(initial_state(created), BatteryStatus(101.0, 1, None, None))
     assert s2.vehicles[1].battery_pct is None
+
+
+def test_a_perfect_sensor_contradicting_itself_is_flagged_when_folded_and_stays_flagged() -> None:
+    from mission import SensorModel
+    from mission.state import fold_flagging
+
+    cfg = MissionConfig(mission_id="perfect", grid=STUDY_GRID, sensor=SensorModel(0.0, 0.0))
+    state = initial_state(MissionCreated(0.0, cfg))
+    seen, yes, no = [Reading(1.0, 2, 3, True)], Reading(2.0, 2, 3, True), Reading(2.0, 2, 3, False)
+    after, out = fold_flagging(state, [*seen, yes, no, dataclasses.replace(no, contradicts=True)])
+    assert [e.contradicts for e in out] == [False, False, True, True]  # type: ignore[union-attr]
+    assert after.belief.pmf()[2, 3] == 1.0  # the flagged readings change nothing
+    ended = apply(apply(state, seen[0]), MissionEnded(3.0))
+    assert [e.contradicts for e in fold_flagging(ended, [no])[1]] == [False]  # type: ignore[union-attr]

@@ -27,7 +27,7 @@ from planner import PlannerConfig
 from planner.errors import ConfigError
 from planner.evaluate import EvalSetup, evaluate, parse_maps
 from planner.humans import SimulatedPerson
-from planner.turns import drone_turn, fold, input_plan, owed_legs, plan
+from planner.turns import drone_turn, flight, fold, input_plan, markers, owed_legs, plan
 
 SCENARIO = Scenario(grid=STUDY_GRID, targets=((1, 1), (3, 7)), drone_starts=((4, 8), (0, 8)), noise_seed=4)
 
@@ -135,3 +135,11 @@ def test_a_plan_names_the_new_readings_that_raised_a_likely_target() -> None:
     [alert] = [a for a in told.guidance.alerts if a.cell == (2, 4)]
     assert alert.kind == "likely_target" and "drone 1" in alert.cause  # the T3 alert says which reading did it
     assert [a.cause.split(":")[0] for a in untold.guidance.alerts if a.cell == (2, 4)] == ["belief update"]
+
+
+def test_markers_and_the_flight_give_a_drone_without_a_leg_an_empty_one() -> None:
+    state = _start()  # drones 1 and 2; only drone 2 has a leg
+    assert markers("legs", state, {2: [(0, 7)]}, 5.0) == [LegAssigned(5.0, 1, ()), LegAssigned(5.0, 2, ((0, 7),))]
+    env = Environment.of_mission("t", SCENARIO)
+    flown = flight(state, {2: [(0, 7)]}, env, 5.0)
+    assert [(type(e).__name__, e.system_id) for e in flown] == [("DroneMoved", 2), ("Reading", 2)]
