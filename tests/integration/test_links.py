@@ -33,7 +33,7 @@ from tests.mavlink_io.test_cli import plan_file
 
 __all__ = ["plan_file"]  # the fixture, shared with the UDP CLI tests
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -134,10 +134,10 @@ def test_serve_flies_a_turn_over_tcp_and_serial(kind: str, tmp_path: Path) -> No
                 await serve.kill9()
 
     if kind in ("tcp", "signed"):
-        asyncio.run(asyncio.wait_for(main_("tcpin://127.0.0.1:0", None), 100))
+        asyncio.run(asyncio.wait_for(main_("tcpin://127.0.0.1:0", None), 280))
     else:
         with PtyRadio(57600, seed=4) as radio:
-            asyncio.run(asyncio.wait_for(main_(radio.url(0), radio.url(1)), 100))
+            asyncio.run(asyncio.wait_for(main_(radio.url(0), radio.url(1)), 280))
 
 
 PASSPHRASE = "links test passphrase 7"

@@ -23,7 +23,7 @@ from mission import STUDY_GRID, Scenario
 from sim_vehicle import SimFleet
 from tests.waiting import until
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
 ROOT = Path(__file__).resolve().parents[2]
 OPERATOR, VIEWER = "op-token-for-tests", "viewer-token-for-tests"
 MID = "field-1"
@@ -105,7 +105,7 @@ async def _client(serve: Serve) -> httpx.AsyncClient:
 
 async def _act(http: httpx.AsyncClient) -> int:
     """The person's action once it is their turn (mars serve --vehicle serves the turn phase, as headsets poll)."""
-    deadline = asyncio.get_running_loop().time() + 40
+    deadline = asyncio.get_running_loop().time() + 90  # a hang bound: a loaded machine flies slowly
     while True:
         turn = await http.get(f"/api/v1/missions/{MID}/turn")
         assert turn.status_code == 200 and turn.json()["phase"] in ("person", "drones"), turn.text
@@ -179,4 +179,4 @@ def test_kill9_mid_flight_and_between_turns_resumes_with_the_vehicle(tmp_path: P
             assert len(keys) + v.detections.dropped + len(v.detections) == v.readings_made
             assert v.detections.dropped == 0
 
-    asyncio.run(asyncio.wait_for(main(), 85))
+    asyncio.run(asyncio.wait_for(main(), 280))

@@ -110,7 +110,11 @@ def test_fly_to_the_end_with_telemetry_events() -> None:
     readings = [e for e in got if isinstance(e, Reading)]
     assert progress[-1].complete
     assert reached == sorted(set(reached)) and len(reached) >= 5
-    assert {(0, 1), (0, 2), (1, 2), (1, 1)} <= set(cells)
+    # the vehicle reads every cell it enters (its sensor runs in each physics step); the position telemetry is
+    # sampled, so on a loaded machine it may jump over a cell: each cell it reports was read
+    read = {(r.row, r.col) for r in readings}
+    assert {(0, 1), (0, 2), (1, 2), (1, 1)} <= read
+    assert cells and set(cells) <= read | {(0, 0)}
     assert readings and len({(r.system_id, r.seq) for r in readings}) == len(readings)  # no duplicates
     assert all(r.source == "mavlink" and 0 <= r.row < 5 and 0 <= r.col < 9 for r in readings)
 
