@@ -127,18 +127,26 @@ class Followers:
                     self._rescan = False
                     await self._sync()
                 while self._dirty:
-                    await self._follow(self._dirty.pop())
+                    await self._follow_one(self._dirty.pop())
             except StoreError as exc:  # the database went away: look again in a moment
                 log.warning("following the shared store: %s", exc)
                 self._rescan = True
                 await asyncio.sleep(1.0)
                 self._wake.set()
 
+    async def _follow_one(self, mission_id: str, *, whole: bool = False) -> None:
+        try:
+            await self._follow(mission_id, whole=whole)
+        except StoreError:
+            raise
+        except Exception:  # one mission that cannot be folded must not stop the others being followed
+            log.exception("mission %s: cannot follow its new events; trying again at its next commit", mission_id)
+
     async def _sync(self) -> None:
         """Follow every mission of the store this server does not serve yet, and catch every follower up."""
         for mission_id in await anyio.to_thread.run_sync(self.store.missions):
             if mission_id not in self.service.unreadable:
-                await self._follow(mission_id, whole=True)
+                await self._follow_one(mission_id, whole=True)
 
     async def _follow(self, mission_id: str, *, whole: bool = False) -> None:
         """Serve ``mission_id`` here if it is new, else fold what its owner committed since: up to the last hinted
@@ -219,12 +227,11 @@ class Followers:
             await asyncio.sleep(self.store.lease_s / 3)
             try:
                 held = await anyio.to_thread.run_sync(self.store.renew)
+                for runtime in self.service.missions():
+                    if runtime.owned_by is None and runtime.mission_id not in held:
+                        await self._lost(runtime)
             except StoreError as exc:
                 log.warning("cannot renew this server's leases: %s", exc)
-                continue
-            for runtime in self.service.missions():
-                if runtime.owned_by is None and runtime.mission_id not in held:
-                    await self._lost(runtime)
 
     async def _lost(self, runtime: MissionRuntime) -> None:
         """Another server took ``runtime``'s mission over: follow it from now on."""
