@@ -165,6 +165,43 @@ class Leg:
                 "timed_out": self.timed_out, "uploads": self.uploads}
 
 
+class VehicleStatus:
+    """One vehicle's standing, whatever mission it flies: ``interrupted`` (lost, rebooted or disarmed during a
+    leg, at ``interrupted_at`` on the caller's clock, until the pilot's next attempt), ``unavailable`` (why it
+    cannot fly legs now, until it reboots or reconnects), and its ``reboots`` and ``losses``."""
+
+    def __init__(self) -> None:
+        self.interrupted, self.interrupted_at = False, 0.0
+        self.unavailable: str | None = None
+        self.reboots = self.losses = 0
+
+    def link(self, state: str, now_s: float) -> None:
+        """Its link state (``LinkState`` values): a loss interrupts it, a reconnection frees it to fly again."""
+        if state == "lost":
+            self.losses += 1
+            self._interrupt(now_s)
+        elif state == "reconnected":
+            self.unavailable = None
+
+    def rebooted(self, now_s: float) -> None:
+        self.reboots, self.unavailable = self.reboots + 1, None
+        self._interrupt(now_s)
+
+    def disarmed(self, now_s: float) -> None:
+        """It disarmed during a leg (landed on its own, e.g. a failsafe): its flight starts over."""
+        self._interrupt(now_s)
+
+    def _interrupt(self, now_s: float) -> None:
+        self.interrupted, self.interrupted_at = True, now_s
+
+    def attempt(self) -> None:
+        """The pilot starts an attempt at its leg (after waiting for it to be back)."""
+        self.interrupted = False
+
+    def release(self, reason: str) -> None:
+        self.unavailable = reason
+
+
 # -- commands -----------------------------------------------------------------------------------------------------
 @dataclass(frozen=True, slots=True)
 class FlyLeg:
@@ -231,7 +268,6 @@ class TurnControl:
 
     def _count(self, name: str, n: int = 1) -> None:
         self.stats[name] = self.stats.get(name, 0) + n
-
     @property
     def deadline_s(self) -> float | None:
         """When the open turn stops waiting for its legs (``None``: no turn open)."""
@@ -257,9 +293,8 @@ class TurnControl:
         self.turns += 1
         self._count("turns")
         self._deadline_s = now_s + self.leg_timeout_s
-        out: list[Command] = []
-        for did in self.drones:
-            out += self._start_leg(did, legs.get(did, ()), unavailable=unavailable, resumed=resumed)
+        out = [c for did in self.drones
+               for c in self._start_leg(did, legs.get(did, ()), unavailable=unavailable, resumed=resumed)]
         self._turn = tuple(self.legs[did] for did in self.drones)
         return out + self._turn_over_if_done()
 
@@ -307,18 +342,16 @@ class TurnControl:
 
     def reached(self, did: int, seq: int, t_s: float) -> list[Command]:
         leg = self.current(did)
-        if leg is None:
-            return []
-        leg.note_reached(seq, t_s)
-        return self._closed(leg) if not leg.open else []
+        if leg is not None:
+            leg.note_reached(seq, t_s)
+        return self._closed(leg) if leg is not None and not leg.open else []
 
     def progress(self, did: int, seq: int, total: int, *, active: bool, complete: bool, here: Cell | None,
                  t_s: float) -> list[Command]:
         leg = self.current(did)
-        if leg is None:
-            return []
-        leg.note_progress(seq, total, active=active, complete=complete, here=here, t_s=t_s)
-        return self._closed(leg) if not leg.open else []
+        if leg is not None:
+            leg.note_progress(seq, total, active=active, complete=complete, here=here, t_s=t_s)
+        return self._closed(leg) if leg is not None and not leg.open else []
 
     def flown(self, leg: Leg) -> list[Command]:
         """The pilot found nothing of ``leg`` left to fly."""
@@ -339,13 +372,12 @@ class TurnControl:
         """The clock: at the open turn's deadline, its open legs time out and the turn ends without them."""
         if self.phase != "drones" or now_s < self._deadline_s or not any(leg.open for leg in self._turn):
             return []
-        late = []
+        late = tuple(leg.drone_id for leg in self._turn if leg.open)
         for leg in self._turn:
             if leg.open:
                 leg.state = LegState.TIMED_OUT
-                late.append(leg.drone_id)
         self._count("leg_timeouts", len(late))
-        return self._turn_over(timed_out=tuple(late))
+        return self._turn_over(timed_out=late)
 
     # -- ends -----------------------------------------------------------------------------------------------
     def _closed(self, leg: Leg) -> list[Command]:

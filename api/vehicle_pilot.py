@@ -14,7 +14,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
-from api.vehicle_control import Leg, LegState
+from api.vehicle_control import Leg, LegState, VehicleStatus
 from mavlink_io.client import MavlinkClient
 from mavlink_io.command import ArduCopterMode, Px4Mode
 from mavlink_io.enums import MavCmd, MavFrame
@@ -63,14 +63,10 @@ class Drone:
         self.mission: MissionLink | None = None
         self.leg: Leg | None = None
         self.task: asyncio.Task[None] | None = None
-        self.interrupted = asyncio.Event()
-        self.interrupted_at = 0.0
+        self.status = VehicleStatus()
         self.changed = asyncio.Event()  # something about this vehicle or its leg changed: waits look again
         self.current_at = 0.0  # loop time of the last MISSION_CURRENT
         self.current: MissionStatusIn | None = None
-        self.reboots = 0
-        self.losses = 0
-        self.unavailable: str | None = None  # why the vehicle cannot fly legs now
 
     def _observe(self, msg: Any) -> None:
         """Called by the link for each message of this vehicle: its observation goes to the adapter's reader."""
@@ -112,10 +108,9 @@ class Drone:
             self.task.cancel()
         self.task = None
 
-    def interrupt(self) -> None:
-        self.interrupted_at = asyncio.get_running_loop().time()
-        self.interrupted.set()
-        self.poke()
+    @property
+    def interrupted(self) -> bool:
+        return self.status.interrupted
 
     def poke(self) -> None:
         self.changed.set()
@@ -151,11 +146,11 @@ class Pilot:
         cfg = m.runtime.config
         while leg.open:
             try:
-                if d.interrupted.is_set() or not d.online:
+                if d.interrupted or not d.online:
                     await self._wait_back(d)
                     if not leg.open:  # finished while out of contact
                         break
-                d.interrupted.clear()
+                d.status.attempt()
                 leg.retry()  # until the next upload is verified, nothing the vehicle says is about it
                 await self._ensure_airborne(d, cfg.survey_alt_m)
                 if leg.resumed and leg.uploads == 0:
@@ -184,7 +179,7 @@ class Pilot:
                           leg.cells[leg.offset:], t1 - t0, asyncio.get_running_loop().time() - t1)
                 if leg.uploads > 1 and m is d.mission:
                     await a.submit(m, [LinkStateChanged(now_s(), d.drone_id, "connected")], plan=None)
-                await d.until(lambda: not leg.open or d.interrupted.is_set())
+                await d.until(lambda: not leg.open or d.interrupted)
             except asyncio.CancelledError:
                 raise
             except VehicleUnavailable as exc:
@@ -207,7 +202,7 @@ class Pilot:
                 ardupilot = d.link.vehicles[d.system_id].is_ardupilot
                 await d.client.set_mode(ArduCopterMode.AUTO if ardupilot else Px4Mode.AUTO_MISSION)
             try:
-                await d.until(lambda: leg.state is not LegState.STARTING or d.interrupted.is_set(),
+                await d.until(lambda: leg.state is not LegState.STARTING or d.interrupted,
                               self.adapter.start_check_s)
                 return
             except TimeoutError:
@@ -250,14 +245,14 @@ class Pilot:
                 return
             if loop.time() > deadline:
                 raise TimeoutError(f"vehicle {d.system_id} did not reach {alt_m:g} m in {a.takeoff_timeout_s:g} s")
-            if d.interrupted.is_set():
+            if d.interrupted:
                 raise TimeoutError(f"vehicle {d.system_id} was interrupted during takeoff")
             await asyncio.sleep(0.05)
 
     async def _wait_back(self, d: Drone) -> None:
         """Until the vehicle has sent a heartbeat after the interruption and is connected again."""
         loop = asyncio.get_running_loop()
-        since = d.interrupted_at
+        since = d.status.interrupted_at
         while True:
             vehicle = d.link.vehicles[d.system_id]
             if d.online and vehicle.last_heartbeat_s > since:

@@ -218,7 +218,7 @@ class VehicleAdapter:
                                      now_s=asyncio.get_running_loop().time()))
 
     def _unavailable(self, m: MissionLink) -> set[int]:
-        return {d.drone_id for d in m.drones() if d.unavailable is not None}
+        return {d.drone_id for d in m.drones() if d.status.unavailable is not None}
 
     def _spawn(self, coro: Any, name: str) -> None:
         self._tasks = [t for t in self._tasks if not t.done()]
@@ -237,7 +237,7 @@ class VehicleAdapter:
                 if isinstance(cmd, Release):
                     for d in m.drones():
                         if d.drone_id == cmd.drone_id:
-                            d.unavailable = cmd.reason
+                            d.status.release(cmd.reason)
                 stores.append(cmd)
         for d in m.drones():
             d.poke()
@@ -301,8 +301,8 @@ class VehicleAdapter:
         return turn_view(
             m.runtime.state, phase=m.phase, turns_flown=m.turns,
             legs={str(did): leg.to_dict() for did, leg in sorted(m.legs.items())},
-            vehicles={str(did): {"system_id": d.system_id, "link": d.link_state.value, "reboots": d.reboots,
-                                 "losses": d.losses, "unavailable": d.unavailable}
+            vehicles={str(did): {"system_id": d.system_id, "link": d.link_state.value, "reboots": d.status.reboots,
+                                 "losses": d.status.losses, "unavailable": d.status.unavailable}
                       for did, d in sorted(drones.items())})
 
     # -- telemetry in -----------------------------------------------------------------------------------------
@@ -333,12 +333,10 @@ class VehicleAdapter:
             self._bind(d, announce=False)
         elif d.link is not link:
             return
-        if state is LinkState.RECONNECTED:
-            d.unavailable = None
+        d.status.link(state.value, asyncio.get_running_loop().time())
         if state is LinkState.LOST:
-            d.losses += 1
             self.stats["losses"] += 1
-            d.interrupt()
+        d.poke()
         if d.mission is not None:
             await self.submit(d.mission, [LinkStateChanged(now_s(), d.drone_id, state.value)], plan=None)
             if state in (LinkState.CONNECTED, LinkState.RECONNECTED):  # a task may still fly its leg: kept
@@ -346,9 +344,10 @@ class VehicleAdapter:
 
     async def _on_observation(self, d: Drone, obs: Observation | None) -> None:
         leg = d.leg
-        if leg is not None and leg.started and not d.interrupted.is_set() and not d.armed:
+        if leg is not None and leg.started and not d.interrupted and not d.armed:
             log.warning("vehicle %d disarmed during its leg", d.system_id)
-            d.interrupt()  # landed on its own (failsafe) or rebooted: its flight starts over
+            d.status.disarmed(asyncio.get_running_loop().time())  # landed on its own (failsafe) or rebooted
+            d.poke()
         if obs is None:
             return
         m = d.mission
@@ -371,11 +370,10 @@ class VehicleAdapter:
             await self.submit(m, [dataclasses.replace(obs, system_id=d.drone_id)], plan=None)
 
     async def _rebooted(self, d: Drone, obs: RebootIn) -> None:
-        d.reboots += 1
-        d.unavailable = None
+        d.status.rebooted(asyncio.get_running_loop().time())
+        d.poke()
         self.stats["reboots"] += 1
         log.warning("vehicle %d rebooted (boot time %d ms after %d ms)", d.system_id, obs.boot_ms, obs.last_boot_ms)
-        d.interrupt()
         if d.mission is not None:
             await self.submit(d.mission, [LinkStateChanged(now_s(), d.drone_id, "rebooted")], plan=None)
 

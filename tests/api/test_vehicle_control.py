@@ -14,6 +14,7 @@ from api.vehicle_control import (
     Release,
     SubmitBatch,
     TurnControl,
+    VehicleStatus,
     leg_events,
 )
 from mission.events import DroneMoved, ItemReached
@@ -98,6 +99,27 @@ def test_a_vehicle_back_flies_its_open_leg_and_nothing_once_the_turn_went_on() -
     assert control.vehicle_back(3) == []  # no leg
     control.tick(1000.0)
     assert control.vehicle_back(1) == []
+
+
+def test_a_vehicle_is_interrupted_by_a_loss_a_reboot_or_a_disarm_and_freed_by_a_reboot_or_reconnection() -> None:
+    status = VehicleStatus()
+    status.link("connected", 1.0)
+    assert not status.interrupted and status.losses == 0
+    status.link("lost", 2.0)
+    assert status.interrupted and status.interrupted_at == 2.0 and status.losses == 1
+    status.attempt()  # the pilot's next attempt, once the vehicle is back
+    assert not status.interrupted and status.interrupted_at == 2.0
+    status.release("it refuses to arm")
+    status.link("connected", 3.0)
+    assert status.unavailable == "it refuses to arm"  # a heartbeat is not enough to fly again
+    status.link("reconnected", 4.0)
+    assert status.unavailable is None
+    status.release("it refuses to arm")
+    status.rebooted(5.0)
+    assert status.unavailable is None and status.interrupted and status.reboots == 1
+    status.attempt()
+    status.disarmed(6.0)
+    assert status.interrupted and status.interrupted_at == 6.0 and (status.reboots, status.losses) == (1, 1)
 
 
 def test_mission_progress_stands_for_reached_messages_that_were_lost() -> None:
