@@ -290,9 +290,21 @@ _CODE_NAMES = ("command", "cmd", "frame", "mission_type", "msg_id", "msgid", "re
 def _bare_codes(path: Path) -> list[str]:
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
 
+    def name_of(node: ast.expr) -> str:
+        return node.id if isinstance(node, ast.Name) else node.attr if isinstance(node, ast.Attribute) else ""
+
+    # a local that holds a code under another name (``c = cmd.command``, ``p, c = cmd.params, cmd.command``)
+    aliases = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign):
+            for target in node.targets:
+                pairs = (zip(target.elts, node.value.elts) if isinstance(target, ast.Tuple)
+                         and isinstance(node.value, ast.Tuple) else [(target, node.value)])
+                aliases |= {name_of(t) for t, v in pairs if name_of(v).lower().endswith(_CODE_NAMES)}
+
     def named(node: ast.expr) -> bool:
-        name = node.id if isinstance(node, ast.Name) else node.attr if isinstance(node, ast.Attribute) else ""
-        return name.lower().endswith(_CODE_NAMES)
+        name = name_of(node)
+        return name.lower().endswith(_CODE_NAMES) or (isinstance(node, ast.Name) and name in aliases)
 
     def literal(node: ast.expr) -> bool:
         if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
@@ -320,8 +332,9 @@ def test_mavlink_io_and_sim_vehicle_write_no_bare_mavlink_numbers() -> None:
 
 def test_the_bare_number_check_catches_one(tmp_path: Path) -> None:
     bad = tmp_path / "m.py"
-    bad.write_text("def f(item, msg):\n    if item.command == 16 or msg.frame in (0, 3):\n"
+    bad.write_text("def f(item, msg, cmd):\n    if item.command == 16 or msg.frame in (0, 3):\n"
                    "        return MissionItem(seq=0, command=16, frame=MavFrame.GLOBAL)\n"
+                   "    p, c = cmd.params, cmd.command\n    if c == 22 and p[0] == 1:\n        return None\n"
                    "    return item.command == MavCmd.NAV_LAND and msg.seq == 3\n", encoding="utf-8")
-    assert _bare_codes(bad) == [
-        "line 2: item.command == 16", "line 2: msg.frame in (0, 3)", "line 3: command=16"]
+    assert sorted(_bare_codes(bad)) == ["line 2: item.command == 16", "line 2: msg.frame in (0, 3)",
+                                        "line 3: command=16", "line 5: c == 22"]
