@@ -20,6 +20,9 @@ _FALSY = "False -> None: read only as a truth value (a type error mypy --strict 
 _PADDING = "pads with more zeros than 7 - len(values): only the first seven are ever read"
 _CAST = "typing.cast(None, x) for cast(T, x): cast returns x unchanged at run time"
 _TRUTH_ONLY = "np.asarray without dtype=bool: the masks are only read as truth values, which bool or int give alike"
+_NOT_GUIDANCE = "markers() tests kind == 'guidance' only: any other kind string (or None) is a legs plan, as 'legs' is"
+_NOT_LEGS = "plan() tests kind == 'legs' only: any other kind string (or None) is a guidance plan, as 'guidance' is"
+_GUIDANCE_MARKER = "a guidance plan's marker is one GuidancePlanned: markers() reads neither the state nor the legs then"
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
@@ -37,6 +40,14 @@ EQUIVALENT: dict[str, str] = {
     "mavlink_io.command.x__p__mutmut_7": _PADDING,
     "mavlink_io.command.x_reposition__mutmut_10": "drops frame=GLOBAL_RELATIVE_ALT, which is CommandSpec's default",
     "mission.metrics.x_compute_metrics__mutmut_10": "t0 = None on MissionCreated: the next line sets t0 = e.t_s",
+    "planner.turns.x_drone_turn__mutmut_15": _NOT_GUIDANCE,
+    "planner.turns.x_drone_turn__mutmut_23": _NOT_GUIDANCE,
+    "planner.turns.x_drone_turn__mutmut_24": _NOT_GUIDANCE,
+    "planner.turns.x_drone_turn__mutmut_44": _NOT_LEGS,
+    "planner.turns.x_drone_turn__mutmut_54": _NOT_LEGS,
+    "planner.turns.x_drone_turn__mutmut_55": _NOT_LEGS,
+    "planner.turns.x_drone_turn__mutmut_58": _GUIDANCE_MARKER,
+    "planner.turns.x_drone_turn__mutmut_59": _GUIDANCE_MARKER,
     "mission.rules.x_person_action__mutmut_82": _CAST,
     "mission.rules.x_person_action__mutmut_146": _CAST,
     "mission.rules.x_legal_actions__mutmut_3": _TRUTH_ONLY,

@@ -143,3 +143,31 @@ def test_markers_and_the_flight_give_a_drone_without_a_leg_an_empty_one() -> Non
     env = Environment.of_mission("t", SCENARIO)
     flown = flight(state, {2: [(0, 7)]}, env, 5.0)
     assert [(type(e).__name__, e.system_id) for e in flown] == [("DroneMoved", 2), ("Reading", 2)]
+
+
+def test_the_flight_reads_with_the_missions_reading_numbers_from_the_state_on() -> None:
+    state = fold(_start(), [Reading(1.0, 0, 0, False, source="sim", system_id=1)] * 3)  # 3 readings so far
+    env = Environment.of_mission("t", SCENARIO)
+    leg = [(r, c) for r in range(5) for c in range(4)]  # 20 cells: a wrong reading number shows
+    readings = [e for e in flight(state, {1: leg}, env, 5.0) if isinstance(e, Reading)]
+    assert [(e.row, e.col) for e in readings] == leg and {e.source for e in readings} == {"sim"}
+    assert [e.present for e in readings] == [env.read(r, c, 3 + i) for i, (r, c) in enumerate(leg)]
+
+
+def test_a_drone_turn_plans_from_the_memory_and_names_the_events_in_both_plans() -> None:
+    from mission import SensorModel
+
+    crowded = Scenario(grid=STUDY_GRID, targets=tuple((r, c) for r in (2, 3, 4) for c in range(9)),
+                       drone_starts=((4, 8),), sensor=SensorModel(0.0, 0.0), noise_seed=4)
+    state = initial_state(MissionCreated(0.0, MissionConfig.for_scenario("t", crowded)))
+    env = Environment.of_mission("t", crowded)
+    first = drone_turn(state, None, PlannerConfig(), env, t_s=1.0)
+    # every cell the drone reads holds a target and the sensor is perfect: the guidance plan's T3 alerts name
+    # the drone's readings (the flight's events reach the guidance plan)
+    alerts = first.guidance.guidance.alerts
+    assert alerts and all(a.kind == "likely_target" and "drone 1 read present" in a.cause for a in alerts)
+    acted = [PersonMoved(2.0, "S", 1, 0)]
+    after = fold(first.state, acted)
+    turn = drone_turn(after, first.guidance.memory, PlannerConfig(), env, new_events=acted, t_s=2.0)
+    assert turn.legs.memory.turn == first.guidance.memory.turn + 1  # the legs plan goes on from the memory
+    assert turn.legs.guidance == plan("legs", after, first.guidance.memory, PlannerConfig(), acted).guidance
