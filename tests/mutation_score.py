@@ -23,6 +23,7 @@ _TRUTH_ONLY = "np.asarray without dtype=bool: the masks are only read as truth v
 _NOT_GUIDANCE = "markers() tests kind == 'guidance' only: any other kind string (or None) is a legs plan, as 'legs' is"
 _NOT_LEGS = "plan() tests kind == 'legs' only: any other kind string (or None) is a guidance plan, as 'guidance' is"
 _GUIDANCE_MARKER = "a guidance plan's marker is one GuidancePlanned: markers() reads neither the state nor the legs then"
+_ROUNDING = "the exact marginals lie in [0, 1]: the clip only guards rounding, which no test input reaches"
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
@@ -48,6 +49,16 @@ EQUIVALENT: dict[str, str] = {
     "planner.turns.x_drone_turn__mutmut_55": _NOT_LEGS,
     "planner.turns.x_drone_turn__mutmut_58": _GUIDANCE_MARKER,
     "planner.turns.x_drone_turn__mutmut_59": _GUIDANCE_MARKER,
+    "planner.count.x_condition_on_count__mutmut_29": "odds times max instead of over max: w e_(k-1) / e_k is the "
+                                                     "same for any scale of w (only the range of e_k changes)",
+    "planner.count.x_condition_on_count__mutmut_36": "one more power sum: e_1..e_k never read it",
+    "planner.count.x_condition_on_count__mutmut_41": "e_1..e_k start at 1.0 instead of 0.0: each is set before use",
+    "planner.count.x_condition_on_count__mutmut_57": "(-1)**(i+1) == (-1)**(i-1) for every integer i",
+    "planner.count.x_condition_on_count__mutmut_62": "the i = 0 term is e[m] * power[0]: e[m] is still 0 then",
+    "planner.count.x_condition_on_count__mutmut_71": "ones_like(None) is a scalar 1 that broadcasts like ones_like(w)",
+    "planner.count.x_condition_on_count__mutmut_84": _ROUNDING,
+    "planner.count.x_condition_on_count__mutmut_85": _ROUNDING,
+    "planner.count.x_condition_on_count__mutmut_92": _ROUNDING,
     "mission.rules.x_person_action__mutmut_82": _CAST,
     "mission.rules.x_person_action__mutmut_146": _CAST,
     "mission.rules.x_legal_actions__mutmut_3": _TRUTH_ONLY,

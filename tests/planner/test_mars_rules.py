@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner import PlannerConfig, plan_arrays
-from planner.count import condition_on_count
+from planner.count import MAX_COUNT, condition_on_count
 
 KW = {"drones": {}, "fp_rate": 0.1, "fn_rate": 0.01, "memory": None}
 
@@ -105,3 +105,17 @@ def test_endgame_weight_sends_the_drone_to_far_cells_only_when_few_targets_are_l
     assert early[4, 8] < early[0, 3]  # the drone stays near the person ...
     assert late[4, 8] > late[0, 3] and late[4, 8] > early[4, 8]  # ... until one target is left
     assert late[0, 0] == pytest.approx(early[0, 0])  # no extra weight where the person stands
+
+
+def test_count_conditioning_outside_its_range_and_at_its_edges() -> None:
+    p = np.full((4, 5), 0.3)
+    for k in (0, -1, MAX_COUNT + 1):  # out of range: the pmf as it is, as floats
+        assert np.array_equal(condition_on_count(p, k), p)
+    assert condition_on_count([[0, 1, 0]], 0).dtype == np.float64
+    assert condition_on_count(p, MAX_COUNT).sum() == pytest.approx(MAX_COUNT)  # the largest count it conditions
+    sure = p.copy()
+    sure[0, 0] = 1.0  # a cell known to hold a target: finite odds, and it keeps its target
+    out = condition_on_count(sure, 2)
+    assert np.all(np.isfinite(out)) and out[0, 0] == pytest.approx(1.0) and out.sum() == pytest.approx(2.0)
+    tiny = np.array([[0.5, 1e-200, 1e-200, 1e-200, 1e-200, 1e-200]])  # e_3 underflows to 0: left as it is
+    assert np.array_equal(condition_on_count(tiny, 3), tiny)
