@@ -45,7 +45,10 @@ class Deployment:
 
 
 def listen(host: str, port: int) -> socket.socket:
-    """A bound TCP socket; raises :class:`CliError` when the address is taken or not ours."""
+    """A bound, listening TCP socket; raises :class:`CliError` when the address is taken or not ours.
+
+    It listens at once, so a client that connects as soon as "listening on" is printed (before uvicorn has
+    started) waits in the backlog instead of being refused."""
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     # proto=IPPROTO_TCP matters: asyncio sets TCP_NODELAY only on sockets that say they are TCP, and without it
     # every response waits ~40 ms for a delayed ACK (Nagle)
@@ -57,6 +60,7 @@ def listen(host: str, port: int) -> socket.socket:
     except OSError as exc:
         sock.close()
         raise CliError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
+    sock.listen(2048)  # uvicorn's own backlog
     return sock
 
 

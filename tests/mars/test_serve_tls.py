@@ -80,3 +80,18 @@ def test_the_operators_own_certificate_and_bad_tls_options(tmp_path: Path) -> No
                                str(tmp_path / "bad.db"), *args], cwd=ROOT, env=ENV, capture_output=True, text=True,
                               timeout=120, check=False)
         assert done.returncode == 2 and message in done.stderr, (args, done.stderr)
+
+
+def test_the_socket_listens_before_the_server_runs() -> None:
+    """``mars serve`` prints "listening on" before uvicorn starts: a client that connects at once must wait in the
+    backlog, not be refused (this test's two HTTPS tests were refused that way on a loaded machine)."""
+    import socket
+
+    from mars.composition import listen
+
+    sock = listen("127.0.0.1", 0)
+    try:
+        with socket.create_connection(sock.getsockname()[:2], timeout=5):
+            pass  # accepted by the kernel: nobody has called accept() yet
+    finally:
+        sock.close()
