@@ -332,7 +332,8 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
         margin = config.sample_hysteresis_margin + noise
         if gain <= margin:
             route, kept = old, True
-            kept_line = (f"Route kept: the new one was only {max(gain, 0.0):.2f} actions shorter in the same "
+            what = "one" if not steps else "one's next step" if steps == 1 else f"one's next {steps} steps"
+            kept_line = (f"Route kept: the new {what} saved only {max(gain, 0.0):.2f} actions in the same "
                          f"{layouts.size} layouts (margin {margin:.2f}).")
     elif old is not None:
         route = old

@@ -143,6 +143,25 @@ def test_hysteresis_keeps_the_route_on_a_near_tie_and_switches_on_a_clear_gain()
     assert any(line.startswith(f"Changed from ({first[0]}, {first[1]})") for line in moved.explanation)
 
 
+def test_the_margin_keeps_a_route_a_fresh_plan_would_not_take() -> None:
+    pmf, first, other, memory = _two_goals()
+    kept_by_margin = 0
+    for weight in np.linspace(0.905, 0.95, 10):
+        pmf2 = pmf.copy()
+        pmf2[other] = weight
+        fresh = _plan(pmf2, (0, 0), 1, seed=()).guidance
+        if fresh.act_cell != other:
+            continue
+        g = _plan(pmf2, (0, 0), 1, memory=memory, seed=()).guidance
+        line = [x for x in g.explanation if x.startswith("Route kept: the new one's next step saved only")]
+        if g.act_cell == first:  # kept: the new next step saves less than the margin, and it says so
+            assert not g.changed and line and "(margin 0.10)" in line[0]
+            kept_by_margin += 1
+        else:
+            assert g.changed and not line
+    assert kept_by_margin > 0
+
+
 def test_hysteresis_with_the_standard_error_term_survives_fresh_draws() -> None:
     # fresh layouts every plan (another sample seed) make a 50/50 choice flip by sampling noise alone; the
     # standard-error term of the paired difference keeps the route
