@@ -4,6 +4,7 @@ restart equality, explanations, hysteresis and alerts."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -11,6 +12,7 @@ from mission import STUDY_GRID, MissionConfig, MissionCreated, Reading, Scenario
 from mission.events import Event, GuidancePlanned, PersonMoved
 from mission.state import MissionState
 from planner import GuidanceMemory, PlannerConfig, plan_arrays, plan_step
+from planner.errors import ConfigError
 from tests.planner.test_tour import brute_walk
 
 Cell = tuple[int, int]
@@ -187,6 +189,13 @@ def test_plan_steps_on_the_same_belief_draw_the_same_layouts() -> None:
         state = apply(state, GuidancePlanned(t_s=1.0))
         again = plan_step(state, None, HS).guidance
         assert (again.actions, again.explanation) == (first.actions, first.explanation)
+
+
+@pytest.mark.parametrize("field", ["sample_hysteresis_margin", "sample_hysteresis_se", "sample_hysteresis_steps"])
+def test_a_negative_hysteresis_setting_is_refused_by_name(field: str) -> None:
+    with pytest.raises(ConfigError) as exc:
+        HS.with_(**{field: -1})
+    assert exc.value.field == field and "must be >= 0, got -1" in str(exc.value)
 
 
 def test_unknown_count_and_many_targets_still_give_a_route() -> None:
