@@ -24,6 +24,7 @@ _NOT_GUIDANCE = "markers() tests kind == 'guidance' only: any other kind string 
 _NOT_LEGS = "plan() tests kind == 'legs' only: any other kind string (or None) is a guidance plan, as 'guidance' is"
 _GUIDANCE_MARKER = "a guidance plan's marker is one GuidancePlanned: markers() reads neither the state nor the legs then"
 _ROUNDING = "the exact marginals lie in [0, 1]: the clip only guards rounding, which no test input reaches"
+_ALREADY_F64 = "the result is built from a float64 array: converting it to float64 again changes nothing"
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
@@ -59,6 +60,8 @@ EQUIVALENT: dict[str, str] = {
     "planner.count.x_condition_on_count__mutmut_84": _ROUNDING,
     "planner.count.x_condition_on_count__mutmut_85": _ROUNDING,
     "planner.count.x_condition_on_count__mutmut_92": _ROUNDING,
+    "mission.belief.x_binary_entropy_bits__mutmut_52": _ALREADY_F64,
+    "mission.belief.x_binary_entropy_bits__mutmut_54": _ALREADY_F64,
     "mission.rules.x_person_action__mutmut_82": _CAST,
     "mission.rules.x_person_action__mutmut_146": _CAST,
     "mission.rules.x_legal_actions__mutmut_3": _TRUTH_ONLY,
