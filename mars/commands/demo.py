@@ -115,8 +115,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         asyncio.run(_main(opts, once=args.once))
-    except KeyboardInterrupt:
-        pass
+    except KeyboardInterrupt:  # Ctrl-C before uvicorn took the signal over (on a loaded machine, into the round)
+        print("mars demo: interrupted during the round", file=sys.stderr)
     except StoreError as exc:
         raise CliError(str(exc)) from None
     return 0

@@ -85,6 +85,7 @@ def _fuzz(op: schemathesis.APIOperation, mode: GenerationMode, base_url: str, ta
 
 
 @pytest.mark.integration
+@pytest.mark.timeout(480)  # a few hundred generated requests: past 120 s when the cores are shared
 def test_generated_requests_get_no_5xx_and_match_the_openapi(live: LiveServer) -> None:
     """Every operation, schema-valid and schema-invalid data, against a real uvicorn: no 5xx, documented status
     codes and content types, bodies that validate against the response schemas."""

@@ -16,7 +16,7 @@ import pytest
 
 from mars.tls import self_signed
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]  # mars serve starts in up to 120 s under load
 ROOT = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "MARS_OPERATOR_TOKEN": "op-token-for-tls-tests", "MARS_VIEWER_TOKEN": "viewer-token-for-tls"}
 
