@@ -18,7 +18,7 @@ from fastapi.staticfiles import StaticFiles
 from swagger_ui_bundle import swagger_ui_path
 
 from api.deps import Vehicles
-from api.errors import InvalidRequest, MissionEnded, MissionNotFound
+from api.errors import InvalidRequest, MissionOverError, MissionNotFound
 from api.limits import BodySizeLimit
 from api.routes import ROUTERS
 from api.service import MissionService
@@ -135,7 +135,7 @@ def _install_handlers(app: FastAPI) -> None:
 
     app.add_exception_handler(RequestValidationError, request_invalid)
     app.add_exception_handler(MissionNotFound, not_found)
-    app.add_exception_handler(MissionEnded, ended)
+    app.add_exception_handler(MissionOverError, ended)
     app.add_exception_handler(InvalidRequest, invalid)
     app.add_exception_handler(SpecError, invalid)
     app.add_exception_handler(ActionError, invalid)

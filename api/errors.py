@@ -5,7 +5,7 @@ Hierarchy::
     ApiError
      +-- SettingsError        invalid settings (``field`` names the culprit); raised at start-up
      +-- MissionNotFound      no mission with that id                                  -> 404
-     +-- MissionEnded         an action or detection after the mission ended           -> 409
+     +-- MissionOverError     an action or detection after the mission ended           -> 409
      +-- InvalidRequest       a request that is well-formed but not possible (``field``) -> 422
 
 Errors of :mod:`mission` (``SpecError``, ``OutsideGridError``, ``EventError``) are mapped to 422 as well.
@@ -30,7 +30,7 @@ class MissionNotFound(ApiError, LookupError):
         self.mission_id = mission_id
 
 
-class MissionEnded(ApiError):
+class MissionOverError(ApiError):
     def __init__(self, mission_id: str, reason: str = "") -> None:
         detail = f" ({reason})" if reason else ""
         super().__init__(f"mission {mission_id!r} has ended{detail}; it accepts no more actions or detections")

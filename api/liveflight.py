@@ -15,7 +15,7 @@ import logging
 import time
 from typing import TYPE_CHECKING
 
-from api.errors import MissionEnded
+from api.errors import MissionOverError
 from mission import DroneMoved, Event, EventError, Reading
 from mission.scenario import Cell
 
@@ -58,7 +58,7 @@ async def fly(runtime: MissionRuntime, *, speedup: float = 1.0) -> None:
             continue
         try:
             await runtime.submit(batch, plan="legs")
-        except MissionEnded:
+        except MissionOverError:
             return
         except EventError:  # the person ended or reshaped the mission between our look and our submit
             log.debug("mission %s: simulated flight step refused", runtime.mission_id, exc_info=True)

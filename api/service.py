@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 import anyio
 
-from api.errors import InvalidRequest, MissionEnded, MissionNotFound
+from api.errors import InvalidRequest, MissionOverError, MissionNotFound
 from api.hub import Hub
 from api.plan_view import AlertView, PlanView, default_config, make_plan, view_plan_of
 from api.liveflight import LiveFlights
@@ -137,7 +137,7 @@ class MissionRuntime(RuntimeViews):
         :func:`planner.turns.input_plan`, decided under the lock; ``None``: none) and broadcast ``events``;
         returns their store seqs.
 
-        Raises :class:`MissionEnded` after the end, ``mission.EventError`` for an event that does not fit (then
+        Raises :class:`MissionOverError` after the end, ``mission.EventError`` for an event that does not fit (then
         nothing is stored).
         """
         batch = [events] if not isinstance(events, Sequence) else list(events)
@@ -153,7 +153,7 @@ class MissionRuntime(RuntimeViews):
             plan = input_plan(self.config.pacing, self.plan.kind if self.plan is not None else None, batch,
                               vehicles=self.drone_source == "vehicles")
         if self.state.ended and not all(accepted_after_end(e) for e in batch):
-            raise MissionEnded(self.mission_id, self.state.end_reason or "")
+            raise MissionOverError(self.mission_id, self.state.end_reason or "")
         before = self.state
         after, batch = fold_flagging(before, batch)  # raises EventError before anything is stored
         seqs = await self._append(batch)
@@ -269,7 +269,7 @@ class MissionRuntime(RuntimeViews):
         async with self.lock:
             state = self.state
             if state.ended:
-                raise MissionEnded(self.mission_id, state.end_reason or "")
+                raise MissionOverError(self.mission_id, state.end_reason or "")
             t_s = time.time()
             acted = person_action(state, action, t_s=t_s, recommended=self.recommended(), outcome=outcome,
                                   environment=self.environment)

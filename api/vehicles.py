@@ -17,7 +17,7 @@ import logging
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Literal, Self
 
-from api.errors import MissionEnded
+from api.errors import MissionOverError
 from api.hub import ALL_CONDITIONS
 from api.plan_view import PlanView
 from api.service import MissionRuntime, MissionService
@@ -385,7 +385,7 @@ class VehicleAdapter:
             return []
         try:
             return await m.runtime.submit(batch, plan=plan)
-        except MissionEnded:
+        except MissionOverError:
             for d in m.drones():
                 d.stop()
             return []

@@ -115,7 +115,7 @@ class MavResult(IntEnum):
             return value
 
 
-class MissionState(IntEnum):
+class MavMissionState(IntEnum):
     """``MISSION_STATE`` (in ``MISSION_CURRENT``)."""
 
     UNKNOWN = 0
@@ -139,7 +139,7 @@ class LandedState(IntEnum):
 #: the dialect's constant prefix of each table (``tests/mavlink_io/test_enums.py``)
 DIALECT_PREFIX: dict[type[IntEnum], str] = {
     MavCmd: "MAV_CMD_", MavFrame: "MAV_FRAME_", MavMissionType: "MAV_MISSION_TYPE_",
-    MavMissionResult: "MAV_MISSION_", MavResult: "MAV_RESULT_", MissionState: "MISSION_STATE_",
+    MavMissionResult: "MAV_MISSION_", MavResult: "MAV_RESULT_", MavMissionState: "MISSION_STATE_",
     LandedState: "MAV_LANDED_STATE_",
 }
 

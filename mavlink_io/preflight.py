@@ -17,7 +17,7 @@ from pyproj import Geod
 
 from mavlink_io.codec import Message
 from mavlink_io.dialect import mars as mavlink
-from mavlink_io.enums import LandedState, MissionState
+from mavlink_io.enums import LandedState, MavMissionState
 from mavlink_io.items import Cmd, MissionItem
 from mavlink_io.waypoints import MissionPlan, has_home_item
 
@@ -87,7 +87,7 @@ class FlightWatch:
     def feed(self, msg: Message) -> str | None:
         name = msg.get_type()
         if name == "MISSION_CURRENT":
-            self.on_current(int(msg.seq), complete=getattr(msg, "mission_state", 0) == MissionState.COMPLETE)
+            self.on_current(int(msg.seq), complete=getattr(msg, "mission_state", 0) == MavMissionState.COMPLETE)
         elif name == "HEARTBEAT":
             return self.on_armed(bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED))
         elif name == "EXTENDED_SYS_STATE":

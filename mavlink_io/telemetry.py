@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from mavlink_io import codec
 from mavlink_io.codec import Message
 from mavlink_io.dialect import mars as mavlink
-from mavlink_io.enums import MissionState
+from mavlink_io.enums import MavMissionState
 from mavlink_io.link import Link, LinkState
 from mission.events import BatteryStatus, DroneMoved, Event, ItemReached, LinkStateChanged, Reading
 from mission.grid import Grid
@@ -96,15 +96,15 @@ class MissionStatusIn:
     system_id: int
     seq: int
     total: int
-    state: MissionState
+    state: MavMissionState
 
     @property
     def active(self) -> bool:
-        return self.state is MissionState.ACTIVE
+        return self.state is MavMissionState.ACTIVE
 
     @property
     def complete(self) -> bool:
-        return self.state is MissionState.COMPLETE
+        return self.state is MavMissionState.COMPLETE
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,11 +121,11 @@ class RebootIn:
 Observation = DroneMoved | BatteryStatus | ItemReachedIn | MissionStatusIn | RebootIn | DetectionIn
 
 
-def _mission_state(value: int) -> MissionState:
+def _mission_state(value: int) -> MavMissionState:
     try:
-        return MissionState(value)
+        return MavMissionState(value)
     except ValueError:
-        return MissionState.UNKNOWN
+        return MavMissionState.UNKNOWN
 
 
 class TelemetryIn:

@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from mavlink_io.enums import AMSL_FRAMES, MavCmd, MavFrame, MavResult, MissionState
+from mavlink_io.enums import AMSL_FRAMES, MavCmd, MavFrame, MavResult, MavMissionState
 from sim_vehicle.flight import FlightController
 from sim_vehicle.modes import Flavour, Mode, decode
 
@@ -87,7 +87,7 @@ def fly(fc: FlightController, flavour: Flavour, cmd: Command) -> tuple[int, str]
     if command == MavCmd.DO_PAUSE_CONTINUE:
         if p[0] < 0.5:
             return fc.hold()
-        return fc.start_mission() if fc.mission_state == MissionState.PAUSED else (MavResult.DENIED, "not paused")
+        return fc.start_mission() if fc.mission_state == MavMissionState.PAUSED else (MavResult.DENIED, "not paused")
     if command == MavCmd.DO_SET_HOME:
         if p[0] >= 0.5:
             fc.set_home_here()

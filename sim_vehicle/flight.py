@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from mavlink_io.enums import LandedState, MavResult, MissionState
+from mavlink_io.enums import LandedState, MavResult, MavMissionState
 from sim_vehicle.flight_state import EventKind, FlightEvent
 from sim_vehicle.kinematics import Target, horizontal_distance_m, step
 from sim_vehicle.mission_flight import MissionFlight
@@ -110,8 +110,8 @@ class FlightController(MissionFlight):
             up = alt_m - self.frame.alt0_m if amsl else self.home[2] + alt_m
         if speed_m_s is not None and math.isfinite(speed_m_s) and speed_m_s > 0:
             self.speed_m_s = speed_m_s
-        if self.mode is Mode.MISSION and self.mission_state == MissionState.ACTIVE:
-            self.mission_state = MissionState.PAUSED
+        if self.mode is Mode.MISSION and self.mission_state == MavMissionState.ACTIVE:
+            self.mission_state = MavMissionState.PAUSED
         self._set_mode(Mode.HOLD if self.flavour is Flavour.PX4 else Mode.GUIDED)
         self.hold_point = (n, e, max(up, self.ground_up_m + 1.0))
         return MavResult.ACCEPTED, ""

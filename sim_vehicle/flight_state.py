@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
-from mavlink_io.enums import LandedState, MavResult, MissionState
+from mavlink_io.enums import LandedState, MavResult, MavMissionState
 from mavlink_io.items import MissionItem
 from sim_vehicle.fence import Fence
 from sim_vehicle.kinematics import Limits, LocalFrame, State, Target
@@ -73,7 +73,7 @@ class FlightState:
         self.fence = Fence()
         self.fence_breached = False
         self.current_seq = 0
-        self.mission_state = MissionState.NO_MISSION
+        self.mission_state = MavMissionState.NO_MISSION
         self._item_phase = "nav"  # nav -> hold -> done
         self._hold_until_s = 0.0
         self._rtl_phase = "climb"
@@ -127,8 +127,8 @@ class FlightState:
 
     def hold(self) -> tuple[MavResult, str]:
         self.hold_point = (self.state.north_m, self.state.east_m, self.state.up_m) if self.in_air else None
-        if self.mode is Mode.MISSION and self.mission_state == MissionState.ACTIVE:
-            self.mission_state = MissionState.PAUSED
+        if self.mode is Mode.MISSION and self.mission_state == MavMissionState.ACTIVE:
+            self.mission_state = MavMissionState.PAUSED
         self._set_mode(Mode.HOLD if self.flavour is Flavour.PX4 or self.mode is not Mode.GUIDED else Mode.GUIDED)
         return MavResult.ACCEPTED, ""
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from mavlink_io.enums import AMSL_FRAMES, NAV_COMMANDS, LandedState, MavCmd, MavFrame, MavResult, MissionState
+from mavlink_io.enums import AMSL_FRAMES, NAV_COMMANDS, LandedState, MavCmd, MavFrame, MavResult, MavMissionState
 from mavlink_io.items import MissionItem
 from sim_vehicle.flight_state import EventKind, FlightState
 from sim_vehicle.kinematics import Target, horizontal_distance_m
@@ -21,16 +21,16 @@ class MissionFlight(FlightState):
     def load_mission(self, items: list[MissionItem]) -> None:
         """A new mission list was accepted. If a mission was being flown, the new one is flown from its start."""
         self.mission = list(items)
-        flying_mission = self.mode is Mode.MISSION and self.mission_state == MissionState.ACTIVE
+        flying_mission = self.mode is Mode.MISSION and self.mission_state == MavMissionState.ACTIVE
         self.current_seq = self.first_item if len(self.mission) > self.first_item else 0
         self._item_phase = "nav"
         self._mission_last = -1
         if not self._executable():
-            self.mission_state = MissionState.NO_MISSION
+            self.mission_state = MavMissionState.NO_MISSION
             if self.mode is Mode.MISSION:
                 self.hold()
             return
-        self.mission_state = MissionState.ACTIVE if flying_mission else MissionState.NOT_STARTED
+        self.mission_state = MavMissionState.ACTIVE if flying_mission else MavMissionState.NOT_STARTED
         self._emit(EventKind.CURRENT_CHANGED, self.current_seq)
 
     def _executable(self) -> bool:
@@ -50,11 +50,11 @@ class MissionFlight(FlightState):
             self.current_seq = first
             self._item_phase = "nav"
         self._mission_last = last if last is not None and last > 0 else -1
-        if self.mission_state == MissionState.COMPLETE or self.current_seq >= len(self.mission):
+        if self.mission_state == MavMissionState.COMPLETE or self.current_seq >= len(self.mission):
             self.current_seq = self.first_item
             self._item_phase = "nav"
         self.current_seq = max(self.current_seq, self.first_item)
-        self.mission_state = MissionState.ACTIVE
+        self.mission_state = MavMissionState.ACTIVE
         self._set_mode(Mode.MISSION)
         self._emit(EventKind.CURRENT_CHANGED, self.current_seq)
         return MavResult.ACCEPTED, ""
@@ -64,8 +64,8 @@ class MissionFlight(FlightState):
             return MavResult.DENIED, "no such item"
         self.current_seq = max(seq, self.first_item) if self.flavour is Flavour.ARDUPILOT else seq
         self._item_phase = "nav"
-        if self.mission_state == MissionState.COMPLETE:
-            self.mission_state = MissionState.NOT_STARTED
+        if self.mission_state == MavMissionState.COMPLETE:
+            self.mission_state = MavMissionState.NOT_STARTED
         self._emit(EventKind.CURRENT_CHANGED, self.current_seq)
         return MavResult.ACCEPTED, ""
 
@@ -90,7 +90,7 @@ class MissionFlight(FlightState):
         """Go to the next item, or finish."""
         last = self._mission_last if 0 <= self._mission_last < len(self.mission) else len(self.mission) - 1
         if self.current_seq >= last:
-            self.mission_state = MissionState.COMPLETE
+            self.mission_state = MavMissionState.COMPLETE
             self._emit(EventKind.MISSION_FINISHED, self.current_seq)
             if self.mode is Mode.MISSION and self.in_air:
                 if self.hold_point is None:
@@ -104,7 +104,7 @@ class MissionFlight(FlightState):
     def _mission_target(self) -> Target | None:
         """Run the current item; returns where to fly (None: brake)."""
         for _ in range(len(self.mission) + 1):  # non-NAV items complete at once
-            if self.mission_state != MissionState.ACTIVE or self.current_seq >= len(self.mission):
+            if self.mission_state != MavMissionState.ACTIVE or self.current_seq >= len(self.mission):
                 return self._hold_target()
             item = self.mission[self.current_seq]
             cmd = item.command

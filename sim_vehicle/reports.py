@@ -8,7 +8,7 @@ import math
 
 from mavlink_io import codec
 from mavlink_io.dialect import mars as mavlink
-from mavlink_io.enums import MissionState
+from mavlink_io.enums import MavMissionState
 from sim_vehicle.flight import FlightController
 from sim_vehicle.modes import Flavour, Mode, base_mode_flags, encode
 
@@ -123,7 +123,7 @@ class Reports:
 
     def mission_current(self, fc: FlightController) -> mavlink.MAVLink_message:
         total = len(fc.mission)
-        state = fc.mission_state if total else MissionState.NO_MISSION
+        state = fc.mission_state if total else MavMissionState.NO_MISSION
         mode = 1 if fc.mode is Mode.MISSION else (2 if total else 0)
         return self.mav.mission_current_encode(fc.current_seq, total, int(state), mode)
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Any
 
-from api.errors import InvalidRequest, MissionEnded
+from api.errors import InvalidRequest, MissionOverError
 from api.plan_view import PlanView
 from api.service import MissionRuntime, MissionService
 from api.tak.cot import Cot
@@ -241,7 +241,7 @@ class TakBridge:
             dc = 0 if dr else (cell[1] > here[1]) - (cell[1] < here[1])
             try:
                 await runtime.person_action(_STEPS[(dr, dc)])
-            except (InvalidRequest, MissionEnded, EventError) as exc:
+            except (InvalidRequest, MissionOverError, EventError) as exc:
                 self._bad("refused", f"moving the person of {runtime.mission_id}: {exc}")
                 return
             self.counters["person_moves"] += 1
@@ -258,7 +258,7 @@ class TakBridge:
         seen.add(cot.uid)
         try:
             await runtime.submit([Reading(time.time(), cell[0], cell[1], True, source="tak", system_id=0)])
-        except (MissionEnded, EventError) as exc:
+        except (MissionOverError, EventError) as exc:
             self._bad("refused", f"marker {cot.uid[:40]} in {runtime.mission_id}: {exc}")
             return True
         self.counters["detections"] += 1

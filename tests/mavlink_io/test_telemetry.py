@@ -81,23 +81,23 @@ def test_reached_items_battery_and_link_state() -> None:
 
 # -- observe: one typed observation per message, for a consumer that keeps its own per-leg state ---------------
 def test_observe_gives_every_reached_copy_and_the_mission_status_typed() -> None:
-    from mavlink_io.enums import MissionState
+    from mavlink_io.enums import MavMissionState
     from mavlink_io.telemetry import ItemReachedIn, MissionStatusIn
 
     tel, v = TelemetryIn(GCS.mav), Codec(7, 1)
     reached = wire(v.mav.mission_item_reached_encode(3), v)
     assert tel.observe(reached, 1.0) == ItemReachedIn(1.0, 7, 3)
     assert tel.observe(reached, 1.5) == ItemReachedIn(1.5, 7, 3)  # a leg uploaded again reuses seqs: not dropped
-    status = tel.observe(wire(v.mav.mission_current_encode(2, 5, int(MissionState.ACTIVE)), v), 2.0)
-    assert status == MissionStatusIn(2.0, 7, 2, 5, MissionState.ACTIVE)
+    status = tel.observe(wire(v.mav.mission_current_encode(2, 5, int(MavMissionState.ACTIVE)), v), 2.0)
+    assert status == MissionStatusIn(2.0, 7, 2, 5, MavMissionState.ACTIVE)
     assert isinstance(status, MissionStatusIn) and status.active and not status.complete
-    done = tel.observe(wire(v.mav.mission_current_encode(4, 5, int(MissionState.COMPLETE)), v), 3.0)
+    done = tel.observe(wire(v.mav.mission_current_encode(4, 5, int(MavMissionState.COMPLETE)), v), 3.0)
     assert isinstance(done, MissionStatusIn) and done.complete and not done.active
     odd = tel.observe(wire(v.mav.mission_current_encode(4, 5, 200), v), 3.5)  # a state this dialect lacks
-    assert isinstance(odd, MissionStatusIn) and odd.state is MissionState.UNKNOWN
+    assert isinstance(odd, MissionStatusIn) and odd.state is MavMissionState.UNKNOWN
     # handle() keeps its own view: repeats dropped, the progress kept
     assert tel.handle(reached, 4.0)[0] == [ItemReached(4.0, 7, 3)] and tel.handle(reached, 4.1)[0] == []
-    tel.handle(wire(v.mav.mission_current_encode(4, 5, int(MissionState.COMPLETE)), v), 4.2)
+    tel.handle(wire(v.mav.mission_current_encode(4, 5, int(MavMissionState.COMPLETE)), v), 4.2)
     assert tel.progress[7].complete
 
 
