@@ -18,7 +18,7 @@ from fastapi.staticfiles import StaticFiles
 from swagger_ui_bundle import swagger_ui_path
 
 from api.deps import Vehicles
-from api.errors import InvalidRequest, MissionOverError, MissionNotFound
+from api.errors import InvalidRequest, MissionNotFound, MissionOverError
 from api.limits import BodySizeLimit
 from api.routes import ROUTERS
 from api.service import MissionService

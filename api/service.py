@@ -22,10 +22,10 @@ from typing import Any, Literal
 
 import anyio
 
-from api.errors import InvalidRequest, MissionOverError, MissionNotFound
+from api.errors import InvalidRequest, MissionNotFound, MissionOverError
 from api.hub import Hub
-from api.plan_view import AlertView, PlanView, default_config, make_plan, view_plan_of
 from api.liveflight import LiveFlights
+from api.plan_view import AlertView, PlanView, default_config, make_plan, view_plan_of
 from api.runtime_views import SEQ_PER_EVENT, DroneSource, RuntimeViews
 from api.snapshots import newest_image, restore, save_if_due
 from api.views import (
@@ -107,10 +107,7 @@ class MissionRuntime(RuntimeViews):
     def check_writable(self) -> None:
         """Raise :class:`NotOwnerError` (409) when another server owns this mission."""
         if self.owned_by is not None:
-            raise NotOwnerError(self.mission_id, self.owned_by,
-                                f"mission {self.mission_id!r} is owned by server {self.owned_by!r}; this server serves "
-                                "it read-only: send changes to that server, or take the mission over (POST "
-                                f"/api/v1/missions/{self.mission_id}/takeover) once its lease expired")
+            raise NotOwnerError(self.mission_id, self.owned_by)
 
     def replay(self, pairs: Iterable[tuple[int, Event]], previous: Event) -> Event:
         """Fold stored ``(seq, event)`` pairs, re-planning where the log planned (as a restart does); ``previous``

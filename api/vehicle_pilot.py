@@ -14,7 +14,8 @@ import time
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
-from api.vehicle_control import Leg, LegState, VehicleStatus
+from api.vehicle_control import Leg, LegState
+from api.vehicle_standing import VehicleStanding
 from mavlink_io.client import MavlinkClient
 from mavlink_io.command import ArduCopterMode, Px4Mode
 from mavlink_io.enums import MavCmd, MavFrame
@@ -63,7 +64,7 @@ class Drone:
         self.mission: MissionLink | None = None
         self.leg: Leg | None = None
         self.task: asyncio.Task[None] | None = None
-        self.status = VehicleStatus()
+        self.status = VehicleStanding()
         self.changed = asyncio.Event()  # something about this vehicle or its leg changed: waits look again
         self.current_at = 0.0  # loop time of the last MISSION_CURRENT
         self.current: MissionStatusIn | None = None

@@ -55,8 +55,11 @@ class StoreUnavailableError(StoreError):
 class NotOwnerError(StoreError):
     """A write to a mission whose lease another server holds; nothing was written. ``owner`` names it."""
 
-    def __init__(self, mission_id: str, owner: str, message: str) -> None:
-        super().__init__(message)
+    def __init__(self, mission_id: str, owner: str, message: str | None = None) -> None:
+        super().__init__(message or (
+            f"mission {mission_id!r} is owned by server {owner!r}; this server serves it read-only: send changes to "
+            f"that server, or take the mission over (POST /api/v1/missions/{mission_id}/takeover) once its lease "
+            "expired"))
         self.mission_id = mission_id
         self.owner = owner
 

@@ -35,7 +35,7 @@ import psycopg
 from mission import pgleases
 from mission.errors import EventError, NotOwnerError, StoreBusyError, StoreError, StoreUnavailableError
 from mission.events import Event, MissionCreated, event_to_dict
-from mission.storage import Snapshot, decode_events, intact_snapshots, redact
+from mission.storage import Snapshot, appendable, decode_events, intact_snapshots, redact
 
 T = TypeVar("T")
 SCHEMA_VERSION = 2
@@ -228,11 +228,9 @@ class PgStore:
         return self.append_many(mission_id, [event])[-1]
 
     def append_many(self, mission_id: str, events: Iterable[Event]) -> list[int]:
-        batch = list(events)
+        batch = appendable(events)
         if not batch:
             return []
-        if any(isinstance(e, MissionCreated) for e in batch):
-            raise EventError("MissionCreated starts a log: use create_mission")
         rows = [_row(e) for e in batch]  # an event that cannot be stored fails before anything is written
         with self._lock:
             last = self._last_seq_locked(mission_id)

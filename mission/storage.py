@@ -75,6 +75,14 @@ class Store(Protocol):
         """``None`` when writes work, else why they do not (e.g. "disk full: ...")."""
 
 
+def appendable(events: Iterable[Event]) -> list[Event]:
+    """``events`` as a batch any store may append after a log's first event (``MissionCreated`` starts a log)."""
+    batch = list(events)
+    if any(isinstance(e, MissionCreated) for e in batch):
+        raise EventError("MissionCreated starts a log: use create_mission")
+    return batch
+
+
 def decode_events(mission_id: str, rows: Iterable[tuple[int, str]]) -> Iterator[tuple[int, Event]]:
     """``(seq, event)`` from stored ``(seq, JSON payload)`` rows (every backend stores the same payload)."""
     for seq, payload in rows:

@@ -24,9 +24,9 @@ from pathlib import Path
 from types import TracebackType
 from typing import TypeVar
 
-from mission.errors import EventError, StoreBusyError, StoreError, StoreUnavailableError
+from mission.errors import StoreBusyError, StoreError, StoreUnavailableError
 from mission.events import Event, MissionCreated, event_to_dict
-from mission.storage import Snapshot, decode_events, intact_snapshots
+from mission.storage import Snapshot, appendable, decode_events, intact_snapshots
 
 T = TypeVar("T")
 SCHEMA_VERSION = 1
@@ -244,11 +244,9 @@ class EventStore:
 
     def append_many(self, mission_id: str, events: Iterable[Event]) -> list[int]:
         """Durably append events in one transaction (all or none); returns their seqs."""
-        batch = list(events)
+        batch = appendable(events)
         if not batch:
             return []
-        if any(isinstance(e, MissionCreated) for e in batch):
-            raise EventError("MissionCreated starts a log: use create_mission")
         with self._lock:
             self._check_open()
             last = self._last_seq_locked(mission_id)

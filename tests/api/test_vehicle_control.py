@@ -14,9 +14,9 @@ from api.vehicle_control import (
     Release,
     SubmitBatch,
     TurnControl,
-    VehicleStatus,
     leg_events,
 )
+from api.vehicle_standing import VehicleStanding
 from mission.events import DroneMoved, ItemReached
 
 LEGS = {1: [(0, 1), (0, 2)], 2: [(3, 3)]}
@@ -102,7 +102,7 @@ def test_a_vehicle_back_flies_its_open_leg_and_nothing_once_the_turn_went_on() -
 
 
 def test_a_vehicle_is_interrupted_by_a_loss_a_reboot_or_a_disarm_and_freed_by_a_reboot_or_reconnection() -> None:
-    status = VehicleStatus()
+    status = VehicleStanding()
     status.link("connected", 1.0)
     assert not status.interrupted and status.losses == 0
     status.link("lost", 2.0)
