@@ -148,9 +148,18 @@ class Pilot:
         while leg.open:
             try:
                 if d.interrupted or not d.online:
+                    only_lost = d.status.only_lost
                     await self._wait_back(d)
                     if not leg.open:  # finished while out of contact
                         break
+                    if only_lost and d.status.only_lost and self._flies_on(d, leg):
+                        # it kept flying this upload while out of contact: uploading the rest again would only
+                        # stop and restart it mid-leg (the person sees its path unchanged)
+                        d.status.attempt()
+                        log.info("vehicle %d is back and still flies its leg (item %d): not uploaded again",
+                                 d.system_id, d.current.seq if d.current else -1)
+                        await d.until(lambda: not leg.open or d.interrupted)
+                        continue
                 d.status.attempt()
                 leg.retry()  # until the next upload is verified, nothing the vehicle says is about it
                 await self._ensure_airborne(d, cfg.survey_alt_m)
@@ -261,6 +270,16 @@ class Pilot:
             await asyncio.sleep(0.05)
         await self._settle(d, since)
         log.info("vehicle %d is back after %.1f s", d.system_id, loop.time() - since)
+
+    @staticmethod
+    def _flies_on(d: Drone, leg: Leg) -> bool:
+        """Whether the vehicle, back after a link loss, still flies ``leg``'s last verified upload: armed, and its
+        newest ``MISSION_CURRENT`` (sent after the loss) shows that mission active at one of the leg's waypoints.
+        A vehicle that went into a failsafe mode (hold, return) reports its mission paused, and gets the rest of
+        the leg uploaded and started again."""
+        cur = d.current
+        return bool(leg.started and d.armed and cur is not None and d.current_at > d.status.interrupted_at
+                    and cur.active and cur.total == leg.n_items and leg.index_of(cur.seq) is not None)
 
     @staticmethod
     async def _settle(d: Drone, since: float) -> None:

@@ -156,7 +156,7 @@ def evaluate_policy(mdp: GridMDP, policy: IntArray, *, tol: float = 1e-6) -> Flo
     states = np.arange(n)
     dtype = mdp.reward.dtype
     term = np.asarray(mdp.terminal, dtype=np.bool_)[policy]
-    succ = np.empty(n + 1, dtype=np.int32 if n < 2**31 - 1 else np.int64)
+    succ: IntArray = np.empty(n + 1, dtype=np.int32 if n < 2**31 - 1 else np.int64)
     succ[:n] = np.where(term, n, mdp.next_state[policy, states])  # state n is an absorbing, reward-free sink
     succ[n] = n
     acc = np.zeros(n + 1, dtype=dtype)

@@ -29,7 +29,8 @@ ROOT = Path(__file__).resolve().parents[2]
 class Serve:
     """``mars serve --port 0 --db DB [OPTIONS]`` as a child process, up once it answers; ``http`` is an operator
     client. On PostgreSQL it is server ``crash-test`` unless ``options`` name one: a restart is the same server,
-    so it owns its missions again at once."""
+    so it owns its missions again at once. Its stderr is drained from the start by a thread into ``lines`` (a
+    full pipe would block the server; :meth:`line_with` waits for one)."""
 
     def __init__(self, db: Path | str, *options: str) -> None:
         env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER}
@@ -37,21 +38,15 @@ class Serve:
             options = ("--server-id", "crash-test", *options)
         self.proc = subprocess.Popen([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db), *options],
                                      cwd=ROOT, env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
-        assert self.proc.stderr is not None
+        self.lines: list[str] = []
+        self._more = threading.Condition()
+        self._drain = threading.Thread(target=self._read_stderr, name="serve-stderr", daemon=True)
+        self._drain.start()
         deadline = time.monotonic() + 30
-        self.url = ""
-        lines = []
-        while time.monotonic() < deadline:
-            line = self.proc.stderr.readline()
-            lines.append(line)
-            m = re.search(r"listening on (http://\S+)", line)
-            if m:
-                self.url = m.group(1)
-                break
-            if not line and self.proc.poll() is not None:
-                break
-        assert self.url, "".join(lines)
-        assert "operator token" not in "".join(lines)  # tokens given: none printed
+        line = self.line_with("listening on ", timeout_s=30, start=0)
+        m = re.search(r"listening on (http://\S+)", line or "")
+        self.url = m.group(1) if m else ""
+        assert self.url, "".join(self.lines)
         self.http = httpx.Client(base_url=self.url, headers={"Authorization": f"Bearer {OPERATOR}"}, timeout=20)
         while True:  # uvicorn accepts once the lifespan (store replay) finished
             try:
@@ -61,13 +56,47 @@ class Serve:
                 pass
             assert time.monotonic() < deadline, "server did not come up"
             time.sleep(0.05)
+        # printed before uvicorn ran, so drained by now
+        assert self.line_with("viewer http", timeout_s=10, start=0), "".join(self.lines)
+        assert "operator token" not in "".join(self.lines)  # tokens given: none printed
+
+    def _read_stderr(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:  # until the process is gone (EOF)
+            with self._more:
+                self.lines.append(line)
+                self._more.notify_all()
+        with self._more:
+            self.lines.append("")  # EOF
+            self._more.notify_all()
+
+    def line_with(self, text: str, *, timeout_s: float = 60, start: int | None = None) -> str | None:
+        """The first stderr line from ``start`` (default: the next one printed) holding ``text``, waiting up to
+        ``timeout_s``; ``None`` if none came before the bound or the process ended."""
+        deadline = time.monotonic() + timeout_s
+        with self._more:
+            i = len(self.lines) if start is None else start
+            while True:
+                while i < len(self.lines):
+                    if self.lines[i] == "":
+                        return None
+                    if text in self.lines[i]:
+                        return self.lines[i]
+                    i += 1
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or not self._more.wait(remaining):
+                    return None
+
+    def _close_stderr(self) -> None:
+        self._drain.join(timeout=10)  # the process is gone: the thread reads to EOF and ends
+        if self.proc.stderr is not None and not self._drain.is_alive():
+            self.proc.stderr.close()
 
     def kill9(self) -> None:
         self.http.close()
         self.proc.send_signal(signal.SIGKILL)
         self.proc.wait(timeout=10)
-        if self.proc.stderr is not None:
-            self.proc.stderr.close()
+        self._close_stderr()
 
     def stop(self) -> None:
         self.http.close()
@@ -78,8 +107,7 @@ class Serve:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(timeout=10)
-        if self.proc.stderr is not None:
-            self.proc.stderr.close()
+        self._close_stderr()
 
 
 def hammer_detections(url: str, mission_id: str, acked: list[int], stop: threading.Event) -> None:

@@ -7,10 +7,8 @@ from __future__ import annotations
 
 import contextlib
 import json
-import select
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -197,20 +195,12 @@ def test_a_live_mission_taken_over_flies_on_from_the_new_owner(pg_cluster: PgClu
 
 
 def _stderr_until(server: Serve, text: str, timeout_s: float = 60) -> str:
-    """``server``'s further stderr lines until one holds ``text`` (an AssertionError with them after the bound)."""
-    assert server.proc.stderr is not None
-    seen: list[str] = []
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([server.proc.stderr], [], [], 0.5)
-        if ready:
-            line = server.proc.stderr.readline()
-            seen.append(line)
-            if text in line:
-                return line
-            if not line:
-                break
-    raise AssertionError(f"{text!r} never appeared in:\n{''.join(seen)}")
+    """The first line of ``server``'s stderr holding ``text``, waiting for it up to ``timeout_s`` (an
+    AssertionError with all it printed after the bound)."""
+    line = server.line_with(text, timeout_s=timeout_s, start=0)
+    if line is None:
+        raise AssertionError(f"{text!r} never appeared in:\n{''.join(server.lines)}")
+    return line
 
 
 def test_a_server_restarted_under_another_id_serves_its_old_missions_read_only_and_says_so(

@@ -164,35 +164,48 @@ def test_live_pacing_replans_each_drone_at_the_end_of_its_leg() -> None:
     assert result.ended
 
 
-def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on() -> None:
+@pytest.mark.parametrize("speedup", [3.5, 1.0], ids=["leg-ends-in-the-outage", "back-mid-leg"])
+def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on(speedup: float) -> None:
     seen: dict[str, Any] = {}
+
+    async def back(run: DemoRun, leg: Any) -> None:
+        link = run.adapter.missions[run.mission_id]
+        drone = next(d for d in link.drones() if d.drone_id == 1)
+        await until(lambda: drone.status.losses == 1, "the link to be lost", timeout_s=20)
+        await until(lambda: drone.online, "the link to be back", timeout_s=20)
+        seen["reached_when_back"] = leg.reached
 
     async def outage(run: DemoRun, turn: int) -> None:
         if turn != 2:
             return
-        seen["leg"] = await _past_first_cell(run)
+        seen["leg"] = leg = await _past_first_cell(run)
         run.fleet.set_link_outage(1, duration_s=3.5)  # longer than the 3 s after which a link is lost
+        seen["watch"] = asyncio.create_task(back(run, leg))
 
     async def main() -> Any:
-        # speedup 3.5: the vehicle resends an unacknowledged detection for 40 x 0.5 s of sim time = 5.7 s of
-        # wall time, well beyond the outage, so nothing it detected meanwhile is given up
-        opts = DemoOptions(seed=6, speedup=3.5, drones=1, targets=2, max_turns=4)
+        # the vehicle resends an unacknowledged detection for 40 x 0.5 s of sim time (5.7 s of wall time at
+        # speedup 3.5), beyond the outage, so nothing it detected meanwhile is given up
+        opts = DemoOptions(seed=6, speedup=speedup, drones=1, targets=2, max_turns=4 if speedup > 2 else 2)
         async with DemoRun(opts) as run:
             result = await run.play(out=lambda _l: None, on_action=outage)
             await _settled(run)
+            await seen["watch"]
             states = [e.state for _, e in run.store.events(run.mission_id) if isinstance(e, LinkStateChanged)]
             assert "lost" in states and "reconnected" in states[states.index("lost"):], states
             assert run.adapter.stats["losses"] == 1
             leg = seen["leg"]
             assert leg.done and not leg.timed_out
-            # it flew its leg to the end while out of contact: once back, its mission status says so
+            if speedup < 2:  # slow enough that it is back before the end of its leg
+                assert seen["reached_when_back"] < len(leg.cells) - 1, seen
+            # it flew on with its leg while out of contact (to the end, or still flying it when back): it is
+            # not uploaded again, which would stop and restart it mid-leg
             assert leg.uploads == 1, leg.to_dict()
             assert result.turns[1].legs["1"] == [list(c) for c in leg.cells]
-            assert len(result.turns) == 4 or result.ended  # the round went on after the outage
+            assert len(result.turns) == opts.max_turns or result.ended  # the round went on after the outage
             _assert_each_detection_stored_once(run)
             return result
 
-    asyncio.run(asyncio.wait_for(main(), 60))
+    asyncio.run(asyncio.wait_for(main(), 60 if speedup > 2 else 90))
 
 
 def test_turns_complete_over_a_lossy_link() -> None:
