@@ -130,8 +130,9 @@ def headset_page(b: Any, url: str, *, emulate: bool = True, width: int = 960, he
     return page
 
 
-def wait_frames(page: Any, n: int = 3, timeout_ms: int = 10000) -> None:
-    """Until the page's XR frame loop ran ``n`` more frames."""
+def wait_frames(page: Any, n: int = 3, timeout_ms: int = 60000) -> None:
+    """Until the page's XR frame loop ran ``n`` more frames (``timeout_ms`` bounds a hang, not a frame rate:
+    software rendering on two loaded cores has run a 128 x 128 grid at under 3 frames a second)."""
     start = int(page.evaluate("window.marsXr.frameCount"))
     page.wait_for_function(f"window.marsXr.frameCount >= {start + n}", timeout=timeout_ms)
 
