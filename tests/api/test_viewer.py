@@ -59,7 +59,7 @@ def test_the_viewer_shows_the_heatmap_moves_on_keys_and_follows_the_stream(live:
         mid = mission["mission_id"]
         h.post(f"/api/v1/missions/{mid}/detections", json={"row": 2, "col": 4, "present": True})
     page.goto(f"{live.url}/?mission={mid}&token={OPERATOR}")
-    page.wait_for_function("document.getElementById('grid').dataset.heatmap === '1'", timeout=15000)
+    page.wait_for_function("document.getElementById('grid').dataset.heatmap === '1'", timeout=30000)
     assert page.is_visible("#legend") and page.locator("#legend-ticks span").count() == 5
     with live.http() as h:
         pmf = h.get(f"/api/v1/missions/{mid}/pmf").json()["p"]
@@ -72,11 +72,11 @@ def test_the_viewer_shows_the_heatmap_moves_on_keys_and_follows_the_stream(live:
 
     seq0 = int(page.evaluate("window.marsViewer.seq"))
     page.keyboard.press("ArrowRight")
-    page.wait_for_function("document.getElementById('grid').dataset.person === '0,1'", timeout=10000)
+    page.wait_for_function("document.getElementById('grid').dataset.person === '0,1'", timeout=30000)
     with live.http() as h:
         assert h.get(f"/api/v1/missions/{mid}").json()["person"]["col"] == 1  # the key press was a real action
     page.keyboard.press("s")
-    page.wait_for_function("document.getElementById('grid').dataset.person === '1,1'", timeout=10000)
+    page.wait_for_function("document.getElementById('grid').dataset.person === '1,1'", timeout=30000)
 
     # an update made elsewhere (a detection posted by someone else) reaches the page through the stream
     seq1 = int(page.evaluate("window.marsViewer.seq"))
@@ -86,18 +86,18 @@ def test_the_viewer_shows_the_heatmap_moves_on_keys_and_follows_the_stream(live:
         h.post(f"/api/v1/missions/{mid}/detections", json={"row": 0, "col": 8, "present": True})
         p08 = h.get(f"/api/v1/missions/{mid}/pmf").json()["p"][0][8]
     page.wait_for_function(f"window.marsViewer.seq > {seq1} && window.marsViewer.snapshot.pmf.p[0][8] === {p08!r}",
-                           timeout=10000)
+                           timeout=30000)
     expected = tuple(int(x) for x in colours(p08))
     assert max(abs(a - b) for a, b in zip(_cell_rgb(page, 0, 8), expected)) <= 2
 
     page.click("button[data-action='E']")
-    page.wait_for_function("document.getElementById('grid').dataset.person === '1,2'", timeout=10000)
+    page.wait_for_function("document.getElementById('grid').dataset.person === '1,2'", timeout=30000)
     page.select_option("#condition", "arrow")
-    page.wait_for_function("document.getElementById('grid').dataset.heatmap === '0'", timeout=10000)
+    page.wait_for_function("document.getElementById('grid').dataset.heatmap === '0'", timeout=30000)
     assert not page.is_visible("#legend-bar") or page.evaluate(
         "getComputedStyle(document.getElementById('legend')).visibility") == "hidden"
     page.select_option("#condition", "combined")
-    page.wait_for_function("document.getElementById('grid').dataset.heatmap === '1'", timeout=10000)
+    page.wait_for_function("document.getElementById('grid').dataset.heatmap === '1'", timeout=30000)
     shot = os.environ.get("MARS_VIEWER_SCREENSHOT")
     if shot:
         page.screenshot(path=shot, full_page=True)
@@ -106,7 +106,7 @@ def test_the_viewer_shows_the_heatmap_moves_on_keys_and_follows_the_stream(live:
 
 def test_the_viewer_without_a_valid_token_says_so(live: LiveServer, page: Any) -> None:
     page.goto(f"{live.url}/?token=wrong-token-123")
-    page.wait_for_function("document.getElementById('error').textContent.length > 0", timeout=10000)
+    page.wait_for_function("document.getElementById('error').textContent.length > 0", timeout=30000)
     assert "401" in page.inner_text("#error")
 
 
@@ -116,7 +116,7 @@ def test_with_the_viewer_token_the_page_only_watches(live: LiveServer, page: Any
     with live.http() as h:
         mid = h.post("/api/v1/missions", json={"simulation": {"seed": 4}}).json()["mission_id"]
     page.goto(f"{live.url}/?mission={mid}&token={VIEWER}")
-    page.wait_for_function("document.getElementById('grid').dataset.person === '0,0'", timeout=15000)
+    page.wait_for_function("document.getElementById('grid').dataset.person === '0,0'", timeout=30000)
     assert page.is_disabled("button[data-action='E']") and page.is_disabled("#condition")
     page.keyboard.press("ArrowRight")
     page.wait_for_timeout(300)

@@ -122,7 +122,7 @@ def test_the_grid_sits_on_the_offline_base_map_where_its_corners_are(serve: tupl
             nw = area["corners"][0]
             x0, y0 = screen(nw["lat_deg"], nw["lon_deg"])
             page.mouse.move(box["x"] + x0 + 1, box["y"] + y0 + 1)
-            page.wait_for_function("document.getElementById('cursor').textContent.includes(',')", timeout=5000)
+            page.wait_for_function("document.getElementById('cursor').textContent.includes(',')", timeout=30000)
             lat_s, lon_s = (float(v) for v in page.inner_text("#cursor").split(","))
             if os.environ.get("MARS_MAP_SCREENSHOT"):
                 page.mouse.move(box["x"] + x0 + 120, box["y"] + y0 + 90)

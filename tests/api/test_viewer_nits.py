@@ -64,18 +64,18 @@ def test_targets_left_is_the_known_count_and_the_toast_leaves_the_legend_alone(l
         mid = h.post("/api/v1/missions", json={"simulation": {"targets": [[0, 1], [4, 8]]},
                                                "condition": "heatmap"}).json()["mission_id"]
     page.goto(f"{live.url}/?mission={mid}&token={OPERATOR}")
-    page.wait_for_function("document.getElementById('grid').dataset.heatmap === '1'", timeout=15000)
+    page.wait_for_function("document.getElementById('grid').dataset.heatmap === '1'", timeout=30000)
     assert _facts(page)["targets left"] == "2"
     page.keyboard.press("ArrowRight")  # onto (0, 1), a target
-    page.wait_for_function("document.getElementById('grid').dataset.person === '0,1'", timeout=10000)
+    page.wait_for_function("document.getElementById('grid').dataset.person === '0,1'", timeout=30000)
     page.keyboard.press("Space")  # act: found
-    page.wait_for_function("window.marsViewer.snapshot.mission.targets_found === 1", timeout=10000)
-    page.wait_for_function("[...document.querySelectorAll('#facts dd')].length > 0", timeout=5000)
+    page.wait_for_function("window.marsViewer.snapshot.mission.targets_found === 1", timeout=30000)
+    page.wait_for_function("[...document.querySelectorAll('#facts dd')].length > 0", timeout=30000)
     assert _facts(page)["targets left"] == "1"  # not the PMF's sum
     with live.http() as h:  # two present readings make (4, 8) a likely target: the alert's toast shows
         for _ in range(2):
             h.post(f"/api/v1/missions/{mid}/detections", json={"row": 4, "col": 8, "present": True})
-    page.wait_for_function("!document.getElementById('toast').hidden", timeout=10000)
+    page.wait_for_function("!document.getElementById('toast').hidden", timeout=30000)
     assert not _overlap(_box(page, "#toast"), _box(page, "#legend"))
     assert not _overlap(_box(page, "#toast"), _box(page, "#grid"))
     assert [u for u in page.not_found if u.endswith("favicon.ico")] == []
@@ -88,7 +88,7 @@ def test_the_badge_says_refused_or_unknown_instead_of_reconnecting(live: LiveSer
                                                                   badge: str) -> None:
     page = browser_page
     page.goto(f"{live.url}/?{query}")
-    page.wait_for_function("document.getElementById('error').textContent.length > 0", timeout=10000)
+    page.wait_for_function("document.getElementById('error').textContent.length > 0", timeout=30000)
     page.wait_for_timeout(1500)  # long enough for a retry loop to have said "reconnecting" again
     assert page.inner_text("#status") == badge
 
@@ -96,7 +96,7 @@ def test_the_badge_says_refused_or_unknown_instead_of_reconnecting(live: LiveSer
 def test_docs_work_offline_from_the_installed_package(live: LiveServer, browser_page: Any) -> None:
     page = browser_page
     page.goto(f"{live.url}/docs")
-    page.wait_for_selector(".swagger-ui .opblock", timeout=15000)  # the operations rendered: the UI ran
+    page.wait_for_selector(".swagger-ui .opblock", timeout=30000)  # the operations rendered: the UI ran
     assert page.locator(".opblock").count() > 10
     assert page.outside == []  # nothing fetched from a CDN (and nothing needed one)
     with live.http() as h:

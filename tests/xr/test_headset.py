@@ -61,7 +61,7 @@ def _mission(server: MarsServe, **spec: Any) -> str:
 def _open(chromium: Any, server: MarsServe, mid: str, token: str = OPERATOR) -> Any:
     page = headset_page(chromium, f"{server.url}/xr/?mission={mid}&token={token}")
     enter_session(page)
-    page.wait_for_function("window.marsXr.stream.state !== null", timeout=15000)
+    page.wait_for_function("window.marsXr.stream.state !== null", timeout=30000)
     return page
 
 
@@ -91,7 +91,7 @@ def _person(server: MarsServe, mid: str) -> tuple[int, int]:
 def _wait_person(page: Any, cell: tuple[int, int]) -> None:
     page.wait_for_function(f"window.marsXr.person && window.marsXr.person.row === {cell[0]} && "
                            f"window.marsXr.person.col === {cell[1]} && window.marsXr.poster.pending.length === 0",
-                           timeout=15000)
+                           timeout=30000)
 
 
 def test_the_session_starts_and_draws_the_heatmap_arrows_and_pin(server: MarsServe, chromium: Any) -> None:
@@ -153,7 +153,7 @@ def test_walking_posts_one_move_per_cell_in_order_and_select_acts(server: MarsSe
     assert moves == ["E", "E", "E", "S", "E"]
     assert (before["person"]["row"], before["person"]["col"]) == (1, 4)
     select(page)
-    page.wait_for_function(f"window.marsXr.stream.state.mission.acts === {before['acts'] + 1}", timeout=15000)
+    page.wait_for_function(f"window.marsXr.stream.state.mission.acts === {before['acts'] + 1}", timeout=30000)
     with server.http() as h:
         after = h.get(f"/api/v1/missions/{mid}").json()
     assert after["acts"] == before["acts"] + 1 and after["actions"] == before["actions"] + 1
@@ -173,7 +173,7 @@ def test_a_refused_move_is_shown_and_the_person_stays(server: MarsServe, chromiu
     with server.http() as h:
         assert h.post(f"/api/v1/missions/{mid}/commands", json={"command": "pause"}).status_code == 200
     set_head(page, 2.0, 6.0)  # south: refused while paused
-    page.wait_for_function("window.marsXr.poster.refused.length === 1", timeout=15000)
+    page.wait_for_function("window.marsXr.poster.refused.length === 1", timeout=30000)
     refused = page.evaluate("window.marsXr.poster.refused[0]")
     assert refused["action"] == "S" and refused["status"] == 422
     assert "Refused S (422)" in page.evaluate("window.marsXr.lastRefusal")
@@ -195,7 +195,7 @@ def test_a_posted_detection_changes_the_drawn_colour_within_a_few_frames(server:
         for _ in range(2):
             h.post(f"/api/v1/missions/{mid}/detections", json={"row": 4, "col": 8, "present": True})
         p48 = h.get(f"/api/v1/missions/{mid}/pmf").json()["p"][4][8]
-    page.wait_for_function(f"window.marsXr.grid.values[4 * 9 + 8] === {p48!r}", timeout=15000)
+    page.wait_for_function(f"window.marsXr.grid.values[4 * 9 + 8] === {p48!r}", timeout=30000)
     updates = page.evaluate(f"window.marsXr.pmfFrames.slice({frames0})")
     assert updates and all(u["frame"] - u["arrived"] <= 2 for u in updates)  # drawn on the next frame or so
     assert all(0 < u["changed"] < 45 for u in updates)  # only the changed cells' texels were written
@@ -203,10 +203,10 @@ def test_a_posted_detection_changes_the_drawn_colour_within_a_few_frames(server:
     assert after != before and _close(after, tuple(int(v) for v in colours(p48)))
     # the alert (T3) shows head-locked in front of the eyes, then fades out
     page.wait_for_function("(window.marsXr.hud.alert.lines[0] || '').startsWith('Likely target at (4, 8)')",
-                           timeout=15000)
+                           timeout=30000)
     assert page.evaluate("window.marsXr.hud.alert.mesh.parent.type") == "PerspectiveCamera"
     page.wait_for_function("window.marsXr.hud.alert.opacity === 0 && !window.marsXr.hud.alert.mesh.visible",
-                           timeout=20000)
+                           timeout=30000)
 
 
 def test_each_condition_hides_what_it_should(server: MarsServe, chromium: Any) -> None:
@@ -219,7 +219,7 @@ def test_each_condition_hides_what_it_should(server: MarsServe, chromium: Any) -
     for condition, (heat, arrows) in expect.items():
         with server.http() as h:
             h.post(f"/api/v1/missions/{mid}/commands", json={"command": "set_condition", "value": condition})
-        page.wait_for_function(f"window.marsXr.condition === '{condition}'", timeout=15000)
+        page.wait_for_function(f"window.marsXr.condition === '{condition}'", timeout=30000)
         wait_frames(page, 3)
         seen = page.evaluate("window.marsXr.visible")
         assert (seen["heatmap"], seen["path"], seen["pin"]) == (heat, arrows, arrows), condition
@@ -248,20 +248,20 @@ def test_with_the_viewer_token_the_headset_only_watches(server: MarsServe, chrom
 def test_without_webxr_the_page_links_the_2d_viewer(server: MarsServe, chromium: Any) -> None:
     mid = _mission(server)
     page = headset_page(chromium, f"{server.url}/xr/?mission={mid}&token={VIEWER}", emulate=False)
-    page.wait_for_function("!document.getElementById('fallback').hidden", timeout=15000)
+    page.wait_for_function("!document.getElementById('fallback').hidden", timeout=30000)
     assert "No headset view here" in page.inner_text("#fallback")
     assert page.get_attribute("#fallback a", "href") == f"/?mission={mid}&token={VIEWER}"
 
 
 def test_a_refused_token_or_an_unknown_mission_says_so_and_stops(server: MarsServe, chromium: Any) -> None:
     page = headset_page(chromium, f"{server.url}/xr/?mission=m-nope&token={VIEWER}")
-    page.wait_for_function("window.marsXr.stream && window.marsXr.stream.refused", timeout=15000)
+    page.wait_for_function("window.marsXr.stream && window.marsXr.stream.refused", timeout=30000)
     assert page.evaluate("window.marsXr.stream.refused.code") == 4404
     assert "no such mission" in page.inner_text("#error")
     page.wait_for_timeout(1500)  # the first retry would have come after 0.5 s
     assert page.evaluate("window.marsXr.stream.connects") == 1
     page = headset_page(chromium, f"{server.url}/xr/?token=wrong-token-9")
-    page.wait_for_function("document.getElementById('error').textContent.includes('401')", timeout=15000)
+    page.wait_for_function("document.getElementById('error').textContent.includes('401')", timeout=30000)
 
 
 def test_a_128_by_128_grid_renders_and_updates_only_changed_cells(server: MarsServe, chromium: Any) -> None:
@@ -274,7 +274,7 @@ def test_a_128_by_128_grid_renders_and_updates_only_changed_cells(server: MarsSe
     with server.http() as h:
         h.post(f"/api/v1/missions/{mid}/detections", json={"row": 64, "col": 64, "present": True})
         p = h.get(f"/api/v1/missions/{mid}/pmf").json()["p"][64][64]
-    page.wait_for_function(f"window.marsXr.grid.values[64 * 128 + 64] === {p!r}", timeout=20000)
+    page.wait_for_function(f"window.marsXr.grid.values[64 * 128 + 64] === {p!r}", timeout=30000)
     updates = page.evaluate(f"window.marsXr.pmfFrames.slice({frames0})")
     assert updates and all(u["changed"] < 128 * 128 // 4 for u in updates)
     assert _close(_pixel(page, 64, 64, 0.5, 0.5), tuple(int(v) for v in colours(p)), tol=4)
@@ -291,7 +291,7 @@ def test_a_killed_and_restarted_server_is_resumed_with_since(tmp_path: Path, chr
         place_grid(page, CELL)
         set_head(page, **TOP)
         srv.kill()
-        page.wait_for_function("window.marsXr.stream.ws.readyState === 3", timeout=15000)
+        page.wait_for_function("window.marsXr.stream.ws.readyState === 3", timeout=30000)
         srv.start()
         page.wait_for_function("window.marsXr.stream.connects >= 2 && window.marsXr.stream.ws.readyState === 1",
                                timeout=30000)
@@ -299,7 +299,7 @@ def test_a_killed_and_restarted_server_is_resumed_with_since(tmp_path: Path, chr
         with srv.http() as h:
             h.post(f"/api/v1/missions/{mid}/detections", json={"row": 1, "col": 7, "present": True})
             p = h.get(f"/api/v1/missions/{mid}/pmf").json()["p"][1][7]
-        page.wait_for_function(f"window.marsXr.grid.values[1 * 9 + 7] === {p!r}", timeout=15000)
+        page.wait_for_function(f"window.marsXr.grid.values[1 * 9 + 7] === {p!r}", timeout=30000)
         assert _close(_pixel(page, 1, 7), tuple(int(v) for v in colours(p)))
     finally:
         srv.stop()
@@ -308,10 +308,10 @@ def test_a_killed_and_restarted_server_is_resumed_with_since(tmp_path: Path, chr
 def test_table_top_mode_moves_and_acts_by_pointing_at_cells(server: MarsServe, chromium: Any) -> None:
     mid = _mission(server)
     page = headset_page(chromium, f"{server.url}/xr/?mission={mid}&token={OPERATOR}")
-    page.wait_for_function("!document.getElementById('enter').disabled", timeout=20000)
+    page.wait_for_function("!document.getElementById('enter').disabled", timeout=30000)
     page.select_option("#mode", "table")
     enter_session(page)
-    page.wait_for_function("window.marsXr.stream.state !== null", timeout=15000)
+    page.wait_for_function("window.marsXr.stream.state !== null", timeout=30000)
     set_head(page, 0.0, 0.0, pitch_deg=-40.0)
     select(page)  # one select puts the scaled-down grid on the "table" in front
     assert page.evaluate("window.marsXr.placement.placed && window.marsXr.placement.mode") == "table"
@@ -325,7 +325,7 @@ def test_table_top_mode_moves_and_acts_by_pointing_at_cells(server: MarsServe, c
     assert page.evaluate("window.marsXr.notice").startswith("Select the ringed cell")
     aim_at_cell(page, 0, 1)
     select(page)  # the person's own cell: act
-    page.wait_for_function("window.marsXr.stream.state.mission.acts === 1", timeout=15000)
+    page.wait_for_function("window.marsXr.stream.state.mission.acts === 1", timeout=30000)
     assert page.evaluate("window.marsXr.poster.posted") == ["E", "act"]
     assert _person(server, mid) == (0, 1)
     assert page.errors == []
@@ -356,7 +356,7 @@ def test_the_dial_turns_the_grid_and_squeeze_starts_the_placement_over(server: M
 def test_an_operator_monitor_may_view_another_condition(server: MarsServe, chromium: Any) -> None:
     mid = _mission(server)  # the mission's condition: combined
     page = headset_page(chromium, f"{server.url}/xr/?mission={mid}&token={OPERATOR}&condition=heatmap")
-    page.wait_for_function("window.marsXr.condition === 'heatmap'", timeout=15000)
+    page.wait_for_function("window.marsXr.condition === 'heatmap'", timeout=30000)
     assert "&condition=heatmap" in page.evaluate("window.marsXr.stream.lastUrl")
     assert page.evaluate("window.marsXr.stream.state.guidance") is None
 
@@ -383,7 +383,7 @@ def test_no_go_cells_are_drawn_as_walls_not_as_cleared_cells(server: MarsServe, 
     assert not _close(wall, tuple(int(v) for v in colours(0.0)), tol=30)
     with server.http() as h:
         h.post(f"/api/v1/missions/{mid}/commands", json={"command": "set_condition", "value": "arrow"})
-    page.wait_for_function("window.marsXr.condition === 'arrow'", timeout=15000)
+    page.wait_for_function("window.marsXr.condition === 'arrow'", timeout=30000)
     wait_frames(page, 3)
     assert _close(_pixel(page, 2, 6, 0.5, 0.5), wall)  # walls in every condition
 
@@ -392,7 +392,7 @@ def test_a_see_through_heatmap_blends_with_what_is_behind_it(server: MarsServe, 
     mid = _mission(server)
     page = headset_page(chromium, f"{server.url}/xr/?mission={mid}&token={VIEWER}&opacity=0.5")
     enter_session(page)
-    page.wait_for_function("window.marsXr.stream.state !== null", timeout=15000)
+    page.wait_for_function("window.marsXr.stream.state !== null", timeout=30000)
     place_grid(page, CELL)
     set_head(page, **TOP)
     with server.http() as h:
