@@ -3,6 +3,8 @@ over a seeded lossy in-memory network."""
 
 from __future__ import annotations
 
+import logging
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -12,7 +14,7 @@ from mavlink_io.codec import Codec
 from mavlink_io.errors import MissionRejectedError, MissionResult, MissionTimeoutError
 from mavlink_io.items import Cmd, MissionItem, MissionType, missions_match
 from mavlink_io.mission_download import Download
-from mavlink_io.mission_protocol import Clear, Timeouts, Upload
+from mavlink_io.mission_protocol import Clear, Timeouts, TransferPhase, Upload
 from tests.mavlink_io.memnet import Faults, MemNet, StrictSequentialPeer, VehiclePeer
 
 GCS = Codec(250, 190)
@@ -20,10 +22,22 @@ V = Codec(1, 1)
 
 
 def mission(n: int, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
-    cmd = {0: Cmd.NAV_WAYPOINT, 1: Cmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION, 2: Cmd.NAV_RALLY_POINT}[mission_type]
-    return [MissionItem(seq=i, command=cmd, current=i == 0, param1=4.0 if mission_type == 1 else 0.0,
-                        lat_deg=47.397742 + 1e-5 * i, lon_deg=8.545594 - 2e-5 * i, alt_m=12.0 + 0.1 * i,
-                        mission_type=mission_type) for i in range(n)]
+    cmd = {0: Cmd.NAV_WAYPOINT, 1: Cmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION, 2: Cmd.NAV_RALLY_POINT}[
+        mission_type
+    ]
+    return [
+        MissionItem(
+            seq=i,
+            command=cmd,
+            current=i == 0,
+            param1=4.0 if mission_type == 1 else 0.0,
+            lat_deg=47.397742 + 1e-5 * i,
+            lon_deg=8.545594 - 2e-5 * i,
+            alt_m=12.0 + 0.1 * i,
+            mission_type=mission_type,
+        )
+        for i in range(n)
+    ]
 
 
 def wire(msg: codec.Message, sender: Codec = V) -> codec.Message:
@@ -49,9 +63,11 @@ def test_upload_answers_duplicates_and_out_of_order_requests_idempotently() -> N
     assert kinds(up.start(0.0)) == [("MISSION_COUNT", 3)]
     assert kinds(up.on_message(req(0), 0.1)) == [("MISSION_ITEM_INT", 0)]
     assert kinds(up.on_message(req(0), 0.2)) == [("MISSION_ITEM_INT", 0)]  # duplicate: same answer
-    assert kinds(up.on_message(req(2), 0.3)) == [("MISSION_ITEM_INT", 2)]  # out of order: answer what is asked
-    assert up.on_message(req(7), 0.3) == []                                 # outside the mission: ignored
-    assert up.on_message(ack(MissionResult.INVALID_SEQUENCE), 0.35) == []   # stray: not fatal
+    assert kinds(up.on_message(req(2), 0.3)) == [
+        ("MISSION_ITEM_INT", 2)
+    ]  # out of order: answer what is asked
+    assert up.on_message(req(7), 0.3) == []  # outside the mission: ignored
+    assert up.on_message(ack(MissionResult.INVALID_SEQUENCE), 0.35) == []  # stray: not fatal
     assert not up.done
     assert kinds(up.on_message(req(1), 0.4)) == [("MISSION_ITEM_INT", 1)]
     assert kinds(up.on_message(req(2), 0.5)) == [("MISSION_ITEM_INT", 2)]
@@ -127,7 +143,9 @@ def test_download_skips_duplicates_and_accepts_legacy_items_then_acks() -> None:
     items = mission(3)
     dl = Download(GCS.mav, target_system=1, timeouts=Timeouts(window=1))
     assert kinds(dl.start(0.0)) == [("MISSION_REQUEST_LIST", -1)]
-    assert kinds(dl.on_message(wire(V.mav.mission_count_encode(250, 190, 3, 0)), 0.1)) == [("MISSION_REQUEST_INT", 0)]
+    assert kinds(dl.on_message(wire(V.mav.mission_count_encode(250, 190, 3, 0)), 0.1)) == [
+        ("MISSION_REQUEST_INT", 0)
+    ]
     assert dl.on_message(wire(V.mav.mission_count_encode(250, 190, 3, 0)), 0.1) == []  # duplicate count
     item0 = wire(codec.item_to_int(V.mav, items[0], target_system=250, target_component=190))
     assert kinds(dl.on_message(item0, 0.2)) == [("MISSION_REQUEST_INT", 1)]
@@ -135,7 +153,9 @@ def test_download_skips_duplicates_and_accepts_legacy_items_then_acks() -> None:
     legacy1 = wire(codec.item_to_legacy(V.mav, items[1], target_system=250, target_component=190))
     assert kinds(dl.on_message(legacy1, 0.3)) == [("MISSION_REQUEST_INT", 2)]
     assert kinds(dl.on_timeout(0.3 + 0.25)) == [("MISSION_REQUEST_INT", 2)]  # item 2 lost: ask again
-    out = dl.on_message(wire(codec.item_to_int(V.mav, items[2], target_system=250, target_component=190)), 0.6)
+    out = dl.on_message(
+        wire(codec.item_to_int(V.mav, items[2], target_system=250, target_component=190)), 0.6
+    )
     assert [(m.get_type(), m.type) for m in out] == [("MISSION_ACK", 0)]
     assert dl.done and len(dl.result) == 3
     assert dl.result[0].close_to(items[0]) and dl.result[2].close_to(items[2])
@@ -143,7 +163,9 @@ def test_download_skips_duplicates_and_accepts_legacy_items_then_acks() -> None:
 
 
 def test_download_times_out_waiting_for_the_count() -> None:
-    dl = Download(GCS.mav, target_system=1, mission_type=MissionType.RALLY, timeouts=Timeouts(step_s=0.5, retries=1))
+    dl = Download(
+        GCS.mav, target_system=1, mission_type=MissionType.RALLY, timeouts=Timeouts(step_s=0.5, retries=1)
+    )
     dl.start(0.0)
     assert kinds(dl.on_timeout(0.5)) == [("MISSION_REQUEST_LIST", -1)]
     with pytest.raises(MissionTimeoutError, match="MISSION_COUNT"):
@@ -192,7 +214,8 @@ def test_empty_upload_clears() -> None:
 def test_vehicle_rejection_of_the_count_surfaces() -> None:
     with pytest.raises(MissionRejectedError) as info:
         MemNet(VehiclePeer(reject_count_with=MissionResult.NO_SPACE), rng=3).run(
-            Upload(GCS.mav, mission(3), target_system=1))
+            Upload(GCS.mav, mission(3), target_system=1)
+        )
     assert info.value.result is MissionResult.NO_SPACE
 
 
@@ -211,10 +234,17 @@ def test_a_dead_link_times_out_within_the_retry_budget() -> None:
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 60), window=st.integers(1, 8),
-       loss=st.sampled_from([0.0, 0.1, 0.3]), dup=st.sampled_from([0.0, 0.2]), reorder=st.sampled_from([0.0, 0.3]))
-def test_lossy_network_upload_then_download_matches(seed: int, n: int, window: int, loss: float, dup: float,
-                                                     reorder: float) -> None:
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 60),
+    window=st.integers(1, 8),
+    loss=st.sampled_from([0.0, 0.1, 0.3]),
+    dup=st.sampled_from([0.0, 0.2]),
+    reorder=st.sampled_from([0.0, 0.3]),
+)
+def test_lossy_network_upload_then_download_matches(
+    seed: int, n: int, window: int, loss: float, dup: float, reorder: float
+) -> None:
     """Property: on a lossy, duplicating, reordering link a transfer either succeeds with exactly the mission
     or raises a timeout; it never ends with a wrong mission."""
     peer = VehiclePeer()
@@ -284,7 +314,7 @@ def test_upload_starts_over_when_the_vehicle_stops_requesting() -> None:
     out = up.start(0.0)
     assert kinds(out) == [("MISSION_COUNT", 4)]
     up.on_message(req(0), 0.01)
-    assert up.on_timeout(0.25) == []            # mid-transfer: the vehicle drives, nothing to resend
+    assert up.on_timeout(0.25) == []  # mid-transfer: the vehicle drives, nothing to resend
     assert kinds(up.on_timeout(0.5)) == [("MISSION_COUNT", 4)]  # it gave up: start over
     assert up.restarts == 1
     net = MemNet(peer, rng=8)
@@ -310,14 +340,220 @@ def test_download_falls_back_to_one_at_a_time_for_a_strictly_sequential_vehicle(
 
 
 @settings(max_examples=15, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 80), window=st.sampled_from([1, 4, 32]),
-       loss=st.sampled_from([0.05, 0.2]), strict=st.booleans())
-def test_download_matches_on_both_kinds_of_vehicle(seed: int, n: int, window: int, loss: float, strict: bool) -> None:
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 80),
+    window=st.sampled_from([1, 4, 32]),
+    loss=st.sampled_from([0.05, 0.2]),
+    strict=st.booleans(),
+)
+def test_download_matches_on_both_kinds_of_vehicle(
+    seed: int, n: int, window: int, loss: float, strict: bool
+) -> None:
     peer = StrictSequentialPeer() if strict else VehiclePeer()
     peer.lists[0] = mission(n)
     try:
         got = MemNet(peer, faults=Faults(loss=loss, duplicate=0.1), rng=seed).run(
-            Download(GCS.mav, target_system=1, timeouts=Timeouts(step_s=0.5, item_s=0.1, window=window)))
+            Download(GCS.mav, target_system=1, timeouts=Timeouts(step_s=0.5, item_s=0.1, window=window))
+        )
     except MissionTimeoutError:
         return  # allowed on a lossy link; a wrong mission never is
     assert missions_match(got, mission(n))
+
+
+# -- kill tests (docs/hardening.md, session 4): the timeout's stage and item, the restarts' budget, the log's words
+def test_a_request_one_past_the_last_item_is_ignored_and_logged(caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.DEBUG, logger="mavlink_io.mission_protocol")
+    up = Upload(GCS.mav, mission(3), target_system=1)
+    up.start(0.0)
+    assert up.on_message(req(3), 0.1) == [] and up.on_message(req(-1 & 0xFFFF), 0.1) == []
+    assert caplog.messages == [
+        "upload: ignoring request for seq 3 of 3",
+        "upload: ignoring request for seq 65535 of 3",
+    ]
+    caplog.clear()
+    assert up.on_message(ack(MissionResult.INVALID_SEQUENCE), 0.2) == [] and not up.done
+    assert caplog.messages == ["upload: ignoring MISSION_ACK(INVALID_SEQUENCE)"]
+
+
+def test_a_stale_request_is_answered_and_keeps_the_transfer_waiting_a_full_step() -> None:
+    up = Upload(GCS.mav, mission(3), target_system=1, timeouts=Timeouts(step_s=1.0, retries=1))
+    up.start(0.0)
+    up.on_message(req(0), 0.25)
+    up.on_message(req(1), 0.5)
+    assert kinds(up.on_message(req(0), 0.75)) == [("MISSION_ITEM_INT", 0)]
+    assert up.deadline == 1.75 and up.last_seq == 1 and up.phase is TransferPhase.AWAIT_REQUEST
+
+
+def test_after_the_last_item_the_upload_waits_for_the_ack_and_times_out_naming_it() -> None:
+    up = Upload(
+        GCS.mav,
+        mission(2),
+        target_system=1,
+        mission_type=MissionType.MISSION,
+        timeouts=Timeouts(step_s=1.0, retries=1),
+        restarts=2,
+    )
+    up.start(0.0)
+    up.on_message(req(0), 0.25)
+    up.on_message(req(1), 0.5)
+    assert up.phase is TransferPhase.AWAIT_ACK
+    assert kinds(up.on_timeout(1.5)) == [("MISSION_ITEM_INT", 1)]  # the last item again, not a restart
+    with pytest.raises(MissionTimeoutError) as info:
+        up.on_timeout(2.5)
+    assert (info.value.stage, info.value.seq, info.value.attempts, info.value.operation) == (
+        "MISSION_ACK",
+        1,
+        2,
+        "upload",
+    )
+    assert str(info.value) == "upload timed out waiting for MISSION_ACK (item 1) after 2 attempts"
+    assert up.restarts == 0
+
+
+def test_a_vehicle_that_stops_requesting_makes_the_upload_start_over_up_to_its_restarts(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.INFO, logger="mavlink_io.mission_protocol")
+    up = Upload(GCS.mav, mission(4), target_system=1, timeouts=Timeouts(step_s=0.25, retries=1), restarts=2)
+    up.start(0.0)
+    t = 0.0
+    for restart in (1, 2):
+        up.on_message(req(0), t)
+        up.on_message(req(1), t)
+        assert up.on_timeout(t + 0.25) == []  # mid-transfer: nothing to resend
+        assert kinds(up.on_timeout(t + 0.5)) == [("MISSION_COUNT", 4)]  # exactly at the deadline: start over
+        assert (up.restarts, up.restarts_left, up.last_seq, up.sent) == (restart, 2 - restart, None, set())
+        t += 0.5
+    up.on_message(req(0), t)
+    up.on_message(req(1), t)
+    up.on_timeout(t + 0.25)
+    with pytest.raises(MissionTimeoutError) as info:  # the restarts are used up
+        up.on_timeout(t + 0.5)
+    assert (info.value.stage, info.value.seq, info.value.attempts) == ("MISSION_REQUEST", 2, 2)
+    assert str(info.value) == "upload timed out waiting for MISSION_REQUEST (item 2) after 2 attempts"
+    assert up.restarts == 2 and up.restarts_left == 0
+    assert caplog.messages == ["upload: vehicle stopped requesting after item 1; starting over"] * 2
+
+
+def test_an_upload_without_restarts_times_out_on_the_next_request() -> None:
+    up = Upload(GCS.mav, mission(3), target_system=1, timeouts=Timeouts(step_s=1.0, retries=0), restarts=0)
+    up.start(0.0)
+    up.on_message(req(0), 0.0)
+    with pytest.raises(MissionTimeoutError) as info:
+        up.on_timeout(1.0)
+    assert (info.value.stage, info.value.seq) == ("MISSION_REQUEST", 1)
+
+
+def test_a_rejection_names_the_operation_the_mission_type_and_the_item() -> None:
+    up = Upload(GCS.mav, mission(3, MissionType.RALLY), target_system=1, mission_type=MissionType.RALLY)
+    up.start(0.0)
+    up.on_message(req(0, MissionType.RALLY), 0.1)
+    up.on_message(req(1, MissionType.RALLY), 0.2)
+    with pytest.raises(MissionRejectedError) as info:
+        up.on_message(ack(MissionResult.INVALID_PARAM3, MissionType.RALLY), 0.3)
+    err = info.value
+    assert (err.operation, err.mission_type, err.seq) == ("upload", MissionType.RALLY, 1)
+    assert str(err) == "upload rejected by the vehicle at item 1: MAV_MISSION_INVALID_PARAM3"
+
+
+def test_clear_waits_for_its_own_ack_only() -> None:
+    c = Clear(GCS.mav, target_system=1, mission_type=MissionType.FENCE)
+    c.start(0.0)
+    assert c.phase is TransferPhase.AWAIT_ACK
+    with pytest.raises(RuntimeError, match="^clear: expected phase idle, got await_ack$"):
+        c.start(0.1)
+    other = Codec(2, 1)
+    assert c.on_message(wire(other.mav.mission_ack_encode(250, 190, 0, MissionType.FENCE), other), 0.1) == []
+    assert c.on_message(ack(0, MissionType.MISSION), 0.1) == []  # another type's ack
+    assert c.on_message(req(0, MissionType.FENCE), 0.1) == []  # not an ack
+    assert c.on_message(ack(MissionResult.INVALID_SEQUENCE, MissionType.FENCE), 0.1) == []
+    assert not c.done
+    c.on_message(ack(0, MissionType.FENCE), 0.2)
+    assert c.done and c.result is None and c.deadline is None
+    assert c.on_message(ack(MissionResult.DENIED, MissionType.FENCE), 0.3) == []  # done: nothing more
+
+
+def test_clear_times_out_waiting_for_the_ack_and_a_rejection_names_it() -> None:
+    c = Clear(GCS.mav, target_system=1, timeouts=Timeouts(step_s=1.0, retries=1))
+    c.start(0.0)
+    assert kinds(c.on_timeout(1.0)) == [("MISSION_CLEAR_ALL", -1)]
+    with pytest.raises(MissionTimeoutError) as info:
+        c.on_timeout(2.0)
+    assert str(info.value) == "clear timed out waiting for MISSION_ACK after 2 attempts"
+    c2 = Clear(GCS.mav, target_system=1, mission_type=MissionType.FENCE)
+    c2.start(0.0)
+    with pytest.raises(MissionRejectedError) as rej:
+        c2.on_message(ack(MissionResult.DENIED, MissionType.FENCE), 0.1)
+    assert (rej.value.operation, rej.value.mission_type, rej.value.seq) == ("clear", MissionType.FENCE, None)
+    assert str(rej.value) == "clear rejected by the vehicle: MAV_MISSION_DENIED"
+
+
+def test_an_upload_is_addressed_to_component_1_unless_told() -> None:
+    (count,) = Upload(GCS.mav, mission(1), target_system=1).start(0.0)
+    assert (count.target_system, count.target_component) == (1, 1)
+    up = Upload(GCS.mav, mission(1), target_system=3, target_component=7)
+    (count,) = up.start(0.0)
+    assert (count.target_system, count.target_component) == (3, 7)
+    (item,) = up.on_message(
+        wire(Codec(3, 7).mav.mission_request_int_encode(250, 190, 0, 0), Codec(3, 7)), 0.1
+    )
+    assert (item.target_system, item.target_component) == (3, 7)
+
+
+def test_an_upload_numbers_its_items_in_order() -> None:
+    items = [it.with_seq(9 - it.seq) for it in mission(3)]  # numbered 9, 8, 7
+    up = Upload(GCS.mav, items, target_system=1)
+    assert [it.seq for it in up.items] == [0, 1, 2]
+    assert [(it.lat_deg, it.lon_deg) for it in up.items] == [(it.lat_deg, it.lon_deg) for it in items]
+    assert up.items[1] == mission(3)[1]
+
+
+def test_an_upload_refuses_what_it_cannot_send_in_words() -> None:
+    with pytest.raises(ValueError) as err:
+        Upload(GCS.mav, [], target_system=1, mission_type=MissionType.ALL)
+    assert str(err.value) == "upload needs one mission type (mission, fence or rally), not ALL"
+    with pytest.raises(ValueError) as err:
+        Upload(GCS.mav, mission(2, MissionType.FENCE), target_system=1)
+    assert str(err.value) == "item 0 has mission_type 1, upload is 0"
+    one = mission(1)[0]
+    assert (
+        len(Upload(GCS.mav, [one] * 65535, target_system=1).items) == 65535
+    )  # MISSION_COUNT's uint16 maximum
+    with pytest.raises(ValueError) as err:
+        Upload(GCS.mav, [one] * 65536, target_system=1)
+    assert str(err.value) == "a MAVLink mission holds at most 65535 items, got 65536"
+
+
+def test_by_default_an_upload_starts_over_twice() -> None:
+    up = Upload(GCS.mav, mission(2), target_system=1, timeouts=Timeouts(step_s=1.0, retries=0))
+    up.start(0.0)
+    t = 0.0
+    for _ in range(2):
+        up.on_message(req(0), t)
+        assert kinds(up.on_timeout(t + 1.0)) == [("MISSION_COUNT", 2)]
+        t += 1.0
+    up.on_message(req(0), t)
+    with pytest.raises(MissionTimeoutError):
+        up.on_timeout(t + 1.0)
+    assert up.restarts == 2
+
+
+def test_an_empty_upload_waits_for_the_ack_of_its_count() -> None:
+    up = Upload(GCS.mav, [], target_system=1, timeouts=Timeouts(step_s=1.0, retries=0))
+    assert kinds(up.start(0.0)) == [("MISSION_COUNT", 0)] and up.phase is TransferPhase.AWAIT_ACK
+    with pytest.raises(MissionTimeoutError) as info:
+        up.on_timeout(1.0)
+    assert (info.value.stage, info.value.seq) == ("MISSION_ACK", None)
+
+
+def test_the_vehicle_asking_again_for_the_current_item_is_progress() -> None:
+    up = Upload(GCS.mav, mission(3), target_system=1, timeouts=Timeouts(step_s=1.0, retries=1))
+    up.start(0.0)
+    up.on_message(req(0), 0.0)
+    assert up.on_timeout(1.0) == [] and up.attempts == 2
+    assert kinds(up.on_message(req(0), 1.5)) == [
+        ("MISSION_ITEM_INT", 0)
+    ]  # asked again: alive, the count resets
+    assert up.attempts == 1 and up.deadline == 2.5
+    assert up.on_timeout(2.5) == [] and up.restarts == 0
