@@ -557,3 +557,103 @@ def test_the_vehicle_asking_again_for_the_current_item_is_progress() -> None:
     ]  # asked again: alive, the count resets
     assert up.attempts == 1 and up.deadline == 2.5
     assert up.on_timeout(2.5) == [] and up.restarts == 0
+
+
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        ({"step_s": 0.0}, "timeouts must be positive, got step_s=0.0, item_s=0.25"),
+        ({"item_s": 0.0}, "timeouts must be positive, got step_s=1.5, item_s=0.0"),
+        ({"step_s": -1.0, "item_s": -1.0}, "timeouts must be positive, got step_s=-1.0, item_s=-1.0"),
+        ({"retries": -1}, "retries must be >= 0, got -1, 10"),
+        ({"item_retries": -1}, "retries must be >= 0, got 5, -1"),
+        ({"window": 0}, "window must be >= 1, got 0"),
+    ],
+)
+def test_timeouts_refuse_what_would_never_wait_or_never_ask(kw: dict[str, float], message: str) -> None:
+    with pytest.raises(ValueError) as err:
+        Timeouts(**kw)  # type: ignore[arg-type]
+    assert str(err.value) == message
+
+
+def test_timeouts_allow_no_retries_and_a_window_of_one() -> None:
+    t = Timeouts(step_s=1e-9, item_s=1e-9, retries=0, item_retries=0, window=1)
+    assert (t.retries, t.item_retries, t.window) == (0, 0, 1)
+
+
+def test_a_fresh_transfer_has_sent_nothing_and_waits_for_nothing() -> None:
+    c = Clear(GCS.mav, target_system=1)
+    assert (c.attempts, c.resends, c.deadline, c.result, c.done) == (0, 0, None, None, False)
+    assert c.on_timeout(100.0) == []  # not started: no deadline
+    (msg,) = c.start(0.0)
+    assert (msg.target_system, msg.target_component, c.attempts, c.deadline) == (1, 1, 1, 1.5)
+
+
+def test_resends_count_each_message_sent_again() -> None:
+    c = Clear(GCS.mav, target_system=1, timeouts=Timeouts(step_s=1.0, retries=3))
+    c.start(0.0)
+    c.on_timeout(1.0)
+    c.on_timeout(2.0)
+    assert (c.resends, c.attempts, c.deadline) == (2, 3, 3.0)
+    c.on_message(ack(0), 2.5)
+    assert c.done and c.deadline is None and c.on_timeout(10.0) == [] and c.resends == 2
+
+
+def test_a_timeout_names_the_operation_and_the_mission_type() -> None:
+    dl = Download(
+        GCS.mav, target_system=1, mission_type=MissionType.FENCE, timeouts=Timeouts(step_s=1.0, retries=0)
+    )
+    dl.start(0.0)
+    with pytest.raises(MissionTimeoutError) as info:
+        dl.on_timeout(1.0)
+    assert (info.value.operation, info.value.mission_type, info.value.seq) == (
+        "download",
+        MissionType.FENCE,
+        None,
+    )
+    up = Upload(
+        GCS.mav,
+        mission(2, MissionType.RALLY),
+        target_system=1,
+        mission_type=MissionType.RALLY,
+        timeouts=Timeouts(step_s=1.0, retries=0),
+        restarts=0,
+    )
+    up.start(0.0)
+    up.on_message(req(0, MissionType.RALLY), 0.0)
+    with pytest.raises(MissionTimeoutError) as info:
+        up.on_timeout(1.0)
+    assert (info.value.operation, info.value.mission_type, info.value.seq) == ("upload", MissionType.RALLY, 1)
+
+
+def test_the_download_acknowledges_to_the_vehicle_with_its_mission_type() -> None:
+    dl = Download(GCS.mav, target_system=1, target_component=4, mission_type=MissionType.RALLY)
+    dl.start(0.0)
+    v = Codec(1, 4)
+    (out,) = dl.on_message(wire(v.mav.mission_count_encode(250, 190, 0, MissionType.RALLY), v), 0.1)
+    assert out.get_type() == "MISSION_ACK"
+    assert (out.target_system, out.target_component, out.type, out.mission_type) == (
+        1,
+        4,
+        0,
+        MissionType.RALLY,
+    )
+    assert dl.done and dl.result == []
+
+
+def test_a_mavlink_1_frame_without_a_mission_type_counts_as_the_mission() -> None:
+    class V1Request:  # what pymavlink gives for a MAVLink 1 MISSION_REQUEST_INT: no mission_type field
+        seq = 0
+
+        def get_srcSystem(self) -> int:
+            return 1
+
+        def get_type(self) -> str:
+            return "MISSION_REQUEST_INT"
+
+    up = Upload(GCS.mav, mission(2), target_system=1)
+    up.start(0.0)
+    assert kinds(up.on_message(V1Request(), 0.1)) == [("MISSION_ITEM_INT", 0)]  # type: ignore[arg-type]
+    fence = Upload(GCS.mav, mission(2, MissionType.FENCE), target_system=1, mission_type=MissionType.FENCE)
+    fence.start(0.0)
+    assert fence.on_message(V1Request(), 0.1) == []  # type: ignore[arg-type]
