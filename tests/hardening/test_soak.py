@@ -23,7 +23,7 @@ from tests.hardening.loop import LoopThread
 from tests.hardening.serve import ServeProcess
 from tests.waiting import wait_until
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(480)]
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]
 MID = "soak"
 VEHICLES = 4
 CLIENTS = 50
@@ -118,7 +118,7 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
             "mission_id": MID, "pacing": "live", "drones": VEHICLES, "targets_known": False,
             "simulation": {"scenario": scenario.to_dict()}})
         assert r.status_code == 201, r.text
-        loop.run(streams.start(), timeout_s=120)
+        loop.run(streams.start(), timeout_s=240)  # a hang bound: 50 handshakes took ~120 s at load 12
         assert not streams.errors and streams.open == CLIENTS
         t0 = time.monotonic()
         here = (0, 0)
