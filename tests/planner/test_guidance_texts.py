@@ -209,3 +209,21 @@ def test_each_change_is_a_line_with_its_cell_probabilities_and_cause_in_order() 
         "Route kept: the alternative was not better by the margin.",
         "(1, 3) 0.50 -> 0.90: drone 1 read present x2.",
     )
+
+
+def test_among_equal_moves_the_changes_keep_the_grids_reading_order_on_a_large_grid() -> None:
+    # 61 cells move by 1/4 and one by 1/2: past 16 elements an unstable sort would shuffle the equal ones
+    before = np.full((1, 61), 0.5)
+    after = np.full((1, 61), 0.75)
+    after[0, 30] = 1.0
+    changes = cell_changes(before, after, [], threshold=0.25, limit=5)
+    assert [c.cell for c in changes] == [(0, 30), (0, 0), (0, 1), (0, 2), (0, 3)]
+    everything = cell_changes(before, after, [], threshold=0.25, limit=100)
+    assert [c.cell[1] for c in everything] == [30, *range(30), *range(31, 61)]
+
+
+def test_a_confident_cell_that_fell_exactly_to_the_drop_threshold_is_not_an_alert() -> None:
+    before = np.array([[0.9, 0.9]])
+    after = np.array([[0.25, 0.2]])
+    alerts = find_alerts(before, after, [], likely_p=0.95, confident_p=0.9, drop_to_p=0.25)
+    assert alerts == (Alert("confidence_dropped", (0, 1), 0.2, "belief update: 0.90 -> 0.20"),)
