@@ -194,3 +194,20 @@ def test_same_as_compares_every_part() -> None:
     assert not b.same_as(Belief.uniform((2, 3), 1.5, S))
     assert not b.same_as(b.update([0], [0], [True])) and not b.same_as(b.update([0], [0], [False]))
     assert not b.same_as(b.resolve(1, 1))
+
+
+def test_walls_and_readings_given_as_zeros_and_ones_mean_the_same_as_booleans() -> None:
+    walls = [[1, 0, 0], [0, 0, 1]]
+    b = Belief.uniform((2, 3), 1.0, S, walls=walls)  # type: ignore[arg-type]
+    assert b.resolved.tolist() == [[True, False, False], [False, False, True]]
+    assert b.pmf()[0, 1] == pytest.approx(0.25)
+    u = Belief.uniform((2, 3), 1.0, S).update([0, 0, 1], [1, 1, 2], [1, 0, 1])
+    assert u.n_present.tolist() == [[0, 1, 0], [0, 0, 1]] and u.n_absent.tolist() == [[0, 1, 0], [0, 0, 0]]
+
+
+def test_the_resolved_mask_is_boolean_whatever_the_walls_were_given_as() -> None:
+    for walls in (None, [[0, 1]], np.array([[False, True]])):
+        b = Belief.from_prior([[0.5, 0.5]], S, walls=walls)  # type: ignore[arg-type]
+        assert b.resolved.dtype == np.bool_
+        open_cells = ~b.resolved  # what the planners use as the open mask
+        assert open_cells.tolist() == ([[True, True]] if walls is None else [[True, False]])
