@@ -34,7 +34,7 @@ import anyio
 
 from api.hub import ALL_CONDITIONS
 from api.service import MissionRuntime, MissionService
-from mission import Event, GuidancePlanned, LegAssigned, StoreError
+from mission import Event, StoreError
 
 if TYPE_CHECKING:
     from mission.pgstore import PgStore
@@ -164,7 +164,7 @@ class Followers:
         if lease is not None and lease.owner == self.server_id:
             return  # ours, still being created (MissionService.create serves it)
         try:
-            runtime = await anyio.to_thread.run_sync(self.service._rebuild, mission_id)
+            runtime = await anyio.to_thread.run_sync(self.service.rebuild, mission_id)
             previous = await anyio.to_thread.run_sync(self._event_at, mission_id, runtime.last_event_seq)
         except Exception:
             log.exception("mission %s cannot be rebuilt from the store; it is not followed", mission_id)
@@ -172,9 +172,8 @@ class Followers:
             return
         if mission_id in self.service:  # created here meanwhile
             return
-        runtime.owned_by = lease.owner if lease is not None and lease.owner else "nobody"
         self._previous[mission_id] = previous
-        self.service._missions[mission_id] = runtime
+        self.service.follow(runtime, lease.owner if lease is not None and lease.owner else "nobody")
         log.info("following mission %s of server %s at event %d", mission_id, runtime.owned_by,
                  runtime.last_event_seq)
 
@@ -216,10 +215,7 @@ class Followers:
         before = runtime.state
         self._previous[mission_id] = await anyio.to_thread.run_sync(runtime.replay, pairs,
                                                                     self._previous[mission_id])
-        if runtime.state.ended and not before.ended:
-            runtime._ended_plan()
-        batch = [e for _, e in pairs]
-        runtime._broadcast(before, batch, any(isinstance(e, (LegAssigned, GuidancePlanned)) for e in batch))
+        runtime.followed(before, [e for _, e in pairs])
 
     # -- leases --------------------------------------------------------------------------------------------
     async def _heartbeat_loop(self) -> None:
@@ -271,8 +267,6 @@ class Followers:
         log.warning("took mission %s over from server %s at event %d", mission_id, previous.owner or "nobody",
                     runtime.last_event_seq)
         runtime.hub.publish("mission", runtime.mission_view(), ALL_CONDITIONS)
-        self.service._start_flight(runtime)
-        if not runtime.state.ended:
-            await self.service._finish_plan(runtime)
+        await self.service.serve_here(runtime)
         return {**await anyio.to_thread.run_sync(self.lease_view, mission_id),
                 "previous_owner": previous.owner or None}

@@ -127,6 +127,13 @@ class MissionRuntime(RuntimeViews):
             self._folded([event], apply(self.state, event), seq)
         return previous
 
+    def followed(self, before: MissionState, batch: Sequence[Event]) -> None:
+        """After :meth:`replay` of events another server committed (``before``: the state they were folded on):
+        an ended mission's plan loses its legs, and this server's clients get the change (on the event loop)."""
+        if self.state.ended and not before.ended:
+            self._ended_plan()
+        self._broadcast(before, batch, any(isinstance(e, (LegAssigned, GuidancePlanned)) for e in batch))
+
     # -- input ------------------------------------------------------------------------------------------------
     async def submit(self, events: Event | Sequence[Event], *, plan: PlanKind | Literal["input"] | None = "input"
                      ) -> list[int]:
@@ -329,19 +336,29 @@ class MissionService(LiveFlights):
             if owns is not None and not owns(mission_id):
                 continue
             try:
-                runtime = await anyio.to_thread.run_sync(self._rebuild, mission_id)
+                runtime = await anyio.to_thread.run_sync(self.rebuild, mission_id)
             except Exception:  # one unreadable mission must not keep the others (and the server) down
                 log.exception("mission %s cannot be rebuilt from the store; it is not served", mission_id)
                 self.unreadable.append(mission_id)
                 continue
             self._missions[mission_id] = runtime
-            self._start_flight(runtime)
-            if not runtime.state.ended:
-                try:
-                    await self._finish_plan(runtime)
-                except Exception:
-                    log.exception("mission %s: planning after the rebuild failed", mission_id)
+            try:
+                await self.serve_here(runtime)
+            except Exception:
+                log.exception("mission %s: planning after the rebuild failed", mission_id)
             log.info("rebuilt mission %s at event %d", mission_id, runtime.last_event_seq)
+
+    async def serve_here(self, runtime: MissionRuntime) -> None:
+        """This server writes ``runtime`` from now on (rebuilt at start-up, or taken over from another server):
+        its simulated flight starts, and the plan a crash left unmade is made."""
+        self._start_flight(runtime)
+        if not runtime.state.ended:
+            await self._finish_plan(runtime)
+
+    def follow(self, runtime: MissionRuntime, owner: str) -> None:
+        """Serve ``runtime`` read-only, written by server ``owner`` (:mod:`api.followers` folds its new events)."""
+        runtime.owned_by = owner
+        self._missions[runtime.mission_id] = runtime
 
     @staticmethod
     async def _finish_plan(runtime: MissionRuntime) -> None:
@@ -357,7 +374,7 @@ class MissionService(LiveFlights):
             async with runtime.lock:
                 await runtime._replan(kind)
 
-    def _rebuild(self, mission_id: str) -> MissionRuntime:
+    def rebuild(self, mission_id: str) -> MissionRuntime:
         """Replay a mission's log from its newest usable snapshot (or from the start), re-planning where it planned."""
         pairs = self.store.events(mission_id, limit=1)
         first = pairs[0][1]

@@ -1,6 +1,6 @@
 """Snapshots of a running mission, so a restart replays only the tail of its log (docs/hardening.md, "Restarts").
 
-A snapshot is everything :meth:`api.service.MissionService._rebuild` would have after folding the log up to
+A snapshot is everything :meth:`api.service.MissionService.rebuild` would have after folding the log up to
 event ``seq``: the state (PMF counts, counters), the plan and the planner's memory (warm starts, hysteresis), the
 events since that plan, the drone turns flown and the recent alerts. Restoring one and replaying the
 events after it gives the same runtime as replaying the whole log (tests/api/test_snapshots.py).
