@@ -258,7 +258,9 @@ def test_a_leg_battery_item_and_link_change_only_their_vehicle() -> None:
 def test_the_operator_pauses_resumes_and_sets_the_condition() -> None:
     s = apply(_state(), OperatorCommand(101.0, "pause"))
     assert s.paused and apply(s, OperatorCommand(102.0, "pause")).paused
-    assert not apply(s, OperatorCommand(102.0, "resume")).paused
+    assert (
+        apply(s, OperatorCommand(102.0, "resume")).paused is False
+    )  # not None: the views compare it with the last state
     for condition in ("arrow", "heatmap", "combined"):
         assert (
             apply(_state(condition="arrow"), OperatorCommand(101.0, "set_condition", condition)).condition
