@@ -398,3 +398,25 @@ def test_fold_flagging_flags_only_readings_that_contradict_a_proof_of_a_perfect_
     noisy, out = fold_flagging(_state(), events[:1] + events[2:])
     assert [e.contradicts for e in out] == [False, False, False]  # type: ignore[union-attr]
     assert noisy.contradictions == 0 and noisy.readings == 3
+
+
+def _walled_config(**kw: object) -> MissionConfig:
+    walled = _walled()
+    assert walled.config.scenario is not None
+    return MissionConfig.for_scenario("w", walled.config.scenario, **kw)
+
+
+def test_an_explicit_prior_or_a_prior_layer_leaves_the_walls_of_the_area_resolved() -> None:
+    from mission.prior import PriorLayer
+
+    prior = np.full(STUDY_GRID.shape, 0.1)
+    s = initial_state(MissionCreated(0.0, _walled_config(prior=tuple(map(tuple, prior.tolist())))))
+    assert s.belief.resolved.sum() == 2 and s.belief.resolved[0, 2] and s.belief.resolved[1, 0]
+    assert s.pmf()[0, 2] == 0.0 and s.pmf()[1, 0] == 0.0 and s.pmf()[3, 3] == pytest.approx(0.1)
+    lat, lon = STUDY_GRID.origin_lat_deg - 2.5 * 4.0 / 111_320, STUDY_GRID.origin_lon_deg + 6.5 * 4.0 / 75_000
+    lkp = PriorLayer.parse(
+        {"kind": "lkp", "lat_deg": lat, "lon_deg": lon, "rings_m": [6, 30], "percentiles": [50, 95]}
+    )
+    s = initial_state(MissionCreated(0.0, _walled_config(prior_layer=lkp)))
+    assert s.belief.resolved.sum() == 2 and s.pmf()[0, 2] == 0.0 and s.pmf()[1, 0] == 0.0
+    assert s.pmf().sum() == pytest.approx(2.0)
