@@ -1,9 +1,14 @@
 """The mutation score of ``make mutate``: reads mutmut's results (``mutants/**/*.meta``) and prints, per module,
-killed / survived / untested mutants and the score, then every surviving mutant (``mutmut show NAME`` shows it).
+killed / survived / untested mutants, the score and how many of the module's mutants were tried, then every
+surviving mutant (``mutmut show NAME`` shows it).
 
 Score = killed / (killed + survived + untested), with the mutants listed in :data:`EQUIVALENT` left out (a mutant
 that no test can tell apart from the original: same behaviour by construction). A timeout counts as killed (the
-mutant made the tests hang). Run as ``python -m tests.mutation_score [MODULE_PREFIX ...]``.
+mutant made the tests hang). Run as ``python -m tests.mutation_score [--earlier DIR] [MODULE_PREFIX ...]``.
+
+mutmut forgets every result when the tests change, so a re-run of the survivors with new tests (``mutmut run
+NAME ...``) leaves the others "not checked". ``--earlier DIR`` (a copy of ``mutants/`` taken before that re-run)
+fills those in from the earlier run: a mutant killed then is still killed, as tests were only added.
 """
 
 from __future__ import annotations
@@ -19,12 +24,41 @@ _DEAD_FIELDS = "the control message's type and conditions are never read: pump()
 _FALSY = "False -> None: read only as a truth value (a type error mypy --strict reports, not a behaviour)"
 _PADDING = "pads with more zeros than 7 - len(values): only the first seven are ever read"
 _CAST = "typing.cast(None, x) for cast(T, x): cast returns x unchanged at run time"
-_TRUTH_ONLY = "np.asarray without dtype=bool: the masks are only read as truth values, which bool or int give alike"
-_NOT_GUIDANCE = "markers() tests kind == 'guidance' only: any other kind string (or None) is a legs plan, as 'legs' is"
-_NOT_LEGS = "plan() tests kind == 'legs' only: any other kind string (or None) is a guidance plan, as 'guidance' is"
-_GUIDANCE_MARKER = "a guidance plan's marker is one GuidancePlanned: markers() reads neither the state nor the legs then"
+_TRUTH_ONLY = (
+    "np.asarray without dtype=bool: the masks are only read as truth values, which bool or int give alike"
+)
+_NOT_GUIDANCE = (
+    "markers() tests kind == 'guidance' only: any other kind string (or None) is a legs plan, as 'legs' is"
+)
+_NOT_LEGS = (
+    "plan() tests kind == 'legs' only: any other kind string (or None) is a guidance plan, as 'guidance' is"
+)
+_GUIDANCE_MARKER = (
+    "a guidance plan's marker is one GuidancePlanned: markers() reads neither the state nor the legs then"
+)
 _ROUNDING = "the exact marginals lie in [0, 1]: the clip only guards rounding, which no test input reaches"
 _ALREADY_F64 = "the result is built from a float64 array: converting it to float64 again changes nothing"
+_PROMOTED = (
+    "np.asarray without dtype=float64: the arithmetic that follows promotes an int or float32 prior to float64 "
+    "with the same values"
+)
+_GUARD = (
+    "the errstate around the division: it never divides by zero (a zero denominator is replaced by 1), so "
+    "nothing inside warns"
+)
+_UNUSED_FILL = "the value that replaces a zero denominator is never read: np.where picks the prior there"
+_ENCODE_CACHE = "the encoding cache: an item encoded again is an equal message (speed, not behaviour)"
+_SHORT_PATH = (
+    "a path of one cell (or none) has nothing after the person's cell: path[1:] is empty, no risky line"
+)
+_FLOAT_ONES = (
+    "np.ones without dtype=bool: the open mask is only summed and read as truth values, float ones alike"
+)
+_WALL_VALUE = "the prior given for walls is never used: from_prior replaces it by 0.5 (they start resolved)"
+_PROMOTED_BY_PRIOR = (
+    "np.array(cfg.prior) without dtype: a grid of floats, and Belief.from_prior makes it float64 itself"
+)
+_UNIFORM_LAYER = "a uniform layer through prior_pmf: the same belief, bit for bit, as Belief.uniform (same_as; checked on the study grid, with and without an area)"
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
@@ -51,7 +85,7 @@ EQUIVALENT: dict[str, str] = {
     "planner.turns.x_drone_turn__mutmut_58": _GUIDANCE_MARKER,
     "planner.turns.x_drone_turn__mutmut_59": _GUIDANCE_MARKER,
     "planner.count.x_condition_on_count__mutmut_29": "odds times max instead of over max: w e_(k-1) / e_k is the "
-                                                     "same for any scale of w (only the range of e_k changes)",
+    "same for any scale of w (only the range of e_k changes)",
     "planner.count.x_condition_on_count__mutmut_36": "one more power sum: e_1..e_k never read it",
     "planner.count.x_condition_on_count__mutmut_41": "e_1..e_k start at 1.0 instead of 0.0: each is set before use",
     "planner.count.x_condition_on_count__mutmut_57": "(-1)**(i+1) == (-1)**(i-1) for every integer i",
@@ -62,6 +96,41 @@ EQUIVALENT: dict[str, str] = {
     "planner.count.x_condition_on_count__mutmut_92": _ROUNDING,
     "mission.belief.x_binary_entropy_bits__mutmut_52": _ALREADY_F64,
     "mission.belief.x_binary_entropy_bits__mutmut_54": _ALREADY_F64,
+    "mission.belief.x_posterior__mutmut_3": _PROMOTED,
+    "mission.belief.x_posterior__mutmut_5": _PROMOTED,
+    "mission.belief.x_posterior__mutmut_8": _TRUTH_ONLY,
+    "mission.belief.x_posterior__mutmut_10": _TRUTH_ONLY,
+    "mission.belief.x_posterior__mutmut_37": _GUARD,
+    "mission.belief.x_posterior__mutmut_38": _GUARD,
+    "mission.belief.x_posterior__mutmut_39": _GUARD,
+    "mission.belief.x_posterior__mutmut_40": _GUARD,
+    "mission.belief.x_posterior__mutmut_61": _GUARD,
+    "mission.belief.x_posterior__mutmut_63": _UNUSED_FILL,
+    "mission.belief.x_posterior__mutmut_65": _ALREADY_F64,
+    "mission.belief.x_posterior__mutmut_67": _ALREADY_F64,
+    "mavlink_io.mission_protocol.x\u01c1Upload\u01c1_item__mutmut_9": _ENCODE_CACHE,
+    "mavlink_io.mission_protocol.x\u01c1Upload\u01c1_item__mutmut_10": _ENCODE_CACHE,
+    "mavlink_io.mission_protocol.x\u01c1Upload\u01c1__init____mutmut_25": "with_seq(i) of an item already numbered i "
+    "is an equal item",
+    "mavlink_io.mission_protocol.x\u01c1Upload\u01c1__init____mutmut_36": "last_seq = '' at construction: start() "
+    "sets it to None before anything reads it",
+    "mavlink_io.mission_protocol.x\u01c1Transfer\u01c1_expect__mutmut_4": "every caller expects one phase: joining one "
+    "name puts no separator in",
+    "mavlink_io.mission_protocol.x\u01c1Transfer\u01c1__init____mutmut_16": "_last = None at construction: only "
+    "_resend reads it, after _arm has set it",
+    "planner.guidance.x_cell_changes__mutmut_19": "argsort(kind='STABLE'): numpy reads the kind case-insensitively, "
+    "the same stable sort",
+    "planner.guidance.x_explain__mutmut_40": _SHORT_PATH,
+    "planner.guidance.x_explain__mutmut_41": _SHORT_PATH,
+    "mission.belief.x\u01c1Belief\u01c1uniform__mutmut_6": _FLOAT_ONES,
+    "mission.belief.x\u01c1Belief\u01c1uniform__mutmut_8": _FLOAT_ONES,
+    "mission.belief.x\u01c1Belief\u01c1uniform__mutmut_38": _WALL_VALUE,
+    "mission.belief.x\u01c1Belief\u01c1uniform__mutmut_43": _WALL_VALUE,
+    "mission.state.x_initial_state__mutmut_4": "walls = cfg.walls even without an area: all False then, as None is",
+    "mission.state.x_initial_state__mutmut_15": _PROMOTED_BY_PRIOR,
+    "mission.state.x_initial_state__mutmut_17": _PROMOTED_BY_PRIOR,
+    "mission.state.x_initial_state__mutmut_21": _UNIFORM_LAYER,
+    "mission.state.x_initial_state__mutmut_22": _UNIFORM_LAYER,
     "mission.rules.x_person_action__mutmut_82": _CAST,
     "mission.rules.x_person_action__mutmut_146": _CAST,
     "mission.rules.x_legal_actions__mutmut_3": _TRUTH_ONLY,
@@ -91,16 +160,24 @@ def module_of(mutant: str) -> str:
 
 
 def main(argv: list[str]) -> int:
+    merged: dict[str, str] = {}
+    if argv[:1] == ["--earlier"]:
+        merged = results(Path(argv[1]))
+        argv = argv[2:]
+    merged.update({k: v for k, v in results().items() if v != "not checked" or k not in merged})
     prefixes = tuple(argv) or ("",)
-    statuses = {k: v for k, v in results().items() if k.startswith(prefixes) and v != "not checked"}
+    statuses = {k: v for k, v in merged.items() if k.startswith(prefixes) and v != "not checked"}
     if not statuses:
         print("no mutation results yet: run `make mutate` first", file=sys.stderr)
         return 1
     per_module: dict[str, Counter[str]] = {}
     survivors: list[str] = []
+    wrongly_equivalent: list[str] = []
     for name, status in sorted(statuses.items()):
         counts = per_module.setdefault(module_of(name), Counter())
-        if name in EQUIVALENT:
+        if name in EQUIVALENT and status in KILLED:
+            wrongly_equivalent.append(name)  # a test tells it apart: not equivalent after all
+        if name in EQUIVALENT and status not in KILLED:
             counts["equivalent"] += 1
         elif status in KILLED:
             counts["killed"] += 1
@@ -112,12 +189,23 @@ def main(argv: list[str]) -> int:
             survivors.append(name)
         else:
             counts[status] += 1
+    generated = Counter(module_of(k) for k in merged if k.startswith(prefixes))  # tried or not
+    for module, counts in per_module.items():
+        counts["generated"] = generated[module]
     total: Counter[str] = Counter()
-    print(f"{'module':32} {'killed':>7} {'survived':>9} {'untested':>9} {'equiv.':>7} {'score':>7}")
+    print(
+        f"{'module':32} {'killed':>7} {'survived':>9} {'untested':>9} {'equiv.':>7} {'score':>7} {'tried':>11}"
+    )
     for module, counts in sorted(per_module.items()):
         total.update(counts)
         print(_line(module, counts))
     print(_line("all", total))
+    if wrongly_equivalent:
+        print(
+            f"\n{len(wrongly_equivalent)} mutants listed in EQUIVALENT were killed (counted as killed; remove them):"
+        )
+        for name in wrongly_equivalent:
+            print(f"  {name}")
     if survivors:
         print(f"\n{len(survivors)} mutants not killed (`mutmut show NAME` prints the change):")
         for name in survivors:
@@ -128,7 +216,11 @@ def main(argv: list[str]) -> int:
 def _line(label: str, c: Counter[str]) -> str:
     tried = c["killed"] + c["survived"] + c["untested"]
     score = f"{100 * c['killed'] / tried:.1f}%" if tried else "-"
-    return f"{label:32} {c['killed']:7d} {c['survived']:9d} {c['untested']:9d} {c['equivalent']:7d} {score:>7}"
+    done = tried + c["equivalent"]
+    return (
+        f"{label:32} {c['killed']:7d} {c['survived']:9d} {c['untested']:9d} {c['equivalent']:7d} {score:>7} "
+        f"{done:>5d}/{c['generated']:<5d}"
+    )
 
 
 if __name__ == "__main__":
