@@ -58,7 +58,10 @@ _WALL_VALUE = "the prior given for walls is never used: from_prior replaces it b
 _PROMOTED_BY_PRIOR = (
     "np.array(cfg.prior) without dtype: a grid of floats, and Belief.from_prior makes it float64 itself"
 )
-_UNIFORM_LAYER = "a uniform layer through prior_pmf: the same belief, bit for bit, as Belief.uniform (same_as; checked on the study grid, with and without an area)"
+_UNIFORM_LAYER = (
+    "a uniform layer through prior_pmf: the same belief, bit for bit, as Belief.uniform (same_as; checked on the "
+    "study grid, with and without an area)"
+)
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
