@@ -4,11 +4,12 @@ surviving mutant (``mutmut show NAME`` shows it).
 
 Score = killed / (killed + survived + untested), with the mutants listed in :data:`EQUIVALENT` left out (a mutant
 that no test can tell apart from the original: same behaviour by construction). A timeout counts as killed (the
-mutant made the tests hang). Run as ``python -m tests.mutation_score [--earlier DIR] [MODULE_PREFIX ...]``.
+mutant made the tests hang). Run as ``python -m tests.mutation_score [--earlier DIR ...] [MODULE_PREFIX ...]``.
 
 mutmut forgets every result when the tests change, so a re-run of the survivors with new tests (``mutmut run
 NAME ...``) leaves the others "not checked". ``--earlier DIR`` (a copy of ``mutants/`` taken before that re-run)
-fills those in from the earlier run: a mutant killed then is still killed, as tests were only added.
+fills those in from the earlier run (repeat it, oldest first, for several): a mutant killed then is still killed,
+as tests were only added.
 """
 
 from __future__ import annotations
@@ -164,8 +165,10 @@ def module_of(mutant: str) -> str:
 
 def main(argv: list[str]) -> int:
     merged: dict[str, str] = {}
-    if argv[:1] == ["--earlier"]:
-        merged = results(Path(argv[1]))
+    while argv[:1] == ["--earlier"]:  # oldest first: a later run's result replaces an earlier one's
+        merged.update(
+            {k: v for k, v in results(Path(argv[1])).items() if v != "not checked" or k not in merged}
+        )
         argv = argv[2:]
     merged.update({k: v for k, v in results().items() if v != "not checked" or k not in merged})
     prefixes = tuple(argv) or ("",)
