@@ -212,7 +212,7 @@ def test_each_change_is_a_line_with_its_cell_probabilities_and_cause_in_order() 
 
 
 def test_among_equal_moves_the_changes_keep_the_grids_reading_order_on_a_large_grid() -> None:
-    # 61 cells move by 1/4 and one by 1/2: past 16 elements an unstable sort would shuffle the equal ones
+    # 61 cells move by 1/4 and one by 1/2: numpy's default (unstable) sort puts equal ones out of order here
     before = np.full((1, 61), 0.5)
     after = np.full((1, 61), 0.75)
     after[0, 30] = 1.0
