@@ -89,6 +89,18 @@ def test_a_stored_event_may_leave_out_its_defaults() -> None:
         1.0, 0, 1, False, source="mavlink", system_id=0, seq=None, confidence=1.0, contradicts=False
     )
     assert event_from_dict({"type": "MissionEnded", "t_s": 2.0}) == MissionEnded(2.0, "operator")
+    # a default left out does not drop the fields after it
+    assert event_from_dict(
+        {
+            "type": "Reading",
+            "t_s": 1.0,
+            "row": 0,
+            "col": 1,
+            "present": True,
+            "system_id": 2,
+            "contradicts": True,
+        }
+    ) == Reading(1.0, 0, 1, True, system_id=2, contradicts=True)
     assert event_from_dict(
         {"type": "LegAssigned", "t_s": 2.0, "system_id": 1, "cells": [["1", 2.0]]}
     ).cells == ((1, 2),)  # type: ignore[union-attr]
