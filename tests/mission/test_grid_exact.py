@@ -55,6 +55,9 @@ def _spec(**kw: object) -> GridSpec:
         ({"origin_alt_m": -1000.5}, "origin_alt_m: must be in [-1000, 10000] m, got -1000.5"),
         ({"origin_alt_m": 10000.5}, "origin_alt_m: must be in [-1000, 10000] m, got 10000.5"),
         ({"heading_deg": float("nan")}, "heading_deg: must be finite, got nan"),
+        ({"origin_alt_m": float("nan")}, "origin_alt_m: must be finite, got nan"),
+        ({"origin_lat_deg": "north"}, "origin_lat_deg: must be a number, got 'north'"),
+        ({"origin_lon_deg": float("-inf")}, "origin_lon_deg: must be finite, got -inf"),
     ],
 )
 def test_a_bad_grid_is_refused_naming_its_field_and_why(kw: dict[str, object], message: str) -> None:
