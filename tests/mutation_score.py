@@ -63,6 +63,13 @@ _UNIFORM_LAYER = (
     "a uniform layer through prior_pmf: the same belief, bit for bit, as Belief.uniform (same_as; checked on the "
     "study grid, with and without an area)"
 )
+_INT_CELLS = (
+    "np.asarray without dtype=float64: cell indices or metres are multiplied or shifted by floats next"
+)
+_PYPROJ_IN = "np.asarray without dtype=float64 before pyproj: pyproj converts its inputs to float64 itself"
+_PYPROJ_OUT = (
+    "np.asarray without dtype=float64 of pyproj's output: already float64 (or a Python float, which it makes)"
+)
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
@@ -135,6 +142,30 @@ EQUIVALENT: dict[str, str] = {
     "mission.state.x_initial_state__mutmut_17": _PROMOTED_BY_PRIOR,
     "mission.state.x_initial_state__mutmut_21": _UNIFORM_LAYER,
     "mission.state.x_initial_state__mutmut_22": _UNIFORM_LAYER,
+    "mission.grid.x\u01c1Grid\u01c1cell_center__mutmut_4": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1cell_center__mutmut_6": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1cell_center__mutmut_9": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1cell_center__mutmut_11": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1cell_corners__mutmut_5": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1cell_corners__mutmut_7": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1cell_corners__mutmut_15": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1cell_corners__mutmut_17": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1uv_to_latlon__mutmut_8": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1uv_to_latlon__mutmut_10": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1uv_to_latlon__mutmut_12": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1uv_to_latlon__mutmut_14": _INT_CELLS,
+    "mission.grid.x\u01c1Grid\u01c1latlon_to_uv__mutmut_8": _PYPROJ_IN,
+    "mission.grid.x\u01c1Grid\u01c1latlon_to_uv__mutmut_10": _PYPROJ_IN,
+    "mission.grid.x\u01c1Grid\u01c1latlon_to_uv__mutmut_12": _PYPROJ_IN,
+    "mission.grid.x\u01c1Grid\u01c1latlon_to_uv__mutmut_14": _PYPROJ_IN,
+    "mission.grid.x\u01c1Grid\u01c1uv_to_latlon__mutmut_23": _PYPROJ_OUT,
+    "mission.grid.x\u01c1Grid\u01c1uv_to_latlon__mutmut_25": _PYPROJ_OUT,
+    "mission.grid.x\u01c1Grid\u01c1uv_to_latlon__mutmut_27": _PYPROJ_OUT,
+    "mission.grid.x\u01c1Grid\u01c1uv_to_latlon__mutmut_29": _PYPROJ_OUT,
+    "mission.grid.x\u01c1Grid\u01c1latlon_to_cell__mutmut_6": "the errstate around floor and the comparisons: NaN raises no warning in "
+    "either (the NaN test passes under filterwarnings=error)",
+    "mission.events.x_event_to_dict__mutmut_14": "list(v) for every element of a tuple field: the only one, "
+    "LegAssigned.cells, holds only tuples",
     "mission.rules.x_person_action__mutmut_82": _CAST,
     "mission.rules.x_person_action__mutmut_146": _CAST,
     "mission.rules.x_legal_actions__mutmut_3": _TRUTH_ONLY,
