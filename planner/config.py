@@ -80,6 +80,11 @@ class PlannerConfig:
     #: actions charged, in the layouts without a target there, for stepping onto a cell likely enough that the
     #: person must act on it before leaving (a wasted act)
     sample_enter_cost: float = 0.0
+    #: weight of the detonation risk of passing over a cell: a move onto an unresolved cell with a target in
+    #: fewer than ``1 / sample_detonation_cost`` of the layouts (one the person would leave without acting) is
+    #: charged this times ``sample_detonation_cost`` in the layouts with a target there (0: the clairvoyant walk,
+    #: which acts there exactly in those layouts)
+    sample_pass_risk: float = 1.0
     #: hysteresis of the ``"hindsight"`` route: the previous route is kept unless the new one costs less, in the
     #: same layouts, by ``sample_hysteresis_margin`` actions plus ``sample_hysteresis_se`` standard errors of the
     #: paired difference; both routes priced over their first ``sample_hysteresis_steps`` actions, each followed
@@ -125,8 +130,9 @@ class PlannerConfig:
                 raise ConfigError(f.name, f"must be finite, got {v}")
         if not 1 <= self.samples <= 100_000:
             raise ConfigError("samples", f"must be in [1, 100000], got {self.samples}")
-        if self.sample_detonation_cost < 0:
-            raise ConfigError("sample_detonation_cost", f"must be >= 0, got {self.sample_detonation_cost}")
+        for name in ("sample_detonation_cost", "sample_pass_risk"):
+            if getattr(self, name) < 0:
+                raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.lookahead_gamma < 1.0:
             raise ConfigError("lookahead_gamma", f"must be in [0, 1), got {self.lookahead_gamma}")
         for name in ("hysteresis_margin", "sample_hysteresis_margin", "sample_hysteresis_se",

@@ -59,9 +59,10 @@ class _Walker:
     detonated: list[IntArray]
     actions: int = 0
     extra: list[FloatArray] | None = None
+    entered: bool = False
 
 
-_POPCOUNT = np.array([bin(i).count("1") for i in range(1 << 12)], dtype=np.int64)
+_POPCOUNT = np.array([i.bit_count() for i in range(1 << 12)], dtype=np.int64)
 
 
 def _popcount(x: IntArray, k: int) -> IntArray:
@@ -76,7 +77,7 @@ class Layouts:
     """Sampled target layouts and the hindsight cost of a route in each."""
 
     def __init__(self, groups: Sequence[_Group], shape: tuple[int, int], *, detonation_cost: float,
-                 pmf: FloatArray | None = None, enter_cost: float = 0.0) -> None:
+                 pmf: FloatArray | None = None, enter_cost: float = 0.0, pass_risk: float = 0.0) -> None:
         self.groups = tuple(groups)
         self.shape = shape
         self.detonation_cost = detonation_cost
@@ -85,12 +86,13 @@ class Layouts:
         self.commits = (np.asarray(pmf, dtype=np.float64) > 1.0 / (1.0 + detonation_cost)) if pmf is not None \
             else np.zeros(shape, dtype=np.bool_)
         self.enter_cost = enter_cost
+        self.pass_risk = pass_risk
         self._bits: dict[tuple[int, int], IntArray] = {}
 
     @classmethod
     def draw(cls, pmf: FloatArray, *, count: int | None, n_samples: int, rng: np.random.Generator,
-             person: Cell, detonation_cost: float, enter_cost: float = 0.0, whole_grid_cells: int = 128 * 128,
-             window_targets: float = 6.0) -> Layouts:
+             person: Cell, detonation_cost: float, enter_cost: float = 0.0, pass_risk: float = 0.0,
+             whole_grid_cells: int = 128 * 128, window_targets: float = 6.0) -> Layouts:
         """Layouts on the live cells of ``pmf`` ``(rows, cols)`` with ``count`` targets left (None: unknown).
 
         With a known count on a grid of at most ``whole_grid_cells`` cells: exactly ``count`` targets on the
@@ -118,7 +120,7 @@ class Layouts:
             cells = rc[..., 0] * shape[1] + rc[..., 1]
             groups.append(_Group(cells=cells, table=TourTable(rc, start=person)))
         return cls(groups, shape, detonation_cost=detonation_cost, pmf=np.asarray(pmf).reshape(shape),
-                   enter_cost=enter_cost)
+                   enter_cost=enter_cost, pass_risk=pass_risk)
 
     # -- the walker -------------------------------------------------------------------------------------------
     def start(self, cell: Cell) -> _Walker:
@@ -148,7 +150,7 @@ class Layouts:
             if commit:  # where no target is there, the act the person is committed to is wasted
                 e = e + self.enter_cost * ((self._bit(g, to) & m) == 0)
             extra.append(e)
-        return _Walker(cell=to, masks=masks, detonated=det, actions=w.actions + 1, extra=extra)
+        return _Walker(cell=to, masks=masks, detonated=det, actions=w.actions + 1, extra=extra, entered=True)
 
     def acted(self, w: _Walker) -> _Walker:
         masks = [m & ~self._bit(g, w.cell) for g, m in zip(self.groups, w.masks, strict=True)]
@@ -158,10 +160,22 @@ class Layouts:
         """``(layouts,)``: actions so far, detonation costs, one act per target left and the walk through them."""
         parts = []
         start = np.asarray(w.cell, dtype=np.int64)
+        risky = self._passing(w)
         for i, (g, m, d) in enumerate(zip(self.groups, w.masks, w.detonated, strict=True)):
             cost = w.actions + self.detonation_cost * d + _popcount(m, g.table.k) + g.table.walk(start, m)
+            if risky:  # the person will walk on without acting: where a target is here, it goes off
+                cost = cost + self.pass_risk * self.detonation_cost * ((self._bit(g, w.cell) & m) != 0)
             parts.append(cost + w.extra[i] if w.extra is not None else cost)
         return np.concatenate(parts) if parts else np.zeros(0)
+
+    def _passing(self, w: _Walker) -> bool:
+        """Whether the walker just stepped onto a cell it will leave without acting (a target there in fewer
+        than ``1 / detonation_cost`` of the layouts left): the clairvoyant walk acts there only in the layouts
+        with a target, the person cannot tell which."""
+        if not self.pass_risk or not w.entered or self.detonation_cost <= 0:
+            return False
+        s = self.share(w.cell, w)
+        return 0.0 < s < 1.0 / self.detonation_cost
 
     def share(self, cell: Cell, w: _Walker | None = None) -> float:
         """The share of the layouts with a target still on ``cell`` (given the walker's progress)."""
@@ -314,6 +328,7 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
     max_steps = config.max_rollout or shape[0] * shape[1]
     layouts = Layouts.draw(live, count=count, n_samples=config.samples, rng=rng, person=person,
                            detonation_cost=config.sample_detonation_cost, enter_cost=config.sample_enter_cost,
+                           pass_risk=config.sample_pass_risk,
                            whole_grid_cells=config.local_above_cells)
     new, _ = plan_route(layouts, person, open_cells, max_steps=max_steps, walls=walls)
     if old is not None and (old.start != person or (old.act_cell is not None and not open_cells[old.act_cell])

@@ -239,3 +239,23 @@ def test_the_route_never_enters_walls() -> None:
     assert not any(walls[c] for c in g.path)
     assert g.path[0] == (0, 0) and all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(g.path, g.path[1:]))
     assert not any(walls[c] for leg in plan.robot_legs.values() for c in leg)
+
+
+def test_the_route_goes_around_a_cell_it_would_walk_off_with_a_small_risk() -> None:
+    # two targets: one almost sure at (2, 2), the other most likely far away at (4, 8); (1, 0) was read present
+    # and absent (a few per cent: a cell the person would walk over, not act on). Two shortest ways lead to
+    # (2, 2); the clairvoyant walk takes the one over (1, 0) (in the layouts with a target there it acts on it on
+    # the way), but the person cannot tell those layouts apart and would set it off in them
+    pmf = np.full((5, 9), 0.001)
+    pmf[2, 2], pmf[4, 8], pmf[1, 0] = 0.99, 0.5, 0.03
+    risky = _plan(pmf, (0, 0), 2, config=HS.with_(sample_pass_risk=0.0)).guidance
+    assert (1, 0) in risky.path and risky.act_cell == (2, 2)
+    safe = _plan(pmf, (0, 0), 2).guidance
+    assert (1, 0) not in safe.path and safe.act_cell == (2, 2)
+    assert len(safe.actions) == len(risky.actions)  # no longer: the other way is as short
+
+
+def test_a_negative_pass_risk_is_refused_by_name() -> None:
+    with pytest.raises(ConfigError) as exc:
+        HS.with_(sample_pass_risk=-0.5)
+    assert exc.value.field == "sample_pass_risk" and "must be >= 0, got -0.5" in str(exc.value)
