@@ -46,7 +46,7 @@ class DemoOptions:
     pacing: str = "turns"
     live_step_s: float = 0.3
     turn_s: float = 0.0  # wall seconds a turn takes at least (the person's pace for a watcher)
-    guidance: str = "mars"
+    guidance: str = "hindsight"
     drone_planner: str | None = None  # live pacing: wall seconds between the person's actions
     tak: Any = None  # the TAK bridge's create_app extension (--tak), or None
 

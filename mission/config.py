@@ -50,8 +50,10 @@ class MissionConfig:
     drone_ids: tuple[int, ...] = (1,)
     drone_starts: tuple[Cell, ...] = ((4, 8),)
     person_start: Cell = (0, 0)
-    drone_planner: str = "mars"
-    guidance: str = "mars"
+    #: a new mission's planners: belief sampling and its look-ahead drones (docs/planner.md, "Belief sampling");
+    #: a stored mission without these fields (logged before they were the default) reads back as "mars"
+    drone_planner: str = "lookahead"
+    guidance: str = "hindsight"
     cells_per_leg: int = 3
     survey_alt_m: float = 10.0
     cruise_speed_m_s: float = 3.0
@@ -204,6 +206,8 @@ class MissionConfig:
             drone_ids=tuple(int(i) for i in data.get("drone_ids", (1,))),
             drone_starts=tuple((int(d[0]), int(d[1])) for d in data.get("drone_starts", ((4, 8),))),
             person_start=(int(data.get("person_start", (0, 0))[0]), int(data.get("person_start", (0, 0))[1])),
+            # not the dataclass's defaults: a log written before the fields existed replays with the planner it
+            # was played with
             drone_planner=data.get("drone_planner", "mars"),
             guidance=data.get("guidance", "mars"),
             cells_per_leg=int(data.get("cells_per_leg", 3)),

@@ -58,7 +58,8 @@ def run_episode(scenario: Scenario, config: PlannerConfig, human: SimulatedPerso
     The sensor noise comes from the scenario's environment (its ``noise_seed``), ``rng`` drives the person's
     random choices. ``log``, when given, receives every event of the round in order (as a store would).
     """
-    mc = MissionConfig.for_scenario("eval", scenario, cells_per_leg=config.cells_per_leg)
+    mc = MissionConfig.for_scenario("eval", scenario, cells_per_leg=config.cells_per_leg, guidance=config.variant,
+                                    drone_planner=config.drones)  # the log names the planners that played it
     environment = Environment.of_mission(mc.mission_id, scenario)
     walls = mc.walls if mc.area is not None else None
     created = MissionCreated(t_s=0.0, config=mc)

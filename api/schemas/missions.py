@@ -57,8 +57,8 @@ class MissionCreate(BaseModel):
     pacing: Literal["turns", "live"] = "turns"
     condition: Condition = "combined"
     guidance: Literal["mars", "mars-paper", "hindsight"] = Field(
-        "mars", description="the person's planner: mars (tuned MDP), mars-paper (the paper's), hindsight (belief "
-                            "sampling)")
+        "hindsight", description="the person's planner: hindsight (belief sampling, the default), mars (tuned "
+                                 "MDP), mars-paper (the paper's)")
     drone_planner: Literal["mars", "mars-paper", "lookahead", "lawnmower", "greedy", "random", "none"] | None = Field(
         None, description="the drones' planner; default: the guidance's own (mars, mars-paper, lookahead)")
     drones: int = Field(1, ge=1, le=64, description="number of drones (MAVLink system ids 1..N)")

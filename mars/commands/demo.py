@@ -37,7 +37,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--human", default="compliant", metavar="MODEL",
                    help="the simulated person: compliant (default), compliant:P (follows with probability P), "
                         "greedy (walks to the most likely cell) or random; browser: you play, in the viewer")
-    p.add_argument("--guidance", default="mars", choices=VARIANTS, help="the person's planner (default mars)")
+    p.add_argument("--guidance", default="hindsight", choices=VARIANTS,
+                   help="the person's planner (default hindsight, belief sampling)")
     p.add_argument("--drone-planner", default=None, choices=DRONE_PLANNERS,
                    help="the drones' planner (default: the guidance's own)")
     p.add_argument("--port", type=int, default=None,

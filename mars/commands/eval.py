@@ -35,7 +35,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--drones", type=int, default=1, help="drones (default 1)")
     p.add_argument("--drone-planner", action="append", default=None, metavar="NAME",
                    help=f"one of {', '.join(DRONE_PLANNERS)}; repeatable or a comma list (default all)")
-    p.add_argument("--guidance", default="mars", choices=VARIANTS, help="the person's recommendation model")
+    p.add_argument("--guidance", default="hindsight", choices=VARIANTS,
+                   help="the person's recommendation model (default hindsight, belief sampling)")
     p.add_argument("--human", action="append", default=None, metavar="MODEL",
                    help="compliant[:C], greedy or random; repeatable or a comma list (default all)")
     p.add_argument("--fp", type=float, default=0.10, help="sensor false-positive rate (default 0.10)")

@@ -256,3 +256,16 @@ async def test_a_body_over_the_limit_is_413(client: httpx.AsyncClient) -> None:
     big = b'{"name": "' + b"x" * (1 << 20) + b'"}'
     r = await client.post("/api/v1/missions", content=big, headers={**OP, "content-type": "application/json"})
     assert r.status_code == 413 and "too large" in r.json()["detail"]
+
+
+async def test_a_new_mission_gets_the_belief_sampling_planner_unless_it_names_one(client: httpx.AsyncClient) -> None:
+    plain = await create(client)
+    named = await create(client, guidance="mars")
+    configs = []
+    for m in (plain, named):
+        ev = (await client.get(f"/api/v1/missions/{m['mission_id']}/events?limit=1", headers=VIEW)).json()
+        configs.append(ev["items"][0]["event"]["config"])
+    assert (configs[0]["guidance"], configs[0]["drone_planner"]) == ("hindsight", "lookahead")
+    assert (configs[1]["guidance"], configs[1]["drone_planner"]) == ("mars", "mars")
+    g = (await client.get(f"/api/v1/missions/{plain['mission_id']}/guidance", headers=VIEW)).json()
+    assert g["explanation"][0].startswith("Act at ") and "of the likely layouts" in g["explanation"][0]

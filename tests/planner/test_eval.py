@@ -47,8 +47,8 @@ def test_a_person_who_ignores_the_drone_is_slower_than_one_who_follows() -> None
 
 def test_mars_eval_cli_writes_the_json_of_the_issue(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "eval.json"
-    code = main(["eval", "--episodes", "2", "--drone-planner", "mars,lawnmower", "--human", "compliant:0.9",
-                 "--seed", "3", "--json", str(out)])
+    code = main(["eval", "--episodes", "2", "--guidance", "mars", "--drone-planner", "mars,lawnmower", "--human",
+                 "compliant:0.9", "--seed", "3", "--json", str(out)])
     assert code == 0
     printed = capsys.readouterr()
     assert "moves/oracle" in printed.out and "lawnmower" in printed.out

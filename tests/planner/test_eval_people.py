@@ -15,7 +15,7 @@ import pytest
 
 from mars.cli import main
 
-ARGS = ["eval", "--episodes", "1", "--seed", "3", "--drone-planner", "mars", "--no-progress"]
+ARGS = ["eval", "--episodes", "1", "--seed", "3", "--guidance", "mars", "--drone-planner", "mars", "--no-progress"]
 # person -> (total moves, oracle moves, detonations, false acts, switchbacks, compliance, defuse-indep. compliance)
 EXPECTED = {
     "compliant:0.5": (29, 16, 1, 2, 1, Fraction(21, 29), Fraction(3, 4)),

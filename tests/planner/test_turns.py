@@ -108,8 +108,8 @@ def test_mars_eval_plays_given_maps(tmp_path: Path, capsys: pytest.CaptureFixtur
     maps.write_text('{"targets": [[1, 2], [3, 4]]}\n\n{"targets": [[0, 8]], "person_start": [2, 2], '
                     '"drone_starts": [[4, 0], [0, 0]]}\n', encoding="utf-8")
     out = tmp_path / "eval.json"
-    assert main(["eval", "--maps", str(maps), "--drone-planner", "mars", "--human", "compliant", "--no-progress",
-                 "--json", str(out)]) == 0
+    assert main(["eval", "--maps", str(maps), "--guidance", "mars", "--drone-planner", "mars", "--human", "compliant",
+                 "--no-progress", "--json", str(out)]) == 0
     result = json.loads(out.read_text())
     assert result["config"]["maps"] == 2 and result["results"][0]["episodes"] == 2
     specs = parse_maps(maps.read_text().splitlines(), STUDY_GRID)
