@@ -114,8 +114,11 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
     proc = psutil.Process(serve.proc.pid)
     samples: list[tuple[float, float, int]] = []  # (wall s, sim s, rss bytes)
     try:
+        # the tuned MDP planner, as when this soak was calibrated: it measures memory and streams, not the planner
+        # (the default belief-sampling planner spends about 7x its CPU per plan with 4 drones and an unknown count,
+        # docs/planner.md; at load 10 the streams' keepalive pings then timed out)
         r = serve.http.post("/api/v1/missions", json={
-            "mission_id": MID, "pacing": "live", "drones": VEHICLES, "targets_known": False,
+            "mission_id": MID, "pacing": "live", "drones": VEHICLES, "targets_known": False, "guidance": "mars",
             "simulation": {"scenario": scenario.to_dict()}})
         assert r.status_code == 201, r.text
         loop.run(streams.start(), timeout_s=240)  # a hang bound: 50 handshakes took ~120 s at load 12
