@@ -235,8 +235,7 @@ class Followers:
         if lease is None or lease.owner in ("", self.server_id):
             return  # created here a moment ago, or released: nobody else writes it
         async with runtime.lock:
-            runtime.owned_by = lease.owner
-            self.service._stop_flight(runtime.mission_id)
+            self.service.stop_serving(runtime, lease.owner)
             self._previous[runtime.mission_id] = await anyio.to_thread.run_sync(
                 self._event_at, runtime.mission_id, runtime.last_event_seq)
         log.warning("mission %s was taken over by server %s: serving it read-only", runtime.mission_id, lease.owner)
@@ -262,7 +261,7 @@ class Followers:
         previous = await anyio.to_thread.run_sync(lambda: self.store.take_over(mission_id, force=force))
         async with runtime.lock:  # from here on nobody else writes it: fold the last of the old owner's events
             await self._catch_up(runtime)
-            runtime.owned_by = None
+            runtime.owned_by = None  # written here from now on (serve_here, below, tells the adapters)
             self._previous.pop(mission_id, None)
         log.warning("took mission %s over from server %s at event %d", mission_id, previous.owner or "nobody",
                     runtime.last_event_seq)

@@ -43,10 +43,12 @@ class RuntimeViews:
     alerts: deque[AlertView]
     hub: Hub
     last_event_seq: int
+    owned_by: str | None
 
     def mission_view(self) -> dict[str, Any]:
         return mission_view(self.state, self.centres, last_event_seq=self.last_event_seq,
-                            planner=self.plan.planner if self.plan else "none", drone_source=self.drone_source)
+                            planner=self.plan.planner if self.plan else "none", drone_source=self.drone_source,
+                            written_by=self.owned_by)
 
     def guidance_view(self) -> dict[str, Any]:
         return guidance_view(self.state, self.plan, self.centres)

@@ -319,6 +319,8 @@ class MissionService(LiveFlights):
         self.drone_source: DroneSource = drone_source
         self.live_speedup = live_speedup
         self.plan_listeners: list[PlanListener] = []
+        #: ``listener(runtime)`` when the server that writes a mission changes (a shared PostgreSQL store)
+        self.writer_listeners: list[Callable[[MissionRuntime], None]] = []
         #: status of each attached adapter by name (e.g. "tak"), shown in ``GET /api/v1/health``
         self.adapter_status: dict[str, Callable[[], dict[str, Any]]] = {}
         self.unreadable: list[str] = []  # missions whose log could not be replayed at start-up
@@ -351,7 +353,10 @@ class MissionService(LiveFlights):
     async def serve_here(self, runtime: MissionRuntime) -> None:
         """This server writes ``runtime`` from now on (rebuilt at start-up, or taken over from another server):
         its simulated flight starts, and the plan a crash left unmade is made."""
+        runtime.owned_by = None
         self._start_flight(runtime)
+        for listener in self.writer_listeners:
+            listener(runtime)
         if not runtime.state.ended:
             await self._finish_plan(runtime)
 
@@ -359,6 +364,14 @@ class MissionService(LiveFlights):
         """Serve ``runtime`` read-only, written by server ``owner`` (:mod:`api.followers` folds its new events)."""
         runtime.owned_by = owner
         self._missions[runtime.mission_id] = runtime
+
+    def stop_serving(self, runtime: MissionRuntime, owner: str) -> None:
+        """Server ``owner`` writes ``runtime`` from now on (it took the mission over): this server's simulated
+        flight of it stops, its vehicles leave it, and it is served read-only (the caller holds its lock)."""
+        runtime.owned_by = owner
+        self._stop_flight(runtime.mission_id)
+        for listener in self.writer_listeners:
+            listener(runtime)
 
     @staticmethod
     async def _finish_plan(runtime: MissionRuntime) -> None:

@@ -51,6 +51,8 @@ class DetectionIntake:
                     self._unstorable(d, det.seq, "no_mission")
                     self._ack(d, det)
                     return
+            if m.runtime.owned_by is not None:
+                return  # another server writes the mission (a shared store): that server stores and acknowledges
             stored = m.stored.setdefault(d.drone_id, set())
             if det.seq in stored:
                 self.adapter.stats["duplicates"] += 1  # stored before (perhaps before a restart): acknowledge again
@@ -68,7 +70,8 @@ class DetectionIntake:
         self._ack(d, det)
 
     def _listed(self, d: Drone) -> bool:
-        """Whether a running mission of the service flies drone ``d`` (it may not have been bound to it yet)."""
+        """Whether a running mission of the service flies drone ``d`` (it may not have been bound to it yet, or
+        another server writes it: either way the reading is not this server's to acknowledge now)."""
         return any(not r.state.ended and r.drone_source == "vehicles" and d.drone_id in r.state.drones
                    for r in self.adapter.service.missions())
 

@@ -130,8 +130,9 @@ class VehicleAdapter:
             self.links.append(link)
             link.on_state_change(self._state_sink(link))
         self.service.add_plan_listener(self._on_plan)
+        self.service.writer_listeners.append(self._on_writer)
         for runtime in self.service.missions():
-            if not runtime.state.ended and runtime.drone_source == "vehicles":
+            if not runtime.state.ended and runtime.drone_source == "vehicles" and runtime.owned_by is None:
                 self._resume(runtime)
         self._tasks.append(asyncio.create_task(self._reader(), name="mars-vehicle-reader"))
 
@@ -210,8 +211,27 @@ class VehicleAdapter:
             log.info("mission %s: resuming the open turn, legs owed: %s", runtime.mission_id, owed)
             self.apply(m, m.control.start_turn(owed, now_s=asyncio.get_running_loop().time(), resumed=True))
 
+    def _on_writer(self, runtime: MissionRuntime) -> None:
+        """The server that writes ``runtime`` changed (a shared store). Taken over here: this server's vehicles
+        pick it up where it is. Taken over by another server: they leave it (that server flies it now; a reading
+        they still send for it is left for that server to store and acknowledge)."""
+        if self._closed or runtime.drone_source != "vehicles":
+            return
+        if runtime.owned_by is None:
+            if not runtime.state.ended:
+                self._resume(runtime)
+            return
+        m = self.missions.pop(runtime.mission_id, None)
+        if m is None:
+            return
+        if m.timer is not None:
+            m.timer.cancel()
+        for d in self.drones.values():
+            if d.mission is m:
+                self._bind(d, announce=False)
+
     def _on_plan(self, runtime: MissionRuntime, plan: PlanView, changed: frozenset[int]) -> None:
-        if self._closed or runtime.drone_source != "vehicles" or runtime.state.ended:
+        if self._closed or runtime.drone_source != "vehicles" or runtime.state.ended or runtime.owned_by is not None:
             return
         m = self.mission_of(runtime)
         self.apply(m, m.control.plan(plan.kind, plan.robot_legs, unavailable=self._unavailable(m),

@@ -50,6 +50,7 @@ def mission_view(
     last_event_seq: int,
     planner: str,
     drone_source: str,
+    written_by: str | None = None,
 ) -> dict[str, Any]:
     cfg = state.config
     return {
@@ -83,6 +84,7 @@ def mission_view(
         "last_event_seq": last_event_seq,
         "t_start_s": state.t_start_s,
         "t_s": state.t_s,
+        "written_by": written_by,
     }
 
 

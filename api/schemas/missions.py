@@ -107,7 +107,7 @@ class MissionOut(BaseModel):
         "targets_known": True, "targets_left": 3, "cells_per_leg": 3, "turn": 3, "person": {"row": 1, "col": 1, "lat_deg": 47.39771, "lon_deg": 8.54565},
         "actions": 3, "moves": 2, "acts": 1, "targets_found": 1, "false_acts": 0, "detonations": 0, "readings": 12,
         "found": [[1, 1]], "detonations_at": [], "last_event_seq": 31, "t_start_s": 1765612800.0,
-        "t_s": 1765612830.5}]})
+        "t_s": 1765612830.5, "written_by": None}]})
     mission_id: str
     name: str
     status: Literal["running", "paused", "ended"]
@@ -139,6 +139,9 @@ class MissionOut(BaseModel):
     last_event_seq: int
     t_start_s: float
     t_s: float
+    #: ``None`` when this server writes the mission; else the id of the server that does (a shared PostgreSQL
+    #: store): this server serves it read-only until it takes it over (``POST .../takeover``)
+    written_by: str | None = None
 
 
 class MissionList(BaseModel):

@@ -184,6 +184,14 @@
     if (m.targets_left !== null && m.targets_left !== undefined) facts.push(["targets left", m.targets_left]);
     else if (snap.pmf) facts.push(["expected left (PMF sum)", Number(snap.pmf.expected_targets).toFixed(2)]);
     if (m.status === "ended") facts.push(["ended", m.ended_reason || ""]);
+    // another server writes this mission (a shared store): watch here, act there, or take it over here
+    const other = m.written_by || null;
+    const notice = $("written-by");
+    notice.hidden = !other;
+    notice.textContent = other ? "Read-only on this server: server " + other + " writes this mission. Send moves " +
+      "to that server, or take the mission over here (POST " + api + "/missions/" + m.mission_id + "/takeover)." : "";
+    document.body.dataset.writtenBy = other || "";
+    for (const el of document.querySelectorAll("#controls button, #condition")) el.disabled = !view.mayWrite || !!other;
     $("facts").innerHTML = facts.map(([k, v]) => "<dt>" + k + "</dt><dd>" + esc(v) + "</dd>").join("");
     const g = snap.guidance;
     $("changed").hidden = !(g && g.changed && g.turn > 0); // paper takeaway T4: a change is announced and explained
@@ -234,7 +242,10 @@
     else showError("");
     return r;
   }
-  function act(action) { if (view.missionId && view.mayWrite) post("/actions", { action: action }); }
+  function act(action) {
+    const m = view.snapshot && view.snapshot.mission;
+    if (view.missionId && view.mayWrite && !(m && m.written_by)) post("/actions", { action: action });
+  }
   const KEYS = { ArrowUp: "N", ArrowDown: "S", ArrowLeft: "W", ArrowRight: "E", w: "N", s: "S", a: "W", d: "E",
     W: "N", S: "S", A: "W", D: "E", " ": "act", Enter: "act" };
   document.addEventListener("keydown", (ev) => {

@@ -87,11 +87,25 @@ def rig(loop: LoopThread, tmp_path: Path) -> Iterator[tuple[MissionService, Vehi
     try:
         vehicle.heartbeat()
         loop.run(adapter.links[0].wait_vehicle(1, timeout_s=5.0))
+        _joined(loop, adapter)
         yield service, adapter, vehicle, store
     finally:
         vehicle.close()
         loop.run(adapter.close())
         store.close()
+
+
+def _joined(loop: LoopThread, adapter: VehicleAdapter, *, bound: bool = True) -> None:
+    """Until the adapter has taken the vehicle on (a detection the link hears before that is not handed to it,
+    and a real vehicle would resend it), and bound it to the running mission (``bound``)."""
+    async def wait() -> None:
+        for _ in range(500):
+            d = adapter.drones.get(1)
+            if d is not None and (d.mission is not None or not bound):
+                return
+            await asyncio.sleep(0.01)
+        raise AssertionError("the adapter did not take the vehicle on")
+    loop.run(wait())
 
 
 def _drained(loop: LoopThread, adapter: VehicleAdapter) -> None:
@@ -155,6 +169,36 @@ def test_a_reading_refused_for_a_passing_reason_is_not_acknowledged_and_its_rese
     assert _stored(store) == [5] and adapter.stats["duplicates"] == 1
 
 
+def test_a_mission_another_server_took_over_is_left_to_it_and_picked_up_again_when_taken_back(
+        loop: LoopThread, rig: tuple[MissionService, VehicleAdapter, RawVehicle, EventStore]) -> None:
+    """Several servers on one store (docs/scale.md): a mission another server took over is that server's to fly
+    and to store readings in; this one neither stores nor acknowledges them, until it takes the mission back."""
+    service, adapter, vehicle, store = rig
+    runtime = service.get(MID)
+    vehicle.detect(3, 1, 1)
+    _drained(loop, adapter)
+    assert vehicle.collect_acks(block_s=5.0) == [3]
+
+    async def taken_over() -> None:  # what api.followers does when the heartbeat finds the lease gone
+        async with runtime.lock:
+            service.stop_serving(runtime, "team-b")
+
+    loop.run(taken_over())
+    assert runtime.mission_view()["written_by"] == "team-b"
+    assert MID not in adapter.missions and all(d.mission is None for d in adapter.drones.values())
+    vehicle.detect(4, 1, 2)
+    _drained(loop, adapter)
+    assert vehicle.collect_acks(block_s=0) == []  # team-b stores and acknowledges it (before: "listed", unbound)
+    assert _stored(store) == [3]
+    loop.run(service.serve_here(runtime))  # taken back here (POST .../takeover)
+    assert runtime.mission_view()["written_by"] is None
+    assert [d.mission.mission_id if d.mission else None for d in adapter.drones.values()] == [MID]
+    vehicle.detect(4, 1, 2)  # the vehicle resends what nobody acknowledged
+    _drained(loop, adapter)
+    assert vehicle.collect_acks(block_s=5.0) == [4]
+    assert _stored(store) == [3, 4]
+
+
 @contextlib.contextmanager
 def _restarted(loop: LoopThread, service: MissionService) -> Iterator[tuple[VehicleAdapter, RawVehicle]]:
     """A new vehicle adapter on the same service (the restart's), with the raw vehicle heard on its link."""
@@ -165,6 +209,7 @@ def _restarted(loop: LoopThread, service: MissionService) -> Iterator[tuple[Vehi
         try:
             again.heartbeat()
             loop.run(second.links[0].wait_vehicle(1, timeout_s=5.0))
+            _joined(loop, second, bound=False)  # the mission may have ended
             yield second, again
         finally:
             again.close()
