@@ -179,7 +179,8 @@ class Upload(Transfer):
 
     def on_timeout(self, now: float) -> list[Message]:
         """As :meth:`Transfer.on_timeout`; but when the vehicle stops requesting mid-transfer (it gave up on
-        its side), the upload starts over with ``MISSION_COUNT``, up to ``restarts`` times."""
+        its side), the upload starts over with ``MISSION_COUNT``, up to ``restarts`` times (so it does when the
+        vehicle says so, cancelling mid-transfer: :meth:`on_message`)."""
         if (not self.done and self.deadline is not None and now >= self.deadline and self.restarts_left
                 and self.attempts > self.timeouts.retries and self.last_seq is not None
                 and self.phase is TransferPhase.AWAIT_REQUEST):
@@ -239,6 +240,15 @@ class Upload(Transfer):
             if result == MissionResult.INVALID_SEQUENCE:
                 log.debug("upload: ignoring MISSION_ACK(INVALID_SEQUENCE)")
                 return []
+            if (result == MissionResult.OPERATION_CANCELLED and self.restarts_left and self.last_seq is not None
+                    and self.phase is TransferPhase.AWAIT_REQUEST):
+                # mid-transfer: the vehicle gave up waiting for an item (a slow or lossy radio), as a timeout
+                # on this side does when its requests stop coming; start over, as on_timeout does then
+                self.restarts_left -= 1
+                self.restarts += 1
+                log.info("upload: the vehicle cancelled after item %d (it timed out waiting); starting over",
+                         self.last_seq)
+                return self._count(now)
             self._reject(msg, self.last_seq)
         return []
 

@@ -369,7 +369,7 @@ class SimFleet:
         next_t = loop.time()
         while True:
             wall = loop.time() - self._t0
-            sim_dt = max(0.0, wall - self._last_tick) * self.speedup
+            sim_dt = sim_step(wall - self._last_tick, self.speedup, self.tick_s)
             self._last_tick = wall
             targets = self._targets(wall)
             for sid, vehicle in self.vehicles.items():
@@ -386,4 +386,17 @@ class SimFleet:
             await asyncio.sleep(next_t - now)
 
 
-__all__ = ["LinkFaults", "SimFleet", "VehicleStatus"]
+#: At most this many ticks' worth of wall time is simulated in one tick.
+MAX_TICKS_CAUGHT_UP = 5
+
+
+def sim_step(wall_dt_s: float, speedup: float, tick_s: float) -> float:
+    """The sim time one tick advances after ``wall_dt_s`` of wall time: ``speedup`` times it, but never more than
+    :data:`MAX_TICKS_CAUGHT_UP` ticks' worth. On a machine too busy for the speedup, the simulation then runs
+    slower than asked instead of spiralling: a longer tick would simulate more, which takes longer still, until
+    one tick holds the event loop for seconds (seen as a soak test whose 50 clients could not connect in two
+    minutes, and a fleet that could not be stopped)."""
+    return min(max(0.0, wall_dt_s), MAX_TICKS_CAUGHT_UP * tick_s) * speedup
+
+
+__all__ = ["MAX_TICKS_CAUGHT_UP", "LinkFaults", "SimFleet", "VehicleStatus", "sim_step"]
