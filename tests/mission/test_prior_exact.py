@@ -178,3 +178,25 @@ def test_the_edges_of_a_layer_are_accepted_and_round_trip() -> None:
     assert PriorLayer.parse({}) == PriorLayer() and PriorLayer().to_dict() == {"kind": "uniform"}
     assert lkp.to_dict() == {"kind": "lkp", "lat_deg": -90.0, "lon_deg": 180.0, "rings_m": [5.0],
                              "percentiles": [100.0]}  # fmt: skip
+
+
+def test_a_regions_layer_is_stored_as_a_feature_collection_and_read_back() -> None:
+    g = Grid(ROW)
+
+    def box(u0: float, u1: float) -> dict[str, object]:
+        pts = [g.uv_to_latlon(u, v) for u, v in ((u0, 0.0), (u1, 0.0), (u1, 10.0), (u0, 10.0), (u0, 0.0))]
+        return {"type": "Polygon", "coordinates": [[[float(lo), float(la)] for la, lo in pts]]}
+
+    layer = PriorLayer.parse({"kind": "regions", "background": 2, "features": [
+        {"type": "Feature", "properties": {"weight": 6}, "geometry": box(0.0, 20.0)},
+        {"type": "Feature", "properties": {"weight": 0}, "geometry": box(50.0, 60.0)}]})  # fmt: skip
+    stored = layer.to_dict()
+    assert stored["kind"] == "regions" and stored["background"] == 2.0
+    assert stored["features"]["type"] == "FeatureCollection"
+    assert [f["type"] for f in stored["features"]["features"]] == ["Feature", "Feature"]
+    assert [f["properties"] for f in stored["features"]["features"]] == [{"weight": 6.0}, {"weight": 0.0}]
+    assert [f["geometry"]["type"] for f in stored["features"]["features"]] == ["Polygon", "Polygon"]
+    assert PriorLayer.parse(stored) == layer
+    w = layer_weights(layer, ROW, OPEN)[0]
+    # 6 over the first two cells, nothing on cell 5 (weight 0), the background 2 over the other seven
+    assert w.tolist() == pytest.approx([3.0, 3.0] + [2 / 7] * 3 + [0.0] + [2 / 7] * 4)
