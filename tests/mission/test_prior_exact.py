@@ -200,3 +200,73 @@ def test_a_regions_layer_is_stored_as_a_feature_collection_and_read_back() -> No
     w = layer_weights(layer, ROW, OPEN)[0]
     # 6 over the first two cells, nothing on cell 5 (weight 0), the background 2 over the other seven
     assert w.tolist() == pytest.approx([3.0, 3.0] + [2 / 7] * 3 + [0.0] + [2 / 7] * 4)
+
+
+def _box(u0: float, u1: float) -> dict[str, object]:
+    g = Grid(ROW)
+    pts = [g.uv_to_latlon(u, v) for u, v in ((u0, 0.0), (u1, 0.0), (u1, 10.0), (u0, 10.0), (u0, 0.0))]
+    return {"type": "Polygon", "coordinates": [[[float(lo), float(la)] for la, lo in pts]]}
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"kind": "regions", "features": []}, FEATURES),
+        ({"kind": "regions", "features": {"type": "FeatureCollection"}}, FEATURES),
+        (
+            {"kind": "regions", "features": ["x"]},
+            "prior.features[0].properties.weight: must be a number, got None",
+        ),
+        (
+            {"kind": "regions", "features": [{"properties": "heavy"}]},
+            "prior.features[0].properties.weight: must be a number, got None",
+        ),
+        (
+            {"kind": "regions", "features": [{"properties": {"weight": 1}, "geometry": 5}]},
+            "prior.features[0]: must be a GeoJSON Polygon or MultiPolygon, got type None",
+        ),
+        (
+            {
+                "kind": "regions",
+                "background": -1,
+                "features": [{"type": "Feature", "properties": {"weight": 1}, "geometry": _box(0.0, 10.0)}],
+            },
+            "prior.background: must be >= 0, got -1.0",
+        ),
+        (
+            {
+                "kind": "regions",
+                "background": "x",
+                "features": [{"type": "Feature", "properties": {"weight": 1}, "geometry": _box(0.0, 10.0)}],
+            },
+            "prior.background: must be a number, got 'x'",
+        ),
+        (
+            {"kind": "lkp", "lat_deg": -90.5, "lon_deg": 1.0, "rings_m": [1]},
+            "prior: last known point (-90.5, 1.0) is not a position",
+        ),
+        (
+            {"kind": "lkp", "lat_deg": 1.0, "lon_deg": 180.5, "rings_m": [1]},
+            "prior: last known point (1.0, 180.5) is not a position",
+        ),
+    ],
+)
+def test_more_bad_layers_are_refused_in_words(data: object, message: str) -> None:
+    with pytest.raises(SpecError) as err:
+        PriorLayer.parse(data)
+    assert str(err.value) == message
+
+
+def test_a_regions_layer_without_background_leaves_the_rest_to_the_floor_and_takes_up_to_1000_regions() -> (
+    None
+):
+    one = {"type": "Feature", "properties": {"weight": 1}, "geometry": _box(0.0, 20.0)}
+    layer = PriorLayer.parse({"kind": "regions", "features": [one]})
+    assert layer.background == 0.0 and layer_weights(layer, ROW, OPEN)[0].tolist() == [0.5, 0.5] + [0.0] * 8
+    half = PriorLayer.parse({"kind": "regions", "background": 0.5, "features": [one]})
+    assert half.background == 0.5
+    assert len(PriorLayer.parse({"kind": "regions", "features": [one] * 1000}).regions) == 1000
+    corner = PriorLayer.parse(
+        {"kind": "lkp", "lat_deg": 90, "lon_deg": -180, "rings_m": [5], "percentiles": [50]}
+    )
+    assert (corner.lkp_lat_deg, corner.lkp_lon_deg) == (90.0, -180.0)

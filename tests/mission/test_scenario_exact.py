@@ -205,3 +205,45 @@ def test_a_scenario_file_that_cannot_be_read_says_why(tmp_path: Path) -> None:
     with pytest.raises(SpecError) as err:
         Scenario.from_dict({"area": json.loads(json.dumps({"area": _SPEC.to_dict()})), "cell_size_m": "big"})
     assert str(err.value) == "cell_size_m: must be a number, got 'big'"
+
+
+def test_a_scenario_file_with_an_area_lays_a_ten_metre_grid_at_altitude_zero_unless_told() -> None:
+    # a 40 m x 20 m rectangle north-east of (47, 8): 4 x 2 cells of 10 m
+    dlat, dlon = 20.0 / 111_200.0, 40.0 / 75_850.0
+    ring = [[8.0, 47.0], [8.0 + dlon, 47.0], [8.0 + dlon, 47.0 + dlat], [8.0, 47.0 + dlat], [8.0, 47.0]]
+    area = {"area": {"type": "Polygon", "coordinates": [ring]}, "heading_deg": 0.0}
+    s = Scenario.from_dict({"area": area})
+    assert (s.grid.cell_size_m, s.grid.origin_alt_m) == (10.0, 0.0) and s.area is not None
+    # the default starts are the open cells nearest the corners
+    assert (s.person_start, s.drone_starts) == default_starts(s.grid, 1, s.area)
+    assert s.area.walkable[s.drone_starts[0]] and not s.area.walkable[s.grid.rows - 1, s.grid.cols - 1]
+    told = Scenario.from_dict({"area": area, "cell_size_m": 5, "origin_alt_m": 300})
+    assert (told.grid.cell_size_m, told.grid.origin_alt_m) == (5.0, 300.0)
+    assert told.grid.rows * told.grid.cols > s.grid.rows * s.grid.cols
+
+
+def test_the_open_cells_decide_the_default_starts_and_a_lone_open_cell_is_its_own_nearest() -> None:
+    assert default_starts(G, 1, _area(ALL)) == ((0, 0), ((2, 3),))
+    lone = _area([[0, 0, 0, 0], [0, 0, 1, 0], [0, 0, 0, 0]])
+    assert default_starts(G, 2, lone) == ((1, 2), ((1, 2), (1, 2)))
+
+
+def test_a_start_apart_from_the_only_other_open_cell_is_walled_in() -> None:
+    two = _area([[1, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]])
+    assert _refusal(area=two, targets=(), person_start=(0, 0), drone_starts=((2, 3),)) == (
+        "person_start: cell (0, 0) has no open neighbour: it is walled in by no-go or outside cells"
+    )
+
+
+def test_a_random_scenario_of_one_target_flies_at_ten_metres_by_default() -> None:
+    s = Scenario.random(G, 1, rng=2)
+    assert s.n_targets == 1 and s.survey_alt_m == 10.0
+
+
+def test_a_scenario_file_is_indented_json_and_a_bad_altitude_is_named(tmp_path: Path) -> None:
+    s = Scenario(grid=G, targets=((1, 2),), drone_starts=((2, 3),))
+    s.save(tmp_path / "s.json")
+    assert (tmp_path / "s.json").read_text(encoding="utf-8") == json.dumps(s.to_dict(), indent=2) + "\n"
+    with pytest.raises(SpecError) as err:
+        Scenario.from_dict({"area": _SPEC.to_dict(), "origin_alt_m": "high"})
+    assert str(err.value) == "origin_alt_m: must be a number, got 'high'"
