@@ -70,6 +70,10 @@ _PYPROJ_IN = "np.asarray without dtype=float64 before pyproj: pyproj converts it
 _PYPROJ_OUT = (
     "np.asarray without dtype=float64 of pyproj's output: already float64 (or a Python float, which it makes)"
 )
+_CODEC_NAME = "encoding='UTF-8' for 'utf-8': one codec, names are case-insensitive"
+_NO_REPLACE = (
+    "Generator.choice(replace=None): read as a truth value, None draws without replacement as False does"
+)
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
@@ -166,6 +170,12 @@ EQUIVALENT: dict[str, str] = {
     "either (the NaN test passes under filterwarnings=error)",
     "mission.events.x_event_to_dict__mutmut_14": "list(v) for every element of a tuple field: the only one, "
     "LegAssigned.cells, holds only tuples",
+    "mission.scenario.x\u01c1Scenario\u01c1load__mutmut_6": _CODEC_NAME,
+    "mission.scenario.x\u01c1Scenario\u01c1save__mutmut_14": _CODEC_NAME,
+    "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_25": "cells[choice(n)] without an area: cells is arange(n) then, so it is choice(n) itself",
+    "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_28": _NO_REPLACE,
+    "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_36": _NO_REPLACE,
+    "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_43": "i / cols for i // cols: Scenario takes int() of each row, the floor of a non-negative",
     "mission.rules.x_person_action__mutmut_82": _CAST,
     "mission.rules.x_person_action__mutmut_146": _CAST,
     "mission.rules.x_legal_actions__mutmut_3": _TRUTH_ONLY,
