@@ -241,6 +241,16 @@ def _box(u0: float, u1: float) -> dict[str, object]:
             },
             "prior.background: must be a number, got 'x'",
         ),
+        ({"kind": "lkp", "lat_deg": 1.0, "lon_deg": 1.0, "rings_m": "5", "percentiles": [50]}, RINGS),
+        ({"kind": "lkp", "lat_deg": 1.0, "lon_deg": 1.0, "rings_m": [5], "percentiles": "5"}, RINGS),
+        (
+            {"kind": "lkp", "lat_deg": 1.0, "lon_deg": 1.0, "rings_m": ["a"], "percentiles": [50]},
+            "prior.rings_m: must be a number, got 'a'",
+        ),
+        (
+            {"kind": "lkp", "lat_deg": 1.0, "lon_deg": 1.0, "rings_m": [5], "percentiles": ["b"]},
+            "prior.percentiles: must be a number, got 'b'",
+        ),
         (
             {"kind": "lkp", "lat_deg": -90.5, "lon_deg": 1.0, "rings_m": [1]},
             "prior: last known point (-90.5, 1.0) is not a position",
