@@ -280,3 +280,30 @@ def test_a_regions_layer_without_background_leaves_the_rest_to_the_floor_and_tak
         {"kind": "lkp", "lat_deg": 90, "lon_deg": -180, "rings_m": [5], "percentiles": [50]}
     )
     assert (corner.lkp_lat_deg, corner.lkp_lon_deg) == (90.0, -180.0)
+
+
+def test_a_point_on_a_centre_away_from_the_corner_rings_its_neighbours() -> None:
+    # the last known point on cell 4's centre (45, 5): cell 4 is 0 m away, cells 3 and 5 10 m, the rest 20 m or more
+    w = layer_weights(_lkp(45.0, 5.0, [4.9, 16], [50, 100]), ROW, OPEN)[0]
+    assert w.tolist() == pytest.approx([0.0, 0.0, 0.0, 0.25, 0.5, 0.25, 0.0, 0.0, 0.0, 0.0], abs=1e-12)
+
+
+def test_the_cap_is_applied_again_as_the_excess_moves_on_and_a_lone_open_cell_takes_it_all() -> None:
+    p = prior_pmf(_lkp(0.0, 0.0, [10, 20], [60, 90]), ROW, OPEN, 2.5)  # 60% on cell 0, 30% on cell 1
+    # cell 0 is capped first; its excess pushes cell 1 over MAX_P too; the rest share what is left
+    assert p[0].tolist() == pytest.approx([MAX_P, MAX_P] + [(2.5 - 2 * MAX_P) / 8] * 8, rel=1e-12)
+    lone = np.zeros(ROW.shape, dtype=bool)
+    lone[0, 7] = True
+    assert prior_pmf(PriorLayer(), ROW, lone, 0.5)[0].tolist() == [0.0] * 7 + [0.5, 0.0, 0.0]
+    ints = prior_pmf(_lkp(0.0, 0.0, [10, 20], [60, 90]), ROW, OPEN.astype(int), 2.5)  # type: ignore[arg-type]
+    assert ints.tolist() == p.tolist()
+
+
+def test_the_floor_is_a_share_of_the_total_weight() -> None:
+    one = {"type": "Feature", "properties": {"weight": 6}, "geometry": _box(0.0, 20.0)}
+    p = prior_pmf(PriorLayer.parse({"kind": "regions", "features": [one]}), ROW, OPEN, 1.0)[0]
+    floor = FLOOR * 6.0 / 10  # weights 3, 3 and eight cells at the floor
+    assert p[2:].tolist() == pytest.approx([floor / (6.0 + 8 * floor)] * 8, rel=1e-9)
+    with pytest.raises(SpecError) as err:
+        PriorLayer.parse({"kind": "regions", "features": {"type": "FeatureCollection", "features": []}})
+    assert str(err.value) == FEATURES
