@@ -74,6 +74,8 @@ _CODEC_NAME = "encoding='UTF-8' for 'utf-8': one codec, names are case-insensiti
 _NO_REPLACE = (
     "Generator.choice(replace=None): read as a truth value, None draws without replacement as False does"
 )
+_ZEROS_F64 = "np.zeros without dtype=float64: float64 is np.zeros' default"
+_WALL_WEIGHT = "the weight given to walls is never read: only the open cells share the targets"
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
@@ -176,6 +178,15 @@ EQUIVALENT: dict[str, str] = {
     "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_28": _NO_REPLACE,
     "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_36": _NO_REPLACE,
     "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_43": "i / cols for i // cols: Scenario takes int() of each row, the floor of a non-negative",
+    "mission.prior.x_layer_weights__mutmut_6": _ZEROS_F64,
+    "mission.prior.x_layer_weights__mutmut_8": _ZEROS_F64,
+    "mission.prior.x_layer_weights__mutmut_89": "a ring with no mass spread over its cells: 0 / n is the 0 they hold",
+    "mission.prior.x_prior_pmf__mutmut_42": _WALL_WEIGHT,
+    "mission.prior.x_prior_pmf__mutmut_52": _WALL_WEIGHT,
+    "mission.prior.x_prior_pmf__mutmut_55": _ZEROS_F64,
+    "mission.prior.x_prior_pmf__mutmut_57": _ZEROS_F64,
+    "mission.prior.x_prior_pmf__mutmut_63": "one more pass of the water-filling: it ends at its break, each pass caps a cell",
+    "mission.prior.x_prior_pmf__mutmut_70": "a cell at exactly MAX_P capped to MAX_P: the others' shares do not change",
     "mission.rules.x_person_action__mutmut_82": _CAST,
     "mission.rules.x_person_action__mutmut_146": _CAST,
     "mission.rules.x_legal_actions__mutmut_3": _TRUTH_ONLY,
