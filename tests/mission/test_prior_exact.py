@@ -280,6 +280,10 @@ def test_a_regions_layer_without_background_leaves_the_rest_to_the_floor_and_tak
         {"kind": "lkp", "lat_deg": 90, "lon_deg": -180, "rings_m": [5], "percentiles": [50]}
     )
     assert (corner.lkp_lat_deg, corner.lkp_lon_deg) == (90.0, -180.0)
+    small = PriorLayer.parse(
+        {"kind": "lkp", "lat_deg": 1, "lon_deg": 2, "rings_m": [5, 9], "percentiles": [0.5, 50]}
+    )
+    assert small.percentiles == (0.5, 50.0)  # any share above 0 % may open the rings
 
 
 def test_a_point_on_a_centre_away_from_the_corner_rings_its_neighbours() -> None:
