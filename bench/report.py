@@ -97,8 +97,8 @@ def render_report(results: Sequence[dict[str, Any]], *, command: str, failures: 
         "",
         f"Measured {when} on: {machine_description()}.",
         "",
-        f"Regenerate with `{command}`. Every ratio compares against a baseline or peer timed in the same run, "
-        "because the machine is shared and absolute times drift from run to run. A ratio is value / baseline.",
+        (f"Regenerate with `{command}`. Every ratio compares against a baseline or peer timed in the same run, "
+         "because the machine is shared and absolute times drift from run to run. A ratio is value / baseline."),
         "",
         render_table(results),
         "",

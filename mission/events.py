@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, Literal, Union
+from typing import Any, Literal
 
 from mission.config import MissionConfig
 from mission.errors import EventError
@@ -147,10 +147,10 @@ class MissionEnded:
     reason: str = "operator"
 
 
-Event = Union[
-    MissionCreated, Reading, DroneMoved, PersonMoved, PersonActed, Detonation, LegAssigned, GuidancePlanned,
-    ItemReached, BatteryStatus, LinkStateChanged, OperatorCommand, MissionEnded,
-]
+Event = (
+    MissionCreated | Reading | DroneMoved | PersonMoved | PersonActed | Detonation | LegAssigned | GuidancePlanned
+    | ItemReached | BatteryStatus | LinkStateChanged | OperatorCommand | MissionEnded
+)
 EVENT_TYPES: dict[str, type[Any]] = {
     cls.__name__: cls
     for cls in (MissionCreated, Reading, DroneMoved, PersonMoved, PersonActed, Detonation, LegAssigned,

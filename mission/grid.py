@@ -193,14 +193,14 @@ class Grid:
     # -- conversions ---------------------------------------------------------------------------------------
     def uv_to_latlon(self, u: npt.ArrayLike, v: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Grid metres ``(u, v)`` to ``(lat_deg, lon_deg)``; longitudes in [-180, 180]."""
-        fwd, inv, ox, oy = self._projection
+        _, inv, ox, oy = self._projection
         east, north = self._uv_to_en_origin(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         lon, lat = inv.transform(east + ox, north + oy)
         return np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64)
 
     def latlon_to_uv(self, lat_deg: npt.ArrayLike, lon_deg: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
         """``(lat_deg, lon_deg)`` to grid metres ``(u, v)``."""
-        fwd, inv, ox, oy = self._projection
+        fwd, _, ox, oy = self._projection
         x, y = fwd.transform(np.asarray(lon_deg, dtype=np.float64), np.asarray(lat_deg, dtype=np.float64))
         return self._en_origin_to_uv(np.asarray(x) - ox, np.asarray(y) - oy)
 

@@ -122,9 +122,9 @@ class Scenario:
         if not np.isfinite(alt) or not 1.0 <= alt <= 500.0:
             raise SpecError("survey_alt_m", f"must be in [1, 500] m, got {self.survey_alt_m!r}")
         object.__setattr__(self, "survey_alt_m", alt)
-        if self.noise_seed is not None:
-            if isinstance(self.noise_seed, bool) or not isinstance(self.noise_seed, int) or self.noise_seed < 0:
-                raise SpecError("noise_seed", f"must be a non-negative integer, got {self.noise_seed!r}")
+        if self.noise_seed is not None and (isinstance(self.noise_seed, bool) or not isinstance(self.noise_seed, int)
+                                            or self.noise_seed < 0):
+            raise SpecError("noise_seed", f"must be a non-negative integer, got {self.noise_seed!r}")
 
     @property
     def n_targets(self) -> int:

@@ -22,7 +22,7 @@ import threading
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
-from typing import TypeVar
+from typing import Self, TypeVar
 
 from mission.errors import StoreBusyError, StoreError, StoreUnavailableError
 from mission.events import Event, MissionCreated, event_to_dict
@@ -146,7 +146,7 @@ class EventStore:
             os.close(self._lock_fd)  # closing the fd drops the flock
             self._lock_fd = None
 
-    def __enter__(self) -> EventStore:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,

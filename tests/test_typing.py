@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_mypy_strict_is_clean(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "mypy-cache")],
-        cwd=ROOT, capture_output=True, text=True, timeout=540,
+        cwd=ROOT, capture_output=True, text=True, timeout=540, check=False,
     )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     assert "Success" in proc.stdout

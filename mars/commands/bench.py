@@ -90,7 +90,7 @@ def run_all(args: argparse.Namespace) -> int:
         try:
             sub_args = _parser_for(name).parse_args(["--quick"] if args.quick else [])
             results.append(_run_one(name, sub_args))
-        except Exception as exc:  # one benchmark failing must not hide the others
+        except Exception as exc:  # noqa: BLE001 -- one benchmark failing must not hide the others (each is reported)
             failures.append(f"{name}: {type(exc).__name__}: {exc}")
             print(f"bench {name}: FAILED: {exc}", file=sys.stderr)
     print(render_table(results))

@@ -98,7 +98,7 @@ def test_a_mission_planned_elsewhere_is_refused_before_anything_is_uploaded(
 def test_fly_shows_items_reached_and_an_eta(fleet: SimFleet, tmp_path: Path) -> None:
     plan = _plan_file(tmp_path)
     proc = _fly(plan, fleet.gcs_url())
-    out, err = proc.communicate(timeout=110)
+    _, err = proc.communicate(timeout=110)
     assert proc.returncode == 0, err
     progress = re.findall(r"\] (\d+)/(\d+) items(?:, ETA (\d+) min (\d+) s)?", err)
     assert len(progress) >= 5

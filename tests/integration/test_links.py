@@ -168,7 +168,8 @@ def test_signed_sim_takes_signed_commands_only_and_the_key_is_never_printed(
         assert "timed out" in capsys.readouterr().err
         # debug logging of a signed session shows neither the passphrase nor the key
         run = subprocess.run([sys.executable, "-m", "mars", "-vv", "upload", str(plan_file), "--to", url,
-                              "--signing-key", str(key_file)], cwd=ROOT, capture_output=True, text=True, timeout=60)
+                              "--signing-key", str(key_file)], cwd=ROOT, capture_output=True, text=True, timeout=60,
+                             check=False)
         assert run.returncode == 0, run.stderr[-2000:]
         text = run.stdout + run.stderr
         assert "DEBUG" in text

@@ -35,7 +35,7 @@ def test_rows_go_south_and_columns_go_east_at_heading_zero() -> None:
 def test_heading_ninety_turns_rows_to_the_west() -> None:
     g = _grid(heading=90.0)
     lat00, lon00 = g.cell_center(0, 0)
-    lat10, lon10 = g.cell_center(1, 0)
+    _, lon10 = g.cell_center(1, 0)
     lat01, _ = g.cell_center(0, 1)
     assert lon10 < lon00  # rows now advance to the west
     assert lat01 < lat00  # columns advance to the south
@@ -88,7 +88,7 @@ def test_outside_positions_are_reported_cleanly() -> None:
     assert not inside.any()
     assert (row == -1).all() and (col == -1).all()
     assert g.cell_of(float(lat[0]), float(lon[0])) is None
-    r, c, ok = g.latlon_to_cell(np.nan, 8.5)
+    _, _, ok = g.latlon_to_cell(np.nan, 8.5)
     assert not bool(ok)
 
 
@@ -105,7 +105,8 @@ def test_vectorized_centres_have_the_grid_shape() -> None:
      ("origin_alt_m", 1e7)],
 )
 def test_invalid_specs_name_the_field(field: str, value: float) -> None:
-    kwargs: dict[str, float] = dict(rows=5, cols=9, cell_size_m=4.0, origin_lat_deg=47.0, origin_lon_deg=8.0)
+    kwargs: dict[str, float] = {"rows": 5, "cols": 9, "cell_size_m": 4.0, "origin_lat_deg": 47.0,
+                                "origin_lon_deg": 8.0}
     kwargs[field] = value
     if field == "rows" and value == 10**6:
         kwargs["cols"] = 10**6
