@@ -112,7 +112,7 @@ class SimFleet:
                                 home_alt_m=self.scenario.grid.origin_alt_m, flavour=self.flavour,
                                 settings=FlightSettings(**{k: getattr(base, k) for k in base.__dataclass_fields__}),
                                 rates_s=tuple(rates.items()), survey_alt_m=self.scenario.survey_alt_m,
-                                alt_tol_m=alt_tol_m)
+                                alt_tol_m=alt_tol_m, detection_min_resend_s=DETECTION_RESEND_WALL_S * self.speedup)
             rng = np.random.default_rng(vehicle_seeds[i])
             sensor = NoisySensor(environment, rng=rng)
             tracker = PassTracker(self.grid, survey_alt_m=self.scenario.survey_alt_m, alt_tol_m=alt_tol_m)
@@ -385,6 +385,11 @@ class SimFleet:
             next_t = max(next_t, now)  # overloaded: do not try to catch up with a burst
             await asyncio.sleep(next_t - now)
 
+
+#: An unacknowledged detection is resent at most this often in wall time, whatever the speedup (its back-off runs
+#: on sim time: at 100x a vehicle resent each pending detection 25 times a wall second, and a service already
+#: behind drowned in the resends of what it had not stored yet).
+DETECTION_RESEND_WALL_S = 0.25
 
 #: At most this many ticks' worth of wall time is simulated in one tick.
 MAX_TICKS_CAUGHT_UP = 5

@@ -88,13 +88,16 @@ class DetectionOutbox:
     A reading is resent after ``resend_s`` (sim time), the interval doubling on each resend up to
     ``max_interval_s``, until it is acknowledged: a long link outage delays readings but loses none. At most
     ``capacity`` are outstanding (beyond that the oldest is dropped and counted); ``max_sends`` (default: no
-    limit) gives up on a reading after that many sends.
+    limit) gives up on a reading after that many sends. No resend comes sooner than ``min_interval_s`` after the
+    last send (the fleet sets it to a fixed wall time at its speedup: a radio does not resend faster because the
+    flight is simulated fast).
     """
 
     def __init__(self, *, resend_s: float = 0.5, max_sends: int | None = None, capacity: int = 4096,
-                 max_interval_s: float = 4.0) -> None:
+                 max_interval_s: float = 4.0, min_interval_s: float = 0.0) -> None:
         self.resend_s = resend_s
         self.max_interval_s = max(max_interval_s, resend_s)
+        self.min_interval_s = min_interval_s
         self.max_sends = max_sends
         self.capacity = capacity
         self._pending: dict[int, _Pending] = {}
@@ -134,7 +137,7 @@ class DetectionOutbox:
                 continue
             p.sends += 1
             backoff = self.resend_s * 2.0 ** max(0, min(p.sends - 1, 16))
-            p.next_send_s = now_s + min(backoff, self.max_interval_s)
+            p.next_send_s = now_s + max(min(backoff, self.max_interval_s), self.min_interval_s)
             out.append(p.reading)
         return out
 

@@ -52,6 +52,7 @@ class VehicleConfig:
     boot_s: float = 1.0  # wall seconds of silence after a reboot
     detection_resend_s: float = 0.5  # sim seconds between resends of an unacknowledged detection
     detection_max_sends: int | None = None  # None: resend (with back-off) until acknowledged
+    detection_min_resend_s: float = 0.0  # sim seconds at least between two sends of one detection
 
 
 #: Mission commands whose position the flight passes through (waypoints, loiters, land, takeoff).
@@ -71,7 +72,8 @@ class SimVehicle:
         self.mav = self.codec.mav
         self.sensor = sensor
         self.tracker = tracker
-        self.detections = DetectionOutbox(resend_s=config.detection_resend_s, max_sends=config.detection_max_sends)
+        self.detections = DetectionOutbox(resend_s=config.detection_resend_s, max_sends=config.detection_max_sends,
+                                          min_interval_s=config.detection_min_resend_s)
         self.readings_made = 0
         self.uid = 0x4D415253_0000_0000 | config.system_id
         self.reports = Reports(self.mav, config.flavour, self.uid)

@@ -43,3 +43,21 @@ def test_an_explicit_send_limit_still_gives_up() -> None:
     assert [r.seq for r in box.due(0.0)] == [0]
     assert [r.seq for r in box.due(1.0)] == [0]
     assert box.due(10.0) == [] and box.dropped == 1
+
+
+def test_no_resend_comes_sooner_than_the_floor() -> None:
+    box = DetectionOutbox(resend_s=0.5, min_interval_s=25.0)  # the fleet's floor at 100x: 0.25 s of wall time
+    box.add(_reading(0), now_s=0.0)
+    assert [r.seq for r in box.due(0.0)] == [0]  # the first send is at once
+    assert box.due(4.0) == [] and box.due(24.9) == []  # without the floor: resent at 0.5, 1.5 and 3.5
+    assert [r.seq for r in box.due(25.0)] == [0]
+    assert box.due(49.9) == [] and [r.seq for r in box.due(50.0)] == [0]
+    assert box.ack(0) and box.due(100.0) == []
+
+
+def test_a_fleet_floors_the_resends_at_a_fixed_wall_time() -> None:
+    from sim_vehicle import SimFleet
+    from sim_vehicle.fleet import DETECTION_RESEND_WALL_S
+
+    fleet = SimFleet(n=2, speedup=40.0, seed=1)
+    assert all(v.detections.min_interval_s == DETECTION_RESEND_WALL_S * 40.0 for v in fleet.vehicles.values())
