@@ -107,7 +107,10 @@ def test_the_session_starts_and_draws_the_heatmap_arrows_and_pin(server: MarsSer
     place_grid(page, CELL)
     set_head(page, **TOP)
     page.wait_for_function("window.marsXr.visible.heatmap && window.marsXr.visible.arrows > 0 && window.marsXr.visible.pin")
-    assert (act["row"], act["col"]) == (2, 4)
+    # the pin stands on the act-here cell the service recommends (which cell that is, is the planner's business:
+    # the default belief-sampling planner acts on the unread (1, 0) on its way to the likely (2, 4))
+    pin = page.evaluate("[window.marsXr.grid.pin.position.x, window.marsXr.grid.pin.position.z]")
+    assert pin == pytest.approx(page.evaluate(f"window.marsXr.grid.centre({act['row']}, {act['col']})"))
     yellow = _pixel(page, 2, 4)
     assert _close(yellow, tuple(int(v) for v in colours(pmf[2][4]))), yellow
     assert yellow[0] > 200 and yellow[1] > 200 and yellow[2] < 100  # the yellow end of the scale
