@@ -10,10 +10,10 @@ from typing import Any
 import pytest
 
 from bench._pgcluster import PgCluster
+from bench._xrpage import browser as launch_browser
 from tests.api.conftest import OPERATOR
 from tests.api.test_crash import Serve
 from tests.api.test_pg_servers import LEASE_S, _kill_and_take_over
-from tests.api.test_viewer import ARGS, CHROMIUM
 from tests.pg import pg_cluster  # noqa: F401 -- the fixture
 from tests.waiting import wait_until
 
@@ -22,14 +22,8 @@ pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.timeout(
 
 @pytest.fixture
 def browser() -> Iterator[Any]:
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        try:
-            yield b
-        finally:
-            b.close()
+    with launch_browser() as b:
+        yield b
 
 
 def test_a_mission_another_server_writes_is_shown_read_only_until_taken_over(
