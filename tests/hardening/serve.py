@@ -22,8 +22,9 @@ class ServeProcess:
     """``python -m mars [-vv] serve --port 0 --db DB [--vehicle URL]``; tokens from the environment."""
 
     def __init__(self, db: Path, log: Path, *, vehicles: tuple[str, ...] = (), verbose: int = 0,
-                 start_timeout_s: float = 90.0) -> None:  # a hang bound: a loaded machine starts slowly
-        env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER}
+                 start_timeout_s: float = 90.0,  # a hang bound: a loaded machine starts slowly
+                 env: dict[str, str] | None = None) -> None:
+        env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER, **(env or {})}
         args = [sys.executable, "-m", "mars", *(["-" + "v" * verbose] if verbose else []), "serve", "--port", "0",
                 "--db", str(db)]
         for url in vehicles:

@@ -109,7 +109,11 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
     settings = FlightSettings(takeoff_alt_m=scenario.survey_alt_m, battery_endurance_s=20 * FLIGHT_S)
     fleet = SimFleet(scenario, "udpin://127.0.0.1:0", VEHICLES, speedup=SPEEDUP, seed=21, settings=settings)
     loop.run(fleet.start())
-    serve = ServeProcess(tmp_path / "soak.db", tmp_path / "serve.log", vehicles=(fleet.gcs_url(),))
+    # the WebSocket library's keepalive closes a client whose pong the server has not read in MARS_WS_PING_S (20 s
+    # by default); next to two busy processes this service fell that far behind its 50 clients: 60 s here, a bound
+    # on a hang (the soak measures memory and streams, not how fast a starved service reads its sockets)
+    serve = ServeProcess(tmp_path / "soak.db", tmp_path / "serve.log", vehicles=(fleet.gcs_url(),),
+                         env={"MARS_WS_PING_S": "60"})
     streams = Streams(f"{serve.ws_base}/api/v1/missions/{MID}/stream?token={VIEWER}")
     proc = psutil.Process(serve.proc.pid)
     samples: list[tuple[float, float, int]] = []  # (wall s, sim s, rss bytes)
