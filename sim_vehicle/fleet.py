@@ -25,6 +25,7 @@ from mavlink_io.urls import LinkUrl, Scheme, parse_url
 from mission.environment import Environment
 from mission.grid import Grid
 from mission.scenario import STUDY_GRID, Scenario, default_starts
+from sim_vehicle.clock import DETECTION_RESEND_WALL_S, sim_step
 from sim_vehicle.errors import SimConfigError, SimStateError, UnknownVehicleError
 from sim_vehicle.faults import FaultyChannel, LinkFaults
 from sim_vehicle.flight_state import FlightSettings
@@ -386,22 +387,4 @@ class SimFleet:
             await asyncio.sleep(next_t - now)
 
 
-#: An unacknowledged detection is resent at most this often in wall time, whatever the speedup (its back-off runs
-#: on sim time: at 100x a vehicle resent each pending detection 25 times a wall second, and a service already
-#: behind drowned in the resends of what it had not stored yet).
-DETECTION_RESEND_WALL_S = 0.25
-
-#: At most this many ticks' worth of wall time is simulated in one tick.
-MAX_TICKS_CAUGHT_UP = 5
-
-
-def sim_step(wall_dt_s: float, speedup: float, tick_s: float) -> float:
-    """The sim time one tick advances after ``wall_dt_s`` of wall time: ``speedup`` times it, but never more than
-    :data:`MAX_TICKS_CAUGHT_UP` ticks' worth. On a machine too busy for the speedup, the simulation then runs
-    slower than asked instead of spiralling: a longer tick would simulate more, which takes longer still, until
-    one tick holds the event loop for seconds (seen as a soak test whose 50 clients could not connect in two
-    minutes, and a fleet that could not be stopped)."""
-    return min(max(0.0, wall_dt_s), MAX_TICKS_CAUGHT_UP * tick_s) * speedup
-
-
-__all__ = ["MAX_TICKS_CAUGHT_UP", "LinkFaults", "SimFleet", "VehicleStatus", "sim_step"]
+__all__ = ["LinkFaults", "SimFleet", "VehicleStatus"]

@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from sim_vehicle import SimFleet
-from sim_vehicle.fleet import MAX_TICKS_CAUGHT_UP, sim_step
+from sim_vehicle.clock import MAX_TICKS_CAUGHT_UP, sim_step
 from tests.waiting import until
 
 

@@ -57,7 +57,7 @@ def test_no_resend_comes_sooner_than_the_floor() -> None:
 
 def test_a_fleet_floors_the_resends_at_a_fixed_wall_time() -> None:
     from sim_vehicle import SimFleet
-    from sim_vehicle.fleet import DETECTION_RESEND_WALL_S
+    from sim_vehicle.clock import DETECTION_RESEND_WALL_S
 
     fleet = SimFleet(n=2, speedup=40.0, seed=1)
     assert all(v.detections.min_interval_s == DETECTION_RESEND_WALL_S * 40.0 for v in fleet.vehicles.values())
