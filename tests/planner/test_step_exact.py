@@ -1,0 +1,539 @@
+"""``plan_step``'s own rules, exactly: the drones' per-cell value term by term, the baselines' legs as their
+planners give them, the agents' bounds, a one-cell grid, the memory handed to the next turn, the count
+conditioning and the layouts' seed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner import GuidanceMemory, PlannerConfig, plan_arrays
+from planner.baselines import band, greedy_leg, lawnmower_path, random_leg
+from planner.count import condition_on_count
+from planner.errors import PlanningError
+from planner.hindsight import choose
+from planner.human import Route
+from planner.lookahead import lookahead_legs
+from planner.robot import information_gain, paper_legs
+from planner.step import LAYOUT_SEED, mars_value
+
+Cell = tuple[int, int]
+# every weight of the drones' value off: each test below turns one on
+BARE = PlannerConfig(
+    near_person_weight=0.0,
+    route_weight=0.0,
+    near_goal_weight=0.0,
+    hole_weight=0.0,
+    endgame_goals=0,
+    endgame_far_weight=0.0,
+)
+ROW = np.array([[0.3, 0.5, 0.2, 0.4]])
+
+
+def _weight(
+    pmf: np.ndarray,
+    person: Cell | None,
+    route: Route | None,
+    config: PlannerConfig,
+    goals_left: float | None = None,
+) -> np.ndarray:
+    """The weight mars_value puts on each cell's information gain (fp 0.1, fn 0.05)."""
+    value = mars_value(pmf, person, route, 0.1, 0.05, config, goals_left)
+    return value / information_gain(pmf, 0.1, 0.05)
+
+
+def test_with_every_weight_off_a_cell_is_worth_its_information_gain() -> None:
+    np.testing.assert_allclose(
+        mars_value(ROW, (0, 0), None, 0.1, 0.05, BARE), information_gain(ROW, 0.1, 0.05), rtol=1e-12
+    )
+
+
+def test_near_the_person_a_cell_weighs_one_plus_the_weight_times_exp_of_minus_distance_over_scale() -> None:
+    cfg = BARE.with_(near_person_weight=16.0, near_person_scale=1.5)
+    expect = [1 + 16 * math.exp(-d / 1.5) for d in (1, 0, 1, 2)]
+    np.testing.assert_allclose(_weight(ROW, (0, 1), None, cfg)[0], expect, rtol=1e-12)
+    # a scale of 0: only the person's own cell is weighted up
+    np.testing.assert_allclose(
+        _weight(ROW, (0, 1), None, cfg.with_(near_person_scale=0.0))[0], [1, 17, 1, 1], rtol=1e-12
+    )
+    # no person: no weight
+    np.testing.assert_allclose(_weight(ROW, None, None, cfg)[0], [1, 1, 1, 1], rtol=1e-12)
+
+
+def test_in_the_endgame_far_cells_weigh_more_in_proportion_to_their_distance() -> None:
+    pmf = np.full((2, 3), 0.3)
+    cfg = BARE.with_(endgame_goals=2, endgame_far_weight=3.0)
+    # distance / (rows + cols - 2) = d / 3 from the person at (0, 0)
+    expect = np.array([[0, 1, 2], [1, 2, 3]]) / 3 * 3.0 + 1
+    np.testing.assert_allclose(_weight(pmf, (0, 0), None, cfg, goals_left=2.0), expect, rtol=1e-12)
+    np.testing.assert_allclose(_weight(pmf, (0, 0), None, cfg, goals_left=1.0), expect, rtol=1e-12)
+    for outside in (2.5, None):  # more targets left than the endgame's, or an unknown count: no weight
+        np.testing.assert_allclose(_weight(pmf, (0, 0), None, cfg, goals_left=outside), np.ones((2, 3)))
+    np.testing.assert_allclose(_weight(pmf, None, None, cfg, goals_left=1.0), np.ones((2, 3)))
+    # a one-row, one-column grid: the divisor is at least 1
+    one = np.full((1, 2), 0.3)
+    np.testing.assert_allclose(_weight(one, (0, 0), None, cfg, goals_left=1.0)[0], [1, 4], rtol=1e-12)
+
+
+def test_a_hole_among_read_cells_weighs_more_by_the_share_of_its_read_neighbours() -> None:
+    pmf = np.full((3, 3), 0.02)  # read: worth little
+    pmf[1, 1] = 0.5  # the unread hole
+    pmf[0, 2] = 0.45  # unread too (gain above half the best)
+    cfg = BARE.with_(hole_weight=2.0)
+    w = _weight(pmf, None, None, cfg)
+    # (1, 1): three of its four neighbours are read (not (0, 1)? it is read; (1, 2) read; all four read)
+    assert w[1, 1] == pytest.approx(1 + 2.0 * 4 / 4)
+    # (0, 1): neighbours (0, 0) read, (0, 2) unread, (1, 1) unread, off the grid counts as not read
+    assert w[0, 1] == pytest.approx(1 + 2.0 * 1 / 4)
+    # (0, 0): (0, 1) and (1, 0) read, two sides off the grid
+    assert w[0, 0] == pytest.approx(1 + 2.0 * 2 / 4)
+    assert w[0, 2] == pytest.approx(1 + 2.0 * 2 / 4)  # (0, 1) and (1, 2) read
+
+
+def test_cells_near_the_end_of_the_persons_route_weigh_more() -> None:
+    route = Route(start=(0, 0), actions=("E", "E"), path=((0, 0), (0, 1), (0, 2)))
+    cfg = BARE.with_(near_goal_weight=4.0, near_person_scale=2.0)
+    expect = [1 + 4 * math.exp(-d / 2.0) for d in (2, 1, 0, 1)]
+    np.testing.assert_allclose(_weight(ROW, (0, 0), route, cfg)[0], expect, rtol=1e-12)
+    empty = Route(start=(0, 0), actions=(), path=())
+    np.testing.assert_allclose(_weight(ROW, (0, 0), empty, cfg)[0], [1, 1, 1, 1])
+
+
+def test_the_cells_the_person_is_about_to_step_on_weigh_more_but_not_where_they_stand() -> None:
+    route = Route(start=(0, 0), actions=("E", "E"), path=((0, 0), (0, 1), (0, 2)))
+    cfg = BARE.with_(route_weight=0.5)
+    np.testing.assert_allclose(_weight(ROW, (0, 0), route, cfg)[0], [1, 1.5, 1.5, 1], rtol=1e-12)
+    np.testing.assert_allclose(_weight(ROW, (0, 0), None, cfg)[0], [1, 1, 1, 1])
+
+
+def test_the_weights_add_up() -> None:
+    route = Route(start=(0, 1), actions=("E",), path=((0, 1), (0, 2)))
+    cfg = BARE.with_(near_person_weight=2.0, near_person_scale=1.0, route_weight=0.5, near_goal_weight=1.0)
+    expect = [
+        1 + 2 * math.exp(-d) + 1 * math.exp(-g) + r
+        for d, g, r in ((1, 2, 0), (0, 1, 0), (1, 0, 0.5), (2, 1, 0))
+    ]
+    np.testing.assert_allclose(_weight(ROW, (0, 1), route, cfg)[0], expect, rtol=1e-12)
+
+
+# -- plan_arrays ---------------------------------------------------------------------------------------------
+def _arrays(
+    pmf: np.ndarray,
+    *,
+    person: Cell | None,
+    drones: dict[int, Cell],
+    config: PlannerConfig,
+    memory: GuidanceMemory | None = None,
+    goals_left: float = 2.0,
+    known: bool = False,
+    resolved: np.ndarray | None = None,
+    seed: tuple[int, ...] = (),
+):
+    return plan_arrays(
+        pmf,
+        np.zeros(pmf.shape, bool) if resolved is None else resolved,
+        person=person,
+        drones=drones,
+        goals_left=goals_left,
+        fp_rate=0.1,
+        fn_rate=0.05,
+        memory=memory,
+        config=config,
+        targets_known=known,
+        sample_seed=seed,
+    )
+
+
+@pytest.mark.parametrize("cell", [(5, 0), (0, 9), (-1, 0), (0, -1), (5, 9)])
+def test_an_agent_off_the_grid_is_refused_in_words(cell: Cell) -> None:
+    pmf = np.full((5, 9), 0.1)
+    with pytest.raises(PlanningError) as person:
+        _arrays(pmf, person=cell, drones={}, config=PlannerConfig())
+    assert str(person.value) == f"agent at {cell} is outside the 5x9 grid"
+    with pytest.raises(PlanningError) as drone:
+        _arrays(pmf, person=(0, 0), drones={1: (0, 0), 2: cell}, config=PlannerConfig())
+    assert str(drone.value) == f"agent at {cell} is outside the 5x9 grid"
+
+
+def test_agents_on_the_grids_last_row_and_column_are_accepted() -> None:
+    plan = _arrays(np.full((5, 9), 0.1), person=(4, 8), drones={1: (4, 0), 2: (0, 8)}, config=PlannerConfig())
+    assert set(plan.robot_legs) == {1, 2} and plan.guidance.path[0] == (4, 8)
+
+
+def test_a_one_cell_grid() -> None:
+    pmf = np.array([[0.3]])
+    memory = GuidanceMemory(turn=4)
+    plan = _arrays(pmf, person=(0, 0), drones={1: (0, 0), 7: (0, 0)}, config=PlannerConfig(), memory=memory)
+    assert plan.robot_legs == {1: (), 7: ()}
+    g = plan.guidance
+    assert (g.path, g.actions, g.act_cell, g.explanation) == (
+        ((0, 0),),
+        ("act",),
+        (0, 0),
+        ("A one-cell grid.",),
+    )
+    assert plan.memory.turn == 5 and plan.memory.person == (0, 0)
+    pmf[0, 0] = 0.9  # the memory keeps a copy of what the plan saw
+    assert plan.memory.pmf is not None and plan.memory.pmf.tolist() == [[0.3]]
+    resolved = _arrays(
+        np.array([[0.0]]), person=(0, 0), drones={}, config=PlannerConfig(), resolved=np.ones((1, 1), bool)
+    ).guidance
+    assert (resolved.path, resolved.actions, resolved.act_cell) == (((0, 0),), (), None)
+    nobody = _arrays(np.array([[0.3]]), person=None, drones={1: (0, 0)}, config=PlannerConfig())
+    assert (nobody.guidance.path, nobody.guidance.actions, nobody.guidance.act_cell) == ((), (), None)
+    assert nobody.memory.turn == 1 and nobody.memory.person is None
+
+
+def test_without_a_person_there_is_no_route_but_the_drones_still_fly() -> None:
+    plan = _arrays(np.full((3, 4), 0.3), person=None, drones={1: (0, 0)}, config=PlannerConfig())
+    g = plan.guidance
+    assert (g.path, g.actions, g.act_cell, g.explanation) == ((), (), None, ("No person on the grid.",))
+    assert len(plan.robot_legs[1]) == 3
+    assert plan.memory.route is None and plan.memory.turn == 1 and plan.memory.last_move is None
+
+
+def test_the_memory_carries_the_turn_the_pmf_the_person_and_their_last_move() -> None:
+    pmf = np.full((3, 5), 0.05)
+    pmf[1, 4] = 0.9
+    cfg = PlannerConfig(drone_planner="none")
+    first = _arrays(pmf, person=(1, 1), drones={3: (0, 0)}, config=cfg)
+    assert first.robot_legs == {3: ()}
+    m = first.memory
+    assert (m.turn, m.person, m.last_move, m.switchbacks) == (1, (1, 1), None, 0)
+    assert isinstance(m.route, Route) and m.route.path == first.guidance.path
+    pmf_seen = pmf.copy()
+    pmf[0, 0] = 0.5
+    assert m.pmf is not None and np.array_equal(m.pmf, pmf_seen)
+    for to, move in (((1, 2), "E"), ((0, 2), "N"), ((1, 2), "S"), ((1, 1), "W")):
+        m = _arrays(pmf, person=to, drones={}, config=cfg, memory=m).memory
+        assert (m.person, m.last_move) == (to, move)
+    turn = m.turn
+    # a jump (not one step) keeps the last move; standing still too
+    m = _arrays(pmf, person=(2, 3), drones={}, config=cfg, memory=m).memory
+    assert (m.turn, m.last_move) == (turn + 1, "W")
+    m = _arrays(pmf, person=(2, 3), drones={}, config=cfg, memory=m).memory
+    assert m.last_move == "W"
+
+
+def test_the_random_drones_walk_from_the_seed_the_turn_and_the_number_of_drones() -> None:
+    pmf = np.full((5, 9), 0.2)
+    cfg = PlannerConfig(drone_planner="random", seed=7)
+    drones = {2: (0, 0), 1: (4, 8)}
+    plan = _arrays(pmf, person=None, drones=drones, config=cfg, memory=GuidanceMemory(turn=3))
+    rng = np.random.default_rng([7, 3, 2])
+    expect = {sid: random_leg((5, 9), drones[sid], 3, rng) for sid in (1, 2)}
+    assert plan.robot_legs == expect
+    other = _arrays(pmf, person=None, drones=drones, config=cfg, memory=GuidanceMemory(turn=4))
+    assert other.robot_legs != expect
+
+
+def test_the_greedy_drones_claim_cells_in_id_order() -> None:
+    pmf = np.full((5, 9), 0.05)
+    pmf[0, 2] = pmf[0, 3] = pmf[1, 2] = 0.5
+    drones = {2: (0, 0), 1: (0, 1)}
+    plan = _arrays(pmf, person=None, drones=drones, config=PlannerConfig(drone_planner="greedy"))
+    first = greedy_leg(pmf, (0, 1), 3)
+    assert plan.robot_legs == {1: first, 2: greedy_leg(pmf, (0, 0), 3, avoid=list(first))}
+    assert plan.robot_legs[2] != greedy_leg(pmf, (0, 0), 3)  # the claim mattered
+
+
+def test_the_lawnmower_sweeps_its_band_and_goes_on_next_turn_where_it_stopped() -> None:
+    pmf = np.full((4, 3), 0.2)
+    cfg = PlannerConfig(drone_planner="lawnmower", cells_per_leg=4)
+    drones = {1: (0, 0), 2: (3, 0)}
+    plan = _arrays(pmf, person=None, drones=drones, config=cfg)
+    one, two = band(4, 0, 2), band(4, 1, 2)
+    assert (one, two) == ((0, 2), (2, 4))
+    sweep1 = lawnmower_path((4, 3), (0, 0), rows=one)
+    sweep2 = lawnmower_path((4, 3), (3, 0), rows=two)
+    assert plan.robot_legs == {1: tuple(sweep1[:4]), 2: tuple(sweep2[:4])}
+    assert plan.robot_legs[1] == ((0, 1), (0, 2), (1, 2), (1, 1))
+    assert plan.memory.sweeps == {1: tuple(sweep1[4:]), 2: tuple(sweep2[4:])}
+    # next turn from the leg's end: the rest of the sweep, then a new sweep from where it ended
+    again = _arrays(pmf, person=None, drones={1: (1, 1), 2: (2, 1)}, config=cfg, memory=plan.memory)
+    rest1 = [*sweep1[4:], *lawnmower_path((4, 3), sweep1[-1], rows=one)]
+    assert again.robot_legs[1] == tuple(rest1[:4])
+    assert again.robot_legs[1] == ((1, 0), (1, 1), (1, 2), (0, 2))
+    # a drone that is not next to its sweep's next cell starts a new sweep from where it is
+    moved = _arrays(
+        pmf,
+        person=None,
+        drones={1: (1, 2), 2: (3, 0)},
+        config=cfg,
+        memory=GuidanceMemory(sweeps={1: ((1, 0),), 2: ((3, 1), (3, 2))}),
+    )
+    assert moved.robot_legs[1] == tuple(lawnmower_path((4, 3), (1, 2), rows=one)[:4])
+    assert moved.robot_legs[2][:2] == ((3, 1), (3, 2))
+    # a drone planned by another planner keeps its sweep memory untouched
+    kept = _arrays(
+        pmf,
+        person=None,
+        drones={1: (1, 1)},
+        config=PlannerConfig(drone_planner="none"),
+        memory=GuidanceMemory(sweeps={5: ((0, 0),)}),
+    )
+    assert kept.memory.sweeps == {5: ((0, 0),)}
+
+
+def test_the_paper_drones_and_the_lookahead_drones_fly_their_planners_legs() -> None:
+    pmf = np.random.default_rng(2).uniform(0.05, 0.6, size=(5, 9))
+    drones = {1: (4, 8), 2: (0, 0)}
+    cfg = PlannerConfig(variant="mars-paper")
+    plan = _arrays(pmf, person=(2, 4), drones=drones, config=cfg)
+    legs, _ = paper_legs(
+        pmf,
+        drones,
+        (2, 4),
+        alpha=cfg.robot_alpha,
+        beta=cfg.robot_beta,
+        gamma=cfg.gamma,
+        steps=3,
+        dtype=cfg.dtype,
+        solver=cfg.solver,
+        tol=cfg.tol,
+    )
+    assert plan.robot_legs == legs
+    assert {"robot1", "robot2"} <= set(plan.memory.solutions)
+    look = PlannerConfig(drone_planner="lookahead", lookahead_gamma=0.7, lookahead_tail=0.5)
+    plan = _arrays(pmf, person=(2, 4), drones=drones, config=look)
+    route = plan.memory.route
+    assert isinstance(route, Route)
+    value = mars_value(pmf, (2, 4), route, 0.1, 0.05, look, 2.0)
+    assert plan.robot_legs == lookahead_legs(value, drones, 3, 0.7, tail_weight=0.5)
+
+
+def test_robots_false_plans_the_guidance_only() -> None:
+    pmf = np.full((3, 4), 0.3)
+    plan = plan_arrays(
+        pmf,
+        np.zeros((3, 4), bool),
+        person=(0, 0),
+        drones={1: (2, 3)},
+        goals_left=1.0,
+        fp_rate=0.1,
+        fn_rate=0.05,
+        memory=None,
+        config=PlannerConfig(),
+        robots=False,
+    )
+    assert plan.robot_legs == {} and plan.guidance.actions
+
+
+def test_the_hindsight_layouts_are_seeded_with_the_layout_seed_then_the_sample_seed_mod_2_to_the_32() -> None:
+    assert LAYOUT_SEED == 0
+    pmf = np.random.default_rng(5).uniform(0.02, 0.3, size=(5, 9))
+    resolved = np.zeros((5, 9), bool)
+    cfg = PlannerConfig(variant="hindsight", samples=32)
+    for seed in ((), (3,), (1, 2)):
+        plan = _arrays(pmf, person=(2, 2), drones={}, config=cfg, goals_left=3.0, known=True, seed=seed)
+        direct = choose(
+            pmf,
+            resolved,
+            (2, 2),
+            count=3,
+            old=None,
+            config=cfg,
+            rng=np.random.default_rng([LAYOUT_SEED, *seed]),
+        )
+        assert plan.guidance.explanation[0] == direct.headline
+        assert plan.guidance.path == direct.route.path
+    wrapped = _arrays(
+        pmf, person=(2, 2), drones={}, config=cfg, goals_left=3.0, known=True, seed=(2**32 + 3,)
+    )
+    three = _arrays(pmf, person=(2, 2), drones={}, config=cfg, goals_left=3.0, known=True, seed=(3,))
+    assert wrapped.guidance.explanation == three.guidance.explanation
+    # an unknown count: the layouts draw the count too
+    unknown = _arrays(pmf, person=(2, 2), drones={}, config=cfg, goals_left=3.0, known=False)
+    direct = choose(pmf, resolved, (2, 2), count=None, old=None, config=cfg, rng=np.random.default_rng([0]))
+    assert unknown.guidance.explanation[0] == direct.headline
+    fractional = _arrays(pmf, person=(2, 2), drones={}, config=cfg, goals_left=2.5, known=True)
+    assert fractional.guidance.explanation[0] == direct.headline
+
+
+# -- large grids: the person's MDP and each drone's MDP on a window around them ------------------------------
+WINDOWED = PlannerConfig(local_radius=2, local_above_cells=10)
+WHOLE = PlannerConfig(local_radius=0)
+FIELD = np.array(
+    [
+        [0.07, 0.16, 0.48, 0.36, 0.07, 0.27, 0.3, 0.11, 0.45],
+        [0.09, 0.25, 0.32, 0.27, 0.36, 0.45, 0.57, 0.18, 0.4],
+        [0.42, 0.19, 0.02, 0.58, 0.01, 0.2, 0.54, 0.36, 0.29],
+        [0.47, 0.04, 0.43, 0.01, 0.01, 0.01, 0.56, 0.14, 0.39],
+        [0.19, 0.45, 0.44, 0.15, 0.01, 0.4, 0.42, 0.5, 0.27],
+        [0.46, 0.53, 0.08, 0.51, 0.25, 0.3, 0.1, 0.43, 0.19],
+        [0.01, 0.18, 0.35, 0.25, 0.38, 0.13, 0.12, 0.45, 0.46],
+    ]
+)
+
+
+def _shifted(cells: tuple[Cell, ...], r0: int, c0: int) -> tuple[Cell, ...]:
+    return tuple((r + r0, c + c0) for r, c in cells)
+
+
+@pytest.mark.parametrize(
+    ("here", "window"), [((3, 4), (1, 6, 2, 7)), ((0, 8), (0, 3, 6, 9)), ((6, 0), (4, 7, 0, 3))]
+)
+def test_on_a_large_grid_a_drone_plans_on_the_window_around_it(
+    here: Cell, window: tuple[int, int, int, int]
+) -> None:
+    r0, r1, c0, c1 = window
+    plan = _arrays(FIELD, person=None, drones={1: here}, config=WINDOWED)
+    alone = _arrays(
+        FIELD[r0:r1, c0:c1].copy(), person=None, drones={1: (here[0] - r0, here[1] - c0)}, config=WHOLE
+    )
+    assert plan.robot_legs[1] == _shifted(alone.robot_legs[1], r0, c0)
+    assert all(r0 <= r < r1 and c0 <= c < c1 for r, c in plan.robot_legs[1])
+
+
+def test_a_valuable_cell_outside_the_drones_window_is_not_seen() -> None:
+    pmf = np.full((3, 12), 0.01)
+    pmf[:, 9:] = 0.5  # the best cells by far, from 3 columns east of the drone
+    pmf[0, 5] = 0.1  # the best one within 2
+    whole = _arrays(pmf, person=None, drones={1: (1, 6)}, config=WHOLE).robot_legs[1]
+    assert whole[-1][1] == 9 and (0, 5) not in whole  # heads east
+    windowed = _arrays(pmf, person=None, drones={1: (1, 6)}, config=WINDOWED).robot_legs[1]
+    assert (0, 5) in windowed
+    # a grid of exactly local_above_cells cells is planned whole
+    at_edge = _arrays(pmf, person=None, drones={1: (1, 6)}, config=WINDOWED.with_(local_above_cells=36))
+    assert at_edge.robot_legs[1] == whole
+
+
+def test_windowed_drones_read_different_cells_and_warm_starts_change_no_leg() -> None:
+    drones = {1: (3, 4), 2: (3, 4)}
+    first = _arrays(FIELD, person=(0, 0), drones=drones, config=WINDOWED)
+    assert not set(first.robot_legs[1]) & set(first.robot_legs[2])
+    assert set(first.memory.solutions) >= {"robot1", "robot2", "human0"}
+    moved = {1: first.robot_legs[1][-1], 2: first.robot_legs[2][-1]}
+    warm = _arrays(FIELD, person=(0, 0), drones=moved, config=WINDOWED, memory=first.memory)
+    cold = _arrays(FIELD, person=(0, 0), drones=moved, config=WINDOWED)
+    assert warm.robot_legs == cold.robot_legs
+    assert (warm.guidance.actions, warm.guidance.path) == (cold.guidance.actions, cold.guidance.path)
+
+
+@pytest.mark.parametrize(
+    ("person", "window"), [((3, 4), (1, 6, 2, 7)), ((6, 0), (4, 7, 0, 3)), ((1, 8), (0, 4, 6, 9))]
+)
+def test_on_a_large_grid_the_persons_route_is_planned_on_the_window_around_them(
+    person: Cell, window: tuple[int, int, int, int]
+) -> None:
+    r0, r1, c0, c1 = window
+    cfg = WINDOWED.with_(drone_planner="none")
+    g = _arrays(FIELD, person=person, drones={}, config=cfg).guidance
+    alone = _arrays(
+        FIELD[r0:r1, c0:c1].copy(),
+        person=(person[0] - r0, person[1] - c0),
+        drones={},
+        config=WHOLE.with_(drone_planner="none"),
+    ).guidance
+    assert g.actions == alone.actions and g.path == _shifted(alone.path, r0, c0)
+
+
+def test_a_likely_cell_outside_the_persons_window_is_not_walked_to() -> None:
+    pmf = np.full((3, 12), 0.02)
+    pmf[1, 11] = 0.95
+    cfg = PlannerConfig(drone_planner="none", local_radius=3, local_above_cells=10)
+    whole = _arrays(pmf, person=(1, 3), drones={}, config=cfg.with_(local_radius=0)).guidance
+    assert whole.act_cell == (1, 11)
+    windowed = _arrays(pmf, person=(1, 3), drones={}, config=cfg).guidance
+    assert windowed.act_cell != (1, 11) and all(c <= 6 for _, c in windowed.path)
+    # the window follows the person: once it holds the cell, the route goes there, whatever the last route was
+    later = _arrays(pmf, person=(1, 8), drones={}, config=cfg, memory=GuidanceMemory()).guidance
+    assert later.act_cell == (1, 11)
+
+
+# -- a known number of targets: the "mars" person and drones plan on the PMF held to it ---------------------
+TWO_LEFT = np.array(
+    [[0.01, 0.05, 0.01, 0.13, 0.03], [0.03, 0.03, 0.01, 0.2, 0.16], [0.14, 0.01, 0.07, 0.17, 0.01]]
+)
+PAPER_TWO_LEFT = np.array(
+    [[0.06, 0.01, 0.01, 0.02, 0.06], [0.08, 0.28, 0.04, 0.01, 0.25], [0.01, 0.01, 0.33, 0.21, 0.04]]
+)
+
+
+def _turn(pmf: np.ndarray, config: PlannerConfig, *, known: bool, goals_left: float = 2.0):
+    plan = _arrays(pmf, person=(0, 0), drones={1: (2, 3)}, config=config, goals_left=goals_left, known=known)
+    return plan.guidance.actions, plan.guidance.path, plan.robot_legs
+
+
+def test_with_a_known_count_the_mars_planner_plans_on_the_pmf_held_to_it() -> None:
+    cfg = PlannerConfig()
+    held = _turn(condition_on_count(TWO_LEFT, 2), cfg, known=False)
+    free = _turn(TWO_LEFT, cfg, known=False)
+    assert held[0] != free[0] and held[2] != free[2]  # both the route and the leg depend on it
+    assert _turn(TWO_LEFT, cfg, known=True) == held
+    assert _turn(TWO_LEFT, cfg, known=True, goals_left=2.0000001) == held  # rounding of a float count
+    assert _turn(TWO_LEFT, cfg, known=True, goals_left=2.000001) == free  # not a whole number: not held
+    assert _turn(TWO_LEFT, cfg, known=True, goals_left=1.5) == free
+    assert _turn(TWO_LEFT, cfg.with_(count_conditioning=False), known=True) == free
+    # resolved cells count as empty before holding the rest to the count
+    resolved = np.zeros(TWO_LEFT.shape, bool)
+    resolved[2, 0] = True
+    plan = plan_arrays(
+        TWO_LEFT,
+        resolved,
+        person=(0, 0),
+        drones={1: (2, 3)},
+        goals_left=2.0,
+        fp_rate=0.1,
+        fn_rate=0.05,
+        memory=None,
+        config=cfg,
+        targets_known=True,
+    )
+    cleared = TWO_LEFT.copy()
+    cleared[2, 0] = 0.0
+    actions, _, legs = _turn(condition_on_count(cleared, 2), cfg, known=False)
+    assert (plan.guidance.actions, plan.robot_legs) == (actions, legs)
+    # the explanation quotes the belief's own probabilities, not the held ones
+    line = _arrays(TWO_LEFT, person=(0, 0), drones={}, config=cfg, known=True).guidance.explanation[0]
+    assert line == "Go to (0, 1) (1 steps) and act there: p = 0.05."
+    assert f"{condition_on_count(TWO_LEFT, 2)[0, 1]:.2f}" != "0.05"
+
+
+def test_the_paper_planner_never_holds_the_pmf_to_the_count() -> None:
+    paper = PlannerConfig(variant="mars-paper")
+    assert (
+        _turn(condition_on_count(PAPER_TWO_LEFT, 2), paper, known=False)[0]
+        != _turn(PAPER_TWO_LEFT, paper, known=False)[0]
+    )
+    assert _turn(PAPER_TWO_LEFT, paper, known=True) == _turn(PAPER_TWO_LEFT, paper, known=False)
+
+
+def test_on_a_large_grid_windows_keep_the_walls() -> None:
+    walls = np.zeros(FIELD.shape, bool)
+    walls[2:5, 5] = True  # a wall east of the drone and the person, inside their windows
+    walls[3, 3] = True
+    cfg = WINDOWED.with_(drone_planner="mars")
+    plan = plan_arrays(
+        FIELD,
+        np.zeros(FIELD.shape, bool),
+        person=(3, 4),
+        drones={1: (3, 4)},
+        goals_left=2.0,
+        fp_rate=0.1,
+        fn_rate=0.05,
+        memory=None,
+        config=cfg,
+        walls=walls,
+    )
+    r0, r1, c0, c1 = 1, 6, 2, 7
+    sub = FIELD[r0:r1, c0:c1].copy()
+    alone = plan_arrays(
+        sub,
+        np.zeros(sub.shape, bool),
+        person=(2, 2),
+        drones={1: (2, 2)},
+        goals_left=2.0,
+        fp_rate=0.1,
+        fn_rate=0.05,
+        memory=None,
+        config=WHOLE,
+        walls=walls[r0:r1, c0:c1].copy(),
+    )
+    assert plan.robot_legs[1] == _shifted(alone.robot_legs[1], r0, c0)
+    assert plan.guidance.path == _shifted(alone.guidance.path, r0, c0)
+    assert not any(walls[c] for c in plan.robot_legs[1]) and not any(walls[c] for c in plan.guidance.path)
+    free = _arrays(FIELD, person=(3, 4), drones={1: (3, 4)}, config=cfg)
+    assert free.robot_legs[1] != plan.robot_legs[1]  # the wall was in the way
