@@ -9,14 +9,27 @@ import math
 import numpy as np
 import pytest
 
-from planner import GuidanceMemory, PlannerConfig, plan_arrays
+from mission import (
+    STUDY_GRID,
+    MissionConfig,
+    MissionCreated,
+    PersonActed,
+    Reading,
+    Scenario,
+    apply,
+    initial_state,
+)
+from mission.area import AreaSpec, SearchArea
+from mission.state import MissionState
+from planner import GuidanceMemory, PlannerConfig, plan_arrays, plan_step
 from planner.baselines import band, greedy_leg, lawnmower_path, random_leg
 from planner.count import condition_on_count
 from planner.errors import PlanningError
 from planner.hindsight import choose
 from planner.human import Route
 from planner.lookahead import lookahead_legs
-from planner.robot import information_gain, paper_legs
+from planner.mdp import Solution
+from planner.robot import cell_reward_mdp, information_gain, paper_legs, solve
 from planner.step import LAYOUT_SEED, mars_value
 
 Cell = tuple[int, int]
@@ -387,16 +400,23 @@ def test_on_a_large_grid_a_drone_plans_on_the_window_around_it(
     assert all(r0 <= r < r1 and c0 <= c < c1 for r, c in plan.robot_legs[1])
 
 
-def test_a_valuable_cell_outside_the_drones_window_is_not_seen() -> None:
+@pytest.mark.parametrize("transposed", [False, True])
+def test_a_valuable_cell_outside_the_drones_window_is_not_seen(transposed: bool) -> None:
+    def t(cell: Cell) -> Cell:
+        return (cell[1], cell[0]) if transposed else cell
+
     pmf = np.full((3, 12), 0.01)
-    pmf[:, 9:] = 0.5  # the best cells by far, from 3 columns east of the drone
+    pmf[:, 9:] = 0.5  # the best cells by far, from 3 columns east of the drone (or rows south)
     pmf[0, 5] = 0.1  # the best one within 2
-    whole = _arrays(pmf, person=None, drones={1: (1, 6)}, config=WHOLE).robot_legs[1]
-    assert whole[-1][1] == 9 and (0, 5) not in whole  # heads east
-    windowed = _arrays(pmf, person=None, drones={1: (1, 6)}, config=WINDOWED).robot_legs[1]
-    assert (0, 5) in windowed
+    if transposed:
+        pmf = pmf.T.copy()
+    drone = {1: t((1, 6))}
+    whole = _arrays(pmf, person=None, drones=drone, config=WHOLE).robot_legs[1]
+    assert t(whole[-1])[1] == 9 and t((0, 5)) not in whole  # heads east
+    windowed = _arrays(pmf, person=None, drones=drone, config=WINDOWED).robot_legs[1]
+    assert t((0, 5)) in windowed
     # a grid of exactly local_above_cells cells is planned whole
-    at_edge = _arrays(pmf, person=None, drones={1: (1, 6)}, config=WINDOWED.with_(local_above_cells=36))
+    at_edge = _arrays(pmf, person=None, drones=drone, config=WINDOWED.with_(local_above_cells=36))
     assert at_edge.robot_legs[1] == whole
 
 
@@ -537,3 +557,189 @@ def test_on_a_large_grid_windows_keep_the_walls() -> None:
     assert not any(walls[c] for c in plan.robot_legs[1]) and not any(walls[c] for c in plan.guidance.path)
     free = _arrays(FIELD, person=(3, 4), drones={1: (3, 4)}, config=cfg)
     assert free.robot_legs[1] != plan.robot_legs[1]  # the wall was in the way
+
+
+# -- plan_step hands the mission's walls and count to the planner -------------------------------------------
+def _walled_state() -> MissionState:
+    """Column 2 blocked in rows 0-3 (a no-go zone), the person's cell and its neighbours read empty, and two
+    present readings behind the wall at (0, 3)."""
+    spec = AreaSpec.parse(
+        {"type": "Polygon", "coordinates": [[[8.0, 47.0], [8.1, 47.0], [8.1, 47.1], [8.0, 47.0]]]}
+    )
+    inside, blocked = np.ones(STUDY_GRID.shape, bool), np.zeros(STUDY_GRID.shape, bool)
+    blocked[0:4, 2] = True
+    area = SearchArea(spec, STUDY_GRID, inside, blocked)
+    scenario = Scenario(
+        grid=STUDY_GRID, targets=((2, 4), (3, 1), (0, 7), (4, 4)), drone_starts=((0, 1),), area=area
+    )
+    state = initial_state(MissionCreated(0.0, MissionConfig.for_scenario("w", scenario)))
+    state = apply(state, PersonActed(t_s=0.5, row=0, col=0, outcome="empty"))
+    for r, c, present in ((0, 1, False), (1, 0, False), (1, 1, False), (0, 3, True), (0, 3, True)):
+        state = apply(state, Reading(t_s=0.6, row=r, col=c, present=present, source="sim", system_id=1))
+    return state
+
+
+def _from_state(state: MissionState, config: PlannerConfig, **changes: object):
+    kw: dict[str, object] = {
+        "person": state.person, "drones": dict(state.drones), "goals_left": state.goals_left,
+        "fp_rate": state.sensor.fp_rate, "fn_rate": state.sensor.fn_rate, "memory": None, "config": config,
+        "targets_known": state.config.targets_known, "walls": state.config.walls,
+    }  # fmt: skip
+    kw.update(changes)
+    return plan_arrays(state.belief.pmf(), state.belief.resolved, **kw)  # type: ignore[arg-type]
+
+
+def test_plan_step_plans_around_the_areas_walls() -> None:
+    state = _walled_state()
+    assert state.config.targets_known and state.config.area is not None
+    plan = plan_step(state, None, PlannerConfig())
+    expect = _from_state(state, PlannerConfig())
+    assert (plan.robot_legs, plan.guidance.path) == (expect.robot_legs, expect.guidance.path)
+    assert plan.guidance.path == ((0, 0), (1, 0), (2, 0))  # around the wall, not through (0, 2)
+    assert _from_state(state, PlannerConfig(), walls=None).guidance.path == ((0, 0), (0, 1), (0, 2), (0, 3))
+
+
+def test_plan_step_tells_the_planner_whether_the_count_is_known() -> None:
+    state = _walled_state()
+    cfg = PlannerConfig(variant="hindsight", samples=32)
+    plan = plan_step(state, None, cfg)
+    known = _from_state(state, cfg)
+    unknown = _from_state(state, cfg, targets_known=False)
+    assert known.guidance.explanation != unknown.guidance.explanation
+    assert plan.guidance.explanation == known.guidance.explanation
+    assert (
+        plan_step(state, None, PlannerConfig()).guidance.path
+        == _from_state(state, PlannerConfig()).guidance.path
+    )
+
+
+# -- the "mars" drones' MDP ----------------------------------------------------------------------------------
+def test_the_drones_mdp_knows_the_walls_so_the_leg_heads_for_the_way_round() -> None:
+    pmf = np.full((3, 9), 0.02)
+    pmf[:, 4:] = 0.5  # everything worth reading is east, behind a wall in rows 0-1 of column 2
+    walls = np.zeros((3, 9), bool)
+    walls[0:2, 2] = True
+    for cfg in (PlannerConfig(), WINDOWED.with_(local_radius=4)):
+        plan = plan_arrays(pmf, np.zeros((3, 9), bool), person=None, drones={1: (0, 0)}, goals_left=2.0,
+                           fp_rate=0.1, fn_rate=0.05, memory=None, config=cfg, walls=walls)  # fmt: skip
+        # down to row 2 and east; a planner blind to the wall would wait at (0, 1) for a way through
+        assert plan.robot_legs[1] == ((1, 0), (2, 0), (2, 1))
+
+
+def test_in_the_endgame_the_drones_read_far_from_the_person() -> None:
+    pmf = np.full((1, 9), 0.3)
+    pmf[0, :4] = 0.5  # worth more near the person
+    cfg = PlannerConfig(
+        drone_planner="mars", endgame_goals=1, endgame_far_weight=40.0, near_person_weight=0.0
+    )
+    drones = {1: (0, 4)}
+    for kind in ("mars", "lookahead"):
+        c = cfg.with_(drone_planner=kind)
+        end = _arrays(pmf, person=(0, 0), drones=drones, config=c, goals_left=1.0).robot_legs[1]
+        before = _arrays(pmf, person=(0, 0), drones=drones, config=c, goals_left=2.0).robot_legs[1]
+        assert before != end, kind
+    # the "mars" drone turns from the cells near the person at (0, 0) to the far ones
+    assert _arrays(pmf, person=(0, 0), drones=drones, config=cfg, goals_left=1.0).robot_legs[1] == (
+        (0, 5), (0, 6), (0, 7))  # fmt: skip
+    assert _arrays(pmf, person=(0, 0), drones=drones, config=cfg, goals_left=2.0).robot_legs[1] == (
+        (0, 3), (0, 2), (0, 1))  # fmt: skip
+
+
+@pytest.mark.parametrize("solver", ["policy", "value"])
+def test_the_drones_mdp_is_solved_as_configured(solver: str) -> None:
+    pmf = np.random.default_rng(8).uniform(0.05, 0.6, size=(4, 6))
+    for dtype in ("float32", "float64"):
+        cfg = PlannerConfig(solver=solver, dtype=dtype, tol=1e-2, policy_stop=2 if solver == "value" else 0)
+        plan = _arrays(pmf, person=(0, 0), drones={1: (3, 5), 2: (0, 5)}, config=cfg)
+        sol = plan.memory.solutions["robot"]
+        assert isinstance(sol, Solution) and sol.values.dtype == np.dtype(dtype)
+        route = plan.memory.route
+        assert isinstance(route, Route)
+        value = mars_value(pmf, (0, 0), route, 0.1, 0.05, cfg, 2.0)
+        direct = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=dtype), solver=solver, tol=1e-2,
+                       policy_stop=cfg.policy_stop)  # fmt: skip
+        np.testing.assert_array_equal(sol.values, direct.values)  # the first drone's, as the warm start
+        assert sol.iterations == direct.iterations
+        windowed = _arrays(pmf, person=(0, 0), drones={1: (3, 5)}, config=WINDOWED.with_(
+            solver=solver, dtype=dtype, tol=1e-2, policy_stop=cfg.policy_stop))  # fmt: skip
+        local = windowed.memory.solutions["robot1"]
+        assert local.values is not None and np.asarray(local.values).dtype == np.dtype(dtype)
+
+
+# -- the person's route: hysteresis on a window, a resolved goal, an exact tie --------------------------------
+def _person(pmf: np.ndarray, person: Cell, config: PlannerConfig, memory: GuidanceMemory | None = None,
+            resolved: np.ndarray | None = None):  # fmt: skip
+    return plan_arrays(pmf, np.zeros(pmf.shape, bool) if resolved is None else resolved, person=person, drones={},
+                       goals_left=1.0, fp_rate=0.1, fn_rate=0.05, memory=memory, config=config).guidance  # fmt: skip
+
+
+def _turn_with_memory(pmf: np.ndarray, person: Cell, config: PlannerConfig):
+    return plan_arrays(pmf, np.zeros(pmf.shape, bool), person=person, drones={}, goals_left=1.0, fp_rate=0.1,
+                       fn_rate=0.05, memory=None, config=config)  # fmt: skip
+
+
+def test_on_a_window_the_route_is_kept_on_a_near_tie_and_switched_on_a_clear_gain() -> None:
+    # a window of radius 3 around (4, 4) on a 9x9 grid: rows and columns 1..7
+    cfg = PlannerConfig(drone_planner="none", local_radius=3, local_above_cells=10, hysteresis_margin=0.5,
+                        human_stages=1)  # fmt: skip
+    pmf = np.full((9, 9), 0.001)
+    pmf[4, 1] = pmf[4, 7] = 0.9
+    first = _turn_with_memory(pmf, (4, 4), cfg)
+    assert first.guidance.act_cell == (4, 7)
+    assert first.guidance.explanation == (
+        "Go to (4, 7) (3 steps) and act there: p = 0.90.", "Unscanned or uncertain on the way: (4, 7).")  # fmt: skip
+    nudged = pmf.copy()
+    nudged[4, 1] = 0.91
+    kept = _person(nudged, (4, 4), cfg, first.memory)
+    assert kept.act_cell == (4, 7) and not kept.changed
+    assert kept.explanation[1] == "Route kept: the alternative was not better by the margin."
+    dropped = pmf.copy()
+    dropped[4, 7] = 0.2
+    moved = _person(dropped, (4, 4), cfg, first.memory)
+    assert moved.act_cell == (4, 1) and moved.changed
+    assert moved.explanation[1] == "Changed from (4, 7) (now p = 0.20)."
+    # its goal resolved: the old route is gone, the explanation names no old goal
+    resolved = np.zeros((9, 9), bool)
+    resolved[4, 7] = True
+    cleared = pmf.copy()
+    cleared[4, 7] = 0.0
+    gone = _person(cleared, (4, 4), cfg, first.memory, resolved)
+    assert gone.act_cell == (4, 1) and gone.changed
+    assert gone.explanation == ("Go to (4, 1) (3 steps) and act there: p = 0.90.",
+                                "(4, 7) 0.90 -> 0.00: belief update.",
+                                "Unscanned or uncertain on the way: (4, 1).")  # fmt: skip
+
+
+def test_the_same_route_again_is_neither_changed_nor_kept() -> None:
+    cfg = PlannerConfig(drone_planner="none")
+    pmf = np.full((3, 5), 0.001)
+    pmf[2, 4] = 0.9
+    first = _turn_with_memory(pmf, (0, 0), cfg)
+    again = _person(pmf, (0, 0), cfg, first.memory)
+    assert again.actions == first.guidance.actions and not again.changed
+    assert not any(
+        line.startswith("Route kept") for line in (*first.guidance.explanation, *again.explanation)
+    )
+
+
+@pytest.mark.parametrize("config", [PlannerConfig(variant="mars-paper", drone_planner="none"),
+                                    PlannerConfig(drone_planner="none", hysteresis_margin=0.0)])  # fmt: skip
+def test_on_an_exact_tie_the_old_route_is_kept(config: PlannerConfig) -> None:
+    pmf = np.full((3, 3), 0.01)
+    pmf[2, 2] = 0.9
+    fresh = _person(pmf, (0, 0), config)
+    assert fresh.actions == ("S", "S", "E", "E", "act")
+    # the other way round the square: the same value to the last bit
+    old = Route(
+        start=(0, 0), actions=("E", "E", "S", "S", "act"), path=((0, 0), (0, 1), (0, 2), (1, 2), (2, 2))
+    )
+    kept = _person(pmf, (0, 0), config, GuidanceMemory(route=old, pmf=pmf, person=(0, 0)))
+    assert kept.actions == old.actions and not kept.changed and kept.path == old.path
+
+
+def test_a_large_grid_of_exactly_the_window_threshold_is_planned_whole() -> None:
+    pmf = np.full((3, 12), 0.02)
+    pmf[1, 11] = 0.95
+    cfg = PlannerConfig(drone_planner="none", local_radius=3, local_above_cells=36)
+    assert _person(pmf, (1, 3), cfg).act_cell == (1, 11)
+    assert _person(pmf, (1, 3), cfg.with_(local_above_cells=35)).act_cell != (1, 11)
