@@ -63,6 +63,8 @@ class Leg:
     uploads: int = 0
     events: list[Event] = field(default_factory=list)
     _reported: set[tuple[int, int]] = field(default_factory=set)
+    _flown: int = 0  # the last upload (generation) the vehicle was seen flying (a waypoint reached, or active at one)
+    _complete: int = 0  # the last upload it reported complete while its position did not show it over the end yet
 
     @property
     def open(self) -> bool:
@@ -126,7 +128,7 @@ class Leg:
         if index is None or (self.generation, seq) in self._reported:
             return
         self._reported.add((self.generation, seq))
-        self.state = LegState.FLYING
+        self.state, self._flown = LegState.FLYING, self.generation
         self.reached = max(self.reached, index)
         self.events.append(ItemReached(t_s, self.drone_id, seq))
         if self.reached >= len(self.cells) - 1:
@@ -140,11 +142,25 @@ class Leg:
         if active or complete:
             self.state = LegState.FLYING
         if active:
+            if self.index_of(seq) is not None:
+                self._flown = self.generation
             for s in range(self.first_seq, seq):  # the vehicle is past these: their reached messages were lost
                 self.note_reached(s, t_s)
         elif complete and self.cells and here == self.cells[-1]:
-            for s in range(self.first_seq, self.last_seq + 1):
-                self.note_reached(s, t_s)
+            self._reach_end(t_s)
+        elif complete and self._flown == self.generation:
+            # it flew this upload and says it is complete, but the newest position (its messages may come in any
+            # order, e.g. after a link loss) does not show it over the end yet: the position will tell
+            self._complete = self.generation
+
+    def note_position(self, here: Cell | None, t_s: float) -> None:
+        """The vehicle is over ``here``: over the end of an upload it reported complete, the leg is flown."""
+        if self.started and self._complete == self.generation > 0 and self.cells and here == self.cells[-1]:
+            self._reach_end(t_s)
+
+    def _reach_end(self, t_s: float) -> None:
+        for s in range(self.first_seq, self.last_seq + 1):
+            self.note_reached(s, t_s)
 
     def skip_to(self, here: Cell | None, current_seq: int | None, t_s: float) -> bool:
         """A leg picked up after a restart: the vehicle flew on while the service was down; if it is over a cell
@@ -314,6 +330,13 @@ class TurnControl:
         leg = self.current(did)
         if leg is not None:
             leg.note_progress(seq, total, active=active, complete=complete, here=here, t_s=t_s)
+        return self._closed(leg) if leg is not None and not leg.open else []
+
+    def position(self, did: int, here: Cell | None, t_s: float) -> list[Command]:
+        """Drone ``did``'s vehicle is over ``here`` (a new cell)."""
+        leg = self.current(did)
+        if leg is not None:
+            leg.note_position(here, t_s)
         return self._closed(leg) if leg is not None and not leg.open else []
 
     def flown(self, leg: Leg) -> list[Command]:

@@ -68,6 +68,7 @@ class Drone:
         self.changed = asyncio.Event()  # something about this vehicle or its leg changed: waits look again
         self.current_at = 0.0  # loop time of the last MISSION_CURRENT
         self.current: MissionStatusIn | None = None
+        self.received = self.processed = 0  # messages observed by the link / handled by the adapter's reader
 
     def _observe(self, msg: Any) -> None:
         """Called by the link for each message of this vehicle: its observation goes to the adapter's reader."""
@@ -76,6 +77,7 @@ class Drone:
         except Exception:  # one bad message must not stop the link
             log.exception("vehicle %d: cannot read a message", self.system_id)
             return
+        self.received += 1
         self.adapter.observed(self, obs)
 
     @property
@@ -263,12 +265,13 @@ class Pilot:
         """Until the vehicle has sent a heartbeat after the interruption and is connected again."""
         loop = asyncio.get_running_loop()
         since = d.status.interrupted_at
+        stale = d.tel.positions.get(d.system_id)  # from before it was back
         while True:
             vehicle = d.link.vehicles[d.system_id]
             if d.online and vehicle.last_heartbeat_s > since:
                 break
             await asyncio.sleep(0.05)
-        await self._settle(d, since)
+        await self._settle(d, since, stale)
         log.info("vehicle %d is back after %.1f s", d.system_id, loop.time() - since)
 
     @staticmethod
@@ -282,14 +285,19 @@ class Pilot:
                     and cur.active and cur.total == leg.n_items and leg.index_of(cur.seq) is not None)
 
     @staticmethod
-    async def _settle(d: Drone, since: float) -> None:
-        """Let the vehicle's position and mission status (sent after loop time ``since``) arrive: what the vehicle
-        did while out of contact may have finished the leg."""
+    async def _settle(d: Drone, since: float, stale: Any = None) -> None:
+        """Let the vehicle's mission status (sent after loop time ``since``) and a position newer than ``stale``
+        arrive and be handled, in whatever order they come: what the vehicle did while out of contact may have
+        finished the leg."""
         loop = asyncio.get_running_loop()
         deadline = loop.time() + 2.5
-        while (d.current_at <= since or d.system_id not in d.tel.positions) and loop.time() < deadline:
+        while loop.time() < deadline and (d.current_at <= since
+                                          or d.tel.positions.get(d.system_id, stale) is stale):
             await asyncio.sleep(0.05)
-        await asyncio.sleep(0.1)
+        mark = d.received  # everything heard so far (the position's cell included) is handled by the reader
+        while d.processed < mark and loop.time() < deadline:
+            await asyncio.sleep(0.02)
+        await asyncio.sleep(0.05)
 
 
 def _fence(cfg: MissionConfig) -> tuple[Any, ...]:

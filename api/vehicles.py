@@ -337,7 +337,10 @@ class VehicleAdapter:
                     assert state is not None
                     await self._on_link_state(source, *state)
                 elif self.drones.get(source.system_id) is source:
-                    await self._on_observation(source, obs)
+                    try:
+                        await self._on_observation(source, obs)
+                    finally:
+                        source.processed += 1
             except asyncio.CancelledError:
                 raise
             except Exception:  # one bad message must not stop the vehicles' telemetry
@@ -385,6 +388,8 @@ class VehicleAdapter:
             self.apply(m, m.control.progress(d.drone_id, obs.seq, obs.total, active=obs.active,
                                              complete=obs.complete, here=d.tel.cell_of(d.system_id), t_s=obs.t_s))
         elif isinstance(obs, (DroneMoved, BatteryStatus)):
+            if isinstance(obs, DroneMoved):
+                self.apply(m, m.control.position(d.drone_id, (obs.row, obs.col), obs.t_s))
             if isinstance(obs, DroneMoved) and m.runtime.state.drones.get(d.drone_id) == (obs.row, obs.col):
                 return
             await self.submit(m, [dataclasses.replace(obs, system_id=d.drone_id)], plan=None)

@@ -135,6 +135,29 @@ def test_mission_progress_stands_for_reached_messages_that_were_lost() -> None:
     assert leg.state is LegState.DONE and [e.seq for e in leg.events if isinstance(e, ItemReached)] == [1, 2]
 
 
+def test_a_complete_mission_reported_before_the_position_over_its_end_finishes_the_leg_when_the_position_comes() -> None:
+    """After a link loss the vehicle's MISSION_CURRENT (complete) may come before its first new position: the leg
+    is flown once the position shows the vehicle over its end, not uploaded again."""
+    control, legs = turn()
+    leg = legs[1]
+    control.reached(1, 1, 1.0)  # it flew this upload: over its first cell
+    assert control.progress(1, 2, 3, active=False, complete=True, here=(0, 0), t_s=2.0) == []  # the old position
+    assert leg.open
+    assert control.position(1, (0, 0), 2.1) == [] and leg.open  # elsewhere: not yet
+    control.position(1, (0, 2), 2.2)
+    assert leg.state is LegState.DONE and [e.seq for e in leg.events if isinstance(e, ItemReached)] == [1, 2]
+
+
+def test_a_complete_report_before_the_vehicle_flew_the_upload_is_not_taken_for_it() -> None:
+    """A vehicle that has not shown it flies the new upload may still report the previous mission complete (same
+    item count): passing over the leg's end later is not its end."""
+    control, legs = turn()
+    leg = legs[1]
+    control.progress(1, 2, 3, active=False, complete=True, here=(5, 5), t_s=1.0)
+    control.position(1, (0, 2), 1.5)
+    assert leg.open and leg.reached == -1
+
+
 def test_a_turn_ends_at_its_deadline_without_the_legs_still_flying() -> None:
     stats: dict[str, int] = {}
     control, legs = turn(stats)

@@ -164,13 +164,36 @@ def test_live_pacing_replans_each_drone_at_the_end_of_its_leg() -> None:
     assert result.ended
 
 
-@pytest.mark.parametrize("speedup", [3.5, 1.0], ids=["leg-ends-in-the-outage", "back-mid-leg"])
-def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on(speedup: float) -> None:
+def _positions_held_until_after_the_first_status(drone: Any) -> None:
+    """From now on, hold drone's positions back until 0.4 s after its first MISSION_CURRENT once its link is lost
+    (the first one after the outage), then let them in: the order a loaded link may give them after an outage
+    (the mission status first, the position later)."""
+    observe, held, loop = drone.tel.observe, [], asyncio.get_running_loop()
+    holding = [True, False]  # holding, release scheduled
+
+    def release() -> None:
+        holding[0] = False
+        for msg in held:
+            drone._observe(msg)
+
+    def late_positions(msg: Any, t_s: float) -> Any:
+        if holding[0] and msg.get_type() == "GLOBAL_POSITION_INT":
+            held.append(msg)
+            return None
+        if holding[0] and not holding[1] and msg.get_type() == "MISSION_CURRENT" and drone.status.losses:
+            holding[1] = True
+            loop.call_later(0.4, release)
+        return observe(msg, t_s)
+
+    drone.tel.observe = late_positions
+
+
+@pytest.mark.parametrize(("speedup", "positions_late"), [(3.5, False), (1.0, False), (3.5, True)],
+                         ids=["leg-ends-in-the-outage", "back-mid-leg", "leg-ends-in-the-outage-position-late"])
+def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on(speedup: float, positions_late: bool) -> None:
     seen: dict[str, Any] = {}
 
-    async def back(run: DemoRun, leg: Any) -> None:
-        link = run.adapter.missions[run.mission_id]
-        drone = next(d for d in link.drones() if d.drone_id == 1)
+    async def back(run: DemoRun, leg: Any, drone: Any) -> None:
         await until(lambda: drone.status.losses == 1, "the link to be lost", timeout_s=20)
         await until(lambda: drone.online, "the link to be back", timeout_s=20)
         seen["reached_when_back"] = leg.reached
@@ -179,8 +202,11 @@ def test_vehicle_dropping_out_mid_leg_comes_back_and_the_turn_goes_on(speedup: f
         if turn != 2:
             return
         seen["leg"] = leg = await _past_first_cell(run)
+        drone = next(d for d in run.adapter.missions[run.mission_id].drones() if d.drone_id == 1)
         run.fleet.set_link_outage(1, duration_s=3.5)  # longer than the 3 s after which a link is lost
-        seen["watch"] = asyncio.create_task(back(run, leg))
+        if positions_late:
+            _positions_held_until_after_the_first_status(drone)
+        seen["watch"] = asyncio.create_task(back(run, leg, drone))
 
     async def main() -> Any:
         # the vehicle resends an unacknowledged detection for 40 x 0.5 s of sim time (5.7 s of wall time at
