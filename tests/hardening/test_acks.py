@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import socket
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -38,6 +39,7 @@ class RawVehicle:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
         self.acked: list[int] = []
+        self.sent = 0  # detections sent (the only messages after the first heartbeat that the adapter observes)
 
     def heartbeat(self) -> None:
         m = VEHICLE.mav
@@ -48,19 +50,23 @@ class RawVehicle:
         det = codec.Detection(seq=seq, time_s=float(seq), lat_deg=0.0, lon_deg=0.0, alt_m=10.0, row=row, col=col,
                               present=present, confidence=0.99)
         self.sock.sendto(VEHICLE.pack(codec.detection_to_wire(VEHICLE.mav, det, target_system=250)), self.address)
+        self.sent += 1
 
-    def collect_acks(self, *, block_s: float) -> list[int]:
-        """The ACKs received, waiting up to ``block_s`` for the first one (0: only what has arrived)."""
+    def collect_acks(self, *, block_s: float, count: int = 1) -> list[int]:
+        """The ACKs received, waiting up to ``block_s`` until ``count`` have come (0: only what has arrived)."""
         got: list[int] = []
-        self.sock.settimeout(block_s if block_s > 0 else None)
-        self.sock.setblocking(block_s > 0)
-        try:
-            while True:
-                data = self.sock.recv(4096)
-                got += [m.seq for m in Codec.parse(data) if m.get_type() == "MARS_DETECTION_ACK"]
+        deadline = time.monotonic() + block_s
+        while True:
+            remaining = deadline - time.monotonic()
+            if block_s > 0 and len(got) < count and remaining > 0:
+                self.sock.settimeout(remaining)
+            else:
                 self.sock.setblocking(False)
-        except (BlockingIOError, TimeoutError):
-            pass
+            try:
+                data = self.sock.recv(4096)
+            except (BlockingIOError, TimeoutError):
+                break
+            got += [m.seq for m in Codec.parse(data) if m.get_type() == "MARS_DETECTION_ACK"]
         self.acked += got
         return got
 
@@ -108,16 +114,16 @@ def _joined(loop: LoopThread, adapter: VehicleAdapter, *, bound: bool = True) ->
     loop.run(wait())
 
 
-def _drained(loop: LoopThread, adapter: VehicleAdapter) -> None:
-    """Until the adapter has handled everything it received (its queue is empty twice in a row)."""
+def _drained(loop: LoopThread, adapter: VehicleAdapter, vehicle: RawVehicle) -> None:
+    """Until the adapter has received and handled every detection ``vehicle`` sent it (what a test then finds
+    acknowledged or stored, or not, is the adapter's doing, not a datagram still on its way)."""
     async def wait() -> None:
-        quiet = 0
-        for _ in range(500):
-            quiet = quiet + 1 if adapter._queue.empty() else 0
-            if quiet >= 3:
+        for _ in range(1000):
+            d = adapter.drones.get(1)
+            if d is not None and d.processed >= vehicle.sent and adapter._queue.empty():
                 return
             await asyncio.sleep(0.01)
-        raise AssertionError("the adapter did not drain its queue")
+        raise AssertionError(f"the adapter did not handle the {vehicle.sent} detections sent to it")
     loop.run(wait())
 
 
@@ -133,8 +139,8 @@ def test_readings_of_the_last_leg_after_the_game_ended_are_stored_before_they_ar
     assert runtime.state.ended
     for seq, col in ((21, 1), (22, 2), (23, 3)):  # the drone's last leg goes on reading, as in seed 12
         vehicle.detect(seq, 4, col)
-    _drained(loop, adapter)
-    acked = vehicle.collect_acks(block_s=5.0)
+    _drained(loop, adapter, vehicle)
+    acked = vehicle.collect_acks(block_s=5.0, count=3)
     assert acked, "the readings were never acknowledged"
     stored = _stored(store)
     assert set(acked) <= set(stored), f"acknowledged detections lost: {sorted(set(acked) - set(stored))}"
@@ -156,15 +162,15 @@ def test_a_reading_refused_for_a_passing_reason_is_not_acknowledged_and_its_rese
 
     monkeypatch.setattr(store, "append_many", failing_once)
     vehicle.detect(5, 2, 2, present=True)
-    _drained(loop, adapter)
+    _drained(loop, adapter, vehicle)
     assert vehicle.collect_acks(block_s=0) == [], "acknowledged although the store failed"
     assert _stored(store) == []
     vehicle.detect(5, 2, 2, present=True)  # the vehicle resends: before the fix, a "duplicate" of a lost copy
-    _drained(loop, adapter)
+    _drained(loop, adapter, vehicle)
     assert vehicle.collect_acks(block_s=5.0) == [5]
     assert _stored(store) == [5]
     vehicle.detect(5, 2, 2, present=True)  # our ack was lost: acknowledged again, stored once
-    _drained(loop, adapter)
+    _drained(loop, adapter, vehicle)
     assert vehicle.collect_acks(block_s=5.0) == [5]
     assert _stored(store) == [5] and adapter.stats["duplicates"] == 1
 
@@ -176,7 +182,7 @@ def test_a_mission_another_server_took_over_is_left_to_it_and_picked_up_again_wh
     service, adapter, vehicle, store = rig
     runtime = service.get(MID)
     vehicle.detect(3, 1, 1)
-    _drained(loop, adapter)
+    _drained(loop, adapter, vehicle)
     assert vehicle.collect_acks(block_s=5.0) == [3]
 
     async def taken_over() -> None:  # what api.followers does when the heartbeat finds the lease gone
@@ -187,14 +193,14 @@ def test_a_mission_another_server_took_over_is_left_to_it_and_picked_up_again_wh
     assert runtime.mission_view()["written_by"] == "team-b"
     assert MID not in adapter.missions and all(d.mission is None for d in adapter.drones.values())
     vehicle.detect(4, 1, 2)
-    _drained(loop, adapter)
+    _drained(loop, adapter, vehicle)
     assert vehicle.collect_acks(block_s=0) == []  # team-b stores and acknowledges it (before: "listed", unbound)
     assert _stored(store) == [3]
     loop.run(service.serve_here(runtime))  # taken back here (POST .../takeover)
     assert runtime.mission_view()["written_by"] is None
     assert [d.mission.mission_id if d.mission else None for d in adapter.drones.values()] == [MID]
     vehicle.detect(4, 1, 2)  # the vehicle resends what nobody acknowledged
-    _drained(loop, adapter)
+    _drained(loop, adapter, vehicle)
     assert vehicle.collect_acks(block_s=5.0) == [4]
     assert _stored(store) == [3, 4]
 
@@ -221,14 +227,14 @@ def test_de_duplication_is_seeded_from_the_store_after_a_restart(
         loop: LoopThread, rig: tuple[MissionService, VehicleAdapter, RawVehicle, EventStore]) -> None:
     service, adapter, vehicle, store = rig
     vehicle.detect(7, 1, 1)
-    _drained(loop, adapter)
+    _drained(loop, adapter, vehicle)
     assert vehicle.collect_acks(block_s=5.0) == [7]
     loop.run(adapter.close())
     with _restarted(loop, service) as (second, again):
         again.detect(7, 1, 1)  # the ack before the restart was lost: the resend is only acknowledged
         again.detect(8, 1, 2)
-        _drained(loop, second)
-        assert sorted(again.collect_acks(block_s=5.0)) == [7, 8]
+        _drained(loop, second, again)
+        assert sorted(again.collect_acks(block_s=5.0, count=2)) == [7, 8]
         assert _stored(store) == [7, 8]
 
 
@@ -236,7 +242,7 @@ def test_a_detection_that_can_never_be_stored_is_acknowledged_counted_and_shown(
         loop: LoopThread, rig: tuple[MissionService, VehicleAdapter, RawVehicle, EventStore]) -> None:
     _, adapter, vehicle, store = rig
     vehicle.detect(9, -1, -1)  # no cell and a position off the grid: nothing can place it
-    _drained(loop, adapter)
+    _drained(loop, adapter, vehicle)
     assert vehicle.collect_acks(block_s=5.0) == [9]
     assert _stored(store) == [] and adapter.unstorable == {"off_grid": 1}
 
@@ -250,6 +256,6 @@ def test_a_reading_resent_after_a_restart_that_followed_the_end_is_stored_in_its
     loop.run(adapter.close())
     with _restarted(loop, service) as (second, again):
         again.detect(3, 2, 5)
-        _drained(loop, second)
+        _drained(loop, second, again)
         assert again.collect_acks(block_s=5.0) == [3]
         assert 3 in _stored(store) and second.unstorable == {}
