@@ -4,6 +4,7 @@ conditioning and the layouts' seed."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -743,3 +744,49 @@ def test_a_large_grid_of_exactly_the_window_threshold_is_planned_whole() -> None
     cfg = PlannerConfig(drone_planner="none", local_radius=3, local_above_cells=36)
     assert _person(pmf, (1, 3), cfg).act_cell == (1, 11)
     assert _person(pmf, (1, 3), cfg.with_(local_above_cells=35)).act_cell != (1, 11)
+
+
+# -- switchbacks and the changes explained -------------------------------------------------------------------
+def _row_plan(pmf: np.ndarray, person: Cell, memory: GuidanceMemory | None):
+    return plan_arrays(pmf, np.zeros(pmf.shape, bool), person=person, drones={}, goals_left=1.0, fp_rate=0.1,
+                       fn_rate=0.05, memory=memory, config=PlannerConfig(hysteresis_margin=0.0))  # fmt: skip
+
+
+def test_each_turn_back_of_a_changed_route_is_counted_once_more() -> None:
+    east = np.full((1, 9), 0.001)
+    east[0, 8] = 0.9
+    a = _row_plan(east, (0, 4), None)
+    assert a.guidance.actions[0] == "E" and a.guidance.switchbacks == 0
+    b = _row_plan(east, (0, 5), a.memory)  # followed it east
+    assert b.memory.last_move == "E" and b.guidance.switchbacks == 0
+    west = np.full((1, 9), 0.001)
+    west[0, 4] = 0.95  # right behind: the new route is W, act (its second action is not W)
+    c = _row_plan(west, (0, 5), b.memory)
+    assert c.guidance.actions == ("W", "act") and c.guidance.changed and c.guidance.switchbacks == 1
+    d = _row_plan(east, (0, 5), dataclasses.replace(c.memory, last_move="W"))  # and back east again
+    assert d.guidance.actions[0] == "E" and d.guidance.switchbacks == 2 and d.memory.switchbacks == 2
+
+
+def test_a_route_without_a_previous_one_is_no_switchback() -> None:
+    west = np.full((1, 9), 0.001)
+    west[0, 1] = 0.95
+    # the person moved east since the last plan, which had no route: nothing was turned back
+    plan = _row_plan(west, (0, 5), GuidanceMemory(person=(0, 4)))
+    assert plan.memory.last_move == "E" and plan.guidance.actions[0] == "W"
+    assert plan.guidance.switchbacks == 0 and plan.memory.switchbacks == 0
+    nobody = _arrays(
+        west, person=None, drones={}, config=PlannerConfig(), memory=GuidanceMemory(switchbacks=3)
+    )
+    assert nobody.memory.switchbacks == 0 and nobody.guidance.switchbacks == 0
+
+
+def test_the_explained_changes_are_capped_at_the_configured_number() -> None:
+    before = np.full((3, 4), 0.2)
+    after = before.copy()
+    after[0, :] = [0.9, 0.8, 0.7, 0.6]
+    after[1, :] = [0.01, 0.02, 0.03, 0.04]
+    first = _arrays(before, person=(2, 0), drones={}, config=PlannerConfig(drone_planner="none"))
+    for limit in (5, 3):
+        cfg = PlannerConfig(drone_planner="none", max_explained_changes=limit)
+        plan = _arrays(after, person=(2, 0), drones={}, config=cfg, memory=first.memory)
+        assert len(plan.guidance.changes) == limit
