@@ -665,6 +665,14 @@ def test_the_drones_mdp_is_solved_as_configured(solver: str) -> None:
             solver=solver, dtype=dtype, tol=1e-2, policy_stop=cfg.policy_stop))  # fmt: skip
         local = windowed.memory.solutions["robot1"]
         assert local.values is not None and np.asarray(local.values).dtype == np.dtype(dtype)
+        wroute = windowed.memory.route
+        assert isinstance(wroute, Route)
+        wcfg = WINDOWED.with_(solver=solver, dtype=dtype, tol=1e-2, policy_stop=cfg.policy_stop)
+        sub = mars_value(pmf, (0, 0), wroute, 0.1, 0.05, wcfg, 2.0)[1:4, 3:6]  # radius 2 around (3, 5)
+        direct = solve(cell_reward_mdp(sub, gamma=cfg.leg_gamma, dtype=dtype), solver=solver, tol=1e-2,
+                       policy_stop=cfg.policy_stop)  # fmt: skip
+        np.testing.assert_array_equal(local.values, direct.values)
+        assert local.origin == (1, 3) and local.policy.shape == (3, 3)
 
 
 # -- the person's route: hysteresis on a window, a resolved goal, an exact tie --------------------------------
