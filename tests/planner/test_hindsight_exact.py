@@ -313,3 +313,36 @@ def test_layouts_hold_the_known_count_on_a_small_grid_and_a_window_otherwise() -
         rows, cols = g.cells // 20, g.cells % 20
         assert rows.min() >= 2 and rows.max() <= 18 and cols.min() >= 2 and cols.max() <= 18
         assert g.table.targets.tolist() == np.stack([rows, cols], axis=-1).tolist()
+
+
+def test_a_cell_exactly_at_the_commit_probability_does_not_commit() -> None:
+    pmf = np.zeros((3, 3))
+    pmf[0, 1] = 1.0 / (1.0 + 20.0)
+    lay = _layouts([[(2, 2)]], pmf=pmf, enter_cost=3.0)
+    assert lay.costs(lay.moved(lay.start((0, 0)), (0, 1))).tolist() == [1 + 1 + 3]
+    pmf[0, 1] = np.nextafter(pmf[0, 1], 1.0)
+    lay = _layouts([[(2, 2)]], pmf=pmf, enter_cost=3.0)
+    assert lay.costs(lay.moved(lay.start((0, 0)), (0, 1))).tolist() == [1 + 1 + 3 + 3]
+    no_pmf = _layouts([[(2, 2)]], enter_cost=3.0)
+    assert no_pmf.costs(no_pmf.moved(no_pmf.start((0, 0)), (0, 1))).tolist() == [1 + 1 + 3]
+    assert _layouts([]).share((0, 0)) == 0.0
+
+
+def test_layouts_only_put_targets_on_live_cells_in_the_whole_grid_and_in_a_window() -> None:
+    rr, cc = np.indices((20, 20))
+    pmf = np.where((rr + 2 * cc) % 5 == 0, 0.2, 0.0)  # 80 live cells, 16 targets expected
+    rng = np.random.default_rng(2)
+    for whole_grid_cells, count in ((400, 4), (399, 4), (400, None)):
+        lay = Layouts.draw(pmf, count=count, n_samples=32, rng=rng, person=(9, 11), detonation_cost=20.0,
+                           whole_grid_cells=whole_grid_cells)  # fmt: skip
+        cells = np.concatenate([g.cells.ravel() for g in lay.groups])
+        assert cells.size and np.all(pmf.ravel()[cells] > 0), whole_grid_cells
+        for g in lay.groups:
+            assert g.table.targets.tolist() == np.stack([g.cells // 20, g.cells % 20], axis=-1).tolist()
+        if whole_grid_cells == 400 and count is not None:
+            assert [g.cells.shape for g in lay.groups] == [(32, 4)]  # the whole grid, exactly the count
+        else:
+            rows, cols = cells // 20, cells % 20
+            # the window of radius 4 (81 cells around (9, 11), 3.2 targets expected; radius 8 would hold 11.6)
+            assert rows.min() >= 5 and rows.max() <= 13 and cols.min() >= 7 and cols.max() <= 15
+            assert sum(g.cells.shape[0] for g in lay.groups) == 32
