@@ -52,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--variant", default="mars", choices=("mars", "mars-paper"))
     parser.add_argument("--sampling-repeats", type=int, default=MIN_P99_SAMPLES,
                         help="timed steps of the belief-sampling planner per case up to 32x32, a tenth of it beyond "
-                             f"(median; p99 only from {MIN_P99_SAMPLES} steps or more)")
+                             f"(median; p99 only from {MIN_P99_SAMPLES} steps or more; --quick: at most {QUICK_SAMPLING_REPEATS})")
     parser.add_argument("--sampling-only", action="store_true",
                         help="only the belief-sampling rows (hindsight + lookahead beside the mars MDP step)")
 
@@ -168,38 +168,107 @@ def joint_gap(samples: int, seed: int = 0) -> dict[str, float]:
 #: (label, rows, cols, drones, targets (None: the bench's density), targets known, goal ms for median and p99)
 SAMPLING_CASES: tuple[tuple[str, int, int, int, float | None, bool, float | None], ...] = (
     ("9x5", 5, 9, 1, 4.0, True, 10.0),
+    ("9x5, 4 drones", 5, 9, 4, 4.0, True, None),
+    ("9x5, 4 drones, count unknown", 5, 9, 4, 4.0, False, None),
+    ("9x5, 4 drones, count unknown, opening", 5, 9, 4, 4.0, False, None),
     ("32x32, 8 targets", 32, 32, 2, 8.0, True, None),
     ("32x32, count unknown", 32, 32, 2, 8.0, False, None),
     ("128x128", 128, 128, 2, None, True, 50.0),
     ("512x512", 512, 512, 4, None, True, 250.0),
 )
+#: ``--quick``: the study grid's cases, at most this many steps each
+QUICK_SAMPLING = SAMPLING_CASES[:4]
+QUICK_SAMPLING_REPEATS = 50
+#: an "opening" case starts from the study game's flat prior (no readings yet) and starts over every this many
+#: steps (about a round of the study game): the first plans of a mission, before the drones have read much, are
+#: the dearest with an unknown count (the count's spread is widest)
+OPENING_STEPS = 20
+#: cases whose CPU time per plan is reported as rows too (a service plans these for every reading it stores)
+CPU_ROW_DRONES = 4
+
+
+class _SameStates:
+    """Several planner configurations planned on the same states, each with its own memory (warm starts, routes):
+    the drones fly the first configuration's legs, and every plan gets the same new events. Wall and CPU time
+    (``time.process_time``: this process, all threads) of every plan; the order of the configurations rotates
+    every step, so a load that comes and goes falls on each alike."""
+
+    def __init__(self, state: MissionState, cfgs: list[PlannerConfig], *, seed: int,
+                 restart_every: int | None = None) -> None:
+        self.cfgs, self.initial, self.restart_every = cfgs, state, restart_every
+        self.rng = np.random.default_rng(seed)
+        self.wall: list[list[float]] = [[] for _ in cfgs]
+        self.cpu: list[list[float]] = [[] for _ in cfgs]
+        self._start()
+
+    def _start(self) -> None:
+        plans = [plan_step(self.initial, None, cfg) for cfg in self.cfgs]  # first (cold) turn, not timed
+        self.memories = [p.memory for p in plans]
+        self.state, self.events = _fly(self.initial, plans[0], self.rng)
+
+    def step(self) -> None:
+        n = len(self.cfgs)
+        done = len(self.wall[0])
+        if self.restart_every and done and done % self.restart_every == 0:
+            self._start()  # a new mission from the same state (new readings: the generator runs on)
+        k = done % n
+        plans: list[Plan | None] = [None] * n
+        for i in list(range(k, n)) + list(range(k)):
+            w0, c0 = time.perf_counter(), time.process_time()
+            plan = plan_step(self.state, self.memories[i], self.cfgs[i], new_events=self.events)
+            self.cpu[i].append(time.process_time() - c0)
+            self.wall[i].append(time.perf_counter() - w0)
+            self.memories[i] = plan.memory
+            plans[i] = plan
+        first = plans[0]
+        assert first is not None
+        self.state, self.events = _fly(self.state, first, self.rng)
+
+
+def _ms(times: list[float]) -> tuple[float, float | None]:
+    """Median and p99 in ms (the p99 only from ``MIN_P99_SAMPLES`` or more: else one or two steps decide it)."""
+    p99 = float(np.percentile(times, 99)) * 1e3 if len(times) >= MIN_P99_SAMPLES else None
+    return statistics.median(times) * 1e3, p99
 
 
 def sampling_rows(repeats: int, quick: bool) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """Median and p99 of one step of ``hindsight`` + ``lookahead`` beside the ``mars`` MDP step, same states."""
+    """Median and p99 of one step of ``hindsight`` + ``lookahead`` beside the ``mars`` MDP step on the same states
+    (wall time; CPU time too, as rows for the 4-drone cases)."""
     rows_out: list[dict[str, Any]] = []
     cases: list[dict[str, Any]] = []
     sampling = PlannerConfig(variant="hindsight")
     mdp = PlannerConfig(variant="mars")
-    for label, rows, cols, drones, targets, known, goal in SAMPLING_CASES[:1] if quick else SAMPLING_CASES:
+    for label, rows, cols, drones, targets, known, goal in QUICK_SAMPLING if quick else SAMPLING_CASES:
         state = _state(rows, cols, drones, np.random.default_rng(1), targets=targets, known=known)
+        opening = label.endswith("opening")
+        if opening:  # the study game's prior, nothing read yet
+            flat = np.full((rows, cols), (targets or 1.0) / (rows * cols))
+            state = dataclasses.replace(state, belief=Belief.from_prior(flat, state.config.sensor))
         n = repeats if rows * cols <= 32 * 32 else max(3, repeats // 10)
         gc.collect()
-        t_s, _ = _time_steps(state, sampling, n, cold=False, seed=2)
-        t_m, _ = _time_steps(state, mdp, max(3, n // 4), cold=False, seed=2)
-        med = statistics.median(t_s) * 1e3
-        p99 = float(np.percentile(t_s, 99)) * 1e3 if n >= MIN_P99_SAMPLES else None  # else one or two steps decide it
-        med_m = statistics.median(t_m) * 1e3
-        cases.append({"grid": label, "drones": drones, "planner": "hindsight+lookahead", "median_ms": med,
-                      "p99_ms": p99, "max_ms": max(t_s) * 1e3, "mdp_median_ms": med_m, "repeats": n})
-        for name, value in (("median", med), ("p99", p99)):
-            if value is None:
+        run = _SameStates(state, [sampling, mdp], seed=2, restart_every=OPENING_STEPS if opening else None)
+        for _ in range(n):
+            run.step()
+        (med, p99), (med_m, p99_m) = _ms(run.wall[0]), _ms(run.wall[1])
+        (cpu, cpu99), (cpu_m, cpu99_m) = _ms(run.cpu[0]), _ms(run.cpu[1])
+        cases.append({"grid": label, "drones": drones, "targets_known": known, "opening": opening,
+                      "planner": "hindsight+lookahead",
+                      "median_ms": med, "p99_ms": p99, "max_ms": max(run.wall[0]) * 1e3, "mdp_median_ms": med_m,
+                      "mdp_p99_ms": p99_m, "cpu_median_ms": cpu, "cpu_p99_ms": cpu99, "mdp_cpu_median_ms": cpu_m,
+                      "mdp_cpu_p99_ms": cpu99_m, "repeats": n, "same_states": True})
+        figures = [("median", med, med_m), ("p99", p99, p99_m)]
+        if drones >= CPU_ROW_DRONES and rows * cols <= 32 * 32:
+            figures += [("CPU median", cpu, cpu_m), ("CPU p99", cpu99, cpu99_m)]
+        for name, value, base in figures:
+            if value is None or base is None:
                 continue
+            cpu_row = name.startswith("CPU")
             rows_out.append({"figure": f"one hindsight+lookahead step {label}, {drones} drone(s), {name}",
-                             "value": value, "unit": "ms", "baseline": "mars MDP step (median)",
-                             "baseline_value": med_m, "ratio": value / med_m if med_m else None,
-                             "goal": f"<= {goal:g} ms" if goal else None,
-                             "met": value <= goal if goal else None})
+                             "value": value, "unit": "ms",
+                             "baseline": f"mars MDP step, same states ({name})", "baseline_value": base,
+                             "ratio": value / base if base else None,
+                             "goal": f"<= {goal:g} ms" if goal and not cpu_row else None,
+                             "met": value <= goal if goal and not cpu_row else None})
     return rows_out, cases
 
 
@@ -209,8 +278,11 @@ def _same(a: list[Plan], b: list[Plan]) -> float:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
+    s_repeats = max(1, getattr(args, "sampling_repeats", MIN_P99_SAMPLES))
+    if args.quick:  # a smoke run: the 9x5 cases, a few steps each (no p99)
+        s_repeats = min(s_repeats, QUICK_SAMPLING_REPEATS)
     if getattr(args, "sampling_only", False):
-        s_rows, s_cases = sampling_rows(max(1, args.sampling_repeats), bool(args.quick))
+        s_rows, s_cases = sampling_rows(s_repeats, bool(args.quick))
         return {"name": "planner", "rows": s_rows, "cases": s_cases,
                 "extra": {"sampling_cases": s_cases, "sampling_only": True}}
     repeats = 3 if args.quick else max(1, args.repeats)
@@ -273,7 +345,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         rows_out.append({"figure": "peak traced memory, 512x512 step", "value": peak_mb, "unit": "MB",
                          "baseline": None, "baseline_value": None, "ratio": None,
                          "goal": f"< {MEMORY_GOAL_MB:g} MB", "met": peak_mb < MEMORY_GOAL_MB})
-    s_rows, s_cases = sampling_rows(max(1, getattr(args, "sampling_repeats", MIN_P99_SAMPLES)), bool(args.quick))
+    s_rows, s_cases = sampling_rows(s_repeats, bool(args.quick))
     rows_out += s_rows
     gap = joint_gap(5 if args.quick else 40)
     rows_out.append({"figure": "decentralized eq. 1 legs equal to the exact joint MDP's (9x5, 2 drones)",
