@@ -34,12 +34,17 @@ from planner.evaluate import EvalSetup, person_rng, run_episode
 from planner.humans import SimulatedPerson
 
 
+#: played by default: the tuned MDP planner first, so the paired row is the default planner's gain over it
+GUIDANCES = ("mars", "hindsight")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--maps", type=int, default=200, help="maps to play both ways (default 200)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the maps, as `mars eval --seed` (default 0)")
     parser.add_argument("--human", default="compliant", help="the simulated person (default compliant)")
-    parser.add_argument("--guidance", default="mars", type=_guidances,
-                        help=f"person planners to play, a comma list of {', '.join(VARIANTS)} (default mars)")
+    parser.add_argument("--guidance", default=",".join(GUIDANCES), type=_guidances,
+                        help=f"person planners to play, a comma list of {', '.join(VARIANTS)} (default "
+                             f"{','.join(GUIDANCES)}: the tuned MDP and the default, paired by map)")
     parser.add_argument("--drone-planner", default=None, choices=DRONE_PLANNERS,
                         help="the drones' planner for every guidance (default: each guidance's own)")
 
@@ -163,7 +168,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     n = 5 if args.quick else max(1, args.maps)
     setup = EvalSetup(episodes=n, seed=args.seed)
     person = SimulatedPerson.parse(args.human)
-    guidances: tuple[str, ...] = getattr(args, "guidance", ("mars",))
+    guidances: tuple[str, ...] = getattr(args, "guidance", GUIDANCES)
     drones: str | None = getattr(args, "drone_planner", None)
     # the service plans with PlannerConfig's defaults for the mission's planners: the evaluator does the same
     configs = [PlannerConfig(variant=g, drone_planner=drones) for g in guidances]  # type: ignore[arg-type]
