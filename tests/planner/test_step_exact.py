@@ -798,3 +798,127 @@ def test_the_explained_changes_are_capped_at_the_configured_number() -> None:
         cfg = PlannerConfig(drone_planner="none", max_explained_changes=limit)
         plan = _arrays(after, person=(2, 0), drones={}, config=cfg, memory=first.memory)
         assert len(plan.guidance.changes) == limit
+
+
+# -- the baselines and the other drone planners, continued -------------------------------------------------
+def test_a_single_lawnmower_drone_goes_on_with_its_sweep_turn_after_turn() -> None:
+    pmf = np.full((4, 3), 0.2)
+    cfg = PlannerConfig(drone_planner="lawnmower")
+    # the sweep from (0, 0): (0, 1) (0, 2) (1, 2) (1, 1) (1, 0) (2, 0) (2, 1) (2, 2) (3, 2) (3, 1) (3, 0)
+    expect = [((0, 1), (0, 2), (1, 2)), ((1, 1), (1, 0), (2, 0)), ((2, 1), (2, 2), (3, 2)),
+              ((3, 1), (3, 0), (3, 1))]  # fmt: skip
+    here, memory = (0, 0), None
+    for leg in expect:  # the last one: the sweep ends at (3, 0), a new one starts there
+        plan = _arrays(pmf, person=None, drones={1: here}, config=cfg, memory=memory)
+        assert plan.robot_legs[1] == leg
+        here, memory = leg[-1], plan.memory
+    # a restart from (1, 1) instead would have walked to the corner (0, 0) first
+    assert _arrays(pmf, person=None, drones={1: (1, 1)}, config=cfg).robot_legs[1] == ((0, 1), (0, 0), (0, 1))
+
+
+def test_lawnmower_drones_on_one_cell_bands_have_nowhere_to_go() -> None:
+    plan = _arrays(np.full((2, 1), 0.2), person=None, drones={1: (0, 0), 2: (1, 0)},
+                   config=PlannerConfig(drone_planner="lawnmower"))  # fmt: skip
+    assert plan.robot_legs == {1: (), 2: ()}
+
+
+@pytest.mark.parametrize("planner", ["greedy", "lookahead", "mars-paper", "lawnmower", "random"])
+def test_every_drone_planner_flies_around_walls(planner: str) -> None:
+    pmf = np.full((3, 5), 0.02)
+    pmf[0, 2:] = 0.5  # worth reading, behind the wall at (0, 1) and (1, 1)
+    walls = np.zeros((3, 5), bool)
+    walls[0, 1] = walls[1, 1] = True
+    cfg = PlannerConfig(drone_planner=planner)
+    plan = plan_arrays(pmf, np.zeros((3, 5), bool), person=None, drones={1: (0, 0)}, goals_left=2.0, fp_rate=0.1,
+                       fn_rate=0.05, memory=None, config=cfg, walls=walls)  # fmt: skip
+    leg = plan.robot_legs[1]
+    assert len(leg) == 3 and not any(walls[c] for c in leg), leg
+    assert leg[:2] == ((1, 0), (2, 0))  # the only way out
+    if planner == "greedy":
+        assert leg == greedy_leg(pmf, (0, 0), 3, walls=walls)
+
+
+def test_the_lookahead_drones_use_the_tail_weight_and_the_persons_route() -> None:
+    pmf = np.zeros((1, 15))
+    pmf[0, 0] = 0.5  # ten cells west of the drone: beyond its legs' window, seen only through the tail
+    cfg = PlannerConfig(drone_planner="lookahead")
+    assert _arrays(pmf, person=None, drones={1: (0, 10)}, config=cfg).robot_legs[1] == (
+        (0, 9),
+        (0, 8),
+        (0, 7),
+    )
+    flat = _arrays(pmf, person=None, drones={1: (0, 10)}, config=cfg.with_(lookahead_tail=0.0))
+    assert flat.robot_legs[1] == ((0, 11), (0, 12), (0, 13))
+    # the route's cells weigh more: with a heavy route weight the drone reads where the person will walk
+    field = np.full((3, 6), 0.3)
+    field[0, 0] = field[0, 1] = field[1, 0] = 0.01
+    field[2, 2] = 0.9
+    heavy = PlannerConfig(drone_planner="lookahead", route_weight=50.0, near_person_weight=0.0)
+    plan = _arrays(field, person=(0, 0), drones={1: (2, 5)}, config=heavy)
+    route = plan.memory.route
+    assert isinstance(route, Route) and len(route.path) > 1
+    value = mars_value(field, (0, 0), route, 0.1, 0.05, heavy, 2.0)
+    assert plan.robot_legs == lookahead_legs(value, {1: (2, 5)}, 3, heavy.lookahead_gamma)
+    assert plan.robot_legs != lookahead_legs(mars_value(field, (0, 0), None, 0.1, 0.05, heavy, 2.0), {1: (2, 5)}, 3,
+                                             heavy.lookahead_gamma)  # fmt: skip
+
+
+def test_the_paper_drones_are_solved_as_configured_and_keep_away_from_the_person() -> None:
+    pmf = np.random.default_rng(3).uniform(0.05, 0.6, size=(4, 6))
+    cfg = PlannerConfig(variant="mars-paper", robot_beta=-2.0, solver="value", dtype="float64", tol=1e-2)
+    drones = {1: (1, 2), 2: (3, 5)}
+    plan = _arrays(pmf, person=(1, 3), drones=drones, config=cfg)
+    kw = {"alpha": cfg.robot_alpha, "beta": -2.0, "gamma": cfg.gamma, "steps": 3, "dtype": "float64",
+          "solver": "value", "tol": 1e-2}  # fmt: skip
+    legs, sols = paper_legs(pmf, drones, (1, 3), **kw)  # type: ignore[arg-type]
+    assert plan.robot_legs == legs
+    for sid in drones:
+        got = plan.memory.solutions[f"robot{sid}"]
+        assert isinstance(got, Solution)
+        np.testing.assert_array_equal(got.values, sols[sid].values)
+        assert got.values.dtype == np.float64 and got.iterations == sols[sid].iterations
+    assert paper_legs(pmf, drones, None, **kw)[0] != legs  # type: ignore[arg-type]  # the person counts
+    walls = np.zeros((4, 6), bool)
+    walls[0:3, 3] = True
+    walled = plan_arrays(pmf, np.zeros((4, 6), bool), person=(1, 4), drones=drones, goals_left=2.0, fp_rate=0.1,
+                         fn_rate=0.05, memory=None, config=cfg, walls=walls)  # fmt: skip
+    assert walled.robot_legs == paper_legs(pmf, drones, (1, 4), walls=walls, **kw)[0]  # type: ignore[arg-type]
+    assert not any(walls[c] for leg in walled.robot_legs.values() for c in leg)
+
+
+def test_a_float32_or_integer_pmf_plans_as_float64() -> None:
+    pmf = np.full((3, 4), 0.25)
+    pmf[2, 3] = 0.75
+    ref = _arrays(pmf, person=(0, 0), drones={1: (2, 0)}, config=PlannerConfig())
+    low = _arrays(pmf.astype(np.float32), person=(0, 0), drones={1: (2, 0)}, config=PlannerConfig())
+    assert (low.robot_legs, low.guidance.explanation) == (ref.robot_legs, ref.guidance.explanation)
+    assert low.memory.pmf is not None and low.memory.pmf.dtype == np.float64
+    ints = _arrays(np.zeros((3, 4), dtype=np.int64), person=(0, 0), drones={}, config=PlannerConfig())
+    assert ints.memory.pmf is not None and ints.memory.pmf.dtype == np.float64
+
+
+def test_a_count_of_zero_left_known_to_within_a_millionth() -> None:
+    pmf = np.random.default_rng(5).uniform(0.02, 0.3, size=(5, 9))
+    cfg = PlannerConfig(variant="hindsight", samples=32)
+    none = _arrays(pmf, person=(2, 2), drones={}, config=cfg, goals_left=1e-7, known=True).guidance
+    assert none.explanation[0] == "Nothing left to do: no target in the likely layouts."
+    edge = _arrays(pmf, person=(2, 2), drones={}, config=cfg, goals_left=1e-6, known=True).guidance
+    assert edge.explanation[0] != none.explanation[0]  # not a whole number: the count is drawn
+
+
+def test_changes_are_explained_when_the_route_changed_and_not_when_it_stayed() -> None:
+    cfg = PlannerConfig(drone_planner="none", hysteresis_margin=0.0)
+    pmf = np.full((1, 9), 0.01)
+    pmf[0, 8] = 0.6
+    first = _turn_with_memory(pmf, (0, 4), cfg)
+    assert first.guidance.actions[0] == "E"
+    small = pmf.copy()
+    small[0, 0] = 0.2  # a change above the threshold, far behind: the route stays, no alert
+    same = _person(small, (0, 4), cfg, first.memory)
+    assert not same.changed and not same.alerts and same.changes
+    assert not any("belief update" in line for line in same.explanation)
+    turned = pmf.copy()
+    turned[0, 3] = 0.55  # right behind: the route turns, no alert (below the likely-target 0.8)
+    moved = _person(turned, (0, 4), cfg, first.memory)
+    assert moved.changed and not moved.alerts
+    assert "(0, 3) 0.01 -> 0.55: belief update." in moved.explanation
