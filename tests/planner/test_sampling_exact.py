@@ -215,3 +215,28 @@ def test_newtons_identities_against_brute_force_and_kept_monotone() -> None:
         assert np.all(np.diff(newton[:, 1:], axis=0) <= 0) and np.all(newton >= 0)
     assert suffix_esp(np.zeros(0), 2).tolist() == [[1.0, 0.0, 0.0]]
     assert suffix_esp(w, 0).tolist() == [[1.0]] * 7
+
+
+def test_one_uncertain_cell_beside_a_certain_one_draws_its_count() -> None:
+    grid = Grid([_even(2)], counts=[1, 2])
+    out = sample_any_count(np.array([0.25, 1.0]), 3, grid)  # type: ignore[arg-type]
+    assert grid.pvals is not None
+    np.testing.assert_allclose(grid.pvals, [0.75, 0.25], rtol=1e-12)
+    assert out[1].tolist() == [[1]] and out[2].tolist() == [[0, 1]] * 2
+
+
+def test_vanishing_odds_give_a_count_of_probability_zero_without_a_warning() -> None:
+    # e_3 of the odds (1, 1e-200, 1e-200) underflows to 0: log(0) is -inf, quietly (warnings are errors here)
+    grid = Grid([_even(1)], counts=[0, 1, 0, 0])
+    sample_any_count(np.array([0.5, 1e-200, 1e-200]), 1, grid)  # type: ignore[arg-type]
+    assert grid.pvals is not None and grid.pvals[3] == 0.0
+    assert grid.pvals[2] == pytest.approx(1e-200, rel=1e-6)  # 0.5 x 1e-200, twice
+    np.testing.assert_allclose(grid.pvals[:2], [0.5, 0.5], rtol=1e-12)
+
+
+def test_huge_odds_do_not_overflow_the_counts_weights() -> None:
+    # 30 cells at 1 - 2e-9 (odds 5e8 each, not certain): the count is the cap, 24, almost surely
+    grid = Grid([_even(1)] * 24, counts=[0] * 24 + [1])
+    out = sample_any_count(np.full(30, 1.0 - 2e-9), 1, grid)  # type: ignore[arg-type]
+    assert grid.pvals is not None and np.all(np.isfinite(grid.pvals)) and grid.pvals[-1] == pytest.approx(1.0)
+    assert list(out) == [24]

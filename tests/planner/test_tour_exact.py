@@ -117,3 +117,42 @@ def test_the_heuristic_is_used_beyond_twelve_targets_and_walks_every_target() ->
     for i in range(13):
         for j in range(i + 1, 14):
             assert length(seq[:i] + seq[i : j + 1][::-1] + seq[j + 1 :]) >= best
+
+
+# the heuristic's orders on five layouts, pinned (this code's own outputs, checked below to be 2-opt optima):
+# each one comes out different if the nearest-neighbour pass starts from the wrong cell or ignores distances,
+# the length measured from the wrong target, or 2-opt skips the last pair, adjacent pairs or a second pass
+PINNED = [
+    ([(4, 4), (2, 0), (0, 1), (0, 4), (2, 2), (0, 2), (3, 6)], (7, 5), [0, 6, 3, 5, 2, 1, 4]),
+    ([(5, 2), (4, 5), (6, 1), (5, 1), (6, 7), (1, 0), (3, 0)], (3, 3), [5, 6, 2, 3, 0, 1, 4]),
+    ([(2, 4), (6, 6), (1, 7), (3, 1), (6, 2), (1, 2)], (7, 2), [4, 3, 5, 0, 2, 1]),
+    ([(4, 6), (1, 7), (3, 0), (6, 0), (7, 5)], (3, 5), [1, 0, 4, 3, 2]),
+    ([(3, 2), (4, 0), (6, 1), (4, 6), (7, 0), (0, 2), (3, 4)], (5, 2), [2, 4, 1, 3, 6, 0, 5]),
+]
+
+
+@pytest.mark.parametrize(("targets", "start", "order"), PINNED)
+def test_pinned_heuristic_orders_are_two_opt_optima(
+    targets: list[Cell], start: Cell, order: list[int]
+) -> None:
+    t = np.array(targets, dtype=np.int64)
+    got = heuristic_order(t, np.array(start)).tolist()
+    assert got == order
+
+    def length(seq: list[int]) -> int:
+        return (
+            abs(targets[seq[0]][0] - start[0])
+            + abs(targets[seq[0]][1] - start[1])
+            + sum(
+                abs(targets[a][0] - targets[b][0]) + abs(targets[a][1] - targets[b][1])
+                for a, b in itertools.pairwise(seq)
+            )
+        )
+
+    k = len(order)
+    assert all(
+        length(order[:i] + order[i : j + 1][::-1] + order[j + 1 :]) >= length(order)
+        for i in range(k)
+        for j in range(i + 1, k)
+    )
+    assert heuristic_order(t, np.array(start)).dtype == np.int64
