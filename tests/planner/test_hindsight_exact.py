@@ -22,7 +22,7 @@ from planner.hindsight import (
     route_costs,
 )
 from planner.human import Route
-from planner.tour import TourTable
+from planner.tour import TourTable, heuristic_order
 
 Cell = tuple[int, int]
 
@@ -346,3 +346,60 @@ def test_layouts_only_put_targets_on_live_cells_in_the_whole_grid_and_in_a_windo
             # the window of radius 4 (81 cells around (9, 11), 3.2 targets expected; radius 8 would hold 11.6)
             assert rows.min() >= 5 and rows.max() <= 13 and cols.min() >= 7 and cols.max() <= 15
             assert sum(g.cells.shape[0] for g in lay.groups) == 32
+
+
+def test_popcount_on_both_sides_of_its_table() -> None:
+    x = np.array([0, (1 << 13) - 1, 1 << 12, 0b1010101], dtype=np.int64)
+    assert _popcount(x, 13).tolist() == [0, 13, 1, 4]
+    assert _popcount(x[3:], 12).tolist() == [4] and _popcount(np.array([4095]), 12).tolist() == [12]
+
+
+def test_by_default_nothing_is_charged_for_entering_or_passing() -> None:
+    pmf = np.zeros((3, 3))
+    pmf[0, 1] = 0.5
+    lay = Layouts(_layouts([[(0, 1)]] + [[(2, 2)]] * 29).groups, (3, 3), detonation_cost=20.0, pmf=pmf)
+    assert (lay.enter_cost, lay.pass_risk) == (0.0, 0.0)
+    costs = lay.costs(lay.moved(lay.start((0, 0)), (0, 1)))
+    assert costs[0] == 1 + 1 and costs[1] == 1 + 1 + 3
+    drawn = Layouts.draw(
+        pmf, count=1, n_samples=4, rng=np.random.default_rng(0), person=(0, 0), detonation_cost=20.0
+    )
+    assert (drawn.enter_cost, drawn.pass_risk) == (0.0, 0.0)
+
+
+def test_an_enter_cost_below_one_is_charged_and_stays_charged_along_the_route() -> None:
+    pmf = np.zeros((3, 3))
+    pmf[0, 1] = 0.5
+    lay = _layouts([[(0, 1)], [(2, 2)]], pmf=pmf, enter_cost=0.5)
+    w = lay.moved(lay.start((0, 0)), (0, 1))
+    assert lay.costs(w).tolist() == [1 + 1, 1 + 1 + 3 + 0.5]
+    w = lay.moved(w, (0, 2))  # stepped off (0, 1) unacted: it goes off where it was; the charge stays
+    assert lay.costs(w).tolist() == [2 + 20, 2 + 1 + 2 + 0.5]
+
+
+def test_drawn_layouts_commit_on_likely_cells_and_order_many_targets_from_the_person() -> None:
+    pmf = np.zeros((3, 3))
+    pmf[0, 1] = pmf[2, 2] = 0.5
+    lay = Layouts.draw(pmf, count=1, n_samples=16, rng=np.random.default_rng(0), person=(0, 0),
+                       detonation_cost=20.0, enter_cost=3.0)  # fmt: skip
+    costs = lay.costs(lay.moved(lay.start((0, 0)), (0, 1)))
+    assert set(costs.tolist()) == {1 + 1 + 0, 1 + 1 + 3 + 3}
+    many = np.full((6, 6), 0.4)
+    big = Layouts.draw(
+        many, count=13, n_samples=4, rng=np.random.default_rng(1), person=(5, 5), detonation_cost=20.0
+    )
+    (g,) = big.groups
+    assert not g.table.exact and g.cells.shape == (4, 13)
+    for i in range(4):
+        assert g.table.order[i].tolist() == heuristic_order(g.table.targets[i], np.array([5, 5])).tolist()
+
+
+def test_the_layouts_window_holds_at_most_six_targets_by_default() -> None:
+    pmf = np.full(
+        (20, 20), 6.5 / 289
+    )  # radius 8 around (10, 10): 289 cells, 6.5 targets expected; radius 4: 1.8
+    lay = Layouts.draw(pmf, count=None, n_samples=64, rng=np.random.default_rng(3), person=(10, 10),
+                       detonation_cost=20.0)  # fmt: skip
+    cells = np.concatenate([g.cells.ravel() for g in lay.groups])
+    rows, cols = cells // 20, cells % 20
+    assert rows.min() >= 6 and rows.max() <= 14 and cols.min() >= 6 and cols.max() <= 14
