@@ -922,3 +922,22 @@ def test_changes_are_explained_when_the_route_changed_and_not_when_it_stayed() -
     moved = _person(turned, (0, 4), cfg, first.memory)
     assert moved.changed and not moved.alerts
     assert "(0, 3) 0.01 -> 0.55: belief update." in moved.explanation
+
+
+@pytest.mark.parametrize("config", [PlannerConfig(), WINDOWED], ids=["whole", "windowed"])
+def test_a_cell_read_by_one_drone_is_worth_nothing_to_the_next(config: PlannerConfig) -> None:
+    # every cell worth well under one bit: a read cell must count as 0, not as something worth having
+    pmf = np.full((5, 5), 0.05)
+    plan = _arrays(pmf, person=None, drones={1: (2, 2), 2: (2, 2)}, config=config)
+    assert len(plan.robot_legs[1]) == len(plan.robot_legs[2]) == 3
+    assert not set(plan.robot_legs[1]) & set(plan.robot_legs[2])
+
+
+def test_the_paper_drones_solve_in_float32_unless_told() -> None:
+    pmf = np.random.default_rng(3).uniform(0.05, 0.6, size=(3, 4))
+    for dtype in ("float32", "float64"):
+        plan = _arrays(
+            pmf, person=(0, 0), drones={1: (2, 3)}, config=PlannerConfig(variant="mars-paper", dtype=dtype)
+        )
+        sol = plan.memory.solutions["robot1"]
+        assert isinstance(sol, Solution) and sol.values.dtype == np.dtype(dtype)
