@@ -181,10 +181,17 @@ class StalledClient:
         assert self.proto.state.name == "OPEN", self.proto.handshake_exc
         self.pending = [e for e in self.proto.events_received() if isinstance(e, Frame)]
 
-    def drain(self, quiet_s: float = 2.0) -> list[dict[str, Any]]:
-        self.sock.settimeout(quiet_s)
+    def drain(self, until_seq: int, timeout_s: float = 60.0) -> list[dict[str, Any]]:
+        """Read everything until a message numbered from event ``until_seq`` (the stream is current) has come,
+        for at most ``timeout_s`` (a busy server may pause for seconds between writes)."""
+        deadline = time.monotonic() + timeout_s
         frames = list(self.pending)
-        while True:
+        msgs = [json.loads(f.data) for f in frames if f.opcode == Opcode.TEXT]
+        while not any(m.get("seq", 0) // 1000 >= until_seq for m in msgs):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                break
+            self.sock.settimeout(remaining)
             try:
                 data = self.sock.recv(1 << 20)
             except TimeoutError:
@@ -193,7 +200,8 @@ class StalledClient:
                 break
             self.proto.receive_data(data)
             frames += [e for e in self.proto.events_received() if isinstance(e, Frame)]
-        return [json.loads(f.data) for f in frames if f.opcode == Opcode.TEXT]
+            msgs = [json.loads(f.data) for f in frames if f.opcode == Opcode.TEXT]
+        return msgs
 
     def close(self) -> None:
         self.sock.close()
@@ -219,7 +227,7 @@ def test_a_slow_client_is_resynced_and_never_stalls_the_others(tmp_path: Path) -
                     msg, _ = recv_until(fast, "guidance", timeout=5)  # held before the next post
                     assert msg["seq"] // 1000 == r.json()["last_seq"] + 1  # the plan's marker follows the reading
                 last_event = h.get(f"/api/v1/missions/{mid}").json()["last_event_seq"]
-        msgs = slow.drain()
+        msgs = slow.drain(until_seq=last_event)
         snaps = [m for m in msgs if m["type"] == "snapshot"]
         assert snaps[0]["data"]["reason"] == "connect"
         assert any(m["data"]["reason"] == "resync" for m in snaps[1:])
