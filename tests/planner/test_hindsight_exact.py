@@ -403,3 +403,160 @@ def test_the_layouts_window_holds_at_most_six_targets_by_default() -> None:
     cells = np.concatenate([g.cells.ravel() for g in lay.groups])
     rows, cols = cells // 20, cells % 20
     assert rows.min() >= 6 and rows.max() <= 14 and cols.min() >= 6 and cols.max() <= 14
+
+
+def test_acting_keeps_what_the_walk_was_charged() -> None:
+    pmf = np.zeros((3, 3))
+    pmf[0, 1] = 0.5
+    lay = _layouts([[(0, 1)], [(2, 2)]], pmf=pmf, enter_cost=0.5)
+    w = lay.acted(lay.moved(lay.start((0, 0)), (0, 1)))
+    assert lay.costs(w).tolist() == [2 + 0, 2 + 1 + 3 + 0.5]
+
+
+def test_route_costs_follow_the_whole_route_unless_told_how_many_steps() -> None:
+    lay = _layouts([[(1, 1)]])
+    detour = Route(
+        start=(0, 0), actions=("E", "E", "S", "W", "act"), path=((0, 0), (0, 1), (0, 2), (1, 2), (1, 1))
+    )
+    assert route_costs(lay, detour).tolist() == [5.0]
+    assert route_costs(lay, detour, 1).tolist() == [1 + 1 + 1]
+    assert route_costs(lay, detour, 3).tolist() == [3 + 1 + 1]
+
+
+def test_the_sampling_window_radii_axes_and_edges() -> None:
+    pmf = np.full((200, 200), 0.001)
+    assert _sampling_window(pmf, (100, 100), 2.0) == (84, 117, 84, 117)  # radius 16: 1.09; 32 would hold 4.2
+    assert _sampling_window(pmf, (100, 60), 2.0) == (
+        84,
+        117,
+        44,
+        77,
+    )  # rows from the row, columns from the column
+    # exactly the targets asked: still taken
+    quarter = np.full((200, 200), 0.25)
+    assert _sampling_window(quarter, (100, 100), 289 * 0.25) == (92, 109, 92, 109)
+    # all rows (or all columns) covered, but not the whole grid: go on growing
+    assert _sampling_window(np.full((10, 200), 0.001), (5, 100), 6.0) == (0, 10, 36, 165)
+    assert _sampling_window(np.full((200, 10), 0.001), (100, 5), 6.0) == (36, 165, 0, 10)
+    assert _sampling_window(np.full((10, 201), 0.001), (5, 100), 6.0) == (0, 10, 36, 165)
+
+
+def test_an_old_route_off_a_non_square_grid_is_dropped() -> None:
+    pmf = np.zeros((3, 5))
+    pmf[0, 1] = 1.0
+    # through row 3, below the last row (inside a 5x5 square): dropped
+    low = Route(start=(0, 0), actions=("S", "S", "S", "E", "N", "N", "N", "act"),
+                path=((0, 0), (1, 0), (2, 0), (3, 0), (3, 1), (2, 1), (1, 1), (0, 1)))  # fmt: skip
+    c = _choose(pmf, (0, 0), 1, old=low)
+    assert c.old is None and c.route.actions == ("E", "act")
+
+
+def test_probabilities_outside_zero_and_one_count_as_zero_and_one() -> None:
+    pmf = np.full((20, 20), 0.05)
+    pmf[3, 4], pmf[12, 12], pmf[10, 11] = 1.3, -0.2, 0.6
+    clipped = np.clip(pmf, 0.0, 1.0)
+    for count in (2, None):
+        got = _choose(pmf, (10, 10), count, config=HS.with_(samples=64))
+        want = _choose(clipped, (10, 10), count, config=HS.with_(samples=64))
+        assert got.route == want.route and got.headline.split(" (p = ")[0] == want.headline.split(" (p = ")[0]
+
+
+def test_a_resolved_or_walled_cell_is_as_good_as_an_empty_one() -> None:
+    p = np.random.default_rng(4).uniform(0.05, 0.3, (20, 20))
+    resolved = np.zeros((20, 20), bool)
+    resolved[10, 11] = resolved[3, 3] = True
+    zero = np.where(resolved, 0.0, p)
+    for count in (None, 3):
+        a = _choose(p, (10, 10), count, resolved=resolved, config=HS.with_(samples=64))
+        b = _choose(zero, (10, 10), count, resolved=resolved, config=HS.with_(samples=64))
+        assert (a.route, a.headline) == (b.route, b.headline)
+        walled = _choose(p, (10, 10), count, walls=resolved, config=HS.with_(samples=64))
+        walled_zero = _choose(zero, (10, 10), count, walls=resolved, config=HS.with_(samples=64))
+        assert (walled.route, walled.headline) == (walled_zero.route, walled_zero.headline)
+
+
+def test_walls_block_the_way_not_the_target_and_a_resolved_goal_drops_the_old_route() -> None:
+    pmf = np.zeros((3, 5))
+    pmf[2, 4] = 1.0
+    walls = np.zeros((3, 5), bool)
+    walls[0, 2] = walls[1, 2] = True
+    c = _choose(pmf, (0, 0), 1, walls=walls)
+    assert c.route.actions == ("S", "S", "E", "E", "E", "E", "act")
+    assert (
+        c.headline == "Act at (2, 4) (in 6 steps): a target there in 100% of the likely layouts (p = 1.00)."
+    )
+    # with walls given, a route to a resolved cell is still dropped
+    goal = np.zeros((3, 5))
+    goal[0, 0] = goal[2, 0] = 1.0
+    resolved = np.zeros((3, 5), bool)
+    resolved[0, 0] = True
+    old = Route(start=(1, 0), actions=("N", "act"), path=((1, 0), (0, 0)))
+    dropped = _choose(goal, (1, 0), 1, old=old, resolved=resolved, walls=walls)
+    assert dropped.old is None and dropped.route.act_cell == (2, 0)
+
+
+def test_a_long_thin_grid_is_walked_to_its_far_end() -> None:
+    pmf = np.zeros((9, 2))
+    pmf[8, 1] = 1.0
+    c = _choose(pmf, (0, 0), 1)
+    assert c.route.act_cell == (8, 1)
+    assert (
+        c.headline == "Act at (8, 1) (in 9 steps): a target there in 100% of the likely layouts (p = 1.00)."
+    )
+
+
+def test_a_known_count_shapes_the_layouts_and_a_large_grid_draws_the_count() -> None:
+    pmf = np.zeros((3, 5))
+    pmf[0, 2] = pmf[2, 2] = pmf[1, 4] = 0.5
+    cfg = HS.with_(samples=64)
+    known = _choose(pmf, (1, 2), 1, config=cfg).headline
+    free = _choose(pmf, (1, 2), None, config=cfg).headline
+    # exactly one target among three even cells: each holds it in a third of the layouts; free, in a half
+    assert (
+        known
+        == "Act at (1, 4) (in 2 steps): a target there in 34% of the likely layouts (p = 0.50); then (0, 2)."
+    )
+    assert (
+        free
+        == "Act at (0, 2) (in 1 step): a target there in 56% of the likely layouts (p = 0.50); then (2, 2)."
+    )
+    # above local_above_cells the layouts come from the window, the count drawn as without one
+    assert _choose(pmf, (1, 2), 1, config=cfg.with_(local_above_cells=10)).headline == free
+
+
+def _other_way(pmf: np.ndarray, cfg: PlannerConfig) -> Route:
+    """The route to the target the fresh plan does not take (two even cells at (0, 2) and (2, 0))."""
+    new = _choose(pmf, (0, 0), 1, config=cfg).route
+    if new.actions[0] == "E":
+        return Route(start=(0, 0), actions=("S", "S", "act"), path=((0, 0), (1, 0), (2, 0)))
+    return Route(start=(0, 0), actions=("E", "E", "act"), path=((0, 0), (0, 1), (0, 2)))
+
+
+@pytest.mark.parametrize(("steps", "line"), [
+    (0, "Route kept: the new one saved only 0.16 actions in the same 64 layouts (margin 5.00)."),
+    (1, "Route kept: the new one's next step saved only 0.06 actions in the same 64 layouts (margin 5.00)."),
+    (2, "Route kept: the new one's next 2 steps saved only 0.12 actions in the same 64 layouts (margin 5.00)."),
+])  # fmt: skip
+def test_the_kept_lines_gain_prices_both_routes_over_the_same_steps(steps: int, line: str) -> None:
+    pmf = np.zeros((3, 3))
+    pmf[0, 2] = pmf[2, 0] = 0.5
+    cfg = HS.with_(samples=64, sample_hysteresis_steps=steps, sample_hysteresis_margin=5.0)
+    assert _choose(pmf, (0, 0), 1, old=_other_way(pmf, cfg), config=cfg).kept_line == line
+
+
+def test_the_margin_adds_the_standard_errors_of_the_paired_difference() -> None:
+    pmf = np.zeros((3, 3))
+    pmf[0, 2] = pmf[2, 0] = 0.5
+    cfg = HS.with_(samples=64, sample_hysteresis_se=10.0, sample_hysteresis_margin=50.0)
+    c = _choose(pmf, (0, 0), 1, old=_other_way(pmf, cfg), config=cfg)
+    assert c.kept_line == (
+        "Route kept: the new one's next step saved only 0.06 actions in the same 64 layouts (margin 52.52)."
+    )
+    # one layout: no standard error to add
+    one = HS.with_(samples=1, sample_hysteresis_se=10.0, sample_hysteresis_margin=50.0)
+    line = _choose(pmf, (0, 0), 1, old=_other_way(pmf, one), config=one).kept_line
+    assert line is not None and line.endswith("in the same 1 layouts (margin 50.00).")
+    # two layouts: there is one
+    two = HS.with_(samples=2, sample_hysteresis_se=10.0, sample_hysteresis_margin=50.0)
+    line = _choose(pmf, (0, 0), 1, old=_other_way(pmf, two), config=two).kept_line
+    assert line is not None and "in the same 2 layouts" in line and not line.endswith("(margin 50.00).")
