@@ -560,3 +560,29 @@ def test_the_margin_adds_the_standard_errors_of_the_paired_difference() -> None:
     two = HS.with_(samples=2, sample_hysteresis_se=10.0, sample_hysteresis_margin=50.0)
     line = _choose(pmf, (0, 0), 1, old=_other_way(pmf, two), config=two).kept_line
     assert line is not None and "in the same 2 layouts" in line and not line.endswith("(margin 50.00).")
+
+
+def test_no_layouts_cost_nothing_and_plan_nothing() -> None:
+    empty = Layouts([], (3, 3), detonation_cost=20.0)
+    assert empty.costs(empty.start((1, 1))).tolist() == []
+    route, cost = plan_route(empty, (1, 1), np.ones((3, 3), bool), max_steps=9)
+    assert (route.start, route.actions, route.path, cost) == ((1, 1), (), ((1, 1),), 0.0)
+
+
+def test_a_finished_walker_costs_its_actions_and_no_steps_cost_the_start() -> None:
+    lay = _layouts([[(1, 1)]])
+    done = lay.acted(lay.start((1, 1)))
+    route, cost = plan_route(lay, (1, 1), np.ones((3, 3), bool), max_steps=9, walker=done)
+    assert (route.start, route.actions, cost) == ((1, 1), (), 1.0)
+    route, cost = plan_route(_layouts([[(0, 2)]]), (0, 0), np.ones((3, 3), bool), max_steps=0)
+    assert (route.actions, route.path, cost) == ((), ((0, 0),), 1.0 + 2.0)
+
+
+def test_the_risky_pass_is_not_charged_where_the_person_stands_and_counts_at_a_detonation_cost_of_one() -> (
+    None
+):
+    per = [[(0, 1)]] + [[(2, 2)]] * 29
+    lay = _layouts(per, pass_risk=0.5)
+    assert lay.costs(lay.start((0, 1)))[0] == 0 + 1 + 0  # standing on it: no pass risk
+    one = _layouts([[(0, 1)]] + [[(2, 2)]] * 2, pass_risk=0.5, detonation_cost=1.0)  # share 1/3 < 1/1
+    assert one.costs(one.moved(one.start((0, 0)), (0, 1)))[0] == 1 + 1 + 0 + 0.5 * 1.0

@@ -240,3 +240,24 @@ def test_huge_odds_do_not_overflow_the_counts_weights() -> None:
     out = sample_any_count(np.full(30, 1.0 - 2e-9), 1, grid)  # type: ignore[arg-type]
     assert grid.pvals is not None and np.all(np.isfinite(grid.pvals)) and grid.pvals[-1] == pytest.approx(1.0)
     assert list(out) == [24]
+
+
+def test_exactly_one_billionth_below_one_is_certain() -> None:
+    edge = 1.0 - 1e-9
+    with pytest.raises(PlanningError) as err:
+        sample_exact(np.array([edge, edge]), 1, 4, Grid([]))  # type: ignore[arg-type]
+    assert str(err.value) == "2 cells are certain to hold a target, more than the 1 left"
+    got = sample_exact(np.array([edge, 0.5]), 2, 4, Grid([_even(4)]))  # type: ignore[arg-type]
+    assert got.tolist() == [[0, 1]] * 4  # certain once, not also drawn
+
+
+def test_huge_odds_are_scaled_before_the_polynomials() -> None:
+    # 50 cells at odds 5e8 each, 40 targets: unscaled, e_40 would be about 1e360 (overflow)
+    n = 8
+    got = sample_exact(np.full(50, 1.0 - 2e-9), 40, n, Grid([_even(n)] * 40))  # type: ignore[arg-type]
+    assert got.shape == (n, 40) and np.all(np.diff(got, axis=1) > 0) and got.max() < 50
+
+
+def test_a_random_number_of_exactly_zero_still_places_every_target() -> None:
+    got = sample_exact(np.array([0.3, 0.6, 0.2, 0.5]), 2, 1, Grid([np.zeros(1), np.zeros(1)]))  # type: ignore[arg-type]
+    assert got.tolist() == [[2, 3]]  # the last cells that can still hold the targets left
