@@ -77,6 +77,31 @@ _NO_REPLACE = (
 _ZEROS_F64 = "np.zeros without dtype=float64: float64 is np.zeros' default"
 _WALL_WEIGHT = "the weight given to walls is never read: only the open cells share the targets"
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
+_WARM = (
+    "a warm start changed, dropped or not kept for the next turn: the solvers reach the same optimum from any start "
+    "(policy iteration exactly, value iteration to its tol), so only the number of iterations changes (speed); "
+    "judged, not proven: policy iteration keeps the start policy's action on an exact tie"
+)
+_GUESS_WORK = "the work counters of a warm start (iterations, sweeps): never read"
+_NEVER_EMPTY = "a plan's grid has at least two cells, so the information gain is never empty"
+_NO_WALLS = "an all-open walls mask (a mission without an area) plans exactly as no walls"
+_STRICT = "zip(strict=...) of lists that always have one entry per group: the length check never fires"
+_LAYOUT_CACHE = "the per-cell bit cache: a bit computed again is the same array (speed, not behaviour)"
+_DEFAULT_INT = "numpy's default dtype for Python ints is int64 (and float64 for zeros): the same values"
+_F64_CALLER = "np.asarray without dtype=float64: every caller passes float64 already (Layouts.draw, choose)"
+_BOOL_CALLER = "np.asarray without dtype=bool: resolved and walls are bool arrays (the belief's mask, the mission's walls)"
+_NEVER_NO_LAYOUT = (
+    "at least one layout is always drawn (config.samples >= 1), so the paired difference is never empty"
+)
+_ONCE = (
+    "the walker's masks at the cell it stands on: a route enters each cell once (it never steps back onto its "
+    "cells), so no target there is resolved yet and the masks change nothing"
+)
+_UNREAD = "an entry or column never read"
+_TWO_OPT_NO_GAIN = (
+    "a 2-opt candidate with j <= i walks the same order (j = i) or repeats cells (j < i), never shorter by the "
+    "triangle inequality, so it is never taken"
+)
 
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
 EQUIVALENT: dict[str, str] = {
@@ -193,6 +218,115 @@ EQUIVALENT: dict[str, str] = {
     "mission.rules.x_legal_actions__mutmut_5": _TRUTH_ONLY,
     "mission.rules.x_legal_actions__mutmut_13": _TRUTH_ONLY,
     "mission.rules.x_legal_actions__mutmut_15": _TRUTH_ONLY,
+    "planner.step.x_plan_step__mutmut_30": _NO_WALLS,
+    "planner.step.x__mdp_route__mutmut_79": "rollout_route never reads its mdp argument (it follows the policy)",
+    "planner.step.x__mdp_route__mutmut_132": "float('-INF'): float() reads the name case-insensitively",
+    "planner.step.x__mdp_route__mutmut_134": "kept = None for False: read only as a truth value (explain's `if kept`)",
+    "planner.step.x__guidance__mutmut_30": "the memory's route is a Route or None (plan_arrays stores nothing else)",
+    "planner.step.x__guidance__mutmut_32": "kept_line = '' for None: read only as `kept_line or the default line`",
+    "planner.step.x_mars_value__mutmut_60": _NEVER_EMPTY,
+    "planner.step.x_mars_value__mutmut_61": "astype(None) is astype(float64), numpy's default",
+    "planner.step.x_mars_value__mutmut_65": _NEVER_EMPTY,
+    **{f"planner.step.x__guess__mutmut_{i}": _GUESS_WORK for i in (73, 74, 79, 80)},
+    **{
+        f"planner.step.x__guess__mutmut_{i}": _WARM
+        for i in (20, 22, 23, 33, 35, 37, 38, 39, 44, 51, 53, 54, 55, 56, 57, 58, 62, 66, 71, 72)
+    },
+    **{f"planner.step.x__legs__mutmut_{i}": _WARM for i in (23, 35, 47)},
+    **{f"planner.step.x__local_leg__mutmut_{i}": _WARM for i in (22, 23, 31, 35, 40)},
+    **{f"planner.step.x__mars_legs__mutmut_{i}": _WARM for i in (36, 37, 38, 39, 40, 41, 42, 56, 61)},
+    **{f"planner.step.x__mdp_route__mutmut_{i}": _WARM for i in (34, 42, 48, 54, 56, 60, 63, 66)},
+    "planner.step.x_plan_arrays__mutmut_19": "abs(goals_left - k) <= 1e-6 for < 1e-6: no float lies exactly 1e-6 "
+    "from a whole number k >= 1 (the difference is exact there, and 1e-6 is no multiple of the float spacing), "
+    "and holding the PMF to k = 0 changes nothing",
+    "planner.sampling.x_sample_any_count__mutmut_3": _F64_CALLER,
+    "planner.sampling.x_sample_any_count__mutmut_5": _F64_CALLER,
+    "planner.tour.x_heuristic_order__mutmut_18": "the start is an int64 array already (TourTable converts it)",
+    "planner.tour.x_heuristic_order__mutmut_20": "the start is an int64 array already (TourTable converts it)",
+    "planner.tour.x_heuristic_order__mutmut_24": "cur = -2 for -1: only cur < 0 is read before the first pick",
+    "planner.tour.x_heuristic_order__mutmut_50": _FALSY,
+    "planner.tour.x_heuristic_order__mutmut_53": "range(k + 1) for range(k - 1): the extra i have empty j ranges",
+    "planner.tour.x_heuristic_order__mutmut_57": _TWO_OPT_NO_GAIN,
+    "planner.tour.x_heuristic_order__mutmut_59": _TWO_OPT_NO_GAIN,
+    "planner.tour.x_heuristic_order__mutmut_76": _DEFAULT_INT,
+    "planner.tour.x_heuristic_order__mutmut_78": _DEFAULT_INT,
+    **{f"planner.hindsight.x\u01c1Layouts\u01c1acted__mutmut_{i}": _STRICT for i in (10, 13, 14)},
+    **{f"planner.hindsight.x\u01c1Layouts\u01c1moved__mutmut_{i}": _STRICT for i in (11, 15, 16)},
+    **{f"planner.hindsight.x\u01c1Layouts\u01c1start__mutmut_{i}": _DEFAULT_INT for i in (9, 12, 15, 17)},
+    **{f"planner.hindsight.x\u01c1Layouts\u01c1_bit__mutmut_{i}": _LAYOUT_CACHE for i in (9, 10, 24)},
+    "planner.hindsight.x\u01c1Layouts\u01c1_bit__mutmut_19": _DEFAULT_INT,
+    "planner.hindsight.x\u01c1Layouts\u01c1draw__mutmut_11": _F64_CALLER,
+    "planner.hindsight.x\u01c1Layouts\u01c1draw__mutmut_13": _F64_CALLER,
+    "planner.hindsight.x\u01c1Layouts\u01c1draw__mutmut_108": "reshape(None) keeps the shape: the PMF is (rows, cols)",
+    "planner.hindsight.x_next_act__mutmut_10": "None for False in a bool array is False",
+    "planner.hindsight.x_next_act__mutmut_11": "the act cell left open: the walker has acted there, so no layout has "
+    "a target left on it and the route does not act there again",
+    "planner.hindsight.x_choose__mutmut_21": "np.asarray without dtype=float64: the values reach Layouts.draw, which "
+    "converts them to float64 the same",
+    "planner.hindsight.x_choose__mutmut_23": "np.asarray without dtype=float64: the values reach Layouts.draw, which "
+    "converts them to float64 the same",
+    **{f"planner.hindsight.x_choose__mutmut_{i}": _BOOL_CALLER for i in (29, 31, 35, 37)},
+    "planner.hindsight.x_choose__mutmut_134": _NEVER_NO_LAYOUT,
+    "planner.hindsight.x_choose__mutmut_136": _NEVER_NO_LAYOUT,
+    **{f"planner.sampling.x_suffix_esp__mutmut_{i}": _ZEROS_F64 for i in (6, 8, 47, 49, 77, 79)},
+    "planner.sampling.x_suffix_esp__mutmut_16": "k == 0 and n == 0: with k = 0 or n = 0 the loops that follow set "
+    "nothing, the table stays (1, 0, ...)",
+    "planner.sampling.x_suffix_esp__mutmut_53": _UNREAD,
+    "planner.sampling.x_suffix_esp__mutmut_56": "the power sums' column 0 is never read (t runs from 1)",
+    "planner.sampling.x_suffix_esp__mutmut_84": "the t = 0 term is out[:, j] * power[:, 0]: both still 0 then",
+    "planner.sampling.x_suffix_esp__mutmut_96": "(-1)**(t+1) == (-1)**(t-1) for every integer t",
+    "planner.sampling.x_suffix_esp__mutmut_111": "axis=0 is ufunc.accumulate's default",
+    "planner.sampling.x__split__mutmut_25": "the scale of no odds at all is never used",
+    "planner.sampling.x__draw__mutmut_29": "side='left' is searchsorted's default",
+    "planner.sampling.x__draw__mutmut_36": "the lower clip never acts: the threshold is below col[pos] and the "
+    "column is non-increasing, so the first target is at pos or after",
+    "planner.sampling.x__with_sure__mutmut_16": "np.sort's default axis is the last, axis 1 here",
+    "planner.sampling.x_sample_exact__mutmut_3": _F64_CALLER,
+    "planner.sampling.x_sample_exact__mutmut_5": _F64_CALLER,
+    **{
+        f"planner.tour.x\u01c1TourTable\u01c1__init____mutmut_{i}": _DEFAULT_INT
+        for i in (3, 5, 48, 52, 55, 87)
+    },
+    "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_51": "NaN for inf where the table starts: those entries "
+    "(a target outside its subset) are never read",
+    "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_57": _UNREAD,
+    "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_62": _UNREAD,
+    "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_89": _DEFAULT_INT,
+    **{
+        f"planner.tour.x\u01c1TourTable\u01c1walk__mutmut_{i}": _DEFAULT_INT
+        for i in (10, 12, 20, 22, 26, 28, 30)
+    },
+    "planner.tour.x\u01c1TourTable\u01c1walk__mutmut_36": "every target counted inside the mask: the table holds "
+    "inf for a target outside it, which the min never picks",
+    "planner.tour.x\u01c1TourTable\u01c1walk__mutmut_49": "astype(None) of the 0/1 mask: floats, read as truth values",
+    "planner.hindsight.x\u01c1Layouts\u01c1moved__mutmut_4": "enter_cost >= 0 for > 0: at 0 the charge is 0 times "
+    "the layouts",
+    "planner.hindsight.x__popcount__mutmut_1": "k == 12 through the general branch: the same counts",
+    "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_15": _F64_CALLER,
+    "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_17": _F64_CALLER,
+    "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_25": "float zeros for the commits without a PMF: read "
+    "with bool(), 0.0 is False",
+    "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_27": "float zeros for the commits without a PMF: read "
+    "with bool(), 0.0 is False",
+    "planner.hindsight.x\u01c1Layouts\u01c1_bit__mutmut_21": _DEFAULT_INT,
+    "planner.hindsight.x\u01c1Layouts\u01c1costs__mutmut_4": _DEFAULT_INT,
+    "planner.hindsight.x\u01c1Layouts\u01c1costs__mutmut_6": _DEFAULT_INT,
+    **{f"planner.hindsight.x\u01c1Layouts\u01c1costs__mutmut_{i}": _STRICT for i in (13, 17, 18)},
+    **{
+        f"planner.hindsight.x__moves_from__mutmut_{i}": "zip(strict=...) of MOVES and MOVE_DELTAS: both have four"
+        for i in (4, 7, 8)
+    },
+    "planner.hindsight.x\u01c1Layouts\u01c1_passing__mutmut_10": _ONCE,
+    "planner.hindsight.x\u01c1Layouts\u01c1_passing__mutmut_12": _ONCE,
+    "planner.hindsight.x\u01c1Layouts\u01c1_passing__mutmut_14": "a share of 0 made risky: the charge is times the "
+    "layouts with a target there, none",
+    "planner.hindsight.x_plan_route__mutmut_30": "the current cell is path[-1] and never earlier on the path",
+    "planner.hindsight.x_plan_route__mutmut_32": _ONCE,
+    "planner.hindsight.x_plan_route__mutmut_34": _ONCE,
+    "planner.hindsight.x_plan_route__mutmut_64": "sc < lowest + 1e-9 for <=: the lowest always passes (costs are far "
+    "below 1e7, where adding 1e-9 would be lost)",
+    "planner.step.x_plan_arrays__mutmut_27": "np.where(resolved, None, pmf): None becomes NaN in float64, which "
+    "condition_on_count leaves out (p > 0 is False) exactly as it does 0",
 }
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}

@@ -439,6 +439,7 @@ def test_the_sampling_window_radii_axes_and_edges() -> None:
     assert _sampling_window(np.full((10, 200), 0.001), (5, 100), 6.0) == (0, 10, 36, 165)
     assert _sampling_window(np.full((200, 10), 0.001), (100, 5), 6.0) == (36, 165, 0, 10)
     assert _sampling_window(np.full((10, 201), 0.001), (5, 100), 6.0) == (0, 10, 36, 165)
+    assert _sampling_window(np.full((201, 10), 0.001), (100, 5), 6.0) == (36, 165, 0, 10)
 
 
 def test_an_old_route_off_a_non_square_grid_is_dropped() -> None:

@@ -156,3 +156,28 @@ def test_pinned_heuristic_orders_are_two_opt_optima(
         for j in range(i + 1, k)
     )
     assert heuristic_order(t, np.array(start)).dtype == np.int64
+
+
+def test_without_a_start_the_heuristic_orders_from_the_corner() -> None:
+    cells = [
+        (0, 1),
+        (1, 1),
+        (3, 2),
+        (2, 1),
+        (3, 0),
+        (2, 3),
+        (4, 2),
+        (3, 4),
+        (1, 2),
+        (0, 2),
+        (0, 5),
+        (5, 1),
+        (0, 0),
+    ]
+    t = np.array([cells], dtype=np.int64)
+    table = TourTable(t)
+    assert not table.exact
+    corner = heuristic_order(t[0], np.array([0, 0])).tolist()
+    assert table.order[0].tolist() == corner
+    assert corner != heuristic_order(t[0], np.array([1, 0])).tolist()
+    assert corner != heuristic_order(t[0], np.array([0, 1])).tolist()
