@@ -215,7 +215,10 @@ def test_a_slow_client_is_resynced_and_never_stalls_the_others(tmp_path: Path) -
     slow = None
     try:
         grid = {"rows": 100, "cols": 100, "cell_size_m": 2, "origin_lat_deg": 10, "origin_lon_deg": 10}
-        mid = new_mission(live, grid=grid, simulation=None, expected_targets=20, drones=1)
+        # the cheapest planners: this test is about the stream, and 30 re-plans of a 100 x 100 grid by the default
+        # planner took over 60 s in a loaded full run
+        mid = new_mission(live, grid=grid, simulation=None, expected_targets=20, drones=1, guidance="mars",
+                          drone_planner="lawnmower")
         slow = StalledClient(live.ws_url(mid))
         with connect(live.ws_url(mid), max_size=None) as fast:
             recv(fast)
