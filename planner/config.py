@@ -92,6 +92,13 @@ class PlannerConfig:
     sample_hysteresis_margin: float = 0.1
     sample_hysteresis_se: float = 0.0
     sample_hysteresis_steps: int = 1
+    #: a stronger hysteresis while no act cell is likely: when neither route's act cell has a target in
+    #: ``sample_unlikely_share`` of the layouts or more (exploring: on a large grid few cells have been read, and
+    #: the route's act cell is whichever nearly empty cell the layouts' walks pass first), the margin is at least
+    #: ``sample_hysteresis_unlikely`` actions (0: no stronger margin; 1 helped on 32 x 32 grids and changed
+    #: nothing measurable on the study game, docs/planner.md, but is not the default)
+    sample_hysteresis_unlikely: float = 0.0
+    sample_unlikely_share: float = 0.05
     #: the look-ahead drone's discount of its second leg (squared for the third)
     lookahead_gamma: float = 0.8
     #: weight of the discounted best cell anywhere at the end of the second leg
@@ -136,7 +143,7 @@ class PlannerConfig:
         if not 0.0 <= self.lookahead_gamma < 1.0:
             raise ConfigError("lookahead_gamma", f"must be in [0, 1), got {self.lookahead_gamma}")
         for name in ("hysteresis_margin", "sample_hysteresis_margin", "sample_hysteresis_se",
-                     "sample_hysteresis_steps"):
+                     "sample_hysteresis_steps", "sample_hysteresis_unlikely", "sample_unlikely_share"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
 

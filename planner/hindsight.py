@@ -345,6 +345,10 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
         gain = float(diff.mean()) if diff.size else 0.0
         noise = config.sample_hysteresis_se * float(diff.std(ddof=1)) / np.sqrt(diff.size) if diff.size > 1 else 0.0
         margin = config.sample_hysteresis_margin + noise
+        if config.sample_hysteresis_unlikely > margin and not any(
+                r.act_cell is not None and layouts.share(r.act_cell) >= config.sample_unlikely_share
+                for r in (old, new)):
+            margin = config.sample_hysteresis_unlikely  # exploring: neither act cell is likely
         if gain <= margin:
             route, kept = old, True
             what = "one" if not steps else "one's next step" if steps == 1 else f"one's next {steps} steps"

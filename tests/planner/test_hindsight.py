@@ -164,6 +164,35 @@ def test_the_margin_keeps_a_route_a_fresh_plan_would_not_take() -> None:
     assert kept_by_margin > 0
 
 
+def test_while_no_act_cell_is_likely_the_stronger_margin_keeps_the_route() -> None:
+    # the person on a cleared cell, two faint cells three steps west and east, nothing likely anywhere (count
+    # unknown): exploring. A reading that makes the east one a little likelier turns a fresh plan east; the
+    # everyday margin alone (0.1, the default) follows it, a stronger margin for this case keeps going west and
+    # says so
+    held_cfg = HS.with_(sample_hysteresis_unlikely=1.0)
+    loose = HS.with_(sample_hysteresis_unlikely=0.0)
+    pmf = np.full((5, 9), 0.002)
+    pmf[2, 4] = 0.0
+    pmf[2, 1] = pmf[2, 7] = 0.04
+    first = _plan(pmf, (2, 4), 1, seed=(), known=False, config=loose)
+    assert first.guidance.act_cell == (2, 1)
+    assert _plan(pmf, (2, 4), 1, seed=(), known=False, config=held_cfg).guidance.act_cell == (2, 1)
+    for east in (0.12, 0.4):
+        pmf2 = pmf.copy()
+        pmf2[2, 7] = east
+        follows = _plan(pmf2, (2, 4), 1, memory=first.memory, seed=(), known=False, config=loose).guidance
+        held = _plan(pmf2, (2, 4), 1, memory=first.memory, seed=(), known=False, config=held_cfg).guidance
+        assert follows.act_cell != (2, 1) and follows.changed
+        assert held.act_cell == (2, 1) and not held.changed
+        assert any(line.startswith("Route kept") and "(margin 1.00)" in line for line in held.explanation)
+    # a likely cell appears in the east: the stronger margin no longer applies, and the route switches
+    pmf3 = pmf.copy()
+    pmf3[2, 7] = 0.95
+    for cfg in (loose, held_cfg):
+        moved = _plan(pmf3, (2, 4), 1, memory=first.memory, seed=(), known=False, config=cfg).guidance
+        assert moved.act_cell == (2, 7) and moved.changed
+
+
 def test_hysteresis_with_the_standard_error_term_survives_fresh_draws() -> None:
     # fresh layouts every plan (another sample seed) make a 50/50 choice flip by sampling noise alone; the
     # standard-error term of the paired difference keeps the route
@@ -191,7 +220,8 @@ def test_plan_steps_on_the_same_belief_draw_the_same_layouts() -> None:
         assert (again.actions, again.explanation) == (first.actions, first.explanation)
 
 
-@pytest.mark.parametrize("field", ["sample_hysteresis_margin", "sample_hysteresis_se", "sample_hysteresis_steps"])
+@pytest.mark.parametrize("field", ["sample_hysteresis_margin", "sample_hysteresis_se", "sample_hysteresis_steps",
+                                   "sample_hysteresis_unlikely", "sample_unlikely_share"])
 def test_a_negative_hysteresis_setting_is_refused_by_name(field: str) -> None:
     with pytest.raises(ConfigError) as exc:
         HS.with_(**{field: -1})
