@@ -331,8 +331,10 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
                            pass_risk=config.sample_pass_risk,
                            whole_grid_cells=config.local_above_cells)
     new, _ = plan_route(layouts, person, open_cells, max_steps=max_steps, walls=walls)
-    if old is not None and (old.start != person or (old.act_cell is not None and not open_cells[old.act_cell])
+    # an old route that no longer fits is dropped (its cells bounds-checked before any is looked up)
+    if old is not None and (old.start != person
                             or not all(0 <= r < shape[0] and 0 <= c < shape[1] for r, c in old.path)
+                            or (old.act_cell is not None and not open_cells[old.act_cell])
                             or (walls is not None and any(bool(walls[c]) for c in old.path[1:]))
                             or not old.actions):
         old = None
