@@ -119,6 +119,8 @@ def _ordered_walk(targets: IntArray, order: IntArray, mask: int, to: FloatArray)
 def heuristic_order(targets: IntArray, start: IntArray) -> IntArray:
     """An order of ``targets`` ``(k, 2)`` for an open walk from ``start``: nearest neighbour, then 2-opt."""
     k = int(targets.shape[0])
+    if k == 0:
+        return np.zeros(0, dtype=np.int64)  # nothing to visit
     d = manhattan(targets[:, None, :], targets[None, :, :])
     left = set(range(k))
     here_d = manhattan(targets, np.asarray(start, dtype=np.int64)[None, :])
