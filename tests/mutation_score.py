@@ -88,7 +88,9 @@ _NO_WALLS = "an all-open walls mask (a mission without an area) plans exactly as
 _STRICT = "zip(strict=...) of lists that always have one entry per group: the length check never fires"
 _LAYOUT_CACHE = "the per-cell bit cache: a bit computed again is the same array (speed, not behaviour)"
 _DEFAULT_INT = "numpy's default dtype for Python ints is int64 (and float64 for zeros): the same values"
-_F64_CALLER = "np.asarray without dtype=float64: every caller passes float64 already (Layouts.draw, choose)"
+_F64_CALLER = (
+    "np.asarray without dtype=float64: every caller passes float64 already (Layouts.draw, choose, mars_value)"
+)
 _BOOL_CALLER = "np.asarray without dtype=bool: resolved and walls are bool arrays (the belief's mask, the mission's walls)"
 _NEVER_NO_LAYOUT = (
     "at least one layout is always drawn (config.samples >= 1), so the paired difference is never empty"
@@ -301,6 +303,13 @@ EQUIVALENT: dict[str, str] = {
     "planner.tour.x\u01c1TourTable\u01c1walk__mutmut_49": "astype(None) of the 0/1 mask: floats, read as truth values",
     "planner.hindsight.x\u01c1Layouts\u01c1moved__mutmut_4": "enter_cost >= 0 for > 0: at 0 the charge is 0 times "
     "the layouts",
+    **{
+        f"planner.lookahead.x_best_two_leg__mutmut_{i}": "np.asarray(walls) without dtype=bool: the mask is read "
+        "only through np.where and truth values, which 0/1 give alike"
+        for i in (19, 21)
+    },
+    **{f"planner.lookahead.x_best_two_leg__mutmut_{i}": _F64_CALLER for i in (25, 27)},
+    **{f"planner.lookahead.x_cone_max__mutmut_{i}": _F64_CALLER for i in (11, 13)},
     "planner.hindsight.x__popcount__mutmut_1": "k == 12 through the general branch: the same counts",
     "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_15": _F64_CALLER,
     "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_17": _F64_CALLER,
