@@ -157,7 +157,11 @@ def explain(*, route_actions: Sequence[str], path: Sequence[Cell], act_cell: Cel
     if headline is not None:
         lines.append(headline)
     elif act_cell is not None:
-        lines.append(f"Go to {_fmt(act_cell)} ({steps} steps) and act there: p = {pmf[act_cell]:.2f}.")
+        if steps == 0:
+            lines.append(f"Act here, at {_fmt(act_cell)}: p = {pmf[act_cell]:.2f}.")
+        else:
+            walk = "1 step" if steps == 1 else f"{steps} steps"
+            lines.append(f"Go to {_fmt(act_cell)} ({walk}) and act there: p = {pmf[act_cell]:.2f}.")
     elif route_actions:
         lines.append(f"Move {' '.join(route_actions[:6])}: no cell is worth acting on yet.")
     else:

@@ -91,7 +91,7 @@ def test_act_here_says_where_how_many_steps_and_the_probability_there() -> None:
         "Unscanned or uncertain on the way: (0, 2).",
     )
     assert _explain(route_actions=("act",), path=((1, 3),), act_cell=(1, 3)) == (
-        "Go to (1, 3) (0 steps) and act there: p = 0.90.",
+        "Act here, at (1, 3): p = 0.90.",
     )
 
 
@@ -123,7 +123,7 @@ def test_a_changed_route_names_the_old_goal_and_its_probability_now() -> None:
         route_actions=("N", "act"), path=((1, 3), (0, 3)), act_cell=(0, 3), changed=True, old_act_cell=(2, 2)
     )
     assert lines == (
-        "Go to (0, 3) (1 steps) and act there: p = 0.10.",
+        "Go to (0, 3) (1 step) and act there: p = 0.10.",
         "Changed from (2, 2) (now p = 0.01).",
         "Unscanned or uncertain on the way: (0, 3).",
     )
@@ -133,11 +133,11 @@ def test_a_changed_route_to_the_same_goal_says_so() -> None:
     lines = _explain(
         route_actions=("act",), path=((1, 3),), act_cell=(1, 3), changed=True, old_act_cell=(1, 3)
     )
-    assert lines == ("Go to (1, 3) (0 steps) and act there: p = 0.90.", "Same goal, a better way there.")
+    assert lines == ("Act here, at (1, 3): p = 0.90.", "Same goal, a better way there.")
 
 
 def test_no_change_line_without_a_change_or_without_an_old_goal() -> None:
-    head = ("Go to (1, 3) (0 steps) and act there: p = 0.90.",)
+    head = ("Act here, at (1, 3): p = 0.90.",)
     # not changed, although the old goal differs: nothing to say
     assert _explain(route_actions=("act",), path=((1, 3),), act_cell=(1, 3), old_act_cell=(2, 2)) == head
     assert _explain(route_actions=("act",), path=((1, 3),), act_cell=(1, 3), old_act_cell=(1, 3)) == head
@@ -153,7 +153,7 @@ def test_no_change_line_without_a_change_or_without_an_old_goal() -> None:
 def test_a_kept_route_says_why_in_its_own_words_or_the_planners() -> None:
     lines = _explain(route_actions=("act",), path=((1, 3),), act_cell=(1, 3), kept=True)
     assert lines == (
-        "Go to (1, 3) (0 steps) and act there: p = 0.90.",
+        "Act here, at (1, 3): p = 0.90.",
         "Route kept: the alternative was not better by the margin.",
     )
     lines = _explain(
@@ -198,7 +198,7 @@ def test_each_change_is_a_line_with_its_cell_probabilities_and_cause_in_order() 
         changes=changes,
     )
     assert lines == (
-        "Go to (1, 3) (0 steps) and act there: p = 0.90.",
+        "Act here, at (1, 3): p = 0.90.",
         "Changed from (2, 2) (now p = 0.01).",
         "(1, 3) 0.50 -> 0.90: drone 1 read present x2.",
         "(2, 2) 0.25 -> 0.01: you acted: empty.",

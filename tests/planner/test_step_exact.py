@@ -509,7 +509,7 @@ def test_with_a_known_count_the_mars_planner_plans_on_the_pmf_held_to_it() -> No
     assert (plan.guidance.actions, plan.robot_legs) == (actions, legs)
     # the explanation quotes the belief's own probabilities, not the held ones
     line = _arrays(TWO_LEFT, person=(0, 0), drones={}, config=cfg, known=True).guidance.explanation[0]
-    assert line == "Go to (0, 1) (1 steps) and act there: p = 0.05."
+    assert line == "Go to (0, 1) (1 step) and act there: p = 0.05."
     assert f"{condition_on_count(TWO_LEFT, 2)[0, 1]:.2f}" != "0.05"
 
 
