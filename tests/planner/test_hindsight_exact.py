@@ -277,11 +277,11 @@ def test_an_old_route_that_no_longer_fits_is_dropped() -> None:
     assert _choose(pmf, (0, 0), 1, old=old, resolved=resolved).old is None
     off = Route(start=(0, 0), actions=("N", "act"), path=((0, 0), (-1, 0)))
     assert _choose(pmf, (0, 0), 1, old=off).old is None
-    # (an act cell off the grid would fail on the open-cells lookup before the bounds check: only a path that
-    # leaves the grid and comes back is tried here)
     off_east = Route(start=(0, 0), actions=("E", "E", "E", "W", "act"),
                      path=((0, 0), (0, 1), (0, 2), (0, 3), (0, 2)))  # fmt: skip
     assert _choose(pmf, (0, 0), 1, old=off_east).old is None
+    acts_off = Route(start=(0, 0), actions=("E", "E", "E", "act"), path=((0, 0), (0, 1), (0, 2), (0, 3)))
+    assert _choose(pmf, (0, 0), 1, old=acts_off).old is None  # its act cell off the grid (14ebe1d)
     walls = np.zeros((3, 3), bool)
     walls[0, 1] = True
     assert _choose(pmf, (0, 0), 1, old=old, walls=walls).old is None

@@ -47,6 +47,8 @@ def test_nothing_left_or_no_target_is_a_walk_of_zero() -> None:
     empty = TourTable(np.zeros((3, 0, 2), dtype=np.int64))
     assert empty.k == 0 and empty.full == 0
     assert empty.walk(np.array([1, 1]), np.array([0, 0, 0])).tolist() == [0.0, 0.0, 0.0]
+    heuristic = TourTable(np.zeros((2, 0, 2), dtype=np.int64), exact=False)  # (d545668)
+    assert heuristic.walk(np.array([1, 1]), np.array([0, 0])).tolist() == [0.0, 0.0]
 
 
 @pytest.mark.parametrize("shape", [(2, 3), (2, 3, 3), (2, 3, 1), (1, 2, 2, 2)])
