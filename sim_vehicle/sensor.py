@@ -52,13 +52,19 @@ class NoisySensor:
 
 
 class PassTracker:
-    """Decides which cells are read as the vehicle moves (one reading per cell per pass)."""
+    """Decides which cells are read as the vehicle moves (one reading per cell per pass).
+
+    It is asked at every physics step (40 a tick per vehicle at 100x); the cell of the last position asked is
+    kept, so a vehicle hovering on its waypoint (between two legs, most of a live mission) costs no projection.
+    """
 
     def __init__(self, grid: Grid, *, survey_alt_m: float, alt_tol_m: float) -> None:
         self.grid = grid
         self.survey_alt_m = float(survey_alt_m)
         self.alt_tol_m = float(alt_tol_m)
         self._cell: tuple[int, int] | None = None
+        self._at: tuple[float, float] | None = None  # the last position looked up, and its cell
+        self._at_cell: tuple[int, int] | None = None
 
     def reset(self) -> None:
         self._cell = None
@@ -68,7 +74,9 @@ class PassTracker:
         if not sensing or abs(rel_alt_m - self.survey_alt_m) > self.alt_tol_m:
             self._cell = None
             return None
-        cell = self.grid.cell_of(lat_deg, lon_deg)
+        if self._at != (lat_deg, lon_deg):
+            self._at, self._at_cell = (lat_deg, lon_deg), self.grid.cell_of(lat_deg, lon_deg)
+        cell = self._at_cell
         if cell == self._cell:
             return None
         self._cell = cell

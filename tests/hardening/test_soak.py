@@ -131,6 +131,7 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
         here = (0, 0)
         moves = 0
         stored = 0
+        progress: list[tuple[float, ...]] = []
         while (sim_s := min(fleet.status(s).sim_time_s for s in fleet.vehicles)) < FLIGHT_S or stored < MIN_READINGS:
             assert time.monotonic() - t0 < DEADLINE_WALL_S, f"only {sim_s:.0f} sim s flown, {stored} readings stored"
             stored = serve.http.get(f"/api/v1/missions/{MID}").json()["readings"]
@@ -139,6 +140,12 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
                 here = (here[0] + (1 if step == "S" else -1), here[1])
             moves += 1
             samples.append((time.monotonic() - t0, sim_s, proc.memory_info().rss))
+            if not progress or samples[-1][0] - progress[-1][0] >= 10:  # a timeline, printed if it fails
+                progress.append((samples[-1][0], sim_s, sum(v.readings_made for v in fleet.vehicles.values()), stored,
+                                 sum(len(v.detections) for v in fleet.vehicles.values()), fleet.datagrams_in,
+                                 fleet.datagrams_out, sum(proc.cpu_times()[:2])))
+                print("wall {:.0f} s, sim {:.0f} s, readings made {:.0f}, stored {:.0f}, unacknowledged {:.0f}, fleet "
+                      "datagrams in {:.0f} out {:.0f}, service CPU {:.1f} s".format(*progress[-1]), flush=True)
             time.sleep(0.5)
         wall_s = time.monotonic() - t0
         loop.run(streams.end_churn(), timeout_s=120)

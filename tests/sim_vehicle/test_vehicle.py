@@ -240,6 +240,35 @@ def test_every_cell_flown_over_at_survey_altitude_is_read_once_and_resent_until_
     assert of_type(h.run(2.0), "MARS_DETECTION") == [] and len(v.detections) == 0
 
 
+class _CountingGrid:
+    """The grid, counting the projections asked of it."""
+
+    def __init__(self) -> None:
+        self.lookups = 0
+
+    def cell_of(self, lat_deg: float, lon_deg: float) -> tuple[int, int] | None:
+        self.lookups += 1
+        return GRID.cell_of(lat_deg, lon_deg)
+
+
+def test_a_hovering_vehicle_is_not_projected_again_at_every_physics_step() -> None:
+    """The soak's fleet spent half its event loop projecting the same hover position 40 times a tick."""
+    grid = _CountingGrid()
+    tracker = PassTracker(grid, survey_alt_m=SURVEY_ALT, alt_tol_m=2.0)  # type: ignore[arg-type]
+    lat, lon = (float(v) for v in GRID.cell_center(2, 3))
+    assert tracker.update(lat, lon, SURVEY_ALT, sensing=True) == (2, 3)
+    assert [tracker.update(lat, lon, SURVEY_ALT, sensing=True) for _ in range(200)] == [None] * 200
+    assert grid.lookups == 1
+    # climbing out of the survey band and back over the same spot reads the cell again, without a projection
+    assert tracker.update(lat, lon, SURVEY_ALT + 5.0, sensing=True) is None
+    assert tracker.update(lat, lon, SURVEY_ALT, sensing=True) == (2, 3) and grid.lookups == 1
+    # moving on: each new position is projected, and the next cell is read once
+    east = [float(v) for v in GRID.cell_center(2, 4)]
+    assert tracker.update(*east, SURVEY_ALT, sensing=True) == (2, 4)
+    assert tracker.update(lat, lon, SURVEY_ALT, sensing=True) == (2, 3)
+    assert grid.lookups == 3
+
+
 def test_no_reading_away_from_survey_altitude() -> None:
     h = Harness(_vehicle(), speedup=10.0)
     _fly(h, _row_mission(2, range(1, 9), alt=25.0))
