@@ -25,7 +25,7 @@ from mavlink_io.urls import LinkUrl, Scheme, parse_url
 from mission.environment import Environment
 from mission.grid import Grid
 from mission.scenario import STUDY_GRID, Scenario, default_starts
-from sim_vehicle.clock import DETECTION_RESEND_WALL_S, sim_step
+from sim_vehicle.clock import DETECTION_RESEND_WALL_S, next_tick_at, sim_step
 from sim_vehicle.errors import SimConfigError, SimStateError, UnknownVehicleError
 from sim_vehicle.faults import FaultyChannel, LinkFaults
 from sim_vehicle.flight_state import FlightSettings
@@ -369,7 +369,8 @@ class SimFleet:
         loop = asyncio.get_running_loop()
         next_t = loop.time()
         while True:
-            wall = loop.time() - self._t0
+            started = loop.time()
+            wall = started - self._t0
             sim_dt = sim_step(wall - self._last_tick, self.speedup, self.tick_s)
             self._last_tick = wall
             targets = self._targets(wall)
@@ -381,9 +382,8 @@ class SimFleet:
                     continue
                 if outs and not self._in_outage(sid, wall):
                     self._send(vehicle, outs, targets)
-            next_t += self.tick_s
             now = loop.time()
-            next_t = max(next_t, now)  # overloaded: do not try to catch up with a burst
+            next_t = next_tick_at(next_t + self.tick_s, started, now)  # overloaded: no burst to catch up, a rest
             await asyncio.sleep(next_t - now)
 
 

@@ -4,16 +4,15 @@ simulates more than a few ticks' worth, so an overloaded machine slows the simul
 from __future__ import annotations
 
 import asyncio
-import socket
+import itertools
 import time
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mavlink_io.dialect import mars as mavlink
 from sim_vehicle import SimFleet
-from sim_vehicle.clock import MAX_TICKS_CAUGHT_UP, sim_step
+from sim_vehicle.clock import MAX_TICKS_CAUGHT_UP, REST_PER_TICK, next_tick_at, sim_step
 from tests.waiting import until
 
 
@@ -56,44 +55,60 @@ def test_a_fleet_held_up_for_a_second_does_not_jump_a_hundred_seconds() -> None:
     assert after - before <= (MAX_TICKS_CAUGHT_UP + 1) * 0.02 * 100.0 + 1e-6, (before, after)
 
 
-@pytest.mark.integration
-def test_a_fleet_behind_its_clock_reads_every_datagram_that_came_during_a_tick_before_the_next() -> None:
-    """Next to two busy processes the soak's fleet ticked 8 times a second, each tick behind, and read one datagram
-    a pass of its event loop (asyncio's datagram transport): the ground station's mission items and commands
-    queued in the socket by the thousand, each answered minutes late, and the uploads failed."""
-    requests = 20
-    gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
-    heartbeat = gcs.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0).pack(gcs)
 
-    async def main() -> list[int]:
+@given(st.floats(0.0, 10.0), st.floats(0.0, 1.0), st.floats(0.0, 10.0))
+def test_the_next_tick_waits_for_its_slot_and_after_a_long_tick_as_long_again(slot: float, busy: float,
+                                                                             started: float) -> None:
+    now = started + busy
+    at = next_tick_at(slot, started, now)
+    assert at >= slot  # never before its slot
+    assert at >= now + REST_PER_TICK * busy - 1e-9  # and the loop gets as long as the tick took
+    assert at == pytest.approx(max(slot, now + REST_PER_TICK * busy))  # no longer than that
+
+
+@pytest.mark.integration
+def test_a_fleet_behind_its_clock_leaves_its_event_loop_as_long_as_each_tick_took() -> None:
+    """Next to two busy processes the soak's fleet ticked back to back, 8 ticks a second, and what shared its
+    event loop (50 WebSocket clients, 60 short-lived ones connecting one after the other) got one pass a tick."""
+
+    async def main() -> tuple[list[tuple[float, float]], list[int]]:
         async with SimFleet(n=1, seed=3, speedup=10.0, tick_hz=200.0) as fleet:
             await until(lambda: fleet.status(1).sim_time_s > 0.1, "the vehicle to boot and its clock to run")
+            loop = asyncio.get_running_loop()
             vehicle = fleet.vehicles[1]
             real_tick = vehicle.tick
-            read_at_tick: list[int] = []  # datagrams the fleet had read when each tick began
-            sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            ticks: list[tuple[float, float]] = []  # (start, end) of each tick, loop time
+            passes_between: list[int] = []  # passes of another task between two ticks
+            passes = 0
             done = asyncio.Event()
 
             def slow(wall_s: float, sim_dt_s: float) -> list[object]:
-                read_at_tick.append(fleet.datagrams_in)
-                if len(read_at_tick) == 1:  # the ground station's requests arrive while this tick runs
-                    for _ in range(requests):
-                        sender.sendto(heartbeat, fleet.address)
-                if len(read_at_tick) >= requests + 3:
+                nonlocal passes
+                start = loop.time()
+                if ticks:
+                    passes_between.append(passes)
+                passes = 0
+                time.sleep(2 * fleet.tick_s)  # on purpose: every tick overruns its slot (a loaded machine)
+                out = real_tick(wall_s, sim_dt_s)
+                ticks.append((start, loop.time()))
+                if len(ticks) >= 12:
                     done.set()
-                # every tick overruns its slot, so the fleet is always behind its clock (a loaded machine)
-                time.sleep(2 * fleet.tick_s)  # on purpose: a slow tick holds the event loop
-                return real_tick(wall_s, sim_dt_s)  # type: ignore[return-value]
+                return out  # type: ignore[no-any-return]
+
+            async def other() -> None:  # another task on the loop: a client that wants to be served
+                nonlocal passes
+                while not done.is_set():
+                    passes += 1
+                    await asyncio.sleep(0)
 
             vehicle.tick = slow  # type: ignore[method-assign]
             try:
-                await asyncio.wait_for(done.wait(), 30)
+                await asyncio.wait_for(asyncio.gather(done.wait(), other()), 30)
             finally:
                 vehicle.tick = real_tick  # type: ignore[method-assign]
-                sender.close()
-            return [n - read_at_tick[0] for n in read_at_tick]
+            return ticks, passes_between
 
-    read = asyncio.run(asyncio.wait_for(main(), 60))
-    # one datagram a pass read them over 20 ticks; now the first pass after the tick reads them all (the bound
-    # allows one more tick, in case the kernel had not queued the last of them yet)
-    assert read[2] >= requests, read
+    ticks, passes_between = asyncio.run(asyncio.wait_for(main(), 60))
+    for (start, end), (next_start, _) in itertools.pairwise(ticks[1:]):
+        assert next_start - end >= (end - start) * REST_PER_TICK - 1e-3, ticks  # a rest as long as the tick
+    assert min(passes_between[1:]) > 1, passes_between  # back to back, the other task got one pass a tick
