@@ -83,19 +83,19 @@ def open_transport(url: LinkUrl, receiver: Receiver, *, retry_s: float = 1.0) ->
 
 # --- UDP ----------------------------------------------------------------------------------------------------
 
-#: Datagrams read in one go when the socket is readable. asyncio's own datagram transport reads one per pass of
-#: the event loop, so a loop kept busy (a simulated fleet's ticks at 100x on a loaded machine: 8 passes a second)
-#: read 8 datagrams a second while its peer sent more, and every answer waited behind a growing queue. Bounded, so
-#: that a flood still lets the loop's other work run between two reads.
-MAX_READ_BATCH = 256
+class _Datagrams(asyncio.DatagramProtocol):
+    def __init__(self, receiver: Receiver) -> None:
+        self.receiver = receiver
+
+    def datagram_received(self, data: bytes, addr: Address) -> None:
+        self.receiver(data, addr)
+
+    def error_received(self, exc: Exception) -> None:
+        log.debug("udp error: %s", exc)  # e.g. ICMP port unreachable while the peer is not up yet
 
 
 class UdpTransport(Transport):
-    """A non-blocking UDP socket read with ``loop.add_reader``: each time it is readable, every datagram queued
-    (up to :data:`MAX_READ_BATCH`) is handed to the receiver."""
-
-    _sock: socket.socket | None = None
-    _loop: asyncio.AbstractEventLoop | None = None
+    _udp: asyncio.DatagramTransport | None = None
 
     async def open(self) -> None:
         loop = asyncio.get_running_loop()
@@ -110,54 +110,28 @@ class UdpTransport(Transport):
             except OSError as exc:
                 raise LinkError(f"cannot open {self.url}: {exc}") from exc
             self.fixed_peer = tuple(info[0][4])
-        sock = socket.socket(family, socket.SOCK_DGRAM)
         try:
-            sock.setblocking(False)
-            sock.bind(local)
+            self._udp, _ = await loop.create_datagram_endpoint(lambda: _Datagrams(self.receiver),
+                                                               local_addr=local, family=family)
         except OSError as exc:
-            sock.close()
             raise LinkError(f"cannot open {self.url}: {exc}") from exc
-        self._sock, self._loop = sock, loop
-        loop.add_reader(sock.fileno(), self._read_ready)
-
-    def _read_ready(self) -> None:
-        for _ in range(MAX_READ_BATCH):
-            sock = self._sock  # the receiver may close the transport
-            if sock is None:
-                return
-            try:
-                data, addr = sock.recvfrom(65536)
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError as exc:
-                log.debug("udp error: %s", exc)  # e.g. ICMP port unreachable while the peer is not up yet
-                continue
-            self.receiver(data, addr)
 
     def sendto(self, data: bytes, address: Address) -> None:
-        if self._sock is None:
+        if self._udp is None:
             raise LinkError("link is closed")
-        try:
-            self._sock.sendto(data, address)
-        except (BlockingIOError, InterruptedError):
-            self.dropped_out += 1  # the socket's send buffer is full: dropped, as a radio would
-        except OSError as exc:
-            self.dropped_out += 1
-            log.debug("udp send to %s: %s", address, exc)
+        self._udp.sendto(data, address)
 
     @property
     def local_address(self) -> Address:
-        if self._sock is None:
+        if self._udp is None:
             raise LinkError("link is closed")
-        addr: Address = self._sock.getsockname()
+        addr: Address = self._udp.get_extra_info("sockname")
         return addr
 
     async def close(self) -> None:
-        sock, self._sock = self._sock, None
-        if sock is not None:
-            if self._loop is not None and not self._loop.is_closed():
-                self._loop.remove_reader(sock.fileno())
-            sock.close()
+        if self._udp is not None:
+            self._udp.close()
+            self._udp = None
 
 
 # --- TCP ----------------------------------------------------------------------------------------------------
