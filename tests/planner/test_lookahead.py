@@ -9,22 +9,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.lookahead import best_two_leg, cone_max, lookahead_legs
-from planner.mdp import MOVE_DELTAS
+from tests.planner.test_lookahead_exact import _legs
 
 Cell = tuple[int, int]
 
 
 def _legs_from(here: Cell, k: int, shape: tuple[int, int]) -> list[tuple[Cell, ...]]:
-    out = []
-    for seq in itertools.product(range(4), repeat=k):
-        r, c = here
-        leg = []
-        for a in seq:
-            r, c = r + MOVE_DELTAS[a][0], c + MOVE_DELTAS[a][1]
-            leg.append((r, c))
-        if all(0 <= x < shape[0] and 0 <= y < shape[1] for x, y in leg):
-            out.append(tuple(leg))
-    return out
+    return _legs(here, k, shape, np.zeros(shape, dtype=bool))
 
 
 def _brute(value: np.ndarray, here: Cell, k: int, g: float) -> float:
