@@ -18,7 +18,8 @@ from mavlink_io.errors import MavlinkIoError
 from mavlink_io.telemetry import DetectionIn
 
 if TYPE_CHECKING:
-    from api.vehicles import MissionLink, VehicleAdapter
+    from api.vehicle_mission import MissionLink
+    from api.vehicles import VehicleAdapter
 
 log = logging.getLogger(__name__)
 

@@ -29,7 +29,8 @@ from mission.config import MissionConfig
 from mission.scenario import Cell
 
 if TYPE_CHECKING:
-    from api.vehicles import MissionLink, VehicleAdapter
+    from api.vehicle_mission import MissionLink
+    from api.vehicles import VehicleAdapter
 
 log = logging.getLogger(__name__)
 

@@ -21,58 +21,21 @@ from api.errors import MissionOverError
 from api.hub import ALL_CONDITIONS
 from api.plan_view import PlanView
 from api.service import MissionRuntime, MissionService
-from api.vehicle_control import Command, FlyLeg, Leg, Phase, Release, SubmitBatch, TurnControl, leg_events
+from api.vehicle_control import Command, FlyLeg, Release, SubmitBatch, leg_events
 from api.vehicle_intake import DetectionIntake
+from api.vehicle_mission import MissionLink
 from api.vehicle_pilot import Drone, Pilot, VehicleUnavailable, now_s
 from api.views import turn_view
 from mavlink_io.link import Link, LinkState
 from mavlink_io.mission_protocol import Timeouts
 from mavlink_io.telemetry import DetectionIn, ItemReachedIn, MissionStatusIn, Observation, RebootIn
 from mavlink_io.waypoints import DEFAULT_HOLD_S
-from mission import BatteryStatus, DroneMoved, Event, EventError, Grid, LinkStateChanged, Reading, StoreError
+from mission import BatteryStatus, DroneMoved, Event, EventError, LinkStateChanged, StoreError
 from planner.turns import PlanKind, owed_legs
 
 __all__ = ["Drone", "MissionLink", "VehicleAdapter", "VehicleUnavailable"]
 
 log = logging.getLogger(__name__)
-
-class MissionLink:
-    """The adapter's view of one running mission: its drones, its turn controller and the detections stored."""
-
-    def __init__(self, adapter: VehicleAdapter, runtime: MissionRuntime) -> None:
-        self.adapter = adapter
-        self.runtime = runtime
-        self.mission_id = runtime.mission_id
-        self.grid = Grid(runtime.config.grid)
-        self.control = TurnControl(runtime.config.pacing, runtime.state.drones, leg_timeout_s=adapter.leg_timeout_s,
-                                   stats=adapter.stats)
-        self.timer: asyncio.Task[None] | None = None
-        self._timed_turn = 0
-        #: drone id -> the detection seqs of that drone this mission's store holds (the one de-duplication)
-        self.stored: dict[int, set[int]] = {}
-        for _, event in runtime.service.store.events(runtime.mission_id):
-            if isinstance(event, Reading) and event.source == "mavlink" and event.seq is not None:
-                self.stored.setdefault(event.system_id, set()).add(event.seq)
-
-    @property
-    def pacing(self) -> str:
-        return self.control.pacing
-
-    @property
-    def phase(self) -> Phase:
-        return self.control.phase
-
-    @property
-    def turns(self) -> int:
-        return self.control.turns
-
-    @property
-    def legs(self) -> dict[int, Leg]:
-        return self.control.legs
-
-    def drones(self) -> list[Drone]:
-        return [d for d in self.adapter.drones.values() if d.mission is self]
-
 
 class VehicleAdapter:
     """Flies the missions of ``service`` with the vehicles on ``urls``. Use ``async with``.
