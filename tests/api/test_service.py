@@ -10,7 +10,7 @@ from typing import Any
 import anyio
 import pytest
 
-import api.service as service_module
+import api.runtime as runtime_module
 from api.plan_view import PlanView
 from api.service import MissionRuntime, MissionService
 from mission import BatteryStatus, EventStore, MissionConfig, Reading, Scenario
@@ -55,7 +55,7 @@ async def test_a_planning_failure_keeps_the_input_and_the_old_guidance(tmp_path:
         def broken(*_: Any, **__: Any) -> PlanView:
             raise RuntimeError("solver exploded")
 
-        monkeypatch.setattr(service_module, "make_plan", broken)
+        monkeypatch.setattr(runtime_module, "make_plan", broken)
         seqs = await runtime.submit([Reading(time.time(), 2, 2, True, source="http")])
         assert store.last_seq("svc") == seqs[-1]  # stored and applied
         assert runtime.state.readings == read + 1 and runtime.guidance_view() == before
