@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from api.vehicle_control import Leg, LegState
 from api.vehicle_standing import VehicleStanding
 from mavlink_io.client import MavlinkClient
+from mavlink_io.codec import Position
 from mavlink_io.command import ArduCopterMode, Px4Mode
 from mavlink_io.enums import MavCmd, MavFrame
 from mavlink_io.errors import CommandRejectedError, MavlinkIoError
@@ -286,7 +287,7 @@ class Pilot:
                     and cur.active and cur.total == leg.n_items and leg.index_of(cur.seq) is not None)
 
     @staticmethod
-    async def _settle(d: Drone, since: float, stale: Any = None) -> None:
+    async def _settle(d: Drone, since: float, stale: Position | None = None) -> None:
         """Let the vehicle's mission status (sent after loop time ``since``) and a position newer than ``stale``
         arrive and be handled, in whatever order they come: what the vehicle did while out of contact may have
         finished the leg."""
