@@ -77,6 +77,21 @@ _NO_REPLACE = (
 _ZEROS_F64 = "np.zeros without dtype=float64: float64 is np.zeros' default"
 _WALL_WEIGHT = "the weight given to walls is never read: only the open cells share the targets"
 _TIMING = "scheduling only (when pump yields to the other clients, or how long): speed, not behaviour"
+# api.vehicle_control and api.vehicle_standing (session 6, docs/hardening.md)
+_NOT_A_WAYPOINT = (
+    "a seq below first_seq or past last_seq is no waypoint of the upload: index_of gives None and note_reached "
+    "returns, so a range that starts at 0 or runs one further reaches the same items"
+)
+_STARTED_UPLOAD = (
+    "a started leg has had begin_upload (generation >= 1), so generation > 0 and >= 0 agree whenever the leg is "
+    "started"
+)
+_DEADLINE_UNREAD = "the deadline's value before the first turn: read only in the drones phase, which start_turn sets"
+_EMPTY_LEG_CLOSED = (
+    "_closed(None) for a leg with no cells: the new leg is not in the turn yet (start_turn sets _turn after), and "
+    "a live plan never gives a drone an empty leg (plan, resume_live and next_leg skip it), so [] either way"
+)
+_TRUTH_FLAG = "False -> None: read only as a truth value (the pilot tests it with if/not)"
 _WARM = (
     "a warm start changed, dropped or not kept for the next turn: the solvers reach the same optimum from any start "
     "(policy iteration exactly, value iteration to its tol), so only the number of iterations changes (speed); "
@@ -220,6 +235,13 @@ EQUIVALENT: dict[str, str] = {
     "mission.rules.x_legal_actions__mutmut_5": _TRUTH_ONLY,
     "mission.rules.x_legal_actions__mutmut_13": _TRUTH_ONLY,
     "mission.rules.x_legal_actions__mutmut_15": _TRUTH_ONLY,
+    **{f"api.vehicle_control.x\u01c1Leg\u01c1_reach_end__mutmut_{i}": _NOT_A_WAYPOINT for i in (3, 6)},
+    "api.vehicle_control.x\u01c1Leg\u01c1note_progress__mutmut_11": _NOT_A_WAYPOINT,
+    "api.vehicle_control.x\u01c1Leg\u01c1note_position__mutmut_5": _STARTED_UPLOAD,
+    **{f"api.vehicle_control.x\u01c1TurnControl\u01c1__init____mutmut_{i}": _DEADLINE_UNREAD for i in (19, 20)},
+    "api.vehicle_control.x\u01c1TurnControl\u01c1_start_leg__mutmut_15": _EMPTY_LEG_CLOSED,
+    "api.vehicle_control.x\u01c1TurnControl\u01c1_turn_over__mutmut_2": _TRUTH_FLAG,
+    "api.vehicle_standing.x\u01c1VehicleStanding\u01c1attempt__mutmut_1": _TRUTH_FLAG,
     "planner.step.x_plan_step__mutmut_30": _NO_WALLS,
     "planner.step.x__mdp_route__mutmut_79": "rollout_route never reads its mdp argument (it follows the policy)",
     "planner.step.x__mdp_route__mutmut_132": "float('-INF'): float() reads the name case-insensitively",
