@@ -4,15 +4,19 @@ legs drone by drone, and the exact joint MDP's rewards for every joint state and
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pytest
 
-from planner.mdp import MOVE_DELTAS, policy_iteration, value_iteration
+from planner.mdp import MOVE_DELTAS, move_table, policy_iteration, value_iteration
 from planner.robot import (
+    best_leg,
     cell_reward_mdp,
+    information_gain,
     joint_mdp,
     joint_value_of,
+    manhattan_sum,
     paper_cell_reward,
     paper_legs,
     solve,
@@ -148,3 +152,143 @@ def test_the_joint_optimum_is_the_exact_value_of_the_best_joint_policy() -> None
     exact = value_iteration(mdp, tol=1e-13).values
     best, _ = joint_value_of(pmf, drones, (1, 0), {0: [(0, 1)], 1: [(1, 1)]}, alpha=3.0, beta=-0.3, gamma=0.8)
     assert best == pytest.approx(float(exact[0 * 6 + 5]), abs=1e-6)
+
+
+def test_the_summed_manhattan_distances_cell_by_cell() -> None:
+    cells = [(0, 0), (2, 3), (1, 1)]
+    got = manhattan_sum((3, 5), cells)
+    assert got.shape == (3, 5) and got.dtype == np.float64
+    for r in range(3):
+        for c in range(5):
+            assert got[r, c] == sum(abs(r - a) + abs(c - b) for a, b in cells)
+    assert manhattan_sum((2, 2), []).tolist() == [[0.0, 0.0], [0.0, 0.0]]
+
+
+@pytest.mark.parametrize("dtype", ["float32", "float64"])
+def test_a_cell_reward_mdp_pays_the_reward_of_the_cell_entered(dtype: str) -> None:
+    cell_reward = np.arange(12, dtype=np.float64).reshape(3, 4) * 0.25 - 1.0
+    walls = np.zeros((3, 4), bool)
+    walls[1, 2] = True
+    mdp = cell_reward_mdp(cell_reward, gamma=0.7, dtype=dtype, walls=walls)
+    nxt, ok = move_table((3, 4), walls)
+    assert mdp.reward.dtype == np.dtype(dtype) and mdp.gamma == 0.7 and mdp.grid_shape == (3, 4)
+    assert mdp.terminal == (False,) * 4
+    assert np.array_equal(mdp.next_state, nxt) and np.array_equal(mdp.allowed, ok)
+    for a in range(4):
+        for s in range(12):
+            assert mdp.reward[a, s] == np.asarray(cell_reward.ravel()[nxt[a, s]], dtype=dtype)
+    assert cell_reward_mdp(cell_reward, gamma=0.7).reward.dtype == np.float32  # the default
+
+
+def test_solve_runs_the_solver_asked_for_from_the_warm_start_asked_for() -> None:
+    mdp = cell_reward_mdp(paper_cell_reward(PMF, [(0, 0)], alpha=5.0, beta=-0.05), gamma=0.95, dtype="float64")
+    cold = solve(mdp)
+    assert np.array_equal(cold.values, policy_iteration(mdp, tol=1e-6).values)
+    assert solve(mdp, warm=cold).iterations == 1
+    assert np.array_equal(solve(mdp, tol=0.5).values, policy_iteration(mdp, tol=0.5).values)
+    vi = solve(mdp, solver="value", tol=1e-9, policy_stop=2)
+    want = value_iteration(mdp, tol=1e-9, policy_stop=2)
+    assert vi.sweeps == want.sweeps and np.array_equal(vi.values, want.values)
+    assert solve(mdp, solver="value", tol=1e-9).sweeps == value_iteration(mdp, tol=1e-9).sweeps > vi.sweeps
+    warm = solve(mdp, solver="value", warm=vi, tol=1e-9)
+    assert warm.sweeps == value_iteration(mdp, values=vi.values, tol=1e-9).sweeps
+    assert solve(mdp, solver="value").sweeps == value_iteration(mdp, tol=1e-6).sweeps
+
+
+def entropy(p: float) -> float:
+    return 0.0 if p <= 0.0 or p >= 1.0 else -(p * math.log2(p) + (1 - p) * math.log2(1 - p))
+
+
+def gain_by_hand(p: float, fp: float, fn: float) -> float:
+    """H(p) minus the expected entropy after one reading: P(+) H(p | +) + P(-) H(p | -)."""
+    p = min(max(p, 0.0), 1.0)
+    pos = (1 - fn) * p + fp * (1 - p)
+    after_pos = entropy((1 - fn) * p / pos) if pos > 0 else 0.0
+    after_neg = entropy(fn * p / (1 - pos)) if pos < 1 else 0.0
+    return max(entropy(p) - pos * after_pos - (1 - pos) * after_neg, 0.0)
+
+
+@pytest.mark.parametrize(("fp", "fn"), [(0.0, 0.0), (0.3, 0.01), (0.01, 0.3), (0.1, 0.0), (0.0, 0.2), (0.25, 0.25)])
+def test_the_information_gain_of_one_reading_by_hand(fp: float, fn: float) -> None:
+    ps = [-0.2, 0.0, 1e-9, 0.01, 0.3, 0.5, 0.7, 0.99, 1 - 1e-9, 1.0, 1.3]
+    got = information_gain(np.array(ps).reshape(1, -1), fp, fn)
+    assert got.shape == (1, len(ps))
+    for p, g in zip(ps, got[0], strict=True):
+        assert g == pytest.approx(gain_by_hand(p, fp, fn), abs=1e-9)
+
+
+def test_entropy_is_clipped_a_trillionth_from_certainty() -> None:
+    # p = 1e-13 is read as 1e-12 (the clip), p = 0 and 1 exactly as no uncertainty at all
+    got = information_gain(np.array([1e-13, 0.0, 1.0, 1 - 1e-13]), 0.0, 0.0)  # a perfect sensor: the gain is H(p)
+    h12 = entropy(1e-12)
+    assert got[0] == pytest.approx(h12, rel=1e-6) and got[3] == pytest.approx(h12, rel=1e-6)
+    assert got[1] == 0.0 and got[2] == 0.0
+
+
+def leg_by_hand(value: np.ndarray, tail: np.ndarray, start: tuple[int, int], steps: int, gamma: float,
+                walls: np.ndarray) -> tuple[tuple[int, int], ...]:
+    """Every sequence of up to five moves that stays on open cells (first better by 1e-12 wins), then one cell
+    at a time: the best of value (0 once read) + gamma * tail, N before S before E before W on a tie."""
+    rows, cols = value.shape
+    k = min(steps, 5)
+    best: tuple[float, tuple[tuple[int, int], ...]] | None = None
+    for seq in itertools.product(range(4), repeat=k):
+        r, c = start
+        cells: list[tuple[int, int]] = []
+        score, g = 0.0, 1.0
+        for a in seq:
+            r, c = r + MOVE_DELTAS[a][0], c + MOVE_DELTAS[a][1]
+            if not (0 <= r < rows and 0 <= c < cols) or walls[r, c]:
+                break
+            if (r, c) not in cells:
+                score += g * float(value[r, c])
+            g *= gamma
+            cells.append((r, c))
+        else:
+            score += g * float(tail[r, c])
+            if best is None or score > best[0] + 1e-12:
+                best = (score, tuple(cells))
+    if best is None:
+        return ()
+    leg = list(best[1])
+    seen = {start, *leg}
+    while len(leg) < steps:
+        r, c = leg[-1] if leg else start
+        top: tuple[float, tuple[int, int]] | None = None
+        for dr, dc in MOVE_DELTAS:
+            nr, nc = r + dr, c + dc
+            if 0 <= nr < rows and 0 <= nc < cols and not walls[nr, nc]:
+                v = (0.0 if (nr, nc) in seen else float(value[nr, nc])) + gamma * float(tail[nr, nc])
+                if top is None or v > top[0]:
+                    top = (v, (nr, nc))
+        assert top is not None
+        leg.append(top[1])
+        seen.add(top[1])
+    return tuple(leg)
+
+
+@pytest.mark.parametrize("seed", range(10))
+@pytest.mark.parametrize("steps", [1, 3, 5, 6, 8])
+def test_a_drones_leg_around_walls_short_or_long_is_the_best_by_hand(seed: int, steps: int) -> None:
+    rng = np.random.default_rng(seed)
+    value = rng.random((4, 5)).round(1)  # coarse: exact ties, decided by the order
+    tail = rng.random((4, 5)).round(1)
+    walls = rng.random((4, 5)) < 0.25
+    start = (int(rng.integers(4)), int(rng.integers(5)))
+    walls[start] = False
+    got = best_leg(value, tail, start, steps, 0.8, walls=walls)
+    assert got == leg_by_hand(value, tail, start, steps, 0.8, walls)
+    assert not any(walls[c] for c in got)
+    free = best_leg(value, tail, start, steps, 0.8)
+    assert free == leg_by_hand(value, tail, start, steps, 0.8, np.zeros((4, 5), bool))
+
+
+def test_a_walled_in_drone_or_a_one_cell_grid_has_no_leg() -> None:
+    walls = np.array([[False, True], [True, False]])
+    assert best_leg(np.ones((2, 2)), np.ones((2, 2)), (0, 0), 3, 0.9, walls=walls) == ()
+    assert best_leg(np.ones((1, 1)), np.ones((1, 1)), (0, 0), 7, 0.9) == ()
+    # 0/1 walls mean what booleans do
+    w = np.array([[0, 1, 0], [0, 0, 0]])
+    v = np.array([[0.0, 5.0, 1.0], [0.0, 0.0, 0.0]])
+    assert best_leg(v, np.zeros((2, 3)), (0, 0), 3, 0.9, walls=w) == best_leg(v, np.zeros((2, 3)), (0, 0), 3, 0.9,
+                                                                             walls=w.astype(bool))
