@@ -5,7 +5,8 @@ An XR frame is the page's whole frame callback, timed with performance.now(): vi
 check, changed-cell texture writes when a `pmf` message came, the HUD fades, and three.js's render call (it
 issues the GL commands; the GPU's own time is not in it). The 2D viewer's frame is its full redraw of the canvas
 (what it does on every message). Both on the 9 x 5 study grid and on a 128 x 128 grid; frames with a PMF update
-are counted apart (a detection POSTed, drawn on the next frame).
+are counted apart (a detection POSTed, drawn on the next frame). A p99 is reported only from at least
+``MIN_P99_SAMPLES`` frames (the default run times that many of each kind); a shorter run shows the maximum instead.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bench.report import MIN_P99_SAMPLES
 from bench._xrpage import (
     MarsServe,
     browser,
@@ -37,14 +39,36 @@ VIEWER_FRAMES_JS = """async (n) => { const v = window.marsViewer, out = [];
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--frames", type=int, default=400, help="frames timed per figure (default 400)")
-    parser.add_argument("--updates", type=int, default=30, help="detections posted per grid, one PMF update each "
-                        "(default 30)")
+    parser.add_argument("--frames", type=int, default=MIN_P99_SAMPLES,
+                        help=f"frames timed per figure (default {MIN_P99_SAMPLES}: a p99 needs that many)")
+    parser.add_argument("--updates", type=int, default=MIN_P99_SAMPLES,
+                        help=f"detections posted per grid, one PMF update each (default {MIN_P99_SAMPLES})")
 
 
 def _pct(values: list[float], q: float) -> float:
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def _frames(n: int) -> str:
+    return f"{n} frame" if n == 1 else f"{n} frames"
+
+
+def _rows(figure: str, values: list[float], viewer: list[float]) -> list[dict[str, Any]]:
+    """The median of ``values`` beside the 2D viewer's, then the p99 (both from >= ``MIN_P99_SAMPLES`` frames) or,
+    from fewer, the maximum of each: the worst frame seen, not a percentile."""
+    tail = "p99" if min(len(values), len(viewer)) >= MIN_P99_SAMPLES else "max"
+    out = []
+    for name in ("p50", tail):
+        v, base = ((statistics.median(values), statistics.median(viewer)) if name == "p50" else
+                   (_pct(values, 0.99), _pct(viewer, 0.99)) if name == "p99" else (max(values), max(viewer)))
+        n = f" ({_frames(len(values))})" if name != "p50" else ""
+        out.append({"figure": f"{figure}, {name}{n}", "value": v, "unit": "ms",
+                    "baseline": f"2D viewer frame (full canvas redraw), same grid, {name} ({_frames(len(viewer))})",
+                    "baseline_value": base, "ratio": v / base if base else None,
+                    "goal": "< 11.1 ms (a 90 Hz frame)" if name != "p50" else None,
+                    "met": bool(v < 11.1) if name != "p50" else None})
+    return out
 
 
 def _grid(server: MarsServe, b: Any, spec: dict[str, Any], frames: int, updates: int) -> dict[str, list[float]]:
@@ -92,7 +116,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         raise RuntimeError(f"bench xr {why}")
     frames, updates = (60, 4) if args.quick else (args.frames, args.updates)
     operator, viewer = secrets.token_urlsafe(12), secrets.token_urlsafe(12)
-    grids = {
+    grids: dict[str, dict[str, Any]] = {
         "9x5 study grid": {"simulation": {"seed": 5}},
         "128x128 grid": {"grid": {"rows": 128, "cols": 128, "cell_size_m": 1.0, "origin_lat_deg": 47.0,
                                   "origin_lon_deg": 8.0}, "simulation": {"seed": 5, "n_targets": 4},
@@ -107,16 +131,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             with browser() as b:
                 for label, spec in grids.items():
                     m = _grid(server, b, spec, frames, updates)
-                    base50, base99 = statistics.median(m["viewer"]), _pct(m["viewer"], 0.99)
                     for what, values in (("XR frame", m["xr"]), ("XR frame with a PMF update", m["xr_update"])):
-                        for q, name, base in ((0.5, "p50", base50), (0.99, "p99", base99)):
-                            v = statistics.median(values) if q == 0.5 else _pct(values, q)
-                            rows.append({
-                                "figure": f"{what}, JS time, {label}, {name}", "value": v, "unit": "ms",
-                                "baseline": f"2D viewer frame (full canvas redraw), same grid, {name}",
-                                "baseline_value": base, "ratio": v / base if base else None,
-                                "goal": "< 11.1 ms (a 90 Hz frame)" if name == "p99" else None,
-                                "met": bool(v < 11.1) if name == "p99" else None})
+                        rows += _rows(f"{what}, JS time, {label}", values, m["viewer"])
                     extra[label] = {"xr_frames": len(m["xr"]), "update_frames": len(m["xr_update"]),
                                     "cells_written_per_update_max": max(m["changed"]),
                                     "cells_written_per_update_median": statistics.median(m["changed"]),

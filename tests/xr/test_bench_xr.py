@@ -19,7 +19,11 @@ def test_bench_xr_quick_reports_frame_times_beside_the_2d_viewer(tmp_path: Path)
     figures = [row["figure"] for row in result["rows"]]
     for grid in ("9x5 study grid", "128x128 grid"):
         for what in ("XR frame", "XR frame with a PMF update"):
-            assert f"{what}, JS time, {grid}, p99" in figures
+            # 60 frames and 4 updates: the worst frame is shown, never a "p99" of so few (>= 1000 frames)
+            assert f"{what}, JS time, {grid}, p50" in figures
+            n = 60 if what == "XR frame" else 4
+            assert f"{what}, JS time, {grid}, max ({n} frames)" in figures
+            assert not any(f.startswith(f"{what}, JS time, {grid}, p99") for f in figures)
         extra = result["extra"][grid]
         assert extra["xr_frames"] == 60 and extra["update_frames"] == 4
         assert extra["cells_written_per_update_max"] < 128 * 128  # only changed cells' texels are written

@@ -1,7 +1,9 @@
 // What is drawn on the ground: the PMF heatmap (one texel per cell), cell lines, the path as arrows, the act-here
 // pin, the drones (a marker on a stem above their cell) and the person's cell. Everything lives under `root`,
 // whose frame is the grid's: x east along row 0 from the grid's origin (north-west) corner, z south, y up, metres.
-// Updates change only what changed: the texels of changed cells, the arrows reused from a pool.
+// Updates change only what changed: the texels of changed cells, the arrows' instance matrices. All arrows are one
+// instanced mesh (one draw call per eye): as one mesh each, a long path on a large grid cost a draw call per arrow
+// per eye, most of an XR frame's JavaScript time (docs/benchmarks.md, "xr").
 "use strict";
 import * as THREE from "../vendor/three/three.module.js";
 import { colourOf } from "./stream.js";
@@ -29,10 +31,16 @@ export class GridScene {
     scene.add(this.root);
     this.dims = null;
     this.values = null; // the p drawn in each cell (Float64Array, NaN = nothing drawn yet)
-    this.arrows = [];
+    this.arrows = null; // the path's arrows: an InstancedMesh, grown when a path needs more
+    this.arrowCount = 0;
     this.drones = new Map();
     this.arrowMat = overlay(0xffffff);
+    this._m = new THREE.Matrix4(); this._p = new THREE.Vector3(); this._q = new THREE.Quaternion();
+    this._s = new THREE.Vector3(); this._e = new THREE.Euler();
     this.changedLast = 0;
+    this.rangeCells = 256;
+    this.pendingTexels = 0; // texels written since the last upload, to go as sub-image updates
+    this.lastUpload = null; // what the last upload of the heatmap sent: "whole", or how many texels
   }
 
   // (Re)build the cell-sized objects; only when the grid's shape changes (a new mission).
@@ -40,7 +48,8 @@ export class GridScene {
     const key = grid.rows + "x" + grid.cols + "@" + grid.cell_size_m;
     if (this.dims && this.dims.key === key) return false;
     for (const child of [...this.root.children]) this.root.remove(child);
-    this.arrows = []; this.drones.clear(); this.walls = null;
+    if (this.arrows) this.arrows.dispose();
+    this.arrows = null; this.arrowCount = 0; this.drones.clear(); this.walls = null;
     const { rows, cols } = grid, s = grid.cell_size_m;
     this.dims = { key, rows, cols, size: s };
     const data = new Uint8Array(rows * cols * 4);
@@ -48,7 +57,13 @@ export class GridScene {
     tex.colorSpace = THREE.SRGBColorSpace;
     tex.magFilter = tex.minFilter = THREE.NearestFilter;
     tex.generateMipmaps = false;
+    if (this.texture) this.texture.dispose();
     this.texture = tex;
+    this.wholeTexture = true; this.pendingTexels = 0; // the first upload is the whole texture
+    tex.onUpdate = () => { // three.js has sent the texture to the GPU (and cleared its ranges)
+      this.lastUpload = this.wholeTexture ? "whole" : this.pendingTexels;
+      this.wholeTexture = false; this.pendingTexels = 0;
+    };
     this.values = new Float64Array(rows * cols).fill(NaN);
     const plane = new THREE.PlaneGeometry(cols * s, rows * s);
     plane.rotateX(-Math.PI / 2);
@@ -121,9 +136,13 @@ export class GridScene {
 
   centre(r, c) { const s = this.dims.size; return [(c + 0.5) * s, (r + 0.5) * s]; }
 
-  // The PMF (rows x cols, row 0 north): writes the texels of the cells whose p changed. Returns how many.
+  // The PMF (rows x cols, row 0 north): writes the texels of the cells whose p changed. Returns how many. While
+  // at most `rangeCells` texels wait for the GPU, they go as sub-image updates of those texels (a reading changes a
+  // few cells); more (a snapshot, a new prior) as one upload of the whole texture. Texels written but not yet
+  // uploaded (the heatmap hidden, two updates in one frame) stay in the next upload.
   updatePmf(p) {
     const { rows, cols } = this.dims, d = this.texture.image.data, v = this.values, cm = this.colormap;
+    const tex = this.texture, limit = this.rangeCells;
     let changed = 0;
     for (let r = 0; r < rows; r++) {
       const row = p[r], base = (rows - 1 - r) * cols; // texture row 0 is the south edge
@@ -133,9 +152,12 @@ export class GridScene {
         v[i] = x; changed++;
         const rgb = colourOf(cm, x), k = (base + c) * 4;
         d[k] = rgb[0]; d[k + 1] = rgb[1]; d[k + 2] = rgb[2]; d[k + 3] = 255;
+        if (this.wholeTexture) continue;
+        if (this.pendingTexels < limit) { tex.addUpdateRange(k, 4); this.pendingTexels++; }
+        else { this.wholeTexture = true; tex.clearUpdateRanges(); } // no ranges: three.js uploads it all
       }
     }
-    if (changed) this.texture.needsUpdate = true;
+    if (changed) tex.needsUpdate = true;
     this.changedLast = changed;
     return changed;
   }
@@ -153,25 +175,35 @@ export class GridScene {
         prev = [step.row, step.col];
       }
     }
-    for (let i = n; i < this.arrows.length; i++) this.arrows[i].visible = false;
+    if (this.arrows) {
+      this.arrows.count = n; this.arrows.visible = n > 0;
+      this.arrows.instanceMatrix.clearUpdateRanges();
+      if (n) this.arrows.instanceMatrix.addUpdateRange(0, n * 16); // only the arrows drawn go to the GPU
+      this.arrows.instanceMatrix.needsUpdate = true;
+    }
+    this.arrowCount = n;
     this.pin.visible = !!(visible && actCell);
     if (this.pin.visible) { const [x, z] = this.centre(actCell.row, actCell.col); this.pin.position.set(x, 0, z); }
     this.pinBase = 0;
     return n;
   }
 
+  // The i-th arrow's instance, from the centre of cell a to the centre of cell b (the mesh grows as needed).
   placeArrow(i, a, b) {
-    let m = this.arrows[i];
-    if (!m) {
-      m = new THREE.Mesh(ARROW, this.arrowMat);
-      m.renderOrder = 2; this.arrows.push(m); this.root.add(m);
+    let m = this.arrows;
+    if (!m || i >= m.instanceMatrix.count) {
+      const grown = new THREE.InstancedMesh(ARROW, this.arrowMat, Math.max(64, 2 * (m ? m.instanceMatrix.count : 0), i + 1));
+      grown.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
+      grown.frustumCulled = false; // one bounding volume for the whole path: culling would save nothing
+      grown.renderOrder = 2; grown.name = "arrows";
+      if (m) { grown.instanceMatrix.array.set(m.instanceMatrix.array.subarray(0, i * 16)); this.root.remove(m); m.dispose(); }
+      this.root.add(grown);
+      this.arrows = m = grown;
     }
     const [x0, z0] = this.centre(a[0], a[1]), [x1, z1] = this.centre(b[0], b[1]);
     const len = Math.hypot(x1 - x0, z1 - z0);
-    m.position.set(x0, 0.01, z0);
-    m.scale.set(len, 1, this.dims.size);
-    m.rotation.set(0, Math.atan2(-(z1 - z0), x1 - x0), 0);
-    m.visible = true;
+    this._q.setFromEuler(this._e.set(0, Math.atan2(-(z1 - z0), x1 - x0), 0));
+    m.setMatrixAt(i, this._m.compose(this._p.set(x0, 0.01, z0), this._q, this._s.set(len, 1, this.dims.size)));
   }
 
   setPerson(cell) {
