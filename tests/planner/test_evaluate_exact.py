@@ -4,12 +4,15 @@ to a runner and the episodes it hands back, and one tiny real round against its 
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 
 import numpy as np
 import pytest
+from pyproj import Geod
 
+from mission.area import AreaSpec, SearchArea
 from mission.grid import GridSpec
 from mission.metrics import compute_metrics
 from mission.sensor import SensorModel
@@ -238,3 +241,60 @@ def test_a_round_cut_short_is_unfinished() -> None:
     setup = EvalSetup(cols=3, rows=2, targets=2, episodes=1, seed=1)
     ep = run_episode(setup.scenario(0), PlannerConfig(), SimulatedPerson("random"), person_rng(1, 0), max_turns=1)
     assert not ep.finished and ep.total_moves == 1
+
+
+def test_evaluate_without_a_runner_plays_every_task_here_in_order() -> None:
+    setup = EvalSetup(cols=3, rows=2, targets=1, episodes=2, seed=3, fp=0.0, fn=0.0)
+    people = [SimulatedPerson("random")]
+    progress: list[tuple[int, int]] = []
+    rows = evaluate(setup, ["none"], people, progress=lambda done, total: progress.append((done, total)))
+    cfg = PlannerConfig().with_(variant="mars", drone_planner="none", cells_per_leg=3, seed=3)
+    expected = ResultRow("none", "mars", "random", [play((setup, cfg, people[0], i)) for i in range(2)])
+    assert json.dumps(rows, sort_keys=True) == json.dumps([expected.to_dict()], sort_keys=True)
+    assert progress == [(1, 2), (2, 2)]
+
+
+def walled_area() -> SearchArea:
+    """The 3 x 4 grid with (0, 3) outside the area and a no-go strip at (0, 1) and (1, 1): open below it."""
+    spec = AreaSpec.parse({"type": "Polygon", "coordinates": [[[8.0, 47.0], [8.1, 47.0], [8.1, 47.1], [8.0, 47.0]]]})
+    inside, blocked = np.ones(GRID.shape, bool), np.zeros(GRID.shape, bool)
+    inside[0, 3] = False
+    blocked[0:2, 1] = True
+    return SearchArea(spec, GRID, inside, blocked)
+
+
+def test_a_setup_on_an_area_describes_the_areas_grid_its_open_cells_and_its_size() -> None:
+    area = walled_area()
+    setup = EvalSetup(targets=2, area=area, episodes=3)
+    lons, lats = [8.0, 8.1, 8.1, 8.0], [47.0, 47.0, 47.1, 47.0]
+    size = abs(Geod(ellps="WGS84").polygon_area_perimeter(lons, lats)[0])
+    assert setup.to_dict() == {"grid": "4x3", "targets": 2, "drones": 1, "fp": 0.10, "fn": 0.01, "episodes": 3,
+                               "seed": 0, "cells_per_leg": 3, "maps": None, "open_cells": 9,
+                               "area_m2": round(size, 1)}
+    assert setup.grid is area.grid
+    for i in range(4):  # the targets and the starts on open cells
+        s = setup.scenario(i)
+        assert s.area is area and all(area.walkable[t] for t in s.targets)
+        assert area.walkable[s.person_start] and all(area.walkable[d] for d in s.drone_starts)
+
+
+def test_a_round_on_an_area_walks_the_person_and_the_oracle_around_its_walls() -> None:
+    area = walled_area()
+    setup = EvalSetup(fp=0.0, fn=0.0, seed=2, area=area, maps=(MapSpec(targets=((0, 2),), person_start=(0, 0)),))
+    scenario = setup.scenario(0)
+    assert scenario.area is area and scenario.person_start == (0, 0)
+    log: list = []  # type: ignore[type-arg]
+    ep = run_episode(scenario, PlannerConfig(drone_planner="none"), SimulatedPerson("greedy"), person_rng(2, 0),
+                     log=log)
+    # around the strip: (1, 0), (2, 0), (2, 1), (2, 2), (1, 2), (0, 2), and one act (3 without the walls)
+    assert ep.oracle_moves == 6 + 1
+    moves = [(e.row, e.col) for e in log if type(e).__name__ == "PersonMoved"]
+    assert moves and not any(area.walls[m] for m in moves)
+    assert ep.finished and ep.total_moves >= 7
+
+
+@pytest.mark.parametrize(("rows", "cols"), [(1, 4), (4, 1)])
+def test_a_maps_file_for_a_one_row_or_one_column_grid_is_read(rows: int, cols: int) -> None:
+    grid = GridSpec(rows=rows, cols=cols, cell_size_m=4.0, origin_lat_deg=47.0, origin_lon_deg=8.0)
+    last = [rows - 1, cols - 1]
+    assert parse_maps([json.dumps({"targets": [last]})], grid) == (MapSpec(targets=((rows - 1, cols - 1),)),)
