@@ -13,9 +13,12 @@ import pytest
 from pyproj import Geod
 
 from mission.area import AreaSpec, SearchArea
+from mission.events import Event, LegAssigned, MissionCreated, PersonActed, PersonMoved
 from mission.grid import GridSpec
 from mission.metrics import compute_metrics
+from mission.scenario import default_starts
 from mission.sensor import SensorModel
+from planner.baselines import random_leg
 from planner.config import PlannerConfig
 from planner.errors import ConfigError
 from planner.evaluate import (
@@ -298,3 +301,80 @@ def test_a_maps_file_for_a_one_row_or_one_column_grid_is_read(rows: int, cols: i
     grid = GridSpec(rows=rows, cols=cols, cell_size_m=4.0, origin_lat_deg=47.0, origin_lon_deg=8.0)
     last = [rows - 1, cols - 1]
     assert parse_maps([json.dumps({"targets": [last]})], grid) == (MapSpec(targets=((rows - 1, cols - 1),)),)
+
+
+def person_steps(log: Sequence[Event]) -> list[PersonMoved | PersonActed]:
+    return [e for e in log if isinstance(e, (PersonMoved, PersonActed))]
+
+
+def test_a_rounds_log_is_timed_by_turn_and_a_compliant_person_does_what_it_is_shown() -> None:
+    setup = EvalSetup(cols=4, rows=3, targets=2, seed=6, fp=0.05, fn=0.0)
+    log: list[Event] = []
+    ep = run_episode(setup.scenario(0), PlannerConfig(cells_per_leg=2), SimulatedPerson("compliant"),
+                     person_rng(6, 0), log=log)
+    created = log[0]
+    assert isinstance(created, MissionCreated) and created.t_s == 0.0
+    assert created.config.mission_id == "eval" and created.config.cells_per_leg == 2
+    # the first drone turn at t = 1, the k-th person action at t = k + 1 and the drone turn after it at that time
+    steps = person_steps(log)
+    assert [e.t_s for e in steps] == [k + 1.0 for k in range(1, len(steps) + 1)]
+    t = 1.0
+    for e in log[1:]:
+        if isinstance(e, (PersonMoved, PersonActed)):
+            t += 1.0
+        assert e.t_s == t
+    assert ep.finished and ep.total_moves == len(steps)
+    # each action the one shown, recorded with it; so the person complied every time
+    assert all(e.recommended == (e.direction if isinstance(e, PersonMoved) else "act") for e in steps)
+    assert all(e.recommended is not None for e in steps) and ep.compliance == 1.0
+
+
+def test_random_drones_draw_each_turns_legs_from_the_seed_and_the_turns_count() -> None:
+    # every plan counts a turn (the drones' and the person's): drone turn k draws from [seed, 2k, drones]
+    setup = EvalSetup(cols=4, rows=3, targets=2, drones=2, seed=8, fp=0.0, fn=0.0)
+    scenario = setup.scenario(0)
+    log: list[Event] = []
+    run_episode(scenario, PlannerConfig(drone_planner="random", seed=8, cells_per_leg=2), SimulatedPerson("compliant"),
+                person_rng(8, 0), log=log)
+    where = dict(enumerate(scenario.drone_starts, start=1))
+    turns = [[e for e in log[i:i + 2]] for i, e in enumerate(log) if isinstance(e, LegAssigned) and e.system_id == 1]
+    assert len(turns) >= 2
+    for k, legs in enumerate(turns):
+        rng = np.random.default_rng([8, 2 * k, 2])
+        for leg in legs:
+            assert isinstance(leg, LegAssigned)
+            assert leg.cells == random_leg((3, 4), where[leg.system_id], 2, rng)
+            where[leg.system_id] = leg.cells[-1]
+
+
+class Pacing:
+    """A stand-in person who steps east and west for ever (never acts): the round runs to its cap."""
+
+    label = "pacing"
+
+    def choose(self, pmf: object, resolved: object, here: tuple[int, int], recommended: str | None,
+               rng: np.random.Generator, *, walls: object = None) -> str:
+        return "E" if here[1] == 0 else "W"
+
+
+@pytest.mark.parametrize("max_turns", [None, 0])
+def test_a_round_that_never_ends_stops_after_20_person_actions_a_cell(max_turns: int | None) -> None:
+    setup = EvalSetup(cols=3, rows=2, targets=1, seed=1)
+    ep = run_episode(setup.scenario(0), PlannerConfig(drone_planner="none"), Pacing(),  # type: ignore[arg-type]
+                     person_rng(1, 0), max_turns=max_turns)
+    assert ep.total_moves == 20 * 6 and not ep.finished
+
+
+def test_play_cuts_the_round_at_the_setups_turns() -> None:
+    setup = EvalSetup(cols=3, rows=2, targets=2, episodes=1, seed=1, max_turns=2)
+    ep = play((setup, PlannerConfig(drone_planner="none"), SimulatedPerson("random"), 0))
+    assert ep.total_moves == 2 and not ep.finished
+
+
+def test_given_maps_on_an_area_start_on_its_open_cells() -> None:
+    area = walled_area()
+    setup = EvalSetup(drones=2, area=area, maps=(MapSpec(targets=((2, 2),)),))
+    s = setup.scenario(0)
+    assert (s.person_start, s.drone_starts) == default_starts(area.grid, 2, area)
+    assert area.walkable[s.person_start] and all(area.walkable[d] for d in s.drone_starts)
+    assert default_starts(area.grid, 2, None)[1] != s.drone_starts  # the grid's corners: (0, 3) is outside

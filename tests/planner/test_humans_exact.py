@@ -131,3 +131,36 @@ def test_a_greedy_person_with_nothing_left_acts_here_or_steps_south_or_the_first
     only_here = everything.copy()
     only_here[1, 2] = False
     assert greedy_action(zero, only_here, (1, 2)) == "act"  # its own cell, p = 0: still the best it has
+
+
+def test_a_greedy_person_with_nothing_left_steps_south_before_the_first_legal_way() -> None:
+    everything = np.ones((3, 3), bool)
+    assert greedy_action(np.zeros((3, 3)), everything, (1, 1)) == "S"  # N, S, E and W all legal
+    walls = np.zeros((3, 3), bool)
+    walls[2, 1] = True
+    assert greedy_action(np.zeros((3, 3)), everything, (1, 1), walls=walls) == "N"  # S a wall: N, the first
+
+
+def test_a_greedy_person_on_a_resolved_cell_walks_to_an_open_cell_even_at_p_0() -> None:
+    resolved = np.ones((2, 3), bool)
+    resolved[0, 0] = False
+    assert greedy_action(np.zeros((2, 3)), resolved, (0, 1)) == "W"  # not "S", its move with nothing left
+    assert greedy_action(np.zeros((2, 3)), resolved, (0, 0)) == "act"
+
+
+class EdgeRng:
+    """A stand-in generator whose uniform draws are exactly 0 (the edge of [0, 1)) and integer draws 0."""
+
+    def random(self) -> float:
+        return 0.0
+
+    def integers(self, n: int) -> int:
+        return 0
+
+
+def test_a_person_of_compliance_0_never_follows_even_on_a_draw_of_exactly_0() -> None:
+    here = (0, 1)  # S, E, W and act legal
+    never = SimulatedPerson("compliant", 0.0)
+    assert never.choose(PMF, RESOLVED, here, "E", EdgeRng()) == "S"  # type: ignore[arg-type]
+    some = SimulatedPerson("compliant", 1e-9)
+    assert some.choose(PMF, RESOLVED, here, "E", EdgeRng()) == "E"  # type: ignore[arg-type]
