@@ -4,6 +4,7 @@ to a runner and the episodes it hands back, and one tiny real round against its 
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from collections.abc import Sequence
@@ -13,11 +14,12 @@ import pytest
 from pyproj import Geod
 
 from mission.area import AreaSpec, SearchArea
-from mission.events import Event, LegAssigned, MissionCreated, PersonActed, PersonMoved
+from mission.events import Event, GuidancePlanned, LegAssigned, MissionCreated, PersonActed, PersonMoved
 from mission.grid import GridSpec
 from mission.metrics import compute_metrics
 from mission.scenario import default_starts
 from mission.sensor import SensorModel
+from mission.state import apply, initial_state
 from planner.baselines import random_leg
 from planner.config import PlannerConfig
 from planner.errors import ConfigError
@@ -37,7 +39,10 @@ from planner.evaluate import (
 )
 from planner.humans import SimulatedPerson
 from planner.oracle import oracle_moves
+from planner.step import Plan
+from planner.turns import PlanKind, plan
 
+Cell = tuple[int, int]
 GRID = GridSpec(rows=3, cols=4, cell_size_m=4.0, origin_lat_deg=47.0, origin_lon_deg=8.0)
 
 
@@ -378,3 +383,35 @@ def test_given_maps_on_an_area_start_on_its_open_cells() -> None:
     assert (s.person_start, s.drone_starts) == default_starts(area.grid, 2, area)
     assert area.walkable[s.person_start] and all(area.walkable[d] for d in s.drone_starts)
     assert default_starts(area.grid, 2, None)[1] != s.drone_starts  # the grid's corners: (0, 3) is outside
+
+
+def replay(log: Sequence[Event], config: PlannerConfig) -> tuple[Plan, list[tuple[Cell, ...]]]:
+    """Re-plan the round from its log as a restart does: a plan at each marker (a group of ``LegAssigned``, a
+    ``GuidancePlanned``) on the state so far, with the memory of the plan before and the events since it."""
+    created = log[0]
+    assert isinstance(created, MissionCreated)
+    state, memory, pending = initial_state(created), None, list[Event]()
+    last: Plan | None = None
+    legs: list[tuple[Cell, ...]] = []
+    for before, event in itertools.pairwise(log):
+        kind: PlanKind | None = "guidance" if isinstance(event, GuidancePlanned) else \
+            "legs" if isinstance(event, LegAssigned) and not isinstance(before, LegAssigned) else None
+        if kind is not None:
+            last = plan(kind, state, memory, config, tuple(pending))
+            memory, pending = last.memory, []
+            legs += [tuple(last.robot_legs.get(sid, ())) for sid in sorted(state.drones)] if kind == "legs" else []
+        state = apply(state, event)
+        if not isinstance(event, (LegAssigned, GuidancePlanned)):
+            pending.append(event)
+    assert last is not None
+    return last, legs
+
+
+def test_a_rounds_switchbacks_are_the_last_guidances_as_a_replay_of_its_log_counts_them() -> None:
+    setup = EvalSetup(cols=5, rows=4, targets=3, seed=5)
+    cfg = PlannerConfig()
+    log: list[Event] = []
+    ep = run_episode(setup.scenario(0), cfg, SimulatedPerson("compliant"), person_rng(5, 0), log=log)
+    last, legs = replay(log, cfg)
+    assert legs == [e.cells for e in log if isinstance(e, LegAssigned)]
+    assert ep.switchbacks == last.guidance.switchbacks == 1
