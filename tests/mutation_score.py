@@ -120,6 +120,26 @@ _TWO_OPT_NO_GAIN = (
     "triangle inequality, so it is never taken"
 )
 
+# planner.evaluate, planner.humans, planner.oracle, planner.reach, planner.coverage, planner.baselines,
+# planner.config (session 6, docs/hardening.md)
+_NAN_NAME = "float('NAN'): float() reads the name case-insensitively, the same NaN"
+_INT_MEAN = (
+    "np.asarray without dtype=float64 of ints or floats: numpy's mean and std reduce ints in float64, the same values"
+)
+_NEGATIVE_SCORE = (
+    "another negative score for a resolved or unreachable cell: any score below 0 means nothing left to walk to, "
+    "and that branch does not read which cell it was"
+)
+_CONVERTED = (
+    "np.asarray without its dtype: every reader converts it again (legal_actions, reachable, shortest_path) or "
+    "multiplies it by float64, the same values"
+)
+_HELD_KARP_INF = "the table's start value and size: any value above every walk, and rows never read"
+_HELD_KARP_SKIP = (
+    "which table entries are extended: an entry left at the start value only adds more than it, and a walk back "
+    "to a target already covered is never shorter (the distances obey the triangle inequality)"
+)
+
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
 EQUIVALENT: dict[str, str] = {
     "api.hub.x_control__mutmut_3": _DEAD_FIELDS,
@@ -358,6 +378,20 @@ EQUIVALENT: dict[str, str] = {
     "below 1e7, where adding 1e-9 would be lost)",
     "planner.step.x_plan_arrays__mutmut_27": "np.where(resolved, None, pmf): None becomes NaN in float64, which "
     "condition_on_count leaves out (p > 0 is False) exactly as it does 0",
+    # planner.evaluate, humans, oracle, reach, coverage, baselines, config (session 6)
+    **{f"planner.evaluate.x__mean_ci__mutmut_{i}": _NAN_NAME for i in (13, 16)},
+    "planner.evaluate.x\u01c1ResultRow\u01c1to_dict__mutmut_41": _NAN_NAME,
+    **{f"planner.evaluate.x__mean_ci__mutmut_{i}": _INT_MEAN for i in (3, 5)},
+    "planner.evaluate.x_episode_noise_seed__mutmut_8": "generate_state(2)[0] is generate_state(1)[0]: the words "
+    "come from one stream, the first the same",
+    "planner.evaluate.x_run_episode__mutmut_105": "the legs plan without the person's action as new events: they "
+    "feed only that plan's changes and alerts (its explanation), which the person never sees (it acts on the "
+    "guidance plan's), and none of them goes into the legs or the memory",
+    **{f"planner.humans.x_greedy_action__mutmut_{i}": _NEGATIVE_SCORE for i in (19, 35)},
+    **{f"planner.humans.x\u01c1SimulatedPerson\u01c1choose__mutmut_{i}": _CONVERTED for i in (29, 31, 33, 35, 40, 42)},
+    **{f"planner.oracle.x_oracle_moves__mutmut_{i}": _HELD_KARP_INF for i in (20, 21, 26, 37)},
+    **{f"planner.oracle.x_oracle_moves__mutmut_{i}": _HELD_KARP_SKIP for i in (45, 46, 48, 54)},
+    "planner.oracle.x_oracle_moves__mutmut_75": "best[(1 >> k) - 1] is best[-1], the last row: the full mask",
 }
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}
