@@ -103,6 +103,17 @@ class PlannerConfig:
     lookahead_gamma: float = 0.8
     #: weight of the discounted best cell anywhere at the end of the second leg
     lookahead_tail: float = 1.0
+    # -- helper "fnrecover": recovering from a sensor false negative on a target (study game; docs/planner.md
+    #    "Recovering from a false negative"); all off by default
+    #: with a known count, ``sample_detonation_cost`` is multiplied by ``1 + this x missing``, ``missing`` the
+    #: targets the count puts on cells read absent (:func:`planner.count.missing_mass`; 0: never)
+    sample_shortfall_detonation: float = 0.0
+    #: the look-ahead drones' extra value, per action of detonation risk, of reading a cell the person's route
+    #: leaves without acting on it (``sample_detonation_cost x p`` there, ``p`` held to a known count; 0: none)
+    lookahead_risk_weight: float = 0.0
+    #: with a known count, while it puts half a target or more on cells read absent, the look-ahead drones'
+    #: ``near_person_scale`` (None: unchanged)
+    lookahead_shortfall_scale: float | None = None
     local_radius: int = 64
     local_above_cells: int = 128 * 128
     # -- guidance: hysteresis and alerts
@@ -137,7 +148,8 @@ class PlannerConfig:
                 raise ConfigError(f.name, f"must be finite, got {v}")
         if not 1 <= self.samples <= 100_000:
             raise ConfigError("samples", f"must be in [1, 100000], got {self.samples}")
-        for name in ("sample_detonation_cost", "sample_pass_risk"):
+        for name in ("sample_detonation_cost", "sample_pass_risk", "sample_shortfall_detonation",
+                     "lookahead_risk_weight"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.lookahead_gamma < 1.0:
@@ -146,6 +158,8 @@ class PlannerConfig:
                      "sample_hysteresis_steps", "sample_hysteresis_unlikely", "sample_unlikely_share"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
+        if self.lookahead_shortfall_scale is not None and not self.lookahead_shortfall_scale > 0:
+            raise ConfigError("lookahead_shortfall_scale", f"must be positive, got {self.lookahead_shortfall_scale}")
 
     @property
     def drones(self) -> str:

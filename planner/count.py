@@ -45,3 +45,17 @@ def condition_on_count(pmf: npt.ArrayLike, k: int) -> FloatArray:
     out = np.zeros_like(p)
     out[live] = np.clip(w * loo / e[k], 0.0, 1.0)
     return out
+
+
+#: A cell whose own probability is under this was read absent more often than present (from the study's prior of
+#: 4 / 45, one absent reading leaves 0.0011, one present and one absent 0.0106; an unread cell stays at 0.089).
+ABSENT_P = 0.02
+
+
+def missing_mass(pmf: npt.ArrayLike, held: npt.ArrayLike, resolved: npt.ArrayLike, absent_p: float = ABSENT_P) -> float:
+    """How many of the targets left the count puts on cells the sensor read absent: ``held`` (``pmf`` held to
+    the count, :func:`condition_on_count`) summed over the unresolved cells whose own ``pmf`` is under
+    ``absent_p``; all arrays ``(rows, cols)``. Near 0 while the unread and present cells can hold the count; half a
+    target or more says a target was read absent (a sensor false negative) and is still to be found."""
+    low = ~np.asarray(resolved, dtype=np.bool_) & (np.asarray(pmf) < absent_p)
+    return float(np.asarray(held, dtype=np.float64)[low].sum())

@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planner.config import PlannerConfig
+from planner.count import condition_on_count, missing_mass
 from planner.human import Route
 from planner.mdp import MOVE_DELTAS, MOVES
 from planner.sampling import sample_any_count, sample_exact
@@ -326,8 +327,14 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
         live = np.where(wall, 0.0, live)
         open_cells = open_cells & ~wall
     max_steps = config.max_rollout or shape[0] * shape[1]
+    detonation_cost = config.sample_detonation_cost
+    if config.sample_shortfall_detonation and count is not None and count > 0:
+        # the count puts targets on cells the sensor read absent: one was missed, and the cells it may be on are
+        # the unlikely ones the person walks over (and would step off without acting)
+        missing = missing_mass(live, condition_on_count(live, count), ~open_cells)
+        detonation_cost *= 1.0 + config.sample_shortfall_detonation * missing
     layouts = Layouts.draw(live, count=count, n_samples=config.samples, rng=rng, person=person,
-                           detonation_cost=config.sample_detonation_cost, enter_cost=config.sample_enter_cost,
+                           detonation_cost=detonation_cost, enter_cost=config.sample_enter_cost,
                            pass_risk=config.sample_pass_risk,
                            whole_grid_cells=config.local_above_cells)
     new, _ = plan_route(layouts, person, open_cells, max_steps=max_steps, walls=walls)

@@ -13,7 +13,7 @@ from mission.events import Event
 from mission.state import MissionState
 from planner.baselines import band, greedy_leg, lawnmower_path, random_leg
 from planner.config import PlannerConfig
-from planner.count import condition_on_count
+from planner.count import condition_on_count, missing_mass
 from planner.errors import PlanningError
 from planner.guidance import Guidance, GuidanceMemory, cell_changes, explain, find_alerts
 from planner.hindsight import choose
@@ -95,7 +95,7 @@ def plan_arrays(pmf: FloatArray, resolved: BoolArray, *, person: Cell | None, dr
     guidance, route, last_move, switchbacks = _guidance(plan_pmf, pmf, resolved, person, goals_left, mem, config,
                                                          new_events, solutions, _Sampling(count, rng), walls)
     legs = _legs(pmf, plan_pmf, drones if robots else {}, person, route, fp_rate, fn_rate, mem, config, solutions,
-                 goals_left, walls)
+                 goals_left, walls, resolved=resolved, count_known=count is not None)
     new_sweeps = dict(mem.sweeps)
     for sid, rest in legs.sweeps.items():
         new_sweeps[sid] = rest
@@ -203,7 +203,9 @@ class _Legs:
 
 def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person: Cell | None, route: Route | None, fp_rate: float,
           fn_rate: float, mem: GuidanceMemory, config: PlannerConfig, solutions: dict[str, object],
-          goals_left: float | None = None, walls: BoolArray | None = None) -> _Legs:
+          goals_left: float | None = None, walls: BoolArray | None = None,
+          resolved: BoolArray | None = None, count_known: bool = False) -> _Legs:
+    """The drones' legs; ``count_known``: ``goals_left`` is the exact count left and ``plan_pmf`` is held to it."""
     shape = (int(pmf.shape[0]), int(pmf.shape[1]))
     k = config.cells_per_leg
     kind = config.drones
@@ -222,7 +224,8 @@ def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person
         return _Legs(_mars_legs(plan_pmf, drones, person, route, fp_rate, fn_rate, config, solutions, goals_left,
                                 walls), {})
     if kind == "lookahead":
-        value = mars_value(plan_pmf, person, route, fp_rate, fn_rate, config, goals_left)
+        value = _lookahead_value(pmf, plan_pmf, resolved, person, route, fp_rate, fn_rate, config, goals_left,
+                                 count_known)
         return _Legs(lookahead_legs(value, drones, k, config.lookahead_gamma, tail_weight=config.lookahead_tail,
                                     walls=walls), {})
     if kind == "random":
@@ -254,6 +257,35 @@ def _legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], person
         legs_out[sid] = tuple(leg)
         sweeps[sid] = tuple(rest)
     return _Legs(legs_out, sweeps)
+
+
+def _lookahead_value(pmf: FloatArray, plan_pmf: FloatArray, resolved: BoolArray | None, person: Cell | None,
+                     route: Route | None, fp_rate: float, fn_rate: float, config: PlannerConfig,
+                     goals_left: float | None, count_known: bool) -> FloatArray:
+    """The ``"lookahead"`` drones' per-cell value ``(rows, cols)``: :func:`mars_value`, with the false-negative
+    recovery knobs of helper "fnrecover" (off by default): a wider or narrower near-person scale while the count
+    puts half a target or more on cells read absent, and the detonation risk of the cells the route passes."""
+    look = config
+    if config.lookahead_shortfall_scale is not None and count_known and resolved is not None \
+            and missing_mass(pmf, plan_pmf, resolved) >= 0.5:
+        look = config.with_(near_person_scale=config.lookahead_shortfall_scale)
+    value = mars_value(plan_pmf, person, route, fp_rate, fn_rate, look, goals_left)
+    if config.lookahead_risk_weight and route is not None and resolved is not None:
+        value = value + config.lookahead_risk_weight * passing_risk(plan_pmf, resolved, route,
+                                                                    config.sample_detonation_cost)
+    return value
+
+
+def passing_risk(plan_pmf: FloatArray, resolved: BoolArray, route: Route, detonation_cost: float) -> FloatArray:
+    """``(rows, cols)``: the detonation risk, in actions, of the unresolved cells ``route`` leaves without acting
+    on them (where the person stands and the cells they walk over before the act cell): ``detonation_cost x p``
+    there (``p`` from ``plan_pmf``), 0 elsewhere. A reading there before the person steps off turns a target into
+    an act (a present reading) or clears the cell."""
+    risk = np.zeros(plan_pmf.shape)
+    for cell in route.path:
+        if cell != route.act_cell and not resolved[cell]:
+            risk[cell] = detonation_cost * float(plan_pmf[cell])
+    return risk
 
 
 def mars_value(pmf: FloatArray, person: Cell | None, route: Route | None, fp_rate: float, fn_rate: float,

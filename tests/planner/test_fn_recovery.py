@@ -1,0 +1,158 @@
+"""The false-negative recovery knobs (all off by default): the count's mass on cells read absent, the
+person's detonation cost raised by it, the drones' value of reading the cells the person's route passes, and
+their near-person scale while a target seems missing."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from planner import PlannerConfig, plan_arrays
+from planner.count import ABSENT_P, condition_on_count, missing_mass
+from planner.errors import ConfigError
+from planner.hindsight import choose
+from planner.human import Route
+from planner.lookahead import lookahead_legs
+from planner.step import mars_value, passing_risk
+
+Cell = tuple[int, int]
+READ_ABSENT = 0.0011  # the study's prior 4 / 45 after one absent reading (fp 0.1, fn 0.01)
+PRESENT_THEN_ABSENT = 0.0106
+UNREAD = 4 / 45
+
+
+def _held_by_enumeration(pmf: np.ndarray, k: int) -> np.ndarray:
+    """The marginals given exactly ``k`` targets, by summing P(S) (the product of the odds) over every set."""
+    p = pmf.ravel()
+    odds = p / (1 - p)
+    out = np.zeros_like(p)
+    total = 0.0
+    for s in itertools.combinations(range(p.size), k):
+        w = float(np.prod(odds[list(s)]))
+        total += w
+        out[list(s)] += w
+    return (out / total).reshape(pmf.shape)
+
+
+def test_missing_mass_is_the_counts_share_on_cells_read_absent() -> None:
+    pmf = np.array([[UNREAD, READ_ABSENT, PRESENT_THEN_ABSENT], [0.5, READ_ABSENT, UNREAD]])
+    resolved = np.zeros(pmf.shape, dtype=bool)
+    for k in (1, 2, 3):
+        held = _held_by_enumeration(pmf, k)
+        low = pmf < ABSENT_P
+        assert missing_mass(pmf, held, resolved) == pytest.approx(float(held[low].sum()))
+    # the more targets the count asks for, the more of them must sit on the cells read absent
+    masses = [missing_mass(pmf, _held_by_enumeration(pmf, k), resolved) for k in (1, 2, 3, 4)]
+    assert masses == sorted(masses) and masses[0] < 0.05 and masses[3] > 1.0
+    # a resolved cell counts for nothing, however low its probability
+    resolved[0, 1] = True
+    held = _held_by_enumeration(pmf, 2)
+    assert missing_mass(pmf, held, resolved) == pytest.approx(float(held[1, 1] + held[0, 2]))
+    # every cell read absent: the whole count is missing
+    flat = np.full((3, 3), READ_ABSENT)
+    assert missing_mass(flat, _held_by_enumeration(flat, 2), np.zeros((3, 3), bool)) == pytest.approx(2.0)
+
+
+def test_passing_risk_prices_the_cells_the_route_leaves_unacted() -> None:
+    held = np.arange(1, 16, dtype=float).reshape(3, 5) / 100
+    resolved = np.zeros((3, 5), dtype=bool)
+    resolved[0, 2] = True
+    route = Route(start=(0, 0), actions=("E", "E", "E", "S", "act"), path=((0, 0), (0, 1), (0, 2), (0, 3), (1, 3)))
+    risk = passing_risk(held, resolved, route, 20.0)
+    expected = np.zeros((3, 5))
+    for cell in [(0, 0), (0, 1), (0, 3)]:  # (0, 2) resolved, (1, 3) acted on
+        expected[cell] = 20.0 * held[cell]
+    np.testing.assert_allclose(risk, expected)
+    # a route that acts where the person stands passes nothing
+    assert not passing_risk(held, resolved, Route(start=(2, 2), actions=("act",), path=((2, 2),)), 20.0).any()
+
+
+def _lookahead(pmf: np.ndarray, config: PlannerConfig, *, person: Cell, drone: Cell, goals_left: float,
+               known: bool = True) -> tuple[tuple[Cell, ...], Route]:
+    plan = plan_arrays(pmf, np.zeros(pmf.shape, bool), person=person, drones={1: drone}, goals_left=goals_left,
+                       fp_rate=0.1, fn_rate=0.01, memory=None, config=config.with_(variant="hindsight"),
+                       targets_known=known)
+    route = plan.memory.route
+    assert isinstance(route, Route)
+    return plan.robot_legs[1], route
+
+
+def test_a_risk_weight_sends_the_drone_to_the_cells_the_person_will_step_off() -> None:
+    # one target left, likely on (2, 4); the person walks there over cells read present and absent once (2-3%
+    # held to the count); the drone starts in a corner beside three unread cells
+    pmf = np.full((5, 9), READ_ABSENT)
+    pmf[2, 0:4] = PRESENT_THEN_ABSENT
+    pmf[2, 4] = 0.6
+    pmf[4, 6:9] = UNREAD
+    base = PlannerConfig()
+    leg, route = _lookahead(pmf, base, person=(2, 0), drone=(4, 6), goals_left=1.0)
+    weighted = base.with_(lookahead_risk_weight=5.0)
+    risky_leg, risky_route = _lookahead(pmf, weighted, person=(2, 0), drone=(4, 6), goals_left=1.0)
+    assert risky_route == route and route.act_cell == (2, 4)  # the person's route is the same
+    passed = [c for c in route.path if c != route.act_cell]
+
+    def gap(cell: Cell) -> int:
+        return min(abs(cell[0] - r) + abs(cell[1] - c) for r, c in passed)
+
+    # without the weight the drone reads the unread cells beside it; with it, it heads for the route
+    assert set(leg) & {(4, 7), (4, 8)} and gap(risky_leg[-1]) < gap(leg[-1])
+    # exactly the look-ahead legs on the MARS value plus the weighted risk (p held to the count)
+    held = condition_on_count(pmf, 1)
+    value = mars_value(held, (2, 0), route, 0.1, 0.01, weighted, 1.0) + 5.0 * passing_risk(
+        held, np.zeros(pmf.shape, bool), route, weighted.sample_detonation_cost)
+    assert {1: risky_leg} == lookahead_legs(value, {1: (4, 6)}, 3, weighted.lookahead_gamma)
+
+
+def test_the_shortfall_scale_applies_only_while_the_count_puts_a_target_on_cells_read_absent() -> None:
+    missing = np.full((5, 9), READ_ABSENT)  # every cell read absent, some present once too: the target was missed
+    missing[0:2, 0:9:2] = PRESENT_THEN_ABSENT
+    scaled = PlannerConfig(lookahead_shortfall_scale=6.0)
+    wider = PlannerConfig(near_person_scale=6.0)
+
+    def leg(pmf: np.ndarray, config: PlannerConfig, drone: Cell, known: bool = True) -> tuple[Cell, ...]:
+        return _lookahead(pmf, config, person=(2, 4), drone=drone, goals_left=1.0, known=known)[0]
+
+    # a target missing: the drone flies as with the wider scale, not as by default
+    assert leg(missing, scaled, (3, 3)) == leg(missing, wider, (3, 3)) != leg(missing, PlannerConfig(), (3, 3))
+    # six unread cells can hold the target (the count puts under half of it on the cells read absent), or the
+    # count is unknown (nothing is held to it): the default scale
+    found = missing.copy()
+    found[0:2, 0:3] = UNREAD
+    assert missing_mass(found, condition_on_count(found, 1), np.zeros(found.shape, bool)) < 0.5
+    for pmf, drone, known in [(found, (0, 4), True), (missing, (3, 3), False)]:
+        assert leg(pmf, scaled, drone, known) == leg(pmf, PlannerConfig(), drone, known) != leg(pmf, wider, drone, known)
+
+
+def test_a_shortfall_detonation_cost_makes_the_person_act_where_a_missed_target_may_be() -> None:
+    # every cell read present and absent once but (2, 1), likely; the person stands on (2, 0). With one target
+    # left it is on (2, 1): the person steps there. With two, the second was missed and may be on any of 44
+    # cells, about 2.6% each: stepping off costs 20 x 2.6% = 0.5 actions against an act's 1, so by default the
+    # person still steps off; the missing target raises the cost of leaving it, and the person acts first
+    pmf = np.full((5, 9), PRESENT_THEN_ABSENT)
+    pmf[2, 1] = 0.6
+    resolved = np.zeros(pmf.shape, bool)
+    raised = PlannerConfig(sample_shortfall_detonation=3.0)
+
+    def route(count: int | None, config: PlannerConfig) -> Route:
+        return choose(pmf, resolved, (2, 0), count=count, old=None, config=config, rng=np.random.default_rng(0)).route
+
+    assert route(2, PlannerConfig()).actions == ("E", "act") and route(2, raised).actions == ("act",)
+    # exactly the detonation cost times 1 + 3 x the targets the count puts on the cells read absent
+    held = _held_by_enumeration(pmf, 2)
+    missing = float(held[pmf < ABSENT_P].sum())
+    assert missing > 1.0
+    cost = 20.0 * (1.0 + 3.0 * missing)
+    assert route(2, PlannerConfig(sample_detonation_cost=cost)) == route(2, raised)
+    # one target left (on (2, 1), nothing missed) or the count unknown: the person steps on as by default
+    for count in (1, None):
+        assert route(count, raised) == route(count, PlannerConfig()) == Route(
+            start=(2, 0), actions=("E", "act"), path=((2, 0), (2, 1)))
+
+
+@pytest.mark.parametrize("field, value", [("sample_shortfall_detonation", -0.5), ("lookahead_risk_weight", -1.0),
+                                          ("lookahead_shortfall_scale", 0.0)])
+def test_the_knobs_refuse_values_that_mean_nothing(field: str, value: float) -> None:
+    with pytest.raises(ConfigError, match=field):
+        PlannerConfig().with_(**{field: value})
