@@ -99,6 +99,14 @@ class PlannerConfig:
     #: nothing measurable on the study game, docs/planner.md, but is not the default)
     sample_hysteresis_unlikely: float = 0.0
     sample_unlikely_share: float = 0.05
+    # -- helper "scale" (issue #12, 32 x 32): exploring on large grids
+    #: on grids of more than this many cells (0: never), while the least-cost route's act cell has a target in
+    #: fewer than ``sample_unlikely_share`` of the layouts, the route walks instead to the unresolved cell other
+    #: than the person's own with the best ``p * sample_explore_discount ** distance`` (the greedy person's rule:
+    #: toward the drones' present readings, where the next readings decide), acting there only if the layouts
+    #: then say so; the route is kept while its cell scores within one step's discount of the best
+    sample_explore_above_cells: int = 0
+    sample_explore_discount: float = 0.9
     #: the look-ahead drone's discount of its second leg (squared for the third)
     lookahead_gamma: float = 0.8
     #: weight of the discounted best cell anywhere at the end of the second leg
@@ -152,6 +160,10 @@ class PlannerConfig:
                      "lookahead_risk_weight"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
+        if self.sample_explore_above_cells < 0:
+            raise ConfigError("sample_explore_above_cells", f"must be >= 0, got {self.sample_explore_above_cells}")
+        if not 0.0 < self.sample_explore_discount < 1.0:
+            raise ConfigError("sample_explore_discount", f"must be in (0, 1), got {self.sample_explore_discount}")
         if not 0.0 <= self.lookahead_gamma < 1.0:
             raise ConfigError("lookahead_gamma", f"must be in [0, 1), got {self.lookahead_gamma}")
         for name in ("hysteresis_margin", "sample_hysteresis_margin", "sample_hysteresis_se",

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +31,7 @@ from planner.config import PlannerConfig
 from planner.count import condition_on_count, missing_mass
 from planner.human import Route
 from planner.mdp import MOVE_DELTAS, MOVES
+from planner.reach import reachable, shortest_path
 from planner.sampling import sample_any_count, sample_exact
 from planner.tour import EXACT_TARGETS, TourTable
 
@@ -297,6 +299,43 @@ def next_act(layouts: Layouts, route: Route, open_cells: BoolArray, max_steps: i
     return then.act_cell
 
 
+def _exploring(layouts: Layouts, route: Route, config: PlannerConfig) -> bool:
+    """Whether the route walks to a cell no more likely than the rest of a large grid (see
+    ``PlannerConfig.sample_explore_above_cells``): not an act here, and its act cell (if any) has a target in
+    fewer than ``sample_unlikely_share`` of the layouts."""
+    above = config.sample_explore_above_cells
+    if not above or layouts.shape[0] * layouts.shape[1] <= above or not route.actions or route.actions[0] == "act":
+        return False
+    return route.act_cell is None or layouts.share(route.act_cell) < config.sample_unlikely_share
+
+
+def _explore_score(live: FloatArray, person: Cell, cell: Cell, discount: float) -> float:
+    return float(live[cell]) * discount ** (abs(cell[0] - person[0]) + abs(cell[1] - person[1]))
+
+
+def explore_goal(live: FloatArray, person: Cell, *, discount: float, walls: BoolArray | None = None) -> Cell | None:
+    """The cell of ``live`` ``(rows, cols)`` (the unresolved cells' probabilities, 0 elsewhere) other than
+    ``person`` with the best ``p * discount ** distance`` (Manhattan; among the cells ``person`` can reach
+    around ``walls``; first in row-major order on a tie), or None if no such cell has ``p > 0``."""
+    rr, cc = np.indices(live.shape)
+    score = np.asarray(live, dtype=np.float64) * discount ** (np.abs(rr - person[0]) + np.abs(cc - person[1]))
+    score[person] = 0.0
+    if walls is not None:
+        score = np.where(reachable(np.asarray(walls, dtype=np.bool_), person), score, 0.0)
+    flat = int(np.argmax(score))
+    if score.flat[flat] <= 0.0:
+        return None
+    return (flat // live.shape[1], flat % live.shape[1])
+
+
+def walk_route(start: Cell, goal: Cell, walls: BoolArray | None = None) -> Route:
+    """A shortest walk from ``start`` to ``goal`` (around ``walls``), then an act there."""
+    path = [start, *shortest_path(walls, start, goal)]
+    names = dict(zip(MOVE_DELTAS, MOVES, strict=True))
+    moves = tuple(names[(b[0] - a[0], b[1] - a[1])] for a, b in pairwise(path))
+    return Route(start=start, actions=(*moves, "act"), path=tuple(path))
+
+
 @dataclass(frozen=True)
 class Choice:
     """The ``hindsight`` recommendation: ``route``; ``kept`` when it is the previous route's remainder, kept by
@@ -338,6 +377,13 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
                            pass_risk=config.sample_pass_risk,
                            whole_grid_cells=config.local_above_cells)
     new, _ = plan_route(layouts, person, open_cells, max_steps=max_steps, walls=walls)
+    explore = _exploring(layouts, new, config)
+    if explore:
+        goal = explore_goal(live, person, discount=config.sample_explore_discount, walls=walls)
+        if goal is None:
+            explore = False
+        else:
+            new = walk_route(person, goal, walls)
     # an old route that no longer fits is dropped (its cells bounds-checked before any is looked up)
     if old is not None and (old.start != person
                             or not all(0 <= r < shape[0] and 0 <= c < shape[1] for r, c in old.path)
@@ -346,7 +392,16 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
                             or not old.actions):
         old = None
     route, kept, kept_line = new, False, None
-    if old is not None and old.actions != new.actions:
+    if explore and old is not None and old.actions != new.actions:
+        # exploring: the old route is kept while its cell is within one step's discount of the best
+        d = config.sample_explore_discount
+        old_cell = old.act_cell
+        if old_cell is not None and old_cell != person and \
+                _explore_score(live, person, old_cell, d) >= d * _explore_score(live, person, new.path[-1], d):
+            route, kept = old, True
+            kept_line = (f"Route kept: {_fmt(old_cell)} is within one step of the likeliest cell nearby "
+                         f"{_fmt(new.path[-1])}.")
+    elif old is not None and old.actions != new.actions:
         # paired: the same layouts price both routes' next actions; switch only when the new one is shorter by
         # the margin (and the standard errors of the difference asked for)
         steps = config.sample_hysteresis_steps
@@ -366,7 +421,12 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
     elif old is not None:
         route = old
     a = route.act_cell
-    if a is not None:
+    if explore and a is not None and a != person and layouts.share(a) < config.sample_unlikely_share:
+        steps = sum(1 for x in route.actions if x != "act")
+        headline = (f"Explore toward {_fmt(a)} (in {steps} step{'s' if steps != 1 else ''}): the likeliest cell "
+                    f"nearby (p = {pmf[a]:.2f}); no cell has a target in {config.sample_unlikely_share:.0%} of the "
+                    f"likely layouts yet.")
+    elif a is not None:
         steps = sum(1 for x in route.actions if x != "act")
         where = "here" if steps == 0 else f"in {steps} step{'s' if steps != 1 else ''}"
         then = next_act(layouts, route, open_cells, max_steps, walls)
@@ -379,4 +439,4 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
     return Choice(route=route, old=old, kept=kept, headline=headline, kept_line=kept_line)
 
 
-__all__ = ["Choice", "Layouts", "choose", "next_act", "plan_route", "route_costs"]
+__all__ = ["Choice", "Layouts", "choose", "explore_goal", "next_act", "plan_route", "route_costs", "walk_route"]

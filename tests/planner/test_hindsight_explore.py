@@ -1,0 +1,133 @@
+"""The ``hindsight`` person exploring a large grid (``PlannerConfig.sample_explore_above_cells``): while no act cell
+is likely, the route walks to the likeliest cell nearby (the greedy person's rule) instead of a faint cell the
+layouts' walks pass first; on small grids and near a likely cell nothing changes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner import GuidanceMemory, PlannerConfig, plan_arrays
+from planner.errors import ConfigError
+from planner.hindsight import explore_goal, walk_route
+from planner.reach import reachable
+
+Cell = tuple[int, int]
+EXPLORE = PlannerConfig(variant="hindsight", sample_explore_above_cells=16 * 16)
+PLAIN = PlannerConfig(variant="hindsight")
+
+
+def _plan(pmf: np.ndarray, person: Cell, goals: int, config: PlannerConfig, *,
+          memory: GuidanceMemory | None = None, resolved: np.ndarray | None = None):
+    return plan_arrays(pmf, pmf == 0 if resolved is None else resolved, person=person, drones={1: (0, 0)},
+                       goals_left=goals, fp_rate=0.1, fn_rate=0.01, memory=memory, config=config,
+                       targets_known=True)
+
+
+def _large(present: Cell = (5, 14)) -> np.ndarray:
+    """32 x 32, 8 targets: the drones have read the 12 x 12 corner around the person absent (one reading each),
+    the rest unread, and one cell east read present once."""
+    pmf = np.full((32, 32), 0.0078)
+    pmf[:12, :12] = 0.0001
+    pmf[present] = 0.074
+    return pmf
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data(), rows=st.integers(1, 6), cols=st.integers(1, 6),
+       discount=st.floats(0.05, 0.95))
+def test_the_goal_is_the_best_discounted_cell_the_person_can_reach(data: st.DataObject, rows: int, cols: int,
+                                                                  discount: float) -> None:
+    live = np.array(data.draw(st.lists(st.sampled_from([0.0, 0.01, 0.05, 0.3]), min_size=rows * cols,
+                                       max_size=rows * cols))).reshape(rows, cols)
+    walls = np.array(data.draw(st.lists(st.booleans(), min_size=rows * cols, max_size=rows * cols))).reshape(
+        rows, cols)
+    person = (data.draw(st.integers(0, rows - 1)), data.draw(st.integers(0, cols - 1)))
+    walls[person] = False
+    live[walls] = 0.0
+    goal = explore_goal(live, person, discount=discount, walls=walls)
+    near = reachable(walls, person)
+    scores = {(r, c): live[r, c] * discount ** (abs(r - person[0]) + abs(c - person[1]))
+              for r in range(rows) for c in range(cols) if near[r, c] and (r, c) != person and live[r, c] > 0}
+    if not scores:
+        assert goal is None
+    else:
+        assert goal is not None and goal != person and near[goal]
+        assert scores[goal] == max(scores.values())
+        route = walk_route(person, goal, walls)
+        assert route.act_cell == goal and route.path[0] == person and not any(walls[c] for c in route.path)
+        assert len(route.actions) - 1 == len(route.path) - 1  # one move per cell, then the act
+
+
+def test_on_a_large_grid_with_nothing_likely_it_walks_to_the_present_reading() -> None:
+    pmf = _large()
+    plain = _plan(pmf, (3, 3), 8, PLAIN).guidance
+    assert plain.act_cell != (5, 14) and plain.explanation[0].startswith("Act at")  # a faint cell on the way
+    g = _plan(pmf, (3, 3), 8, EXPLORE).guidance
+    assert g.act_cell == (5, 14) and len(g.actions) == 2 + 11 + 1  # straight there, then act
+    assert g.explanation[0].startswith("Act at (5, 14) (in 13 steps): a target there in 8% of the likely layouts")
+    pmf[5, 14] = 0.02  # fainter (read present and absent): still the best cell nearby, but not a likely one
+    g = _plan(pmf, (3, 3), 8, EXPLORE).guidance
+    assert g.act_cell == (5, 14)
+    assert g.explanation[0] == ("Explore toward (5, 14) (in 13 steps): the likeliest cell nearby (p = 0.02); no "
+                                "cell has a target in 5% of the likely layouts yet.")
+
+
+def test_on_the_present_reading_the_layouts_decide_whether_to_act() -> None:
+    pmf = _large()
+    assert _plan(pmf, (5, 14), 8, EXPLORE).guidance.actions == ("act",)  # 7% of the layouts: worth an act
+    pmf[5, 14] = 0.001  # read absent since: walk on to the next best cell
+    g = _plan(pmf, (5, 14), 8, EXPLORE).guidance
+    assert g.actions[0] != "act" and g.act_cell != (5, 14)
+
+
+def test_a_likely_cell_is_named_as_such() -> None:
+    pmf = _large()
+    pmf[20, 3] = 0.6  # read present twice: the best cell nearby, and a likely one
+    g = _plan(pmf, (3, 3), 8, EXPLORE).guidance
+    assert g.act_cell == (20, 3) and len(g.actions) == 17 + 1
+    assert g.explanation[0].startswith("Act at (20, 3) (in 17 steps): a target there in ")
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), person=st.tuples(st.integers(0, 4), st.integers(0, 8)))
+def test_on_the_study_grid_nothing_changes(seed: int, person: Cell) -> None:
+    rng = np.random.default_rng(seed)
+    pmf = rng.choice([0.0001, 0.002, 0.02, 0.09, 0.4], size=(5, 9))
+    a = _plan(pmf, person, 4, PLAIN).guidance
+    b = _plan(pmf, person, 4, EXPLORE.with_(sample_explore_above_cells=9 * 5 - 1)).guidance
+    c = _plan(pmf, person, 4, EXPLORE).guidance
+    assert (a.actions, a.explanation) == (c.actions, c.explanation)
+    assert b.actions and b.path[0] == person  # engaged on a 45-cell grid, still a route
+
+
+def test_exploring_keeps_a_route_within_one_step_of_the_best_and_leaves_a_worse_one() -> None:
+    pmf = _large()
+    first = _plan(pmf, (3, 3), 8, EXPLORE)
+    assert first.guidance.act_cell == (5, 14)  # 13 steps away
+    # another present reading, as likely and 12 steps away: within one step's discount, the route is kept
+    other = pmf.copy()
+    other[13, 5] = 0.074
+    assert _plan(other, (3, 3), 8, EXPLORE).guidance.act_cell == (13, 5)  # what a fresh plan would take
+    kept = _plan(other, (3, 3), 8, EXPLORE, memory=first.memory).guidance
+    assert kept.act_cell == (5, 14) and not kept.changed
+    assert any(line == "Route kept: (5, 14) is within one step of the likeliest cell nearby (13, 5)."
+               for line in kept.explanation)
+    # a fainter reading next to the person scores better (0.03 x 0.9 against 0.074 x 0.9 ** 13): the route moves
+    nearer = pmf.copy()
+    nearer[4, 3] = 0.03
+    moved = _plan(nearer, (3, 3), 8, EXPLORE, memory=first.memory).guidance
+    assert moved.act_cell == (4, 3) and moved.changed
+
+
+@pytest.mark.parametrize(("field", "value", "message"), [
+    ("sample_explore_above_cells", -1, "must be >= 0, got -1"),
+    ("sample_explore_discount", 1.0, "must be in (0, 1), got 1.0"),
+    ("sample_explore_discount", 0.0, "must be in (0, 1), got 0.0"),
+])
+def test_bad_explore_settings_are_refused_by_name(field: str, value: float, message: str) -> None:
+    with pytest.raises(ConfigError) as exc:
+        EXPLORE.with_(**{field: value})
+    assert exc.value.field == field and message in str(exc.value)
