@@ -313,18 +313,28 @@ def _explore_score(live: FloatArray, person: Cell, cell: Cell, discount: float) 
     return float(live[cell]) * discount ** (abs(cell[0] - person[0]) + abs(cell[1] - person[1]))
 
 
-def explore_goal(live: FloatArray, person: Cell, *, discount: float, walls: BoolArray | None = None) -> Cell | None:
+def explore_goal(live: FloatArray, person: Cell, *, discount: float, walls: BoolArray | None = None,
+                 heading: str | None = None) -> Cell | None:
     """The cell of ``live`` ``(rows, cols)`` (the unresolved cells' probabilities, 0 elsewhere) other than
     ``person`` with the best ``p * discount ** distance`` (Manhattan; among the cells ``person`` can reach
-    around ``walls``; first in row-major order on a tie), or None if no such cell has ``p > 0``."""
+    around ``walls``), or None if no such cell has ``p > 0``. Exact ties (unread cells at the same distance)
+    go to the cell furthest along ``heading`` (the person's last move: they walk on instead of back and forth
+    over cells nobody has read), then to the first in row-major order."""
     rr, cc = np.indices(live.shape)
-    score = np.asarray(live, dtype=np.float64) * discount ** (np.abs(rr - person[0]) + np.abs(cc - person[1]))
+    dist = np.abs(rr - person[0]) + np.abs(cc - person[1])
+    score = np.asarray(live, dtype=np.float64) * discount ** dist
     score[person] = 0.0
     if walls is not None:
         score = np.where(reachable(np.asarray(walls, dtype=np.bool_), person), score, 0.0)
-    flat = int(np.argmax(score))
-    if score.flat[flat] <= 0.0:
+    best = float(score.max())
+    if best <= 0.0:
         return None
+    tied = score == best
+    if heading is not None:
+        dr, dc = MOVE_DELTAS[MOVES.index(heading)]
+        along = np.where(tied, (rr - person[0]) * dr + (cc - person[1]) * dc, np.iinfo(np.int64).min)
+        tied = along == along.max()
+    flat = int(np.argmax(tied))
     return (flat // live.shape[1], flat % live.shape[1])
 
 
@@ -353,7 +363,8 @@ def _fmt(cell: Cell) -> str:
 
 
 def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | None, old: Route | None,
-           config: PlannerConfig, rng: np.random.Generator, walls: BoolArray | None = None) -> Choice:
+           config: PlannerConfig, rng: np.random.Generator, walls: BoolArray | None = None,
+           heading: str | None = None) -> Choice:
     """The person's route on ``pmf`` (the belief's own PMF, ``(rows, cols)``) with ``count`` targets left
     (None: unknown); ``old`` is the previous route's remainder from ``person`` (or None). The route never
     enters ``walls`` (outside the area, no-go) and no layout puts a target there; the walks between targets
@@ -379,7 +390,7 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
     new, _ = plan_route(layouts, person, open_cells, max_steps=max_steps, walls=walls)
     explore = _exploring(layouts, new, config)
     if explore:
-        goal = explore_goal(live, person, discount=config.sample_explore_discount, walls=walls)
+        goal = explore_goal(live, person, discount=config.sample_explore_discount, walls=walls, heading=heading)
         if goal is None:
             explore = False
         else:

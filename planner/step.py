@@ -129,7 +129,7 @@ def _guidance(plan_pmf: FloatArray, pmf: FloatArray, resolved: BoolArray, person
     if config.variant == "hindsight":
         choice = choose(pmf, resolved, person, count=sampling.count,
                         old=old_full.after_move(person) if old_full is not None else None, config=config,
-                        rng=sampling.rng, walls=walls)
+                        rng=sampling.rng, walls=walls, heading=last_move)
         route, old, kept, headline, kept_line = choice.route, choice.old, choice.kept, choice.headline, \
             choice.kept_line
     else:

@@ -61,6 +61,24 @@ def test_the_goal_is_the_best_discounted_cell_the_person_can_reach(data: st.Data
         assert len(route.actions) - 1 == len(route.path) - 1  # one move per cell, then the act
 
 
+@pytest.mark.parametrize(("heading", "goal"), [(None, (4, 5)), ("N", (4, 5)), ("S", (6, 5)), ("E", (5, 6)),
+                                               ("W", (5, 4))])
+def test_among_equally_good_unread_cells_the_person_walks_on(heading: str | None, goal: Cell) -> None:
+    # all four neighbours unread and alike: the one along the last move (first in row-major order without one)
+    live = np.full((12, 12), 0.0078)
+    assert explore_goal(live, (5, 5), discount=0.9, heading=heading) == goal
+    live[4, 5] = 0.0079  # a better one is taken whatever the heading
+    assert explore_goal(live, (5, 5), discount=0.9, heading="S") == (4, 5)
+
+
+def test_the_plan_walks_on_the_way_the_person_came() -> None:
+    pmf = np.full((32, 32), 8 / 1024)  # nobody has read anything but the person's cell, read absent
+    pmf[5, 5] = 0.0001
+    for was, here, step in (((4, 5), (5, 5), "S"), ((5, 4), (5, 5), "E"), ((5, 6), (5, 5), "W")):
+        g = _plan(pmf, here, 8, EXPLORE, memory=GuidanceMemory(person=was)).guidance
+        assert g.actions == (step, "act")
+
+
 def test_on_a_large_grid_with_nothing_likely_it_walks_to_the_present_reading() -> None:
     pmf = _large()
     plain = _plan(pmf, (3, 3), 8, PLAIN).guidance
