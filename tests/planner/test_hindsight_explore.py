@@ -13,6 +13,7 @@ from planner import GuidanceMemory, PlannerConfig, plan_arrays
 from planner.errors import ConfigError
 from planner.hindsight import explore_goal, walk_route
 from planner.reach import reachable
+from planner.step import Plan
 
 Cell = tuple[int, int]
 EXPLORE = PlannerConfig(variant="hindsight", sample_explore_above_cells=16 * 16)
@@ -20,7 +21,7 @@ PLAIN = PlannerConfig(variant="hindsight")
 
 
 def _plan(pmf: np.ndarray, person: Cell, goals: int, config: PlannerConfig, *,
-          memory: GuidanceMemory | None = None, resolved: np.ndarray | None = None):
+          memory: GuidanceMemory | None = None, resolved: np.ndarray | None = None) -> Plan:
     return plan_arrays(pmf, pmf == 0 if resolved is None else resolved, person=person, drones={1: (0, 0)},
                        goals_left=goals, fp_rate=0.1, fn_rate=0.01, memory=memory, config=config,
                        targets_known=True)
