@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 from typing import Any, Literal
 
@@ -15,6 +16,9 @@ VARIANTS: tuple[str, ...] = ("mars", "mars-paper", "hindsight")
 DRONE_PLANNERS: tuple[str, ...] = ("mars", "mars-paper", "lookahead", "lawnmower", "random", "greedy", "none")
 #: Each person planner's own drone planner (used when ``drone_planner`` is None).
 DEFAULT_DRONES: dict[str, str] = {"mars": "mars", "mars-paper": "mars-paper", "hindsight": "lookahead"}
+#: The fields ``mars eval`` sets from options of their own (``--guidance``, ``--drone-planner``, ``--seed``,
+#: ``--cells-per-leg``), which :func:`parse_settings` refuses.
+GAME_FIELDS: tuple[str, ...] = ("variant", "drone_planner", "seed", "cells_per_leg")
 
 
 @dataclass(frozen=True, slots=True)
@@ -184,3 +188,48 @@ class PlannerConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+_TRUE = ("true", "yes", "on", "1")
+_FALSE = ("false", "no", "off", "0")
+
+
+def _setting(name: str, kind: str, text: str) -> Any:
+    """``text`` as the value of the field ``name`` whose annotation is ``kind``."""
+    if kind == "bool":
+        if text.lower() in _TRUE + _FALSE:
+            return text.lower() in _TRUE
+        raise ConfigError(name, f"must be true or false, got {text!r}")
+    if kind.endswith("| None") and text.lower() == "none":
+        return None
+    base = kind.removesuffix("| None").strip()
+    try:
+        if base == "int":
+            return int(text)
+        if base == "float":
+            return float(text)
+    except ValueError:
+        raise ConfigError(name, f"must be a{'n integer' if base == 'int' else ' number'}, got {text!r}") from None
+    return text  # the string choices (dtype, solver): __post_init__ checks them
+
+
+def parse_settings(items: Sequence[str]) -> dict[str, Any]:
+    """``NAME=VALUE`` texts (``mars eval --set``) as :class:`PlannerConfig` field values, each typed as its field,
+    checked together as one config. Refused: a text without ``=``, an unknown name, a name given twice, the
+    :data:`GAME_FIELDS` and a value the config refuses."""
+    kinds = {f.name: str(f.type) for f in fields(PlannerConfig)}
+    settings: dict[str, Any] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise ConfigError("settings", f"expected NAME=VALUE, got {item!r}")
+        if name in GAME_FIELDS:
+            raise ConfigError(name, "is set by its own option (--guidance, --drone-planner, --seed, --cells-per-leg)")
+        if name not in kinds:
+            raise ConfigError(name, "is not a planner setting (PlannerConfig's fields, docs/planner.md)")
+        if name in settings:
+            raise ConfigError(name, "is given twice")
+        settings[name] = _setting(name, kinds[name], text.strip())
+    PlannerConfig(**settings)  # refuses the values the config refuses, e.g. a negative cost
+    return settings

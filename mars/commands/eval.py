@@ -14,8 +14,8 @@ from typing import Any
 from mars.cli import CliError
 from mars.commands._area import add_area_options, load_search_area
 from mars.commands._cluster import add_cluster_options, check_cluster_options, chosen_workers, episode_runner
-from planner.config import DRONE_PLANNERS, VARIANTS
-from planner.errors import PlannerError
+from planner.config import DRONE_PLANNERS, VARIANTS, PlannerConfig, parse_settings
+from planner.errors import ConfigError, PlannerError
 from planner.evaluate import EvalSetup, evaluate, parse_maps
 from planner.humans import SimulatedPerson
 
@@ -50,6 +50,9 @@ def register(subparsers: Any) -> None:
                    help='play these maps instead of random ones: JSON Lines, one map a line, {"targets": [[row, '
                         'col], ...]} with optional "person_start" [row, col] and "drone_starts" [[row, col], ...] '
                         "on the --grid or --area (then --episodes and --targets are not used)")
+    p.add_argument("--set", action="append", default=None, metavar="NAME=VALUE", dest="settings",
+                   help="a planner setting other than the defaults (a PlannerConfig field, e.g. samples=128 or "
+                        "sample_explore_above_cells=256; docs/planner.md); repeatable")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the results as JSON")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_cluster_options(p)
@@ -164,6 +167,10 @@ def run(args: argparse.Namespace) -> int:
         humans = [SimulatedPerson.parse(h) for h in _split(args.human, DEFAULT_HUMANS)]
     except PlannerError as exc:
         raise CliError(f"--human: {str(exc).removeprefix('human: ')}") from None
+    try:
+        settings = parse_settings(args.settings or [])
+    except ConfigError as exc:
+        raise CliError(f"--set: {str(exc).removeprefix('settings: ')}" if exc.field == "settings" else f"--set {exc}") from None
     setup = EvalSetup(cols=cols, rows=rows, targets=args.targets, drones=args.drones, fp=args.fp, fn=args.fn,
                       episodes=args.episodes, seed=args.seed, cells_per_leg=args.cells_per_leg,
                       max_turns=args.max_turns, area=area)
@@ -185,18 +192,21 @@ def run(args: argparse.Namespace) -> int:
         if any(len(m.targets) > 16 for m in maps):
             raise CliError("--maps: the exact oracle handles at most 16 targets per map")
         setup = dataclasses.replace(setup, maps=maps)
+    if settings:
+        print("planner settings: " + ", ".join(f"{k}={v}" for k, v in settings.items()), file=sys.stderr)
     progress = None if args.no_progress else _Progress(sys.stderr.isatty())
     check_cluster_options(args)
     t0 = time.monotonic()
     n_episodes = len(planners) * len(humans) * setup.n_episodes
     workers = chosen_workers(args, n_episodes)
     with episode_runner(args, n_episodes, announce=not args.no_progress) as runner:
-        results = evaluate(setup, planners, humans, guidance=args.guidance, progress=progress, runner=runner)
+        results = evaluate(setup, planners, humans, guidance=args.guidance, base=PlannerConfig(**settings),
+                           progress=progress, runner=runner)
     wall_s = time.monotonic() - t0
     print(format_table(results))
     if args.json is not None:
         config = {**setup.to_dict(), "guidance": args.guidance, "drone_planners": planners,
-                  "humans": [h.label for h in humans]}
+                  "humans": [h.label for h in humans], "planner_settings": settings}
         run_info = {"wall_s": round(wall_s, 3), "workers": workers, "scheduler": args.scheduler}
         try:
             args.json.write_text(json.dumps({"config": config, "results": results, "run": run_info},
