@@ -110,3 +110,56 @@ def render_report(results: Sequence[dict[str, Any]], *, command: str, failures: 
     if failures:
         parts += ["## Benchmarks that did not run", ""] + [f"- {f}" for f in failures] + [""]
     return "\n".join(parts)
+
+
+class ReportError(ValueError):
+    """A file that :func:`update_report` cannot update (not a benchmark report)."""
+
+
+_HEADER = "| benchmark | figure |"
+
+
+def update_report(text: str, result: dict[str, Any], *, command: str) -> str:
+    """``text``, a report :func:`render_report` wrote, with one benchmark measured again: its rows replaced where
+    they stood (appended to the table if it had none), its note replaced (or added after the others), and a line
+    under the first "Measured" line saying when this benchmark was re-measured and how. Every other benchmark's
+    rows, notes and re-measured line are kept as they were."""
+    name = result["name"]
+    lines = text.split("\n")
+    try:
+        head = next(i for i, line in enumerate(lines) if line.startswith(_HEADER))
+    except StopIteration:
+        raise ReportError("no benchmark table in it (a report `mars bench all --report` writes)") from None
+    end = head + 2
+    while end < len(lines) and lines[end].startswith("| "):
+        end += 1
+    table = lines[head + 2:end]
+    mine = [i for i, line in enumerate(table) if line.split(" | ", 1)[0] == f"| {name}"]
+    new_rows = render_table([result]).split("\n")[2:]
+    at = mine[0] if mine else len(table)
+    kept = [line for i, line in enumerate(table) if i not in set(mine)]
+    table = kept[:at] + new_rows + kept[at:]
+    before, after = lines[:head + 2], lines[end:]
+    note_prefix = f"**{name}**: "
+    note = f"{note_prefix}{result['notes']}" if result.get("notes") else None
+    old_note = [i for i, line in enumerate(after) if line.startswith(note_prefix)]
+    if old_note:
+        if note is None:
+            del after[old_note[0]:old_note[0] + 2]
+        else:
+            after[old_note[0]] = note
+    elif note is not None:
+        notes = [i for i, line in enumerate(after) if line.startswith("**") and "**: " in line]
+        at_note = notes[-1] + 2 if notes else 1
+        after[at_note:at_note] = [note, ""]
+    when = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+    stamp = f"Re-measured alone: **{name}** at {when} (`{command}`)."
+    before = [line for line in before if not line.startswith(f"Re-measured alone: **{name}** ")]
+    measured = next((i for i, line in enumerate(before) if line.startswith("Measured ")), None)
+    if measured is None:
+        raise ReportError("no 'Measured ... on' line in it (a report `mars bench all --report` writes)")
+    at_stamp = measured + 1
+    while at_stamp < len(before) and before[at_stamp].startswith("Re-measured alone: "):
+        at_stamp += 1
+    before[at_stamp:at_stamp] = [stamp]
+    return "\n".join(before + table + after)

@@ -14,7 +14,7 @@ from types import ModuleType
 from typing import Any
 
 import bench
-from bench.report import render_report, render_table, validate_result
+from bench.report import ReportError, render_report, render_table, update_report, validate_result
 from mars.cli import CliError, OneLineParser
 
 ORDER = ("core", "planner", "sim", "upload", "api")
@@ -49,6 +49,9 @@ def _parser_for(name: str) -> argparse.ArgumentParser:
     if name == "all":
         parser.add_argument("--report", type=Path, metavar="PATH", help="write the markdown report")
     else:
+        parser.add_argument("--report", type=Path, metavar="PATH",
+                            help="update this benchmark's rows and note in a report `mars bench all --report` wrote "
+                                 "(the others are kept; a line says when this one was re-measured)")
         module = _module(name)
         parser.description = (module.__doc__ or name).strip()
         module.add_arguments(parser)
@@ -61,9 +64,11 @@ def run(args: argparse.Namespace) -> int:
         folder = sub_args.json.parent
         if not folder.is_dir() or not os.access(folder, os.W_OK):
             raise CliError(f"--json: cannot write {sub_args.json}: {folder} is not a writable directory")
+    if args.bench_name != "all" and sub_args.report is not None:  # checked before the run, like --json
+        _read_report(sub_args.report)
     if args.bench_name == "all":
         return run_all(sub_args)
-    return run_single(args.bench_name, sub_args)
+    return run_single(args.bench_name, sub_args, command=" ".join(["mars bench", args.bench_name, *args.bench_args]))
 
 
 def _run_one(name: str, args: argparse.Namespace) -> dict[str, Any]:
@@ -75,11 +80,29 @@ def _run_one(name: str, args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
-def run_single(name: str, args: argparse.Namespace) -> int:
+def _read_report(path: Path) -> str:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise CliError(f"--report: cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise CliError(f"--report: {path} is not UTF-8 text") from None
+    try:
+        update_report(text, {"name": "-", "rows": []}, command="-")
+    except ReportError as exc:
+        raise CliError(f"--report: {path}: {exc}") from None
+    return text
+
+
+def run_single(name: str, args: argparse.Namespace, *, command: str = "") -> int:
     result = _run_one(name, args)
     print(render_table([result]))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    if args.report:
+        text = update_report(_read_report(args.report), result, command=command or f"mars bench {name}")
+        args.report.write_text(text, encoding="utf-8")
+        print(f"updated {args.report}", file=sys.stderr)
     return 0
 
 
