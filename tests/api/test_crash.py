@@ -12,6 +12,7 @@ import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import ClassVar
 
 import httpx
 import pytest
@@ -22,8 +23,22 @@ from tests.api.conftest import OPERATOR, VIEWER
 from tests.pg import pg_cluster  # noqa: F401 -- the fixture
 from tests.waiting import wait_until
 
-pytestmark = pytest.mark.integration
+# hang bounds: each test starts one or two `mars serve` children, which a starved machine starts slowly
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]
 ROOT = Path(__file__).resolve().parents[2]
+START_BOUND_S = 120.0
+
+
+@pytest.fixture(autouse=True)
+def reap_servers() -> Iterator[None]:
+    """Kill every ``mars serve`` child a test started and did not stop (a failed assertion, a start that timed
+    out), so a failure does not leave a server running beside the tests after it."""
+    yield
+    while Serve.started:
+        proc = Serve.started.pop()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
 
 
 class Serve:
@@ -32,18 +47,23 @@ class Serve:
     so it owns its missions again at once. Its stderr is drained from the start by a thread into ``lines`` (a
     full pipe would block the server; :meth:`line_with` waits for one)."""
 
+    #: every child started and not yet reaped: :func:`reap_servers` kills what a failed test left running
+    started: ClassVar[list[subprocess.Popen[str]]] = []
+
     def __init__(self, db: Path | str, *options: str) -> None:
         env = {**os.environ, "MARS_OPERATOR_TOKEN": OPERATOR, "MARS_VIEWER_TOKEN": VIEWER}
         if isinstance(db, str) and "--server-id" not in options:
             options = ("--server-id", "crash-test", *options)
         self.proc = subprocess.Popen([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(db), *options],
                                      cwd=ROOT, env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+        Serve.started.append(self.proc)
         self.lines: list[str] = []
         self._more = threading.Condition()
         self._drain = threading.Thread(target=self._read_stderr, name="serve-stderr", daemon=True)
         self._drain.start()
-        deadline = time.monotonic() + 30
-        line = self.line_with("listening on ", timeout_s=30, start=0)
+        # hang bounds: a child on a starved machine takes tens of seconds to import numpy, FastAPI and the rest
+        deadline = time.monotonic() + START_BOUND_S
+        line = self.line_with("listening on ", timeout_s=START_BOUND_S, start=0)
         m = re.search(r"listening on (http://\S+)", line or "")
         self.url = m.group(1) if m else ""
         assert self.url, "".join(self.lines)

@@ -18,11 +18,12 @@ from websockets.sync.client import ClientConnection, connect
 from bench._pgcluster import PgCluster
 from mission.pgstore import PgStore
 from tests.api.conftest import VIEWER
-from tests.api.test_crash import ROOT, Serve, hammer_detections
+from tests.api.test_crash import ROOT, Serve, hammer_detections, reap_servers  # noqa: F401 -- the fixture
 from tests.pg import pg_cluster  # noqa: F401 -- the fixture
 from tests.waiting import wait_until
 
-pytestmark = pytest.mark.integration
+# hang bounds: each test starts one or two `mars serve` children, which a starved machine starts slowly
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]
 LEASE_S = "3"  # short, so that the test waits little for A's lease to run out; A renews it every second
 
 

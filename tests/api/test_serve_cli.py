@@ -14,7 +14,8 @@ from pathlib import Path
 import httpx
 import pytest
 
-pytestmark = pytest.mark.integration
+# hang bounds: each test starts one or two `mars serve` children, which a starved machine starts slowly
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -46,7 +47,7 @@ def test_without_tokens_it_makes_them_up_and_prints_them(tmp_path: Path) -> None
     assert proc.stderr is not None
     try:
         lines: list[str] = []
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120  # a hang bound (a starved machine starts a child slowly)
         while time.monotonic() < deadline and not any("viewer http" in line for line in lines):
             lines.append(proc.stderr.readline())
         text = "".join(lines)
@@ -55,7 +56,7 @@ def test_without_tokens_it_makes_them_up_and_prints_them(tmp_path: Path) -> None
         view = re.search(r"viewer token (\S+)", text)
         assert url and op and view, text
         with httpx.Client(base_url=url.group(1), timeout=10) as h:
-            deadline = time.monotonic() + 30
+            deadline = time.monotonic() + 120  # a hang bound (a starved machine starts a child slowly)
             while True:
                 try:
                     if h.get("/api/v1/health").status_code == 200:

@@ -207,6 +207,7 @@ class StalledClient:
         self.sock.close()
 
 
+@pytest.mark.timeout(600)  # a hang bound: 30 re-plans of a 100 x 100 grid and the backlog, on a starved machine
 def test_a_slow_client_is_resynced_and_never_stalls_the_others(tmp_path: Path) -> None:
     # a 100 x 100 grid makes each pmf message ~0.23 MB; a client that reads nothing fills the socket buffers
     # (at most ~4 MB on Linux), then its 4-message queue, and is marked for a resync, while a reading client
@@ -230,14 +231,14 @@ def test_a_slow_client_is_resynced_and_never_stalls_the_others(tmp_path: Path) -
                     msg, _ = recv_until(fast, "guidance", timeout=5)  # held before the next post
                     assert msg["seq"] // 1000 == r.json()["last_seq"] + 1  # the plan's marker follows the reading
                 last_event = h.get(f"/api/v1/missions/{mid}").json()["last_event_seq"]
-        msgs = slow.drain(until_seq=last_event)
+        msgs = slow.drain(until_seq=last_event, timeout_s=240)  # a hang bound: megabytes through an 8 KB window
+        seqs = [m["seq"] for m in msgs if "seq" in m]
+        assert max(seqs) // 1000 == last_event, (max(seqs), last_event, len(msgs))  # it ends up current
         snaps = [m for m in msgs if m["type"] == "snapshot"]
         assert snaps[0]["data"]["reason"] == "connect"
-        assert any(m["data"]["reason"] == "resync" for m in snaps[1:])
-        seqs = [m["seq"] for m in msgs if "seq" in m]
+        assert [m["data"]["reason"] for m in snaps[1:]].count("resync") >= 1, [m["type"] for m in msgs]
         assert seqs == sorted(seqs)  # still strictly increasing through the resync
         assert len(msgs) < 5 * posts  # it was not sent the whole backlog
-        assert max(seqs) // 1000 == last_event  # and it ends up current
     finally:
         if slow is not None:
             slow.close()

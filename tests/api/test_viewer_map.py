@@ -31,7 +31,7 @@ from tests.geo import plane_ring
 CHROMIUM = Path("/usr/bin/chromium")
 ROOT = Path(__file__).resolve().parents[2]
 OPERATOR, VIEWER = "op-token-for-map-tests", "viewer-token-for-map-tests"
-pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.timeout(120),
+pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.timeout(300),
               pytest.mark.skipif(not CHROMIUM.exists(), reason="needs /usr/bin/chromium")]
 ARGS = ["--headless", "--no-sandbox", "--disable-background-networking", "--disable-component-update",
         "--disable-sync", "--no-first-run", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
@@ -56,7 +56,7 @@ def serve(tmp_path: Path) -> Iterator[tuple[str, Path]]:
         proc = subprocess.Popen([sys.executable, "-m", "mars", "serve", "--port", "0", "--db", str(tmp_path / "m.db"),
                                  "--basemap", str(archive)], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=err)
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120  # a hang bound (a starved machine starts a child slowly)
         url = None
         while url is None:
             found = re.findall(r"listening on (http://\S+)", log.read_text())

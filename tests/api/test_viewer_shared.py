@@ -12,12 +12,12 @@ import pytest
 from bench._pgcluster import PgCluster
 from bench._xrpage import browser as launch_browser
 from tests.api.conftest import OPERATOR
-from tests.api.test_crash import Serve
+from tests.api.test_crash import Serve, reap_servers  # noqa: F401 -- the fixture
 from tests.api.test_pg_servers import LEASE_S, _kill_and_take_over
 from tests.pg import pg_cluster  # noqa: F401 -- the fixture
 from tests.waiting import wait_until
 
-pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.timeout(300)]
+pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.timeout(600)]
 
 
 @pytest.fixture

@@ -34,8 +34,7 @@ from tests.api.conftest import LiveServer
 from tests.hardening.conftest import OP, OPERATOR
 
 GRID = {"rows": 5, "cols": 9, "cell_size_m": 4.0, "origin_lat_deg": 47.397742, "origin_lon_deg": 8.545594}
-EXAMPLES_PER_OPERATION = 25  # x 2 modes x 14 operations, each once against a real mission and once not
-TIME_BUDGET_S = 60.0
+EXAMPLES_PER_OPERATION = 12  # x 2 modes x 14 operations, each once against a real mission and once not
 
 
 def _loc(response: httpx.Response) -> list[list[Any]]:
@@ -49,9 +48,10 @@ class _Tally:
     failures: dict[str, list[str]] = dataclasses.field(default_factory=lambda: collections.defaultdict(list))
     statuses: collections.Counter[int] = dataclasses.field(default_factory=collections.Counter)
     undecodable_400: int = 0
+    tried: collections.Counter[str] = dataclasses.field(default_factory=collections.Counter)
 
 
-def _fuzz(op: schemathesis.APIOperation, mode: GenerationMode, base_url: str, tally: _Tally, deadline: float) -> None:
+def _fuzz(op: schemathesis.APIOperation, mode: GenerationMode, base_url: str, tally: _Tally) -> None:
     """Run one operation's generated cases in one mode; record failures of the chosen checks in ``tally``."""
     checks = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance]
     strategy = op.as_strategy(mode)
@@ -62,10 +62,9 @@ def _fuzz(op: schemathesis.APIOperation, mode: GenerationMode, base_url: str, ta
               suppress_health_check=list(HealthCheck))
     @given(case=strategy)
     def run(case: schemathesis.Case) -> None:
-        if time.monotonic() > deadline:
-            return
         response = case.call(base_url=base_url, headers={"Authorization": f"Bearer {OPERATOR}"}, timeout=20)
         tally.statuses[response.status_code] += 1
+        tally.tried[f"{op.method.upper()} {op.path} [{mode.value}]"] += 1
         try:
             case.validate_response(response, checks=checks)
         except BaseExceptionGroup as group:
@@ -85,7 +84,7 @@ def _fuzz(op: schemathesis.APIOperation, mode: GenerationMode, base_url: str, ta
 
 
 @pytest.mark.integration
-@pytest.mark.timeout(480)  # a few hundred generated requests: past 120 s when the cores are shared
+@pytest.mark.timeout(1200)  # a hang bound: a few hundred generated requests, minutes when the cores are shared
 def test_generated_requests_get_no_5xx_and_match_the_openapi(live: LiveServer) -> None:
     """Every operation, schema-valid and schema-invalid data, against a real uvicorn: no 5xx, documented status
     codes and content types, bodies that validate against the response schemas."""
@@ -97,16 +96,19 @@ def test_generated_requests_get_no_5xx_and_match_the_openapi(live: LiveServer) -
     assert len(operations) >= 14
     tally = _Tally()
     t0 = time.monotonic()
+    runs = []
     for op in operations:
         negatable = bool(len(op.query) or len(op.body))  # a bare path string has no invalid form
         for mode in (GenerationMode.POSITIVE, GenerationMode.NEGATIVE) if negatable else (GenerationMode.POSITIVE,):
-            _fuzz(op, mode, live.url, tally, t0 + TIME_BUDGET_S)
+            _fuzz(op, mode, live.url, tally)
+            runs.append(f"{op.method.upper()} {op.path} [{mode.value}]")
     elapsed = time.monotonic() - t0
     statuses = tally.statuses
     print(f"\nschemathesis: {sum(statuses.values())} requests in {elapsed:.1f} s, statuses {dict(sorted(statuses.items()))}, "
           f"{tally.undecodable_400} undecodable bodies answered 400")
     assert not tally.failures, json.dumps({k: v[:2] for k, v in tally.failures.items()}, indent=1)
     assert statuses[500] == 0 and sum(statuses.values()) > 100
+    assert [run for run in runs if not tally.tried[run]] == []  # every operation in every mode was called
 
 
 def _is_json_text(body: object) -> bool:

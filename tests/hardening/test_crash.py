@@ -22,7 +22,7 @@ from sim_vehicle import SimFleet
 from tests.hardening.loop import LoopThread
 from tests.hardening.serve import ServeProcess
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]  # a hang bound (four lives of a round on a loaded machine)
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]  # a hang bound (four lives of a round on a loaded machine)
 MID = "crash"
 #: ``make crash-loop`` sets MARS_CRASH_RUNS=20: that many seeded runs, 12 upwards (seed 12 was the one that lost
 #: acknowledged readings one run in three; see docs/hardening.md)
@@ -64,7 +64,7 @@ def _turn_over(events: list[dict[str, Any]]) -> bool:
     return "ItemReached" in t and "GuidancePlanned" in t[t.index("ItemReached"):]
 
 
-def _wait_link(http: httpx.Client, timeout_s: float = 20.0) -> None:
+def _wait_link(http: httpx.Client, timeout_s: float = 120.0) -> None:  # a hang bound
     """Until the (restarted) service hears the vehicle: its link state, and telemetry stored after ``since``."""
     deadline = time.monotonic() + timeout_s
     while True:
@@ -165,7 +165,7 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
                         body = person.act()
                         if body is None or body["mission"]["status"] == "ended":
                             break
-                        _wait(serve.http, _turn_over, body["last_seq"], 40)
+                        _wait(serve.http, _turn_over, body["last_seq"], 120)
                     assert serve.http.get(f"/api/v1/missions/{MID}").json()["status"] == "ended"
                     seen = _events(serve.http)
                     break
@@ -174,7 +174,7 @@ def test_kill_9_at_random_points_loses_no_acknowledged_event(seed: int, loop: Lo
                     ended = body is None or body["mission"]["status"] == "ended"
                     if ended:
                         break
-                    _wait(serve.http, _turn_over, body["last_seq"], 40)
+                    _wait(serve.http, _turn_over, body["last_seq"], 120)
                 if not ended:  # then a turn cut short at a random moment, detections posted meanwhile
                     body = person.act()
                     ended = body is None or body["mission"]["status"] == "ended"

@@ -23,7 +23,7 @@ import pytest
 from mission import EventStore
 from tests.hardening.serve import OPERATOR, ROOT, VIEWER, ServeProcess
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
 MID = "m1"
 
 
@@ -125,7 +125,7 @@ def test_a_full_disk_is_503_and_degraded_then_recovers_when_space_returns(small_
         assert _step(serve).status_code == 503  # still full: still refused, never a 500
 
         filler.unlink()
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120  # a hang bound (a starved machine starts a child slowly)
         while serve.http.get("/api/v1/health").json()["status"] != "ok":
             assert time.monotonic() < deadline, "health never recovered after space returned"
             time.sleep(0.1)
