@@ -197,3 +197,27 @@ def test_a_sweep_of_a_band_of_rows_covers_only_those_rows() -> None:
     cut[1, :] = True
     assert sweep_around(cut, (0, 0), rows=(2, 3)) == []
     assert sweep_around(cut, (0, 0), rows=(0, 3)) == [(0, 1), (0, 2)]
+
+
+def test_walls_read_as_0_1_integers_give_a_true_or_false_mask_that_picks_the_cut_off_cells() -> None:
+    # a mask read from a file holds 0/1 integers; the cells it cuts off must still select cells, not index rows
+    walls = np.array([[0, 1, 0], [1, 1, 0], [0, 0, 0]])
+    cut = unreachable(walls, (0, 0))
+    assert cut.dtype == np.bool_
+    names = np.array([["a", "b", "c"], ["d", "e", "f"], ["g", "h", "i"]])
+    assert names[cut].tolist() == ["c", "f", "g", "h", "i"]
+    assert names[reachable(walls, (0, 0))].tolist() == ["a"]
+    assert names[reachable(walls, (2, 0))].tolist() == ["c", "f", "g", "h", "i"]
+
+
+def test_a_sweep_of_a_band_away_from_the_start_walks_to_its_corner_a_step_at_a_time() -> None:
+    # from (0, 1) the corners of row 2 are both 3 steps away: (2, 0), the smaller, reached down then west
+    path = sweep_around(np.zeros((3, 3), dtype=bool), (0, 1), rows=(2, 3))
+    assert path == [(1, 1), (2, 1), (2, 0), (2, 1), (2, 2)]
+    check_sweep(np.zeros((3, 3), dtype=bool), (0, 1), path)
+    walls = np.zeros((4, 4), dtype=bool)
+    walls[3, 0] = True
+    # rows 2-3 from (0, 3): row 3's east end (3, 3) is 3 away, its west end (3, 1) 5, row 2's (2, 3) 2
+    path = sweep_around(walls, (0, 3), rows=(2, 4))
+    check_sweep(walls, (0, 3), path)
+    assert path == [(1, 3), (2, 3), (2, 2), (2, 1), (2, 0), (2, 1), (3, 1), (3, 2), (3, 3)]
