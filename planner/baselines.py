@@ -53,9 +53,7 @@ def lawnmower_path(shape: tuple[int, int], start: Cell, *, rows: tuple[int, int]
         sweep.extend((r, c) for c in cs)
         eastward = not eastward
     path = walk_to(start, corner)
-    path.extend(sweep[1:] if sweep and sweep[0] == corner else sweep)
-    if path and path[0] == start:
-        path = path[1:]
+    path.extend(sweep[1:])  # the sweep starts at the corner, where the walk ends
     return path
 
 
@@ -88,28 +86,22 @@ def greedy_leg(pmf: FloatArray, start: Cell, steps: int, *, avoid: Sequence[Cell
         unc[cell] = 0.0
     reach = np.ones(unc.shape, dtype=bool) if walls is None else reachable(walls, start)
     unc[~reach] = 0.0
-    rows, cols = unc.shape
+    cols = unc.shape[1]
     rr, cc = np.indices(unc.shape)
     r, c = start
     out: list[Cell] = []
     unc[r, c] = 0.0
     for _ in range(steps):
-        if rows * cols == 1:
-            break
         top = unc.max()
         cand = (unc >= top - 0.01) & reach
         dist = np.abs(rr - r) + np.abs(cc - c)
         dist = np.where(cand & (dist > 0), dist, np.iinfo(np.int64).max)
-        if walls is not None and int(dist.min()) == np.iinfo(np.int64).max:
-            break  # nothing reachable left to fly to
+        if int(dist.min()) == np.iinfo(np.int64).max:
+            # no other cell to fly to: a one-cell grid or a walled-in drone (with p in [0, 1] some other
+            # reachable cell is always within 0.01 of the top: the top itself, or every cell when all are known)
+            break
         flat = int(np.argmin(dist))
         goal = (flat // cols, flat % cols)
-        if goal == (r, c):
-            options = [(r + dr, c + dc) for dr, dc in MOVE_DELTAS if 0 <= r + dr < rows and 0 <= c + dc < cols
-                       and (walls is None or not walls[r + dr, c + dc])]
-            if not options:
-                break
-            goal = options[0]
         r, c = walk_to((r, c), goal, walls)[0]
         unc[r, c] = 0.0
         out.append((r, c))

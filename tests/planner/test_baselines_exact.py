@@ -176,3 +176,48 @@ def test_the_greedy_drone_leaves_claimed_and_cut_off_cells_and_stops_when_nothin
     assert greedy_leg(pmf, (0, 0), 3, walls=lone) == ()
     assert greedy_leg(np.array([[0.5]]), (0, 0), 3) == ()
     assert greedy_leg(pmf, (0, 0), 0) == ()
+
+
+@pytest.mark.parametrize("shape", [(1, 2), (2, 1), (2, 2), (3, 3), (4, 4), (3, 5)])
+@pytest.mark.parametrize("seed", range(3))
+def test_the_greedy_drone_on_any_grid_shape_and_with_certain_cells_matches_the_brute_force(
+        shape: tuple[int, int], seed: int) -> None:
+    # cells the PMF is sure about (p = 0 or 1) are as known as the cells already read: once nothing uncertain
+    # is left, the drone goes on to the nearest cell, read or not
+    rng = np.random.default_rng(50 + seed)
+    pmf = rng.choice([0.0, 1.0, 0.0, 0.5, 0.3, 0.97], size=shape)
+    start = (int(rng.integers(shape[0])), int(rng.integers(shape[1])))
+    walls = rng.uniform(size=shape) < 0.2
+    walls[start] = False
+    for w in (None, walls):
+        got = greedy_leg(pmf, start, 2 * shape[0] * shape[1], walls=w)
+        assert list(got) == greedy_by_hand(pmf, start, 2 * shape[0] * shape[1], (), w), w
+        if w is None:  # never stuck on a grid of two cells or more
+            assert len(got) == 2 * shape[0] * shape[1]
+
+
+def test_the_greedy_drone_over_known_cells_takes_the_nearest_in_reading_order_not_the_first_move() -> None:
+    # all known: every other cell is an equal; from (0, 1), (0, 0) comes first in reading order (N is off the grid,
+    # and S would be the first legal move)
+    assert greedy_leg(np.zeros((2, 3)), (0, 1), 4) == ((0, 0), (0, 1), (0, 0), (0, 1))
+    # (0, 2) and (0, 4) are certain: from (0, 3) west to the two uncertain cells, over (0, 2); then, all known,
+    # back to the nearest
+    assert greedy_leg(np.array([[0.5, 0.5, 1.0, 0.5, 0.0]]), (0, 3), 4) == ((0, 2), (0, 1), (0, 0), (0, 1))
+    assert greedy_leg(np.array([[0.0, 0.0, 0.0, 0.0]]), (0, 0), 3) == ((0, 1), (0, 0), (0, 1))
+    assert greedy_leg(np.full((2, 2), 0.5), (0, 0), 3) == ((0, 1), (1, 1), (1, 0))
+    assert greedy_leg(np.array([[0.2, 0.5]]), (0, 0), 3) == ((0, 1), (0, 0), (0, 1))
+    assert greedy_leg(np.array([[0.2], [0.5]]), (0, 0), 3) == ((1, 0), (0, 0), (1, 0))
+
+
+def test_a_walled_in_greedy_drone_away_from_the_corner_stays_put() -> None:
+    walls = np.ones((3, 3), dtype=bool)
+    walls[1, 2] = False  # the only open cell, not (0, 0)
+    assert greedy_leg(np.full((3, 3), 0.5), (1, 2), 3, walls=walls) == ()
+
+
+def test_a_float32_pmf_is_weighed_at_its_own_values() -> None:
+    # float32 0.113 lies 1.0000000536e-2 below float32 0.123 (in float64): just outside the 0.01 of an equal, so
+    # the drone heads east for 0.123 rather than west for the nearer 0.113, whatever the PMF's dtype
+    wide = np.array([[0.113, 0.0, 0.0, 0.123]])
+    for pmf in (wide, wide.astype(np.float32)):
+        assert greedy_leg(pmf, (0, 1), 2) == ((0, 2), (0, 3)), pmf.dtype
