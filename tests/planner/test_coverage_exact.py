@@ -12,7 +12,7 @@ from planner.baselines import lawnmower_path, random_leg
 from planner.config import PlannerConfig
 from planner.coverage import coverage_path
 from planner.errors import PlanningError
-from planner.reach import shortest_path, unreachable
+from planner.reach import reachable, shortest_path, unreachable
 from planner.robot import best_leg, cell_reward_mdp, information_gain, solve
 
 Cell = tuple[int, int]
@@ -221,3 +221,56 @@ def test_a_large_mars_survey_plans_on_windows_and_walks_to_what_is_left(
     assert got == mars_by_hand(shape, start, pmf, cfg, sensor, walls, cells)
     if walls is not None:
         assert {start, *got} == {(r, c) for r in range(shape[0]) for c in range(shape[1]) if not walls[r, c]}
+
+
+def along(shape: tuple[int, int], width: int, *, down: bool) -> np.ndarray:
+    """Walls everywhere but a strip ``width`` cells wide down the grid's first columns (``down``) or along its
+    first rows, with a short wall across it in the middle, open at one side."""
+    walls = np.ones(shape, dtype=bool)
+    if down:
+        walls[:, :width] = False
+        walls[shape[0] // 2 + 3, 1:width] = True
+    else:
+        walls[:width] = False
+        walls[1:width, shape[1] // 2 + 3] = True
+    return walls
+
+
+@pytest.mark.parametrize(("shape", "start", "down", "cfg"), [
+    ((60, 20), (30, 1), True, PlannerConfig()),
+    ((70, 16), (20, 2), True, PlannerConfig(cells_per_leg=2)),
+    ((50, 22), (45, 0), True, PlannerConfig(cells_per_leg=4, leg_gamma=0.6)),
+    ((20, 60), (1, 30), False, PlannerConfig()),
+    ((16, 70), (2, 50), False, PlannerConfig(cells_per_leg=2)),
+    # value iteration stopped early (a coarse tol): its legs differ from policy iteration's, so the window's
+    # solve must use the solver, tolerance and dtype asked for
+    ((60, 20), (30, 1), True, PlannerConfig(solver="value", tol=0.3, dtype="float64")),
+    ((20, 60), (1, 30), False, PlannerConfig(solver="value", tol=0.5)),
+])
+def test_a_long_large_survey_windows_both_ways_and_walks_around_walls_to_what_is_left(
+        shape: tuple[int, int], start: Cell, down: bool, cfg: PlannerConfig) -> None:
+    # a strip down or along the grid: each window is 25 cells of it; once a window is all flown the drone walks
+    # to the nearest cell not flown yet, on either side, around the wall across the strip
+    walls = along(shape, 3, down=down)
+    pmf = np.random.default_rng(shape[1]).choice([0.01, 0.2, 0.5, 0.8], size=shape)
+    sensor = SensorModel(0.1, 0.1)
+    got = coverage_path(shape, start, method="mars", pmf=pmf, config=cfg, sensor=sensor, walls=walls)
+    assert got == mars_by_hand(shape, start, pmf, cfg, sensor, walls, None)
+    assert {start, *got} == {(r, c) for r in range(shape[0]) for c in range(shape[1]) if not walls[r, c]}
+    here = start
+    for cell in got:
+        assert abs(cell[0] - here[0]) + abs(cell[1] - here[1]) == 1 and not walls[cell]
+        here = cell
+
+
+def test_a_large_survey_of_a_maze_walks_to_the_nearest_cell_left_on_either_side() -> None:
+    # 461 open cells of 33 x 32 cut up by walls: windows all flown are left for the nearest cell not flown, to the
+    # west as well as to the east of the drone
+    rng = np.random.default_rng(10)
+    walls = rng.uniform(size=(33, 32)) < 0.42
+    walls[16, 30] = False
+    pmf = rng.choice([0.01, 0.2, 0.5, 0.8], size=(33, 32))
+    sensor = SensorModel(0.1, 0.1)
+    got = coverage_path((33, 32), (16, 30), method="mars", pmf=pmf, sensor=sensor, walls=walls)
+    assert got == mars_by_hand((33, 32), (16, 30), pmf, PlannerConfig(), sensor, walls, None)
+    assert {(16, 30), *got} == {(int(r), int(c)) for r, c in np.argwhere(reachable(walls, (16, 30)))}
