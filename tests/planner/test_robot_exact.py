@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -292,3 +293,77 @@ def test_a_walled_in_drone_or_a_one_cell_grid_has_no_leg() -> None:
     v = np.array([[0.0, 5.0, 1.0], [0.0, 0.0, 0.0]])
     assert best_leg(v, np.zeros((2, 3)), (0, 0), 3, 0.9, walls=w) == best_leg(v, np.zeros((2, 3)), (0, 0), 3, 0.9,
                                                                              walls=w.astype(bool))
+
+
+def test_exact_ties_between_legs_go_north_before_south_before_east_before_west() -> None:
+    flat = np.zeros((3, 3))
+    assert best_leg(flat, flat, (1, 1), 1, 0.9) == ((0, 1),)  # all four moves worth 0: north
+    assert best_leg(flat, flat, (1, 1), 2, 0.9) == ((0, 1), (1, 1))  # north, then back south (north is off)
+    east_west = np.zeros((3, 3))
+    east_west[1, 0] = east_west[1, 2] = 1.0
+    assert best_leg(east_west, flat, (1, 1), 1, 0.9) == ((1, 2),)  # east before west
+    north_south = np.zeros((3, 3))
+    north_south[0, 1] = north_south[2, 1] = 1.0
+    assert best_leg(north_south, flat, (2, 1), 2, 0.9) == ((1, 1), (0, 1))
+    for value in (flat, east_west, north_south):
+        assert best_leg(value, flat, (1, 1), 3, 0.9) == leg_by_hand(value, flat, (1, 1), 3, 0.9, flat > 0)
+
+
+def test_a_leg_better_by_less_than_a_trillionth_does_not_replace_an_earlier_one() -> None:
+    value = np.zeros((3, 3))
+    value[0, 1] = 1.0
+    value[2, 1] = 1.0 + 7e-13  # south is better by 7e-13: a tie, north comes first
+    assert best_leg(value, np.zeros((3, 3)), (1, 1), 1, 0.9) == ((0, 1),)
+    value[2, 1] = 1.0 + 1.5e-12  # better by more than 1e-12: south
+    assert best_leg(value, np.zeros((3, 3)), (1, 1), 1, 0.9) == ((2, 1),)
+    value[2, 1] = 1.0 - 7e-13  # north is the best and the first
+    assert best_leg(value, np.zeros((3, 3)), (1, 1), 1, 0.9) == ((0, 1),)
+    value[2, 1] = 1.0 + 1e-12  # better by exactly 1e-12 (in floating point): not more, north stays
+    assert best_leg(value, np.zeros((3, 3)), (1, 1), 1, 0.9) == ((0, 1),)
+
+
+def test_a_long_legs_greedy_cells_break_ties_north_before_south_before_east_before_west() -> None:
+    # 13 x 7, from (6, 3): the five exhaustive moves on a flat map are the first sequence that stays on the grid,
+    # north five times to (1, 3); the sixth cell is greedy
+    flat = np.zeros((13, 7))
+    assert best_leg(flat, flat, (6, 3), 6, 0.9) == ((5, 3), (4, 3), (3, 3), (2, 3), (1, 3), (0, 3))  # north, not back
+    tail = np.zeros((13, 7))
+    tail[1, 2] = tail[1, 4] = 1.0  # east and west of (1, 3) worth 0.9 each, six cells away (out of the five's reach)
+    assert best_leg(flat, tail, (6, 3), 6, 0.9) == ((5, 3), (4, 3), (3, 3), (2, 3), (1, 3), (1, 4))  # east
+    no_walls = np.zeros((13, 7), bool)
+    for t in (flat, tail):
+        assert best_leg(flat, t, (6, 3), 7, 0.9) == leg_by_hand(flat, t, (6, 3), 7, 0.9, no_walls)
+
+
+def test_float32_values_and_tails_are_weighed_in_float64() -> None:
+    # the drones' MDP values (the tail) come in float32; 0.9 * 1.0 beats float32(0.9) = 0.89999998 by 2.4e-8, a
+    # difference float32 products would round away (making it a tie, which north, the first, would win)
+    f32_09 = float(np.float32(0.9))
+    value = np.zeros((3, 3))
+    value[0, 1] = f32_09  # north: read a cell worth float32(0.9)
+    tail = np.zeros((3, 3), dtype=np.float32)
+    tail[2, 1] = 1.0  # south: nothing to read, the tail worth 1.0 after gamma 0.9
+    assert best_leg(value, tail, (1, 1), 1, 0.9) == ((2, 1),) == leg_by_hand(value, tail, (1, 1), 1, 0.9,
+                                                                              np.zeros((3, 3), bool))
+    # the same in the value map: north pays float32(0.9) at once, south then west pays 0.9 * 1.0 one step later
+    v32 = np.zeros((3, 3), dtype=np.float32)
+    v32[0, 1], v32[2, 0] = f32_09, 1.0
+    assert best_leg(v32, np.zeros((3, 3)), (1, 1), 2, 0.9) == ((2, 1), (2, 0))
+    assert leg_by_hand(v32, np.zeros((3, 3)), (1, 1), 2, 0.9, np.zeros((3, 3), bool)) == ((2, 1), (2, 0))
+
+
+def test_the_information_gain_of_a_float32_pmf_is_computed_in_float64() -> None:
+    pmf = np.array([[0.013, 0.3, 0.5], [0.77, 0.9, 0.999]], dtype=np.float32)
+    got = information_gain(pmf, 0.1, 0.2)
+    assert got.dtype == np.float64
+    for p, g in zip(pmf.ravel(), got.ravel(), strict=True):
+        assert g == pytest.approx(gain_by_hand(float(p), 0.1, 0.2), abs=1e-13)
+
+
+def test_a_certain_cell_read_by_a_near_perfect_sensor_gains_nothing_and_warns_of_nothing() -> None:
+    # 1 - 1e-17 is 1.0 in floating point: the chance of a negative reading on a certain cell is 0, and the
+    # posterior after one (1e-17 / 0) is never needed; no division warning reaches the operator's log
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = information_gain(np.array([1.0, 0.5, 0.0]), 0.0, 1e-17)
+    assert got[0] == 0.0 and got[2] == 0.0 and got[1] == pytest.approx(1.0, abs=1e-9)
