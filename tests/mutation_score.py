@@ -140,6 +140,33 @@ _HELD_KARP_SKIP = (
     "to a target already covered is never shorter (the distances obey the triangle inequality)"
 )
 
+# planner.mdp, planner.robot, planner.human (session 8, docs/hardening.md)
+_MDP_WIDTH = (
+    "the successors' integer width: int32 and int64 hold the same successors for every MDP that fits in memory (the "
+    "cut at 2^31 - 1 states moves, or one width is used for all; 2^31 states need > 50 GB of MDP arrays)"
+)
+_EXACT_F32 = (
+    "a float64 copy of float32 values: times the float32 gamma the product is exact in float64 (24-bit significands) "
+    "and rounds, into the float32 Q row, to the float32 product"
+)
+_STABLE_START = "the first policy check sets the count to 0 (no policy before it) before anything reads it"
+_PLAN_F64 = (
+    "np.asarray without dtype=float64: the one caller, plan_arrays, hands on its PMF as float64 (it converts it "
+    "first)"
+)
+_UNCERTAINTY_F64 = "np.asarray without dtype=float64 before uncertainty(), which converts the PMF to float64 itself"
+_NONE_F64 = "astype(None) or np.empty without dtype: float64, numpy's default, as asked"
+_GAIN_CERTAIN = (
+    "the PMF's clip to [0, 1] dropped or widened to 2: a p below 0 or above 1 gains 0 either way (H(p) is 0 there, "
+    "and so is every entropy after a reading, whose posterior is then <= 0 or >= 1)"
+)
+_POLICY_NAME = "another default solver name: solve() runs policy iteration for every name but 'value'"
+_LOOP_AGAIN = (
+    "the loop over the sequences also when no other score is within 2e-12 of the best (or any count > 0): the loop "
+    "can only end on a score within 1e-12 of the best, so it picks argmax's sequence (slower, the same leg)"
+)
+_H_EDGE = "1.0 for 0.0 where a reading cannot happen: the entropy H is 0 at both, so its term is 0 either way"
+
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
 EQUIVALENT: dict[str, str] = {
     "api.hub.x_control__mutmut_3": _DEAD_FIELDS,
@@ -392,6 +419,80 @@ EQUIVALENT: dict[str, str] = {
     **{f"planner.oracle.x_oracle_moves__mutmut_{i}": _HELD_KARP_INF for i in (20, 21, 26, 37)},
     **{f"planner.oracle.x_oracle_moves__mutmut_{i}": _HELD_KARP_SKIP for i in (45, 46, 48, 54)},
     "planner.oracle.x_oracle_moves__mutmut_75": "best[(1 >> k) - 1] is best[-1], the last row: the full mask",
+    # planner.mdp (session 8)
+    "planner.mdp.x__horizon_steps__mutmut_3": "gamma 0: one doubling step instead of none adds 0 times the "
+    "successors' rewards",
+    **{f"planner.mdp.x__shifted_values__mutmut_{i}": _EXACT_F32 for i in (9, 11)},
+    **{
+        f"planner.mdp.x_evaluate_policy__mutmut_{i}": "np.asarray(terminal) without dtype=bool: a tuple of bools "
+        "is a bool array"
+        for i in (8, 10)
+    },
+    **{f"planner.mdp.x_evaluate_policy__mutmut_{i}": _MDP_WIDTH for i in range(18, 26)},
+    "planner.mdp.x_evaluate_policy__mutmut_50": "the largest |reward| also without states: acc holds the sink's "
+    "reward, 0, so the scale is 0.0 as given",
+    "planner.mdp.x_evaluate_policy__mutmut_54": "the horizon of an MDP without states: there is nothing to sum, the "
+    "values are empty whatever the steps",
+    "planner.mdp.x_evaluate_policy__mutmut_64": "g <= 1e-300 for <: at g = 1e-300 exactly the terms left weigh "
+    "1e-300 of a reward, far below any tol",
+    **{f"planner.mdp.x_move_table__mutmut_{i}": _DEFAULT_INT for i in (8, 10)},
+    **{
+        f"planner.mdp.x_q_values__mutmut_{i}": "the gathers instead of the array shifts: grid_shape is given only "
+        "when actions 0-3 are move_table's moves, whose successors the shifts read (speed, not behaviour)"
+        for i in (9, 10)
+    },
+    **{f"planner.mdp.x_value_iteration__mutmut_{i}": _STABLE_START for i in (21, 22)},
+    # planner.robot (session 8)
+    **{
+        f"planner.robot.x_uncertainty__mutmut_{i}": "np.asarray without dtype=float64: both callers "
+        "(paper_cell_reward, joint_mdp) convert the PMF to float64 first"
+        for i in (8, 10)
+    },
+    **{f"planner.robot.x_manhattan_sum__mutmut_{i}": _DEFAULT_INT for i in (4, 6, 9, 11, 14, 16)},
+    **{f"planner.robot.x_paper_cell_reward__mutmut_{i}": _UNCERTAINTY_F64 for i in (11, 13)},
+    "planner.robot.x_paper_cell_reward__mutmut_15": "beta != 0 or others: the distance term is beta times the summed "
+    "distances, 0 when beta is 0 and an array of zeros without others, so adding it changes nothing",
+    **{f"planner.robot.x_solve__mutmut_{i}": _POLICY_NAME for i in (1, 2)},
+    **{f"planner.robot.x_paper_legs__mutmut_{i}": _POLICY_NAME for i in (3, 4)},
+    "planner.robot.x_paper_legs__mutmut_8": "the shape's rows are never read: only follow() uses the shape, and only "
+    "its columns",
+    **{f"planner.robot.x_joint_mdp__mutmut_{i}": _UNCERTAINTY_F64 for i in (17, 19)},
+    "planner.robot.x_joint_mdp__mutmut_46": "reshape(m, -2): numpy infers any negative size as it does -1",
+    **{f"planner.robot.x_joint_mdp__mutmut_{i}": _NONE_F64 for i in (69, 71)},
+    **{
+        f"planner.robot.x_joint_mdp__mutmut_{i}": "float64 joint indices: exact below 2^53, and nxt is int64, "
+        "which the assignment converts them to"
+        for i in (86, 88)
+    },
+    **{f"planner.robot.x_information_gain__mutmut_{i}": _GAIN_CERTAIN for i in (3, 4, 13)},
+    **{f"planner.robot.x_information_gain__mutmut_{i}": _H_EDGE for i in (43, 57)},
+    **{f"planner.robot.x_best_leg__mutmut_{i}": _NONE_F64 for i in (74, 76)},
+    "planner.robot.x_best_leg__mutmut_106": "argmax(None) is 0: then every score at or above the first one counts "
+    "as a near-tie (the best among them), more than one unless the first is the best, and the loop over the "
+    "sequences picks what argmax would have (slower, the same leg)",
+    "planner.robot.x_best_leg__mutmut_111": "score > top - 2e-12 for >=: a sequence exactly 2e-12 below the best "
+    "cannot win the loop (only one within 1e-12 of the best can), so counting it or not picks the same leg",
+    **{f"planner.robot.x_best_leg__mutmut_{i}": _LOOP_AGAIN for i in (113, 114)},
+    "planner.robot.x_best_leg__mutmut_122": "the loop over the sequences from 0: the first is not better than itself "
+    "by 1e-12, the same pick",
+    "planner.robot.x_best_leg__mutmut_148": "leg[-1] even when the leg is empty: the greedy cells only follow a "
+    "non-empty exhaustive part (an empty one returns () before, and steps 0 fails in _sequences)",
+    # planner.human (session 8)
+    **{f"planner.human.x_human_rewards__mutmut_{i}": _PLAN_F64 for i in (10, 12)},
+    **{f"planner.human.x_human_mdp__mutmut_{i}": _DEFAULT_INT for i in (26, 28)},
+    **{
+        f"planner.human.x_human_mdp__mutmut_{i}": "the safe-leave rule also at safe_leave_p >= 1: it bars leaving "
+        "cells with p above it, and no probability is above 1"
+        for i in (39, 40)
+    },
+    **{f"planner.human.x_human_mdp__mutmut_{i}": _PLAN_F64 for i in (46, 48)},
+    "planner.human.x_solve_human__mutmut_25": "human_stages < 1 for <= 1: with one stage the staged loop, range(1, 1), "
+    "runs no stage and the first stage's solution comes back",
+    **{f"planner.human.x_solve_human__mutmut_{i}": _PLAN_F64 for i in (30, 32)},
+    **{f"planner.human.x_solve_human__mutmut_{i}": _NONE_F64 for i in (34, 48, 50)},
+    "planner.human.x_solve_human__mutmut_61": "astype(None) before the assignment into the act row, which converts "
+    "to the reward's dtype anyway",
+    "planner.human.x_route_value__mutmut_14": "float('-INF'): float() reads the name case-insensitively",
 }
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}
