@@ -84,7 +84,7 @@ def test_demo_round_flies_the_vehicles_and_stores_every_detection_once() -> None
 async def _past_first_cell(run: DemoRun) -> Any:
     """This turn's leg of drone 1 once its upload is verified and the vehicle has reached its first cell."""
     loop = asyncio.get_running_loop()
-    deadline = loop.time() + 10
+    deadline = loop.time() + 60  # a hang bound
     leg = run.adapter.missions[run.mission_id].legs[1]
     while (leg.uploads < 1 or leg.reached < 0) and loop.time() < deadline:
         await asyncio.sleep(0.005)

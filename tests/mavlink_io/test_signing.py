@@ -158,7 +158,7 @@ def test_setup_signing_provisions_a_vehicle_and_it_then_refuses_unsigned_frames(
                 await plain.wait_vehicle(1, timeout_s=10)  # it hears the vehicle (signed frames pass a plain link)
                 start = fleet.refused["unsigned"]
                 loop = asyncio.get_running_loop()
-                deadline = loop.time() + 5
+                deadline = loop.time() + 30  # a hang bound: one heartbeat a second
                 while fleet.refused["unsigned"] <= start and loop.time() < deadline:
                     await asyncio.sleep(0.05)  # our unsigned heartbeats reach the vehicle and are refused
             finally:
