@@ -1,5 +1,5 @@
 """`mars plan`'s survey paths, exactly: each method's path against its building blocks (the lawnmower's sweep,
-a random walk from the same seed, the robot MDP's legs on the PMF read negative cell by cell, solved cold), the
+a random walk from the same seed, the robot MDP's legs on the PMF read negative cell by cell), the
 cap on the cells flown, and every refusal word for word."""
 
 from __future__ import annotations
@@ -120,13 +120,15 @@ def window_by_hand(p: np.ndarray, flown: np.ndarray, here: Cell, cfg: PlannerCon
 
 def mars_by_hand(shape: tuple[int, int], start: Cell, pmf: np.ndarray, cfg: PlannerConfig, sensor: SensorModel,
                  walls: np.ndarray | None, limit: int | None) -> list[Cell]:
-    """Leg after leg: the robot MDP on the cells' worth solved cold, its best leg, every cell flown over read
-    negative, until every reachable cell is flown or the cap; beyond 32 x 32 cells by :func:`window_by_hand`."""
+    """Leg after leg: the robot MDP on the cells' worth (value iteration from the previous leg's values; policy
+    iteration's policy does not depend on where it starts), its best leg, every cell flown over read negative,
+    until every reachable cell is flown or the cap; beyond 32 x 32 cells by :func:`window_by_hand`."""
     p = pmf.astype(float).copy()
     flown = np.zeros(shape, dtype=bool) if walls is None else walls | unreachable(walls, start)
     fly(p, flown, [start], sensor)
     here, out = start, list[Cell]()
     cap = limit if limit is not None else 4 * shape[0] * shape[1]
+    last = None
     while len(out) < cap and not flown.all():
         if shape[0] * shape[1] > 1024:
             leg = window_by_hand(p, flown, here, cfg, sensor, walls)
@@ -136,8 +138,9 @@ def mars_by_hand(shape: tuple[int, int], start: Cell, pmf: np.ndarray, cfg: Plan
             here = out[-1]
             continue
         value = worth(p, flown, sensor, 0.0)
-        tail = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype, walls=walls), solver=cfg.solver,
-                     tol=cfg.tol).values.reshape(shape)
+        last = solve(cell_reward_mdp(value, gamma=cfg.leg_gamma, dtype=cfg.dtype, walls=walls), solver=cfg.solver,
+                     tol=cfg.tol, warm=last)
+        tail = last.values.reshape(shape)
         leg = list(best_leg(value, tail, here, cfg.cells_per_leg, cfg.leg_gamma, walls=walls))
         if not leg:
             break
@@ -156,6 +159,12 @@ CASES = [
      SensorModel(0.05, 0.3), 3, None),
     ((5, 4), (4, 3), PlannerConfig(leg_gamma=0.9), SensorModel(0.3, 0.0), 5, 11),
     ((4, 4), (1, 1), PlannerConfig(cells_per_leg=5), SensorModel(0.1, 0.05), None, 9),
+    # value iteration stopped early, each leg's solve going on from the last one's values: the legs differ from
+    # policy iteration's, and from a cold start's
+    ((5, 6), (0, 0), PlannerConfig(solver="value", tol=0.2, dtype="float64"), SensorModel(0.1, 0.1), None, None),
+    ((6, 5), (3, 2), PlannerConfig(solver="value", tol=0.5), SensorModel(0.05, 0.2), 7, None),
+    # 32 x 32 cells, not more: planned on the whole grid
+    ((32, 32), (16, 15), PlannerConfig(), SensorModel(0.15, 0.05), None, 40),
 ]
 
 
@@ -274,3 +283,24 @@ def test_a_large_survey_of_a_maze_walks_to_the_nearest_cell_left_on_either_side(
     got = coverage_path((33, 32), (16, 30), method="mars", pmf=pmf, sensor=sensor, walls=walls)
     assert got == mars_by_hand((33, 32), (16, 30), pmf, PlannerConfig(), sensor, walls, None)
     assert {(16, 30), *got} == {(int(r), int(c)) for r, c in np.argwhere(reachable(walls, (16, 30)))}
+
+
+def test_walls_given_as_0_1_integers_survey_as_true_and_false() -> None:
+    walls = np.zeros((4, 5), dtype=int)
+    walls[1:3, 2] = 1
+    walls[0, 4] = 1
+    pmf = np.random.default_rng(4).choice([0.1, 0.5, 0.7], size=(4, 5))
+    got = coverage_path((4, 5), (3, 0), method="mars", pmf=pmf, walls=walls)
+    assert got == coverage_path((4, 5), (3, 0), method="mars", pmf=pmf, walls=walls.astype(bool))
+    assert got == mars_by_hand((4, 5), (3, 0), pmf, PlannerConfig(), SensorModel(), walls.astype(bool), None)
+    assert {(3, 0), *got} == {(r, c) for r in range(4) for c in range(5) if not walls[r, c]}
+
+
+def test_a_survey_that_values_a_cell_at_nothing_stops_after_four_times_the_cells() -> None:
+    # (0, 1) is certain to be empty: no reading there is worth anything, so it is never flown and the survey
+    # never ends by itself; it stops at 4 x 6 cells
+    pmf = np.array([[0.5, 0.0, 0.5], [0.5, 0.5, 0.5]])
+    got = coverage_path((2, 3), (0, 0), method="mars", pmf=pmf)
+    assert len(got) == 24 and (0, 1) not in got
+    assert got == mars_by_hand((2, 3), (0, 0), pmf, PlannerConfig(), SensorModel(), None, None)
+
