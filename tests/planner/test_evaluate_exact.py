@@ -4,9 +4,11 @@ to a runner and the episodes it hands back, and one tiny real round against its 
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
+import zlib
 from collections.abc import Sequence
 
 import numpy as np
@@ -415,3 +417,46 @@ def test_a_rounds_switchbacks_are_the_last_guidances_as_a_replay_of_its_log_coun
     last, legs = replay(log, cfg)
     assert legs == [e.cells for e in log if isinstance(e, LegAssigned)]
     assert ep.switchbacks == last.guidance.switchbacks == 1
+
+
+def test_a_scenario_without_a_noise_seed_reads_as_a_mission_named_eval() -> None:
+    # Environment.of_mission: no noise_seed -> the seed of the mission id, crc32 of its name (what `mars serve`
+    # gives a simulated mission named "eval" on the same scenario)
+    scenario = dataclasses.replace(EvalSetup(cols=4, rows=3, targets=2, seed=3, fp=0.3, fn=0.2).scenario(0),
+                                   noise_seed=None)
+    logs = []
+    for s in (scenario, dataclasses.replace(scenario, noise_seed=zlib.crc32(b"eval")),
+              dataclasses.replace(scenario, noise_seed=zlib.crc32(b"other"))):
+        log: list[Event] = []
+        run_episode(s, PlannerConfig(), SimulatedPerson("compliant"), person_rng(3, 0), log=log, max_turns=6)
+        logs.append([e for e in log if not isinstance(e, MissionCreated)])
+    assert logs[0] == logs[1]
+    assert logs[0] != logs[2]  # the seed decides the readings of this round
+
+
+def test_a_greedy_person_on_an_area_walks_around_the_strip_to_the_target_the_drone_read() -> None:
+    area = walled_area()
+    setup = EvalSetup(fp=0.0, fn=0.0, seed=2, area=area, maps=(MapSpec(targets=((0, 2),), person_start=(0, 0)),))
+    log: list[Event] = []
+    ep = run_episode(setup.scenario(0), PlannerConfig(), SimulatedPerson("greedy"), person_rng(2, 0), log=log)
+    # it acts on its own cell (the best p * 0.9^d of a uniform prior), then walks to (0, 2), the likeliest cell
+    # once the drone has read the cells below and then (0, 2) itself: the only shortest way is round the strip,
+    # south first (east is the strip at (0, 1), which the rules refuse)
+    steps = [("act", e.row, e.col) if isinstance(e, PersonActed) else (e.direction, e.row, e.col)
+             for e in person_steps(log)]
+    assert steps == [("act", 0, 0), ("S", 1, 0), ("S", 2, 0), ("E", 2, 1), ("E", 2, 2), ("N", 1, 2), ("N", 0, 2),
+                     ("act", 0, 2)]
+    assert ep == Episode(total_moves=8, oracle_moves=7, detonations=0, false_acts=1, compliance=ep.compliance,
+                         defuse_independent_compliance=ep.defuse_independent_compliance, switchbacks=ep.switchbacks,
+                         finished=True)
+
+
+def test_a_random_person_on_an_area_only_steps_on_its_open_cells() -> None:
+    area = walled_area()
+    setup = EvalSetup(targets=2, seed=4, area=area)
+    log: list[Event] = []
+    ep = run_episode(setup.scenario(0), PlannerConfig(drone_planner="none"), SimulatedPerson("random"),
+                     person_rng(4, 0), log=log, max_turns=40)
+    moves = [(e.row, e.col) for e in log if isinstance(e, PersonMoved)]
+    assert len(moves) >= 10 and all(area.walkable[m] for m in moves)
+    assert ep.total_moves == len(person_steps(log))
