@@ -414,6 +414,17 @@ EQUIVALENT: dict[str, str] = {
     "planner.evaluate.x_run_episode__mutmut_105": "the legs plan without the person's action as new events: they "
     "feed only that plan's changes and alerts (its explanation), which the person never sees (it acts on the "
     "guidance plan's), and none of them goes into the legs or the memory",
+    # planner.evaluate (session 8)
+    "planner.evaluate.x_run_episode__mutmut_21": "the mission's walls handed on without an area too: then they are "
+    "all False, and every reader takes an all-open grid as no walls (legal_actions, reachable; shortest_path takes "
+    "the first move in N, S, E, W order that stays shortest, on an open grid a north or south one while the rows "
+    "differ: the rows-first Manhattan walk, also checked on every start and goal of 11 grids up to 12x12 and "
+    "2x30; so the greedy person's steps and the oracle's distances are the same)",
+    "planner.evaluate.x_run_episode__mutmut_57": "actions[0] even when the guidance shows no action (an IndexError): "
+    "a round's guidance always shows one (the MDP rollout takes at least one action; the hindsight route is "
+    "empty only when no layout has a target left, and in a round the count is known, so every layout holds the "
+    "targets still missing); judged, not proven: no round tried showed none (414 rounds on 2x2 to 9x5 grids, every variant and "
+    "person, walled-off starts)",
     **{f"planner.humans.x_greedy_action__mutmut_{i}": _NEGATIVE_SCORE for i in (19, 35)},
     **{f"planner.humans.x\u01c1SimulatedPerson\u01c1choose__mutmut_{i}": _CONVERTED for i in (29, 31, 33, 35, 40, 42)},
     **{f"planner.oracle.x_oracle_moves__mutmut_{i}": _HELD_KARP_INF for i in (20, 21, 26, 37)},
