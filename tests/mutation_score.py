@@ -150,10 +150,6 @@ _EXACT_F32 = (
     "and rounds, into the float32 Q row, to the float32 product"
 )
 _STABLE_START = "the first policy check sets the count to 0 (no policy before it) before anything reads it"
-_PLAN_F64 = (
-    "np.asarray without dtype=float64: the one caller, plan_arrays, hands on its PMF as float64 (it converts it "
-    "first)"
-)
 _UNCERTAINTY_F64 = "np.asarray without dtype=float64 before uncertainty(), which converts the PMF to float64 itself"
 _NONE_F64 = "astype(None) or np.empty without dtype: float64, numpy's default, as asked"
 _GAIN_CERTAIN = (
@@ -454,11 +450,6 @@ EQUIVALENT: dict[str, str] = {
     },
     **{f"planner.mdp.x_value_iteration__mutmut_{i}": _STABLE_START for i in (21, 22)},
     # planner.robot (session 8)
-    **{
-        f"planner.robot.x_uncertainty__mutmut_{i}": "np.asarray without dtype=float64: both callers "
-        "(paper_cell_reward, joint_mdp) convert the PMF to float64 first"
-        for i in (8, 10)
-    },
     **{f"planner.robot.x_manhattan_sum__mutmut_{i}": _DEFAULT_INT for i in (4, 6, 9, 11, 14, 16)},
     **{f"planner.robot.x_paper_cell_reward__mutmut_{i}": _UNCERTAINTY_F64 for i in (11, 13)},
     "planner.robot.x_paper_cell_reward__mutmut_15": "beta != 0 or others: the distance term is beta times the summed "
@@ -489,17 +480,14 @@ EQUIVALENT: dict[str, str] = {
     "planner.robot.x_best_leg__mutmut_148": "leg[-1] even when the leg is empty: the greedy cells only follow a "
     "non-empty exhaustive part (an empty one returns () before, and steps 0 fails in _sequences)",
     # planner.human (session 8)
-    **{f"planner.human.x_human_rewards__mutmut_{i}": _PLAN_F64 for i in (10, 12)},
     **{f"planner.human.x_human_mdp__mutmut_{i}": _DEFAULT_INT for i in (26, 28)},
     **{
         f"planner.human.x_human_mdp__mutmut_{i}": "the safe-leave rule also at safe_leave_p >= 1: it bars leaving "
         "cells with p above it, and no probability is above 1"
         for i in (39, 40)
     },
-    **{f"planner.human.x_human_mdp__mutmut_{i}": _PLAN_F64 for i in (46, 48)},
     "planner.human.x_solve_human__mutmut_25": "human_stages < 1 for <= 1: with one stage the staged loop, range(1, 1), "
     "runs no stage and the first stage's solution comes back",
-    **{f"planner.human.x_solve_human__mutmut_{i}": _PLAN_F64 for i in (30, 32)},
     **{f"planner.human.x_solve_human__mutmut_{i}": _NONE_F64 for i in (34, 48, 50)},
     "planner.human.x_solve_human__mutmut_61": "astype(None) before the assignment into the act row, which converts "
     "to the reward's dtype anyway",

@@ -3,12 +3,14 @@ iteration with its tolerance, warm start, policy check and the act-first tie ord
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 import pytest
 
-from planner.config import PlannerConfig
+from planner.config import PlannerConfig, Variant
 from planner.human import PREFERENCE, Route, human_mdp, route_value, solve_human
-from planner.mdp import policy_iteration, value_iteration
+from planner.mdp import Solution, policy_iteration, value_iteration
 
 CFG = PlannerConfig(dtype="float64", human_stages=1, safe_leave_p=1.0)
 PMF = np.array([[0.1, 0.02, 0.6], [0.3, 0.05, 0.2]])
@@ -135,7 +137,8 @@ STAGED_PMF = np.array([[0.1, 0.4, 0.05, 0.3], [0.02, 0.2, 0.6, 0.01], [0.3, 0.05
 
 
 @pytest.mark.parametrize("solver", ["policy", "value"])
-def test_each_stage_of_the_look_ahead_is_solved_and_handed_out_with_its_own_warm_start(solver: str) -> None:
+def test_each_stage_of_the_look_ahead_is_solved_and_handed_out_with_its_own_warm_start(
+        solver: Literal["policy", "value"]) -> None:
     cfg = PlannerConfig(dtype="float64", solver=solver, human_stages=3)
     mdp = human_mdp(STAGED_PMF, np.zeros((3, 4), bool), config=cfg, goals_left=2.0)
     stages: list = []  # type: ignore[type-arg]
@@ -173,7 +176,8 @@ def test_a_stage_without_its_own_warm_start_starts_from_the_stage_before() -> No
     assert from_before.iterations != cold.iterations
     assert stages[1].iterations == from_before.iterations
     one = cfg.with_(human_stages=1)
-    single, same = solve_human(mdp, config=one, pmf=pmf, stages_out=(out := []))
+    out: list[Solution] = []
+    single, same = solve_human(mdp, config=one, pmf=pmf, stages_out=out)
     assert same is mdp and len(out) == 1 and single.policy.tolist() == stages[0].policy.tolist()
 
 
@@ -190,3 +194,43 @@ def test_the_rest_of_a_route_after_its_first_step() -> None:
     assert longer.after_move((0, 2)) is None  # two cells on: not the next cell
     here = Route(start=(0, 0), actions=("act",), path=((0, 0),))
     assert here.after_move((0, 0)) is here and here.after_move((0, 1)) is None
+
+
+@pytest.mark.parametrize("variant", ["mars", "mars-paper"])
+def test_a_float32_pmf_gives_the_persons_mdp_of_its_values_in_float64(variant: Variant) -> None:
+    # float32(0.3) and the like are not 0.3: the rewards are those of the float32 values, computed in float64
+    pmf32 = STAGED_PMF.astype(np.float32)
+    pmf64 = pmf32.astype(np.float64)
+    cfg = PlannerConfig(dtype="float64", variant=variant, safe_leave_p=1.0)
+    no = np.zeros((3, 4), bool)
+    got, want = human_mdp(pmf32, no, config=cfg, goals_left=2.0), human_mdp(pmf64, no, config=cfg, goals_left=2.0)
+    assert np.array_equal(got.reward, want.reward) and np.array_equal(got.allowed, want.allowed)
+    r = 1 * 4 + 2  # cell (1, 2), float32(0.6); a move north onto (0, 2), float32(0.05)
+    p, up = float(pmf64[1, 2]), float(pmf64[0, 2])
+    if variant == "mars":
+        assert got.reward[4, r] == cfg.act_reward * p - cfg.false_act_cost * (1.0 - p) - cfg.step_cost
+        assert got.reward[0, r] == cfg.explore_weight * up - cfg.step_cost - cfg.detonation_cost * p
+    else:
+        pen = 1.0 - cfg.human_alpha * 2.0
+        assert got.reward[4, r] == cfg.human_beta * p - pen
+        assert got.reward[0, r] == up - pen - cfg.human_beta * p
+
+
+def test_the_safe_leave_rule_reads_a_float32_pmf_at_its_own_value() -> None:
+    # float32(0.05) is 0.0500000007: above a safe_leave_p of 0.05, so the person may not walk off that cell
+    pmf = np.array([[0.05, 0.01]], dtype=np.float32)
+    mdp = human_mdp(pmf, np.zeros((1, 2), bool), config=PlannerConfig(dtype="float64", safe_leave_p=0.05),
+                    goals_left=1.0)
+    assert mdp.allowed[:4, 0].tolist() == [False, False, False, False]
+    assert mdp.allowed[:4, 1].tolist() == [False, False, False, True]  # 0.01: free to walk west
+
+
+def test_the_look_ahead_reads_a_float32_pmf_at_its_own_value_in_float64() -> None:
+    cfg = PlannerConfig(dtype="float64", human_stages=3)
+    pmf32 = STAGED_PMF.astype(np.float32)
+    pmf64 = pmf32.astype(np.float64)
+    mdp = human_mdp(pmf64, np.zeros((3, 4), bool), config=cfg, goals_left=2.0)
+    got_sol, got = solve_human(mdp, config=cfg, pmf=pmf32)
+    want_sol, want = solve_human(mdp, config=cfg, pmf=pmf64)
+    assert np.array_equal(got.reward, want.reward)  # the act's reward carries the detonation cost of each p
+    assert np.array_equal(got_sol.values, want_sol.values)

@@ -21,6 +21,7 @@ from planner.robot import (
     paper_cell_reward,
     paper_legs,
     solve,
+    uncertainty,
 )
 
 PMF = np.array([[0.1, 0.5, 0.8, 0.05], [0.3, 0.95, 0.2, 0.6]])
@@ -367,3 +368,10 @@ def test_a_certain_cell_read_by_a_near_perfect_sensor_gains_nothing_and_warns_of
         warnings.simplefilter("error")
         got = information_gain(np.array([1.0, 0.5, 0.0]), 0.0, 1e-17)
     assert got[0] == 0.0 and got[2] == 0.0 and got[1] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_eq1s_uncertainty_of_a_float32_pmf_is_that_of_its_values_in_float64() -> None:
+    pmf = np.array([[0.1, 0.3, 0.5, 0.7, 0.999]], dtype=np.float32)
+    got = uncertainty(pmf)
+    assert got.dtype == np.float64
+    assert got.ravel().tolist() == [0.5 - abs(0.5 - float(p)) for p in pmf.ravel()]
