@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from planner.config import DEFAULT_DRONES, DRONE_PLANNERS, VARIANTS, PlannerConfig
+from planner.config import DEFAULT_DRONES, DRONE_PLANNERS, VARIANTS, PlannerConfig, parse_settings
 from planner.errors import ConfigError
 
 
@@ -43,6 +43,14 @@ from planner.errors import ConfigError
     ({"sample_hysteresis_steps": -1}, "sample_hysteresis_steps", "must be >= 0, got -1"),
     ({"sample_hysteresis_unlikely": -2.0}, "sample_hysteresis_unlikely", "must be >= 0, got -2.0"),
     ({"sample_unlikely_share": -0.05}, "sample_unlikely_share", "must be >= 0, got -0.05"),
+    ({"sample_explore_above_cells": -1}, "sample_explore_above_cells", "must be >= 0, got -1"),
+    ({"sample_explore_discount": 0.0}, "sample_explore_discount", "must be in (0, 1), got 0.0"),
+    ({"sample_explore_discount": 1.0}, "sample_explore_discount", "must be in (0, 1), got 1.0"),
+    ({"sample_shortfall_detonation": -0.5}, "sample_shortfall_detonation", "must be >= 0, got -0.5"),
+    ({"lookahead_risk_weight": -2.0}, "lookahead_risk_weight", "must be >= 0, got -2.0"),
+    ({"lookahead_shortfall_scale": 0.0}, "lookahead_shortfall_scale", "must be positive, got 0.0"),
+    ({"lookahead_shortfall_scale": -1.0}, "lookahead_shortfall_scale", "must be positive, got -1.0"),
+    ({"lookahead_shortfall_scale": math.inf}, "lookahead_shortfall_scale", "must be finite, got inf"),
 ])
 def test_a_bad_setting_is_refused_naming_it_word_for_word(changes: dict[str, object], field: str,
                                                           message: str) -> None:
@@ -68,6 +76,11 @@ def test_a_bad_setting_is_refused_naming_it_word_for_word(changes: dict[str, obj
     {"hysteresis_margin": 0.0, "sample_hysteresis_margin": 0.0, "sample_hysteresis_se": 0.0,
      "sample_hysteresis_steps": 0, "sample_hysteresis_unlikely": 0.0, "sample_unlikely_share": 0.0},
     {"robot_beta": -1e308, "human_alpha": 1e308},
+    {"sample_explore_above_cells": 0, "sample_shortfall_detonation": 0.0, "lookahead_risk_weight": 0.0},
+    {"sample_explore_discount": 5e-324},
+    {"sample_explore_discount": math.nextafter(1.0, 0.0)},
+    {"lookahead_shortfall_scale": 5e-324},
+    {"lookahead_shortfall_scale": None},
     *({"variant": v} for v in VARIANTS),
     *({"drone_planner": d} for d in DRONE_PLANNERS),
 ])
@@ -99,3 +112,14 @@ def test_the_settings_as_a_dict_name_every_field_with_its_value() -> None:
     assert d == {f.name: getattr(cfg, f.name) for f in dataclasses.fields(PlannerConfig)}
     assert (d["variant"], d["seed"], d["tol"], d["drone_planner"]) == ("mars-paper", 4, 1e-8, None)
     assert PlannerConfig(**d) == cfg
+
+
+def test_a_setting_given_as_text_splits_at_its_first_equals_sign() -> None:
+    # everything after the first "=" is the value: a value holding "=" is refused as that value, naming the field
+    with pytest.raises(ConfigError) as err:
+        parse_settings(["samples=1=2"])
+    assert str(err.value) == "samples: must be an integer, got '1=2'"
+    with pytest.raises(ConfigError) as err:
+        parse_settings(["dtype==float64"])
+    assert str(err.value) == "dtype: must be float32 or float64, got '=float64'"
+    assert parse_settings([" gamma = 0.5 "]) == {"gamma": 0.5}
