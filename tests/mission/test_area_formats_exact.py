@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -151,7 +153,24 @@ def test_an_exclusion_circle_without_a_lat_lon_centre_is_refused(centre: Any) ->
             _plan(polygons=[{"polygon": _latlon(SQUARE)}], circles=[{"inclusion": False, "circle": "x"}]))
 
 
+def test_a_plan_fence_circle_without_an_inclusion_flag_is_an_inclusion_not_a_no_go_zone() -> None:
+    """QGC's default for a fence shape is inclusion: only ``"inclusion": false`` makes a circle a no-go zone."""
+    circles = [{"circle": {"center": [47.0005, 8.0005], "radius": 12.5}},
+               {"inclusion": None, "circle": {"center": [47.0, 8.0], "radius": 3.0}},
+               {"inclusion": False, "circle": {"center": [47.0002, 8.0002], "radius": 4.0}}]
+    area, no_go = plan_area(_plan(polygons=[{"polygon": _latlon(SQUARE)}], circles=circles))
+    assert area == {"type": "Polygon", "coordinates": [SQUARE]}
+    assert no_go == [{"circle": {"lat_deg": 47.0, "lon_deg": 8.0, "radius_m": 3.0}},
+                     {"circle": {"lat_deg": 47.0002, "lon_deg": 8.0002, "radius_m": 4.0}}]
+    _, none = plan_area(_plan(polygons=[{"polygon": _latlon(SQUARE)}], circles=circles[:1]))
+    assert none == []
+
+
 def test_a_plan_error_names_the_field_it_was_given() -> None:
+    refused("a .plan polygon must be a list of [lat, lon] points", plan_area,
+            _plan(items=[{"type": "ComplexItem", "polygon": "x"}]), "up", field="up")
+    refused("a .plan polygon must be a list of [lat, lon] points", plan_area,
+            _plan(items=[{"type": "ComplexItem", "polygon": [[47.0]]}]), "up", field="up")
     refused("the .plan has no Survey polygon and no inclusion fence polygon", plan_area, _plan(), "up",
             field="up")
     refused("a .plan polygon must be a list of [lat, lon] points", plan_area, _plan(polygons=[{"polygon": "x"}]),
@@ -201,6 +220,28 @@ def test_files_are_read_as_utf8_by_their_content(tmp_path: Path) -> None:
     (tmp_path / "b.geojson").write_text(json.dumps({"type": "Point"}), encoding="utf-8")
     refused("must be a GeoJSON Polygon or MultiPolygon, got type 'Point'", load_area, tmp_path / "b.geojson",
             "upload", field="upload")
+
+
+def test_files_are_read_as_utf8_whatever_the_machines_locale(tmp_path: Path) -> None:
+    """A KML with ``Zürich`` in it, loaded by a MARS started under the plain C locale (ASCII), as on a bare
+    server: read as UTF-8 all the same, not refused as undecodable."""
+    kml = tmp_path / "zurich.kml"
+    kml.write_text(_kml(_polygon(SQUARE).replace("<Placemark>", "<Placemark><name>Zürich Süd</name>")),
+                   encoding="utf-8")
+    geo = {"type": "Polygon", "coordinates": [SQUARE]}
+    assert load_area(kml) == (geo, [])
+    env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONCOERCECLOCALE": "0", "PYTHONUTF8": "0",
+           "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+    code = ("import json, locale, sys\n"
+            "from mission.area_formats import load_area\n"
+            "print(locale.getpreferredencoding(False))\n"
+            "print(json.dumps(load_area(sys.argv[1])))\n")
+    out = subprocess.run([sys.executable, "-X", "utf8=0", "-c", code, str(kml)], env=env, capture_output=True,
+                         text=True, timeout=120, check=False)
+    assert out.returncode == 0, out.stderr
+    encoding, result = out.stdout.splitlines()
+    assert encoding.lower() in ("ansi_x3.4-1968", "ascii", "us-ascii")  # the locale really is ASCII there
+    assert json.loads(result) == [geo, []]
 
 
 def test_unreadable_files_are_refused_word_for_word(tmp_path: Path) -> None:
