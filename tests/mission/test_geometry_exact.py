@@ -91,6 +91,7 @@ def test_an_edge_over_180_degrees_of_longitude_is_refused_and_180_exactly_is_not
              "180 degrees into a MultiPolygon of two parts")
     refused(words, poly([[179.5, 0.0], [-179.5, 0.0], [-179.5, 1.0], [179.5, 0.0]]))
     refused(words, poly(SQUARE, [[179.5, 0.0], [-179.5, 0.0], [-179.5, 1.0]]))  # in a hole, too
+    refused(words, poly([[90.25, 0.0], [-90.25, 0.0], [-90.25, 1.0], [90.25, 0.0]]))  # 180.5 degrees
     wide = [[-90.0, 0.0], [90.0, 0.0], [90.0, 1.0], [-90.0, 0.0]]  # edges of exactly 180 degrees
     assert polygons_of("area", poly(wide))[0][0][1] == (90.0, 0.0)
 
@@ -194,6 +195,15 @@ def test_to_plane_lays_the_polygons_in_the_grids_metres() -> None:
     assert both.area == pytest.approx(800 + 50, abs=1e-6)  # overlapping parts merged, not added twice
 
 
+def test_no_polygon_has_no_area_and_a_tiny_one_is_kept() -> None:
+    for field in ("area", "no_go[2]"):
+        with pytest.raises(SpecError) as err:
+            to_plane(GRID, [], field)
+        assert str(err.value) == f"{field}: the polygon has no area" and err.value.field == field
+    tiny = plane_ring(GRID, [(5.0, 5.0), (5.5, 5.0), (5.5, 5.5), (5.0, 5.5)])  # a quarter of a square metre
+    assert to_plane(GRID, polygons_of("area", poly(tiny))).area == pytest.approx(0.25, abs=1e-6)
+
+
 def test_an_invalid_polygon_is_refused_naming_its_field() -> None:
     bowtie = plane_ring(GRID, [(0.0, 0.0), (20.0, 20.0), (20.0, 0.0), (0.0, 20.0)])
     with pytest.raises(SpecError) as err:
@@ -245,13 +255,37 @@ def test_the_cells_whose_square_shares_interior_with_a_shape(box: tuple[float, f
         assert np.argwhere(mask).tolist() == cells
 
 
+@pytest.mark.parametrize(("box", "cells"), [
+    ((100.0, 10.0, 110.0, 20.0), []),  # past the far edge along the rows only
+    ((10.0, 100.0, 20.0, 110.0), []),  # past the far edge along the columns only
+    ((-20.0, 10.0, -10.0, 20.0), []),
+    ((10.0, -20.0, 20.0, -10.0), []),
+])
+def test_a_shape_off_the_grid_on_one_axis_touches_no_cell(box: tuple[float, float, float, float],
+                                                          cells: Any) -> None:
+    mask = cells_touching(GRID, shapely.box(*box))
+    assert mask.shape == (4, 6) and np.argwhere(mask).tolist() == cells
+
+
+def test_cells_smaller_than_a_metre_touching_a_shape() -> None:
+    """Half-metre cells: the cells counted are the shape's, however the cell size compares with one metre."""
+    fine = Grid(GridSpec(rows=8, cols=12, cell_size_m=0.5, origin_lat_deg=47.0, origin_lon_deg=8.0))
+    mask = cells_touching(fine, shapely.box(1.2, 0.7, 4.9, 3.1))  # columns 2-9, rows 1-6
+    expected = np.zeros((8, 12), bool)
+    expected[1:7, 2:10] = True
+    assert np.array_equal(mask, expected)
+    assert np.array_equal(cells_touching(fine, shapely.box(0.0, 0.0, 6.0, 4.0)), np.ones((8, 12), bool))
+
+
 def test_cells_touching_a_thin_diagonal_strip() -> None:
     strip = shapely.Polygon([(0.0, 0.0), (1.0, 0.0), (31.0, 30.0), (30.0, 30.0)])
     assert np.argwhere(cells_touching(GRID, strip)).tolist() == [[0, 0], [0, 1], [1, 1], [1, 2], [2, 2], [2, 3]]
 
 
 @pytest.mark.parametrize(("azimuth", "heading"), [(90.0, 0.0), (0.0, 90.0), (120.0, 30.0), (30.0, -60.0),
-                                                  (45.0, -45.0), (135.0, 45.0), (100.0, 10.0), (80.0, -10.0)])
+                                                  (45.0, -45.0), (135.0, 45.0), (100.0, 10.0), (80.0, -10.0),
+                                                  (102.34, 12.34), (57.77, -32.23), (0.5, -89.5), (179.5, 89.5),
+                                                  (0.99, -89.01)])
 def test_the_heading_runs_the_rows_along_the_long_side_in_minus_90_to_90(azimuth: float, heading: float) -> None:
     """A 400 m x 40 m rectangle drawn with geodesics: its long side's azimuth minus 90 degrees, folded into
     (-90, 90] and rounded to 0.01 degree."""
@@ -264,6 +298,14 @@ def test_the_heading_runs_the_rows_along_the_long_side_in_minus_90_to_90(azimuth
     got = minimum_rectangle_heading_deg(polygons_of("area", poly(ring)))
     assert got == pytest.approx(heading, abs=0.011) and got == round(got, 2)
     assert math.copysign(1.0, got) == math.copysign(1.0, heading) or got == 0.0
+
+
+def test_an_area_whose_vertices_lie_on_one_line_has_no_heading() -> None:
+    """Three distinct vertices on a meridian make a ring GeoJSON accepts, but no rectangle bounds it."""
+    line = polygons_of("area", poly([[8.0, 47.0], [8.0, 47.001], [8.0, 47.002]]))
+    with pytest.raises(SpecError) as err:
+        minimum_rectangle_heading_deg(line)
+    assert str(err.value) == "area: the polygon has no area" and err.value.field == "area"
 
 
 def test_a_north_square_area_gets_heading_zero_not_minus_zero_or_ninety() -> None:
