@@ -59,6 +59,10 @@ def test_a_circle_zone_is_read_with_its_name() -> None:
     assert z.is_circle and type(z.center_lon_deg) is float
     assert z.to_dict() == {"circle": {"lat_deg": 47.0, "lon_deg": 8.0, "radius_m": 12.5}, "name": "pond"}
     assert NoGoZone.parse(z.to_dict()) == z
+    long = NoGoZone.parse({"circle": {"lat_deg": 47.0, "lon_deg": 8.0, "radius_m": 1.0}, "name": "n" * 250})
+    assert long.name == "n" * 200  # as a polygon zone's name: at most 200 characters
+    assert NoGoZone.parse({"circle": {"lat_deg": 47.0, "lon_deg": 8.0, "radius_m": 1.0},
+                           "properties": {"name": "well"}}).name == "well"
 
 
 def test_a_polygon_zone_is_read_with_its_name_from_the_feature_or_its_properties() -> None:
@@ -169,6 +173,14 @@ def test_a_bad_zone_list_or_heading_is_refused_word_for_word(no_go: Any, heading
     refused(field, words, AreaSpec.parse, RECT, no_go, heading)
 
 
+def test_a_bad_area_polygon_is_refused_naming_the_area() -> None:
+    refused("area", "must be a GeoJSON Polygon or MultiPolygon, got type 'Point'", AreaSpec.parse,
+            {"type": "Point", "coordinates": [8.0, 47.0]})
+    refused("area", "a ring needs at least 3 distinct vertices, got 2", AreaSpec.parse,
+            poly(RECT["coordinates"][0][:2]), [BOX_1_1])
+    refused("area", "must be a GeoJSON object, got NoneType", AreaSpec.from_dict, {"no_go": [BOX_1_1]})
+
+
 def test_at_most_256_no_go_zones() -> None:
     assert MAX_NO_GO == 256
     circle = {"circle": {"lat_deg": 47.0, "lon_deg": 8.0, "radius_m": 5.0}}
@@ -225,6 +237,35 @@ def test_a_sliver_thinner_than_1_percent_of_a_cell_still_gets_one_column() -> No
     assert (g.rows, g.cols) == (5, 1)
     flat = AreaSpec.parse(poly(ring((0, 0), (50, 0), (50, 0.05), (0, 0.05))), heading_deg=0.0)
     assert lay_grid(flat, 10.0).shape == (1, 5)
+
+
+@pytest.mark.parametrize("heading", [0.0, 30.0, 250.0])
+def test_an_area_within_one_cell_of_its_first_vertex_gets_that_cell_there(heading: float) -> None:
+    """The first grid tried, one cell at the first vertex, fits: it is the grid, origin the vertex the operator
+    gave (to the bit), at the area's heading and the altitude asked for."""
+    plane = GridSpec(rows=1, cols=1, cell_size_m=10.0, origin_lat_deg=47.0, origin_lon_deg=8.0, heading_deg=heading)
+    square = plane_ring(plane, [(1.0, 0.5), (8.0, 0.5), (8.0, 9.0), (1.0, 9.0)])
+    spec = AreaSpec.parse(poly(square), heading_deg=heading)
+    g = lay_grid(spec, 10.0, origin_alt_m=350.0)
+    assert (g.rows, g.cols, g.heading_deg, g.origin_alt_m) == (1, 1, heading, 350.0)
+    assert (g.origin_lon_deg, g.origin_lat_deg) == tuple(square[0])
+    assert lay_grid(spec, 10.0).origin_alt_m == 0.0
+
+
+def test_the_grid_laid_covers_every_vertex_where_its_projections_disagree_at_the_1_percent_edge() -> None:
+    """A 37 km sliver in 5 m cells: each grid projects from its own centre, and one vertex lies 0.99 of a cell
+    past a row boundary in one grid and 1.04% of a cell before it in the next. Whichever grid is laid covers
+    every vertex to within 1% of a cell."""
+    sliver = [[142.5462699812219, 61.7276615255943], [142.18899365163225, 61.81615844919953],
+              [141.924913709985, 61.878346805147494], [142.5462699812219, 61.7276615255943]]
+    spec = AreaSpec.parse(poly(sliver))
+    g = lay_grid(spec, 5.0)
+    lon = np.array([p[0] for p in sliver])
+    lat = np.array([p[1] for p in sliver])
+    u, v = Grid(g).latlon_to_uv(lat, lon)
+    assert g.heading_deg == spec.heading() == 27.41 and g.cols == 7365
+    assert u.min() / 5.0 >= -0.01 and v.min() / 5.0 >= -0.01
+    assert u.max() / 5.0 <= g.cols + 0.01 and v.max() / 5.0 <= g.rows + 0.01
 
 
 def test_the_grid_is_laid_at_the_areas_heading() -> None:
@@ -290,6 +331,16 @@ def test_the_laid_area_has_the_laid_grid_and_its_plane_polygon() -> None:
     assert bool(area.inside.all()) and not area.blocked.any()
     assert area.plane().equals(to_plane(Grid(area.grid), spec.polygons, "area"))
     assert area.plane_area_m2() == pytest.approx(4000.0, abs=1e-3) and type(area.plane_area_m2()) is float
+
+
+def test_the_plane_of_a_stored_area_whose_polygon_is_invalid_is_refused_naming_the_area() -> None:
+    """Stored masks are used as they are, so an invalid polygon is only met when its plane is asked for."""
+    bowtie = AreaSpec.parse(poly(ring((0, 0), (20, 20), (20, 0), (0, 20))), heading_deg=0.0)
+    area = SearchArea(bowtie, REF, np.ones((4, 10), bool), np.zeros((4, 10), bool))
+    for ask in (area.plane, area.plane_area_m2):
+        with pytest.raises(SpecError) as err:
+            ask()
+        assert err.value.field == "area" and str(err.value).startswith("area: the polygon is not valid: ")
 
 
 def test_masks_that_do_not_fit_the_grid_or_leave_nothing_open_are_refused() -> None:
