@@ -163,6 +163,29 @@ _LOOP_AGAIN = (
 )
 _H_EDGE = "1.0 for 0.0 where a reading cannot happen: the entropy H is 0 at both, so its term is 0 either way"
 
+# mission.area, mission.geometry, mission.area_formats, mission.config (session 8, docs/hardening.md)
+_ASCII_NAME = "'ASCII' for 'ascii': one codec, names are case-insensitive"
+_MADE_BOOL = (
+    "a mask without dtype=bool (float 0/1): SearchArea and everything_open pass every mask through _readonly, "
+    "which makes it bool, the same cells"
+)
+_AREA_DEFAULT = "to_plane(..., 'area') without the field: 'area' is its default"
+_EMPTY_SLICE = (
+    "an empty range of columns or rows (c0 == c1 or r0 == r1) goes on: no boxes, an empty slice written, the "
+    "same all-False mask as the early return"
+)
+_PREPARE = "shapely.prepare(None) does nothing: preparing only makes the predicates faster, their results the same"
+_ALREADY_BOOL = "np.asarray without dtype=bool of shapely.contains_xy: it returns a bool array already"
+_FLOAT_POSITIONS = (
+    "np.array without dtype=float64: the positions are Python floats (polygons_of converts them), so it is "
+    "float64 anyway"
+)
+_ONE_BRACE = (
+    "ElementTree refuses a namespace holding '}' (its own separator), so a tag holds at most one '}': split, "
+    "rsplit and any maxsplit give the same local name"
+)
+_ZERO_FIRST = "(0, 1)[0] and (1, 0)[1] are 0, as (0, 0)'s are"
+
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
 EQUIVALENT: dict[str, str] = {
     "api.hub.x_control__mutmut_3": _DEAD_FIELDS,
@@ -278,6 +301,38 @@ EQUIVALENT: dict[str, str] = {
     "mission.rules.x_legal_actions__mutmut_5": _TRUTH_ONLY,
     "mission.rules.x_legal_actions__mutmut_13": _TRUTH_ONLY,
     "mission.rules.x_legal_actions__mutmut_15": _TRUTH_ONLY,
+    # mission.area, mission.geometry, mission.area_formats, mission.config (session 8)
+    "mission.area.x__pack__mutmut_10": _ASCII_NAME,
+    "mission.area.x__unpack__mutmut_9": _ASCII_NAME,
+    "mission.area.x__unpack__mutmut_42": _MADE_BOOL,
+    **{f"mission.area.x_everything_open__mutmut_{i}": _MADE_BOOL for i in (3, 5, 8, 10)},
+    "mission.area.x\u01c1SearchArea\u01c1on__mutmut_9": _AREA_DEFAULT,
+    "mission.area.x\u01c1SearchArea\u01c1plane__mutmut_6": _AREA_DEFAULT,
+    **{f"mission.geometry.x_cell_centres_uv__mutmut_{i}": "np.indices without dtype=float64: int indices, and "
+       "(c + 0.5) * s makes float64 of the same values" for i in (4, 6)},
+    **{f"mission.geometry.x_cells_touching__mutmut_{i}": _EMPTY_SLICE for i in (37, 38)},
+    "mission.geometry.x_cells_touching__mutmut_63": _PREPARE,
+    "mission.geometry.x_centres_inside__mutmut_3": _PREPARE,
+    **{f"mission.geometry.x_centres_inside__mutmut_{i}": _ALREADY_BOOL for i in (5, 7)},
+    "mission.geometry.x_circle_ring__mutmut_5": "linspace(endpoint=None): read as a truth value, None leaves the "
+    "end point out as False does",
+    **{f"mission.geometry.x_minimum_rectangle_heading_deg__mutmut_{i}": _FLOAT_POSITIONS for i in (7, 9)},
+    "mission.geometry.x_minimum_rectangle_heading_deg__mutmut_53": "[:5] of the rectangle's 5 coordinates: the "
+    "fifth repeats the first, an edge of length 0, never the longest",
+    "mission.geometry.x_minimum_rectangle_heading_deg__mutmut_60": "the first edge once more at the end: argmax "
+    "takes the first of equal lengths, and the copy is the same vector",
+    "mission.geometry.x_minimum_rectangle_heading_deg__mutmut_83": "(bearing + 90) % 180 for (bearing - 90) % 180: "
+    "they differ by 180, one period (an ulp at most, which the rounding to 0.01 degree removes)",
+    **{f"mission.geometry.x_to_plane__mutmut_{i}": "only an empty union has no area: every polygon left is valid, "
+       "and a valid polygon's area is positive; an empty one has area 0, which the and and < forms refuse too"
+       for i in (36, 37)},
+    **{f"mission.area_formats.x__local__mutmut_{i}": _ONE_BRACE for i in (4, 5, 7)},
+    "mission.area_formats.x_kml_polygons__mutmut_16": "outer = None before the boundaries: only `if not outer` "
+    "reads it then, which None fails as [] does, and an outerBoundaryIs replaces it",
+    "mission.area_formats.x_load_area__mutmut_15": _CODEC_NAME,
+    "mission.config.x\u01c1MissionConfig\u01c1__post_init____mutmut_12": "'XX-_XX' for '-_': X is a letter, "
+    "which isalnum() lets through already",
+    **{f"mission.config.x\u01c1MissionConfig\u01c1from_dict__mutmut_{i}": _ZERO_FIRST for i in (150, 159)},
     **{f"api.vehicle_control.x\u01c1Leg\u01c1_reach_end__mutmut_{i}": _NOT_A_WAYPOINT for i in (3, 6)},
     "api.vehicle_control.x\u01c1Leg\u01c1note_progress__mutmut_11": _NOT_A_WAYPOINT,
     "api.vehicle_control.x\u01c1Leg\u01c1note_position__mutmut_5": _STARTED_UPLOAD,
