@@ -186,6 +186,40 @@ _ONE_BRACE = (
 )
 _ZERO_FIRST = "(0, 1)[0] and (1, 0)[1] are 0, as (0, 0)'s are"
 
+# planner.reach, planner.baselines, planner.coverage, planner.config (session 8, docs/hardening.md)
+_WHOLE_EDGES = "astype(None): float band edges, which int() turns into the same whole numbers (they were rounded)"
+_OPEN_SWEEP = (
+    "an all-open walls mask swept by sweep_around: the same path as the plain lawnmower (the same corners and tie "
+    "order, and breadth-first walks that try N and S before E and W go rows first; every grid, start and band up "
+    "to 6 x 6 checked)"
+)
+_ADJACENT = (
+    "the neighbour shortcut of the sweep: a pair it no longer recognises is walked by shortest_path, which gives "
+    "[cell] for a neighbour, and the changed test still holds only for neighbours (rows and columns are >= 0)"
+)
+_WHILE_UNEQUAL = "`>=` for `>` inside `while r != goal`: the two are never equal there"
+_PARENT_SIGN = "the parents start at -2 for -1: only their sign is read (parent < 0: not reached yet)"
+_FLOOR_DIV = "int(s / cols) for s // cols: s < rows * cols, far below 2**53, truncates to the same whole number"
+_ABSENT = "posterior(p, None, ...): posterior reads present with np.asarray(dtype=bool), and None is False"
+_LIMIT_AS_IS = "limit is n_cells either way (None when None), and path[:None] is the whole path"
+_SURVEY_PMF = (
+    "np.array(pmf) without dtype=float64: a PMF of 0/1 integers or booleans reads negative to itself; judged for "
+    "float32 and float16 PMFs: no leg changed in 60 random surveys (the legs rank the cells' gains, which their "
+    "rounding does not reorder); mars plan gives no PMF (an even 0.5 in float64)"
+)
+_SURVEY_DTYPE = (
+    "the survey's robot MDP in float64 or float32 against the config's dtype: judged, not proven: no leg changed in "
+    "300 random surveys (both solvers, tol 1e-6 to 0.3, leg_gamma up to 0.99)"
+)
+_ZERO_VALUES = (
+    "the warm start's values are zeros, which value iteration converts to the MDP's dtype and starts from as it "
+    "does without them; policy iteration reads only the policy"
+)
+_LEG_NEVER_EMPTY = (
+    "a leg is never empty while a reachable cell is unflown: the drone's region has two cells or more, so it always "
+    "has an open neighbour (best_leg; in a window, at least the cell it came from) or a cell to walk to"
+)
+
 #: mutant name -> why it is equivalent (docs/hardening.md lists them too)
 EQUIVALENT: dict[str, str] = {
     "api.hub.x_control__mutmut_3": _DEAD_FIELDS,
@@ -547,6 +581,28 @@ EQUIVALENT: dict[str, str] = {
     "planner.human.x_solve_human__mutmut_61": "astype(None) before the assignment into the act row, which converts "
     "to the reward's dtype anyway",
     "planner.human.x_route_value__mutmut_14": "float('-INF'): float() reads the name case-insensitively",
+    # planner.reach, planner.baselines, planner.coverage (session 8)
+    "planner.baselines.x_band__mutmut_2": _WHOLE_EDGES,
+    "planner.baselines.x_lawnmower_path__mutmut_1": _OPEN_SWEEP,
+    **{f"planner.reach.x_sweep_around__mutmut_{i}": _CONVERTED for i in (3, 5)},
+    **{f"planner.reach.x_sweep_around__mutmut_{i}": _ADJACENT for i in (81, 85)},
+    **{f"planner.reach.x__manhattan__mutmut_{i}": _WHILE_UNEQUAL for i in (11, 23)},
+    **{f"planner.reach.x_shortest_path__mutmut_{i}": _TRUTH_ONLY for i in (8, 10)},
+    **{f"planner.reach.x_shortest_path__mutmut_{i}": _DEFAULT_INT for i in (17, 20)},
+    "planner.reach.x_shortest_path__mutmut_23": _PARENT_SIGN,
+    "planner.reach.x_shortest_path__mutmut_71": _FLOOR_DIV,
+    "planner.coverage.x__read__mutmut_5": _ABSENT,
+    **{f"planner.coverage.x_coverage_path__mutmut_{i}": _ABSENT for i in (111, 204)},
+    **{f"planner.coverage.x_coverage_path__mutmut_{i}": _LIMIT_AS_IS for i in (34, 46)},
+    **{f"planner.coverage.x_coverage_path__mutmut_{i}": _SURVEY_PMF for i in (89, 91)},
+    **{f"planner.coverage.x_coverage_path__mutmut_{i}": _SURVEY_DTYPE for i in (175, 179)},
+    **{f"planner.coverage.x__window_legs__mutmut_{i}": _SURVEY_DTYPE for i in (81, 85)},
+    "planner.coverage.x_coverage_path__mutmut_140": _WARM,
+    **{f"planner.coverage.x__window_legs__mutmut_{i}": _WARM for i in (106, 117, 119, 120, 121, 131, 133, 149, 153)},
+    **{f"planner.coverage.x__window_legs__mutmut_{i}": _GUESS_WORK for i in (134, 135, 144, 145)},
+    **{f"planner.coverage.x__window_legs__mutmut_{i}": _ZERO_VALUES for i in (132, 141, 143)},
+    **{f"planner.coverage.x_coverage_path__mutmut_{i}": _LEG_NEVER_EMPTY for i in (150, 196)},
+    "planner.coverage.x__window_legs__mutmut_190": _LEG_NEVER_EMPTY,
 }
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}
