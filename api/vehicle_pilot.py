@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 from api.vehicle_control import Leg, LegState
 from api.vehicle_standing import VehicleStanding
 from mavlink_io.client import MavlinkClient
-from mavlink_io.codec import Position
+from mavlink_io.telemetry import Position
 from mavlink_io.command import ArduCopterMode, Px4Mode
 from mavlink_io.enums import MavCmd, MavFrame
 from mavlink_io.errors import CommandRejectedError, MavlinkIoError

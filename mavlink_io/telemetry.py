@@ -35,6 +35,10 @@ from mavlink_io import codec
 from mavlink_io.codec import Message
 from mavlink_io.dialect import mars as mavlink
 from mavlink_io.enums import MavMissionState
+
+#: A vehicle's latest position as telemetry keeps it (``TelemetryIn.positions``): the type the vehicle adapter
+#: reads, without reaching into the codec (tests/test_architecture.py).
+Position = codec.Position
 from mavlink_io.link import Link, LinkState
 from mission.events import BatteryStatus, DroneMoved, Event, ItemReached, LinkStateChanged, Reading
 from mission.grid import Grid
