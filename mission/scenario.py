@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from mission.area import AreaSpec, SearchArea
 from mission.errors import SpecError
@@ -56,6 +57,15 @@ def check_start(name: str, cell: Cell, area: SearchArea | None) -> None:
     if not any(0 <= r + dr < rows and 0 <= c + dc < cols and open_[r + dr, c + dc]
                for dr, dc in ((-1, 0), (1, 0), (0, 1), (0, -1))) and open_.sum() > 1:
         raise SpecError(name, f"cell ({r}, {c}) has no open neighbour: it is walled in by no-go or outside cells")
+
+
+def reachable_from(open_: np.ndarray, start: Cell) -> np.ndarray:
+    """``(rows, cols)`` bool: the cells of ``open_`` a person at ``start`` can walk to by N/S/E/W moves, and
+    ``start`` itself."""
+    walk = np.asarray(open_, dtype=np.bool_).copy()
+    walk[start] = True
+    labels, _ = ndimage.label(walk)
+    return np.asarray(labels == labels[start])
 
 
 def _nearest_open(open_: np.ndarray, target: Cell) -> Cell:
@@ -126,6 +136,19 @@ class Scenario:
                                             or self.noise_seed < 0):
             raise SpecError("noise_seed", f"must be a non-negative integer, got {self.noise_seed!r}")
 
+    def check_reachable(self) -> None:
+        """Refuse a target the person cannot walk to from its start (an area cut in two by no-go zones): such a
+        round never ends. Checked where a new scenario comes in (a scenario file, ``mars eval --maps``), not on
+        every construction, so a stored mission's log always replays."""
+        if self.area is None or not self.targets:
+            return
+        reach = reachable_from(self.area.walkable, self.person_start)
+        pr, pc = self.person_start
+        for r, c in self.targets:
+            if not reach[r, c]:
+                raise SpecError("targets", f"cell ({r}, {c}) cannot be reached from the person's start ({pr}, {pc}): "
+                                           "no-go zones or the area's edge cut it off")
+
     @property
     def n_targets(self) -> int:
         """How many targets are hidden (what a mission may know: its expected number)."""
@@ -135,15 +158,17 @@ class Scenario:
     def random(cls, grid: GridSpec, n_targets: int, rng: np.random.Generator | int | None = None, *,
                sensor: SensorModel | None = None, n_drones: int = 1, survey_alt_m: float = 10.0,
                area: SearchArea | None = None) -> Scenario:
-        """Targets placed uniformly at random (without replacement) on the open cells; default corner starts."""
+        """Targets placed uniformly at random (without replacement) on the open cells the person can walk to from
+        its start; default corner starts."""
         gen = np.random.default_rng(rng)
-        cells = np.arange(grid.n_cells) if area is None else np.flatnonzero(area.walkable.ravel())
+        person, drones = default_starts(grid, n_drones, area)
+        cells = np.arange(grid.n_cells) if area is None else np.flatnonzero(
+            (area.walkable & reachable_from(area.walkable, person)).ravel())
         if not 0 < n_targets < cells.size:
             raise SpecError("n_targets", f"must be in [1, {cells.size - 1}], got {n_targets}")
         flat = cells[gen.choice(cells.size, size=n_targets, replace=False)] if area is not None else \
             gen.choice(grid.n_cells, size=n_targets, replace=False)
         targets = tuple((int(i) // grid.cols, int(i) % grid.cols) for i in flat)
-        person, drones = default_starts(grid, n_drones, area)
         return cls(grid=grid, targets=targets, sensor=sensor or SensorModel(), person_start=person,
                    drone_starts=drones, survey_alt_m=survey_alt_m, area=area)
 
@@ -200,4 +225,6 @@ class Scenario:
             raise SpecError("scenario", f"file not found: {path}") from None
         except json.JSONDecodeError as exc:
             raise SpecError("scenario", f"{path} is not valid JSON: line {exc.lineno}: {exc.msg}") from None
-        return cls.from_dict(data)
+        scenario = cls.from_dict(data)
+        scenario.check_reachable()
+        return scenario

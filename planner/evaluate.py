@@ -169,10 +169,12 @@ class MapSpec:
     drone_starts: tuple[Cell, ...] | None = None
 
 
-def parse_maps(lines: Sequence[str], grid: GridSpec, *, where: str = "maps") -> tuple[MapSpec, ...]:
+def parse_maps(lines: Sequence[str], grid: GridSpec, *, area: SearchArea | None = None,
+               where: str = "maps") -> tuple[MapSpec, ...]:
     """JSON Lines maps, one a line: ``{"targets": [[row, col], ...]}`` with optional ``person_start``
-    ``[row, col]`` and ``drone_starts`` ``[[row, col], ...]``, on ``grid``. Blank lines are skipped; raises
-    :class:`ConfigError` naming the line of the first bad map."""
+    ``[row, col]`` and ``drone_starts`` ``[[row, col], ...]``, on ``grid`` (and on ``area``'s open cells, every
+    target reachable from the person's start). Blank lines are skipped; raises :class:`ConfigError` naming the
+    line of the first bad map."""
     out: list[MapSpec] = []
     for number, line in enumerate(lines, start=1):
         if not line.strip():
@@ -190,8 +192,9 @@ def parse_maps(lines: Sequence[str], grid: GridSpec, *, where: str = "maps") -> 
                            drone_starts=tuple(_pair(d) for d in drones) if drones is not None else None)
             if not spec.targets:
                 raise ValueError("a map needs at least one target")
-            Scenario(grid=grid, targets=spec.targets, person_start=spec.person_start or (0, 0),
-                     drone_starts=spec.drone_starts or ((0, 0),))  # checks the cells against the grid
+            person, starts = default_starts(grid, len(spec.drone_starts or ()) or 1, area)
+            Scenario(grid=grid, targets=spec.targets, person_start=spec.person_start or person,
+                     drone_starts=spec.drone_starts or starts, area=area).check_reachable()  # the cells, the area
         except (ValueError, TypeError, SpecError) as exc:
             raise ConfigError(where, f"line {number}: {exc}") from None
         out.append(spec)

@@ -186,7 +186,7 @@ def run(args: argparse.Namespace) -> int:
         except UnicodeDecodeError:
             raise CliError(f"--maps: {args.maps} is not UTF-8 text") from None
         try:
-            maps = parse_maps(lines, setup.grid, where="--maps")
+            maps = parse_maps(lines, setup.grid, area=area, where="--maps")
         except PlannerError as exc:
             raise CliError(str(exc)) from None
         if any(len(m.targets) > 16 for m in maps):
