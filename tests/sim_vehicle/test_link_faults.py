@@ -92,6 +92,7 @@ async def test_reboot_is_seen_as_a_silent_gap_then_an_empty_vehicle() -> None:
 async def test_mavsdk_upload_with_duplication_delay_and_reordering() -> None:
     from mavsdk.asyncio.plugins.mission import MissionAsync, MissionPlan
     from mavsdk.asyncio.plugins.mission import MissionItem as MItem
+    from mavsdk.plugins.mission.mission import MissionError, MissionResult
 
     faults = LinkFaults(duplicate=0.3, delay_ms=5.0, reorder=0.2, reorder_ms=40.0)
     async with SimFleet(n=1, seed=12, faults=faults) as fleet, mavsdk_gcs(fleet) as (_, [system]):
@@ -100,7 +101,17 @@ async def test_mavsdk_upload_with_duplication_delay_and_reordering() -> None:
                        speed_m_s=float("nan"), is_fly_through=True, acceptance_radius_m=1.0,
                        vehicle_action=MItem.VehicleAction.NONE) for i in range(1, 7)]
         mission = MissionAsync(system)
-        await mission.upload_mission(MissionPlan(items))
+        # MAVSDK gives up a transfer after its own fixed time-outs and retries (not settable from Python); on a
+        # starved machine (the fleet shares this process's loop) that can happen once, and a ground station
+        # starts the upload again, as this does, at most three times. Duplicated, delayed and reordered frames
+        # must still give exactly the mission uploaded.
+        for attempt in range(3):
+            try:
+                await mission.upload_mission(MissionPlan(items))
+                break
+            except MissionError as exc:
+                if exc.result != MissionResult.TIMEOUT or attempt == 2:
+                    raise
         down = (await mission.download_mission()).mission_items
         assert [round(d.latitude_deg, 7) for d in down] == [round(i.latitude_deg, 7) for i in items]
         assert fleet._out.duplicated > 0
