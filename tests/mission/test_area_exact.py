@@ -268,6 +268,22 @@ def test_the_grid_laid_covers_every_vertex_where_its_projections_disagree_at_the
     assert u.max() / 5.0 <= g.cols + 0.01 and v.max() / 5.0 <= g.rows + 0.01
 
 
+def test_a_30_km_area_whose_grid_moves_a_column_each_try_is_still_covered() -> None:
+    """A quadrilateral 30 km across (49.9 N, 155.2 E) in 10 m cells, at its own heading: after the first grid (one
+    cell at the first vertex), each grid, projected from its own centre, moves the first column again (by 5, then
+    by -1 with one column more) until the fourth grid fits, the last the loop tries. It covers every vertex to
+    within 1% of a cell."""
+    quad = [[155.4177798840147, 49.86385650525552], [155.197818043919, 50.06121044242519],
+            [155.03421631937826, 49.80902884358604], [155.43817384008705, 49.71359043869698],
+            [155.4177798840147, 49.86385650525552]]
+    spec = AreaSpec.parse(poly(quad))
+    g = lay_grid(spec, 10.0)
+    u, v = Grid(g).latlon_to_uv(np.array([p[1] for p in quad]), np.array([p[0] for p in quad]))
+    assert g.heading_deg == spec.heading() and (g.rows, g.cols) == (3039, 3100)
+    assert u.min() / 10.0 >= -0.01 and v.min() / 10.0 >= -0.01
+    assert u.max() / 10.0 <= g.cols + 0.01 and v.max() / 10.0 <= g.rows + 0.01
+
+
 def test_the_grid_is_laid_at_the_areas_heading() -> None:
     g = lay_grid(AreaSpec.parse(RECT, heading_deg=90.0), 10.0)
     assert g.heading_deg == 90.0 and (g.rows, g.cols) == (10, 4)
