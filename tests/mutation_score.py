@@ -603,6 +603,40 @@ EQUIVALENT: dict[str, str] = {
     **{f"planner.coverage.x__window_legs__mutmut_{i}": _ZERO_VALUES for i in (132, 141, 143)},
     **{f"planner.coverage.x_coverage_path__mutmut_{i}": _LEG_NEVER_EMPTY for i in (150, 196)},
     "planner.coverage.x__window_legs__mutmut_190": _LEG_NEVER_EMPTY,
+    # session 8 (lead): the functions added after their modules were mutated (reachable targets, the exploring
+    # mode, the false-negative knobs)
+    **{
+        f"mission.scenario.x_reachable_from__mutmut_{i}": "the mask without dtype=bool: ndimage.label takes every "
+        "nonzero cell as open in any dtype, and walk[start] = True makes the start nonzero in any dtype"
+        for i in (3, 5)
+    },
+    "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_37": "(area is not None) or True: without an area cells is "
+    "np.arange(n_cells), so cells[gen.choice(cells.size, ...)] is the same draw as gen.choice(n_cells, ...)",
+    **{
+        f"mission.scenario.x\u01c1Scenario\u01c1random__mutmut_{i}": "replace=None for False: numpy's choice reads it "
+        "as a truth value"
+        for i in (40, 48)
+    },
+    "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_55": "int(i) / cols for //: _cell() int()s the row, and "
+    "truncating a non-negative quotient is flooring it",
+    **{
+        f"planner.hindsight.x_explore_goal__mutmut_{i}": "live without dtype=float64: its one caller, choose(), hands "
+        "it float64 probabilities"
+        for i in (14, 16)
+    },
+    **{
+        f"planner.hindsight.x_explore_goal__mutmut_{i}": "walls without dtype=bool: reachable() converts them itself"
+        for i in (33, 35)
+    },
+    **{
+        f"planner.hindsight.x_explore_goal__mutmut_{i}": "a person coordinate added or swapped in the heading's tie "
+        "break shifts every tied cell's 'along' by the same constant, so the furthest one is the same"
+        for i in (56, 57, 59)
+    },
+    **{
+        f"planner.hindsight.x_walk_route__mutmut_{i}": "zip(strict=...) of MOVE_DELTAS and MOVES: both have four"
+        for i in (12, 15, 16)
+    },
 }
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}

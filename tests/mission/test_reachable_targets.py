@@ -56,7 +56,7 @@ def test_a_random_scenario_places_targets_only_where_the_person_can_walk() -> No
     area = _split()
     for seed in range(40):
         s = Scenario.random(G, 3, seed, area=area)
-        assert s.person_start == (0, 0) and all(c < 2 for _, c in s.targets), (seed, s.targets)
+        assert s.area is area and s.person_start == (0, 0) and all(c < 2 for _, c in s.targets), (seed, s.targets)
     with pytest.raises(SpecError) as info:
         Scenario.random(G, 6, 0, area=area)  # the person's side has 6 open cells
     assert str(info.value) == "n_targets: must be in [1, 5], got 6"

@@ -156,3 +156,16 @@ def test_a_shortfall_detonation_cost_makes_the_person_act_where_a_missed_target_
 def test_the_knobs_refuse_values_that_mean_nothing(field: str, value: float) -> None:
     with pytest.raises(ConfigError, match=field):
         PlannerConfig().with_(**{field: value})
+
+
+def test_missing_mass_reads_its_inputs_at_their_own_values() -> None:
+    """0/1 integer masks mean what bool ones do; a cell exactly at ``absent_p`` is not read absent (strictly
+    below it is); a float32 ``held`` is summed in float64 (float32 would lose the small shares beside a big one)."""
+    pmf = np.array([[0.01, 0.01, 0.5], [0.02, 0.019, 0.01]])
+    held = np.array([[0.25, 0.5, 0.9], [0.4, 0.125, 0.0625]])
+    ints = np.array([[0, 1, 0], [0, 0, 1]])
+    assert missing_mass(pmf, held, ints) == missing_mass(pmf, held, ints.astype(bool)) == 0.25 + 0.125
+    assert missing_mass(pmf, held, np.zeros((2, 3), bool), absent_p=0.02) == 0.25 + 0.5 + 0.125 + 0.0625
+    big = np.full((1, 4097), 1.0, dtype=np.float32)
+    big[0, 0] = 2.0**24  # float32 cannot hold 2^24 + 1: each 1 added to it is lost
+    assert missing_mass(np.zeros((1, 4097)), big, np.zeros((1, 4097), bool)) == 2.0**24 + 4096

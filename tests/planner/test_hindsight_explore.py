@@ -150,3 +150,13 @@ def test_bad_explore_settings_are_refused_by_name(field: str, value: float, mess
     with pytest.raises(ConfigError) as exc:
         EXPLORE.with_(**{field: value})
     assert exc.value.field == field and message in str(exc.value)
+
+
+def test_the_goal_weighs_the_row_and_the_column_distance_each_from_the_persons_own() -> None:
+    # from (0, 3): (0, 1) is 2 steps away, 0.45 x 0.9^2 = 0.3645, beating (3, 3) at 3 steps, 0.4 x 0.9^3 = 0.2916
+    live = np.zeros((4, 4))
+    live[3, 3], live[0, 1] = 0.4, 0.45
+    assert explore_goal(live, (0, 3), discount=0.9) == (0, 1)
+    # from (3, 0): (0, 1) at 4 steps, 0.45 x 0.9^4 = 0.2952, still beats (3, 3) at 3, 0.2916; at 0.8 it does not
+    assert explore_goal(live, (3, 0), discount=0.9) == (0, 1)
+    assert explore_goal(live, (3, 0), discount=0.8) == (3, 3)  # 0.4 x 0.512 = 0.2048 > 0.45 x 0.4096 = 0.1843
