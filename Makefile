@@ -9,7 +9,8 @@ TEST_ARGS ?=
 # halve the wall time (`make test PYTEST_WORKERS=0` runs everything in one process).
 PYTEST_WORKERS ?= 3
 
-.PHONY: demo test bench lint typecheck clean browser tak-server test-tak-server bench-tak-server assets mutate crash-loop
+.PHONY: demo test bench lint typecheck clean browser tak-server test-tak-server bench-tak-server assets mutate crash-loop \
+        test-under-load
 # The browser pages' npm packages (package.json, pinned by package-lock.json), copied into the Python package's
 # static files: the installed package serves them itself, nothing is fetched from the network at run time.
 ASSETS := api/static/vendor/.built
@@ -42,6 +43,15 @@ demo: $(STAMP) $(ASSETS)
 test: $(STAMP) browser $(ASSETS)
 	@$(BIN)/python -m pytest -n $(PYTEST_WORKERS) $(TEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+# The whole suite as CI runs it (CI=true, three workers) beside two busy processes, which end with it: the flakiness
+# check of docs/hardening.md ("The suite under load"). LOAD_TEST_ARGS narrows it, e.g. to one file.
+LOAD_TEST_ARGS ?= -p no:cacheprovider -q -rfE --durations=10
+test-under-load: $(STAMP) browser $(ASSETS)
+	@timeout 3600 yes > /dev/null & y1=$$!; timeout 3600 yes > /dev/null & y2=$$!; \
+	  echo "two busy processes ($$y1, $$y2) beside the suite; load average $$(cut -d' ' -f1-3 /proc/loadavg)"; \
+	  CI=true $(MAKE) --no-print-directory test PYTEST_WORKERS=3 TEST_ARGS="$(LOAD_TEST_ARGS)"; rc=$$?; \
+	  kill $$y1 $$y2 2>/dev/null; echo "load average at the end $$(cut -d' ' -f1-3 /proc/loadavg)"; exit $$rc
 
 # The kill -9 crash test over 20 seeds (seeds 12-31; 12 minutes on two workers on a loaded machine): nothing
 # acknowledged may be lost in any of them.
