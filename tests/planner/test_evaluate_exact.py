@@ -205,9 +205,11 @@ def test_evaluate_hands_every_pair_its_episodes_and_configuration_whatever_order
     for order in ("forward", "reversed"):
         calls: list[EpisodeTask] = []
         progress: list[tuple[int, int]] = []
+        def record(done: int, total: int, seen: list[tuple[int, int]] = progress) -> None:
+            seen.append((done, total))
+
         rows = evaluate(setup, ["lawnmower", "none"], people, guidance="mars-paper", base=base,
-                        progress=lambda done, total, seen=progress: seen.append((done, total)),
-                        runner=fake_runner(order, calls))
+                        progress=record, runner=fake_runner(order, calls))
         assert progress == [(k, 12) for k in range(1, 13)]
         assert [(t[2].label, t[3]) for t in calls] == [(h.label, i) for _ in range(2) for h in people for i in range(3)]
         for t, dp in zip(calls, ["lawnmower"] * 6 + ["none"] * 6, strict=True):
