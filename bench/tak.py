@@ -1,4 +1,5 @@
-"""The TAK bridge: messages and bytes per turn, and the delay from a plan to a TAK client (p50, p99).
+"""The TAK bridge: messages and bytes per turn, and the delay from a plan to a TAK client (p50; p99 from at least
+``MIN_P99_SAMPLES`` deliveries, else the worst one, labelled with their number).
 
 A simulated study mission (turns pacing) is played through the real :class:`api.service.MissionService` with
 the bridge attached to a TAK server (the in-repo relay by default, or ``--server tcp://HOST:PORT``) and a pytak
@@ -29,6 +30,7 @@ from api.tak.cot import Cot, to_xml
 from api.tak.link import LinkState, stream_frames
 from api.tak.parse import parse_frame
 from bench._tak_relay import TakRelay
+from bench.report import MIN_P99_SAMPLES
 from mission import DIRECTIONS, EventStore, MissionConfig, Scenario
 from mission.scenario import STUDY_GRID
 
@@ -198,9 +200,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         r = res[proto]
         for q in (50, 99):
             value, base = _ms(r["delays"], q), _ms(r["probes"], q)
-            rows.append({"figure": f"plan to TAK client p{q}, {label} ({server})", "value": value, "unit": "ms",
+            what = f"p{q}"
+            if q == 99 and min(len(r["delays"]), len(r["probes"])) < MIN_P99_SAMPLES:
+                # too few deliveries for a p99 to mean anything: the worst one, saying how many there were
+                value, base = _ms(r["delays"], 100), _ms(r["probes"], 100)
+                what = f"max ({len(r['delays'])} deliveries)"
+            rows.append({"figure": f"plan to TAK client {what}, {label} ({server})", "value": value, "unit": "ms",
                          "baseline": "one CoT from a plain client through the same server", "baseline_value": base,
-                         "ratio": round(value / base, 2) if base else None, "goal": None, "met": None})
+                         "ratio": value / base if base else None, "goal": None, "met": None})
         rows.append({"figure": f"messages sent per turn, {label}", "value": round(r["sent"], 2), "unit": "events",
                      "baseline": "events the member received per turn", "baseline_value": round(r["received"], 2),
                      "ratio": None, "goal": None, "met": None})
@@ -209,5 +216,5 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     xml, pb = res["0"]["bytes"], res["1"]["bytes"]
     rows.append({"figure": "bytes sent per turn, protobuf", "value": round(pb), "unit": "B",
                  "baseline": "bytes sent per turn, XML", "baseline_value": round(xml),
-                 "ratio": round(pb / xml, 2) if xml else None, "goal": None, "met": None})
+                 "ratio": pb / xml if xml else None, "goal": None, "met": None})
     return {"name": "tak", "rows": rows}
