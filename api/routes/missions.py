@@ -94,6 +94,7 @@ def config_from_request(body: MissionCreate, service: MissionService, *, max_cel
         scenario = dataclasses.replace(scenario, person_start=person)
     if body.drone_starts is not None:
         scenario = dataclasses.replace(scenario, drone_starts=drones)
+    scenario.check_reachable()  # a target the person cannot walk to would keep the mission from ever ending
     if "expected_targets" not in body.model_fields_set:
         common["expected_targets"] = float(scenario.n_targets)
     return MissionConfig.for_scenario(mission_id, scenario, **common)

@@ -60,7 +60,7 @@ async def test_bad_areas_are_422s(client: httpx.AsyncClient) -> None:
 
 
 async def test_the_person_cannot_walk_into_the_pond(client: httpx.AsyncClient) -> None:
-    r = await create(client, person_start=[0, 5], simulation={"targets": [[7, 0], [0, 11]]})
+    r = await create(client, person_start=[0, 5], simulation={"targets": [[7, 0], [3, 3]]})  # both walkable to
     assert r.status_code == 201, r.text
     mid = r.json()["mission_id"]
     r = await client.post(f"/api/v1/missions/{mid}/actions", json={"action": "E"}, headers=OP)
@@ -105,3 +105,17 @@ async def test_the_pmf_png_hatches_walls_and_its_geojson_marks_them(client: http
     doc = (await client.get(f"/api/v1/missions/{mid}/pmf", params={"format": "geojson"}, headers=VIEW)).json()
     shut = {(f["properties"]["row"], f["properties"]["col"]) for f in doc["features"] if not f["properties"]["open"]}
     assert (6, 8) in shut and (1, 6) in shut and (1, 1) not in shut and len(doc["features"]) == 96
+
+
+async def test_a_target_cut_off_by_the_pond_is_a_422_and_random_ones_stay_on_the_persons_side(
+        client: httpx.AsyncClient) -> None:
+    # the pond spans the long arm's whole width (rows 0-3, columns 6-7): columns 8-11 cannot be walked to
+    r = await create(client, simulation={"targets": [[0, 1], [2, 10]]})
+    assert r.status_code == 422, r.text
+    assert "cell (2, 10) cannot be reached from the person's start (0, 0)" in r.text
+    for seed in range(6):
+        r = await create(client, simulation={"seed": seed}, expected_targets=3)
+        assert r.status_code == 201, r.text
+        m = r.json()
+        truth = (await client.get(f"/api/v1/missions/{m['mission_id']}", headers=OP)).json()
+        assert truth["status"] != "ended"
