@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mars.files import read_text
 from planner.config import DRONE_PLANNERS, VARIANTS
 from planner.errors import PlannerError
 from planner.evaluate import EvalSetup
@@ -217,12 +218,7 @@ def load_spec(path: Path) -> Spec:
     """Read and validate a spec file: JSON if it ends in ``.json``, YAML otherwise."""
     import yaml
 
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SweepError(f"cannot read {path}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise SweepError(f"{path} is not UTF-8 text") from None
+    text = read_text(path, SweepError)
     try:
         data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
     except json.JSONDecodeError as exc:

@@ -22,16 +22,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from itertools import pairwise
 
 import numpy as np
 import numpy.typing as npt
 
 from planner.config import PlannerConfig
 from planner.count import condition_on_count, missing_mass
+from planner.explore import explore_goal, explore_score, walk_route
 from planner.human import Route
 from planner.mdp import MOVE_DELTAS, MOVES
-from planner.reach import reachable, shortest_path
 from planner.sampling import sample_any_count, sample_exact
 from planner.tour import EXACT_TARGETS, TourTable
 
@@ -309,43 +308,6 @@ def _exploring(layouts: Layouts, route: Route, config: PlannerConfig) -> bool:
     return route.act_cell is None or layouts.share(route.act_cell) < config.sample_unlikely_share
 
 
-def _explore_score(live: FloatArray, person: Cell, cell: Cell, discount: float) -> float:
-    return float(live[cell]) * discount ** (abs(cell[0] - person[0]) + abs(cell[1] - person[1]))
-
-
-def explore_goal(live: FloatArray, person: Cell, *, discount: float, walls: BoolArray | None = None,
-                 heading: str | None = None) -> Cell | None:
-    """The cell of ``live`` ``(rows, cols)`` (the unresolved cells' probabilities, 0 elsewhere) other than
-    ``person`` with the best ``p * discount ** distance`` (Manhattan; among the cells ``person`` can reach
-    around ``walls``), or None if no such cell has ``p > 0``. Exact ties (unread cells at the same distance)
-    go to the cell furthest along ``heading`` (the person's last move: they walk on instead of back and forth
-    over cells nobody has read), then to the first in row-major order."""
-    rr, cc = np.indices(live.shape)
-    dist = np.abs(rr - person[0]) + np.abs(cc - person[1])
-    score = np.asarray(live, dtype=np.float64) * discount ** dist
-    score[person] = 0.0
-    if walls is not None:
-        score = np.where(reachable(np.asarray(walls, dtype=np.bool_), person), score, 0.0)
-    best = float(score.max())
-    if best <= 0.0:
-        return None
-    tied = score == best
-    if heading is not None:
-        dr, dc = MOVE_DELTAS[MOVES.index(heading)]
-        along = np.where(tied, (rr - person[0]) * dr + (cc - person[1]) * dc, np.iinfo(np.int64).min)
-        tied = along == along.max()
-    flat = int(np.argmax(tied))
-    return (flat // live.shape[1], flat % live.shape[1])
-
-
-def walk_route(start: Cell, goal: Cell, walls: BoolArray | None = None) -> Route:
-    """A shortest walk from ``start`` to ``goal`` (around ``walls``), then an act there."""
-    path = [start, *shortest_path(walls, start, goal)]
-    names = dict(zip(MOVE_DELTAS, MOVES, strict=True))
-    moves = tuple(names[(b[0] - a[0], b[1] - a[1])] for a, b in pairwise(path))
-    return Route(start=start, actions=(*moves, "act"), path=tuple(path))
-
-
 @dataclass(frozen=True)
 class Choice:
     """The ``hindsight`` recommendation: ``route``; ``kept`` when it is the previous route's remainder, kept by
@@ -408,7 +370,7 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
         d = config.sample_explore_discount
         old_cell = old.act_cell
         if old_cell is not None and old_cell != person and \
-                _explore_score(live, person, old_cell, d) >= d * _explore_score(live, person, new.path[-1], d):
+                explore_score(live, person, old_cell, d) >= d * explore_score(live, person, new.path[-1], d):
             route, kept = old, True
             kept_line = (f"Route kept: {_fmt(old_cell)} is within one step of the likeliest cell nearby "
                          f"{_fmt(new.path[-1])}.")
@@ -450,4 +412,4 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
     return Choice(route=route, old=old, kept=kept, headline=headline, kept_line=kept_line)
 
 
-__all__ = ["Choice", "Layouts", "choose", "explore_goal", "next_act", "plan_route", "route_costs", "walk_route"]
+__all__ = ["Choice", "Layouts", "choose", "next_act", "plan_route", "route_costs"]

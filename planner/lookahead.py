@@ -1,7 +1,7 @@
 """The ``lookahead`` drone planner: the next leg chosen together with the best leg after it.
 
 Each cell is worth the expected entropy reduction of one reading, weighted up near the person and on their
-route (:func:`planner.step.mars_value`). A drone's next leg of ``k`` cells is the one that is best together
+route (:func:`planner.legs.mars_value`). A drone's next leg of ``k`` cells is the one that is best together
 with the best second leg from its end:
 
     score(L1, L2) = v(L1) + g v(L2 minus the cells of L1) + g^2 B(end of L2) + g^3 T(end of L2)

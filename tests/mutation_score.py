@@ -380,17 +380,17 @@ EQUIVALENT: dict[str, str] = {
     "planner.step.x__mdp_route__mutmut_134": "kept = None for False: read only as a truth value (explain's `if kept`)",
     "planner.step.x__guidance__mutmut_30": "the memory's route is a Route or None (plan_arrays stores nothing else)",
     "planner.step.x__guidance__mutmut_32": "kept_line = '' for None: read only as `kept_line or the default line`",
-    "planner.step.x_mars_value__mutmut_60": _NEVER_EMPTY,
-    "planner.step.x_mars_value__mutmut_61": "astype(None) is astype(float64), numpy's default",
-    "planner.step.x_mars_value__mutmut_65": _NEVER_EMPTY,
-    **{f"planner.step.x__guess__mutmut_{i}": _GUESS_WORK for i in (73, 74, 79, 80)},
+    "planner.legs.x_mars_value__mutmut_60": _NEVER_EMPTY,
+    "planner.legs.x_mars_value__mutmut_61": "astype(None) is astype(float64), numpy's default",
+    "planner.legs.x_mars_value__mutmut_65": _NEVER_EMPTY,
+    **{f"planner.windows.x_warm_guess__mutmut_{i}": _GUESS_WORK for i in (73, 74, 79, 80)},
     **{
-        f"planner.step.x__guess__mutmut_{i}": _WARM
+        f"planner.windows.x_warm_guess__mutmut_{i}": _WARM
         for i in (20, 22, 23, 33, 35, 37, 38, 39, 44, 51, 53, 54, 55, 56, 57, 58, 62, 66, 71, 72)
     },
-    **{f"planner.step.x__legs__mutmut_{i}": _WARM for i in (23, 35, 47)},
-    **{f"planner.step.x__local_leg__mutmut_{i}": _WARM for i in (22, 23, 31, 35, 40)},
-    **{f"planner.step.x__mars_legs__mutmut_{i}": _WARM for i in (36, 37, 38, 39, 40, 41, 42, 56, 61)},
+    **{f"planner.legs.x_drone_legs__mutmut_{i}": _WARM for i in (23, 35, 47)},
+    **{f"planner.legs.x_local_leg__mutmut_{i}": _WARM for i in (22, 23, 31, 35, 40)},
+    **{f"planner.legs.x_mars_legs__mutmut_{i}": _WARM for i in (36, 37, 38, 39, 40, 41, 42, 56, 61)},
     **{f"planner.step.x__mdp_route__mutmut_{i}": _WARM for i in (34, 42, 48, 54, 56, 60, 63, 66)},
     "planner.step.x_plan_arrays__mutmut_19": "abs(goals_left - k) <= 1e-6 for < 1e-6: no float lies exactly 1e-6 "
     "from a whole number k >= 1 (the difference is exact there, and 1e-6 is no multiple of the float spacing), "
@@ -620,21 +620,21 @@ EQUIVALENT: dict[str, str] = {
     "mission.scenario.x\u01c1Scenario\u01c1random__mutmut_55": "int(i) / cols for //: _cell() int()s the row, and "
     "truncating a non-negative quotient is flooring it",
     **{
-        f"planner.hindsight.x_explore_goal__mutmut_{i}": "live without dtype=float64: its one caller, choose(), hands "
+        f"planner.explore.x_explore_goal__mutmut_{i}": "live without dtype=float64: its one caller, choose(), hands "
         "it float64 probabilities"
         for i in (14, 16)
     },
     **{
-        f"planner.hindsight.x_explore_goal__mutmut_{i}": "walls without dtype=bool: reachable() converts them itself"
+        f"planner.explore.x_explore_goal__mutmut_{i}": "walls without dtype=bool: reachable() converts them itself"
         for i in (33, 35)
     },
     **{
-        f"planner.hindsight.x_explore_goal__mutmut_{i}": "a person coordinate added or swapped in the heading's tie "
+        f"planner.explore.x_explore_goal__mutmut_{i}": "a person coordinate added or swapped in the heading's tie "
         "break shifts every tied cell's 'along' by the same constant, so the furthest one is the same"
         for i in (56, 57, 59)
     },
     **{
-        f"planner.hindsight.x_walk_route__mutmut_{i}": "zip(strict=...) of MOVE_DELTAS and MOVES: both have four"
+        f"planner.explore.x_walk_route__mutmut_{i}": "zip(strict=...) of MOVE_DELTAS and MOVES: both have four"
         for i in (12, 15, 16)
     },
 }

@@ -16,6 +16,7 @@ from typing import Any
 import bench
 from bench.report import ReportError, render_report, render_table, update_report, validate_result
 from mars.cli import CliError, OneLineParser
+from mars.files import read_text
 
 ORDER = ("core", "planner", "sim", "upload", "api")
 
@@ -81,12 +82,7 @@ def _run_one(name: str, args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _read_report(path: Path) -> str:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CliError(f"--report: cannot read {path}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise CliError(f"--report: {path} is not UTF-8 text") from None
+    text = read_text(path, CliError, "--report: ")
     try:
         update_report(text, {"name": "-", "rows": []}, command="-")
     except ReportError as exc:

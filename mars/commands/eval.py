@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from mars.cli import CliError
+from mars.files import read_text
 from mars.commands._area import add_area_options, load_search_area
 from mars.commands._cluster import add_cluster_options, check_cluster_options, chosen_workers, episode_runner
 from planner.config import DRONE_PLANNERS, VARIANTS, PlannerConfig, parse_settings
@@ -179,12 +180,7 @@ def run(args: argparse.Namespace) -> int:
               f"{int(area.walkable.sum())} open, {int((~area.inside).sum())} outside, "
               f"{int((area.inside & area.blocked).sum())} no-go", file=sys.stderr)
     if args.maps is not None:
-        try:
-            lines = args.maps.read_text(encoding="utf-8").splitlines()
-        except OSError as exc:
-            raise CliError(f"--maps: cannot read {args.maps}: {exc.strerror}") from None
-        except UnicodeDecodeError:
-            raise CliError(f"--maps: {args.maps} is not UTF-8 text") from None
+        lines = read_text(args.maps, CliError, "--maps: ").splitlines()
         try:
             maps = parse_maps(lines, setup.grid, area=area, where="--maps")
         except PlannerError as exc:

@@ -15,7 +15,7 @@ from planner.errors import ConfigError
 from planner.hindsight import choose
 from planner.human import Route
 from planner.lookahead import lookahead_legs
-from planner.step import mars_value, passing_risk
+from planner.legs import mars_value, passing_risk
 
 Cell = tuple[int, int]
 READ_ABSENT = 0.0011  # the study's prior 4 / 45 after one absent reading (fp 0.1, fn 0.01)

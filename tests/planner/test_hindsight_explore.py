@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from planner import GuidanceMemory, PlannerConfig, plan_arrays
 from planner.errors import ConfigError
-from planner.hindsight import explore_goal, walk_route
+from planner.explore import explore_goal, walk_route
 from planner.reach import reachable
 from planner.step import Plan
 

@@ -94,7 +94,7 @@ def test_a_local_window_gives_the_same_legs_as_the_whole_grid_nearby() -> None:
 
 
 def test_endgame_weight_sends_the_drone_to_far_cells_only_when_few_targets_are_left() -> None:
-    from planner.step import mars_value
+    from planner.legs import mars_value
 
     pmf = np.full((5, 9), 0.3)
     cfg = PlannerConfig(endgame_goals=1, endgame_far_weight=40.0)

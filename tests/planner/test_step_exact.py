@@ -31,7 +31,8 @@ from planner.human import Route
 from planner.lookahead import lookahead_legs
 from planner.mdp import Solution
 from planner.robot import cell_reward_mdp, information_gain, paper_legs, solve
-from planner.step import LAYOUT_SEED, mars_value
+from planner.legs import mars_value
+from planner.step import LAYOUT_SEED
 
 Cell = tuple[int, int]
 # every weight of the drones' value off: each test below turns one on
