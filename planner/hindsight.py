@@ -75,6 +75,22 @@ def _popcount(x: IntArray, k: int) -> IntArray:
     return out
 
 
+#: On grids of at most this many cells x layouts, each group's bits are tabled for every cell at once.
+BIT_TABLE_BUDGET = 1 << 18
+
+
+def _bit_table(cells: IntArray, n_cells: int) -> IntArray:
+    """``(n_cells, M)``: for every cell, each layout's bit of the target there (0 if none) (``cells`` ``(M, k)``
+    flat indices)."""
+    m = int(cells.shape[0])
+    table = np.zeros((n_cells, m), dtype=np.int64)
+    rows = np.arange(m)
+    for j in range(int(cells.shape[1])):
+        table[cells[:, j], rows] = np.int64(1) << j  # a layout's cells are distinct
+    table.setflags(write=False)
+    return table
+
+
 class Layouts:
     """Sampled target layouts and the hindsight cost of a route in each."""
 
@@ -90,6 +106,7 @@ class Layouts:
         self.enter_cost = enter_cost
         self.pass_risk = pass_risk
         self._bits: dict[tuple[int, int], IntArray] = {}
+        self._bit_tables: dict[int, IntArray] = {}
 
     @classmethod
     def draw(cls, pmf: FloatArray, *, count: int | None, n_samples: int, rng: np.random.Generator,
@@ -135,49 +152,93 @@ class Layouts:
         key = (id(g), flat)
         out = self._bits.get(key)
         if out is None:
-            hit = g.cells == flat
-            out = (hit.astype(np.int64) << np.arange(g.cells.shape[1], dtype=np.int64)[None, :]).sum(axis=1)
+            table = self._bit_tables.get(id(g))
+            if table is None and self.shape[0] * self.shape[1] * g.cells.shape[0] <= BIT_TABLE_BUDGET:
+                table = self._bit_tables[id(g)] = _bit_table(g.cells, self.shape[0] * self.shape[1])
+            if table is not None:
+                out = table[flat]
+            else:
+                hit = g.cells == flat
+                out = (hit.astype(np.int64) << np.arange(g.cells.shape[1], dtype=np.int64)[None, :]).sum(axis=1)
             self._bits[key] = out
         return out
 
-    def moved(self, w: _Walker, to: Cell) -> _Walker:
-        """Step from ``w.cell`` to ``to``: a target left behind unacted detonates."""
-        masks, det, extra = [], [], []
-        commit = self.enter_cost > 0 and bool(self.commits[to])
-        for i, (g, m, d) in enumerate(zip(self.groups, w.masks, w.detonated, strict=True)):
+    def _left(self, w: _Walker) -> tuple[list[IntArray], list[IntArray]]:
+        """Each group's masks and detonations once the person steps off ``w.cell``: a target left there unacted
+        detonates."""
+        masks, det = [], []
+        for g, m, d in zip(self.groups, w.masks, w.detonated, strict=True):
             boom = self._bit(g, w.cell) & m
             masks.append(m & ~boom)
             det.append(d + _popcount(boom, g.table.k))
-            e = w.extra[i] if w.extra is not None else np.zeros(m.shape[0])
-            if commit:  # where no target is there, the act the person is committed to is wasted
-                e = e + self.enter_cost * ((self._bit(g, to) & m) == 0)
-            extra.append(e)
-        return _Walker(cell=to, masks=masks, detonated=det, actions=w.actions + 1, extra=extra, entered=True)
+        return masks, det
+
+    def _extra_on(self, w: _Walker, to: Cell) -> list[FloatArray] | None:
+        """The walker's extra charges after stepping onto ``to`` (None: none anywhere): where no target is there,
+        the act a likely cell commits the person to is wasted."""
+        if not (self.enter_cost > 0 and bool(self.commits[to])):
+            return w.extra
+        return [(w.extra[i] if w.extra is not None else 0.0) + self.enter_cost * ((self._bit(g, to) & m) == 0)
+                for i, (g, m) in enumerate(zip(self.groups, w.masks, strict=True))]
+
+    def moved(self, w: _Walker, to: Cell) -> _Walker:
+        """Step from ``w.cell`` to ``to``: a target left behind unacted detonates."""
+        return self.step(w, [to], act=False)[0]
 
     def acted(self, w: _Walker) -> _Walker:
-        masks = [m & ~self._bit(g, w.cell) for g, m in zip(self.groups, w.masks, strict=True)]
-        return _Walker(cell=w.cell, masks=masks, detonated=list(w.detonated), actions=w.actions + 1, extra=w.extra)
+        return self.step(w, [], act=True)[0]
+
+    def step(self, w: _Walker, dests: Sequence[Cell], *, act: bool) -> list[_Walker]:
+        """The walkers one action on from ``w``: acting on ``w.cell`` (first, if ``act``), then stepping onto each
+        of ``dests``. Either way no target is left on ``w.cell`` (acted on, or gone off), so they share their
+        masks (and the moves their detonations): :meth:`costs_of` prices them together."""
+        masks, det = self._left(w)
+        out = [_Walker(cell=w.cell, masks=masks, detonated=list(w.detonated), actions=w.actions + 1,
+                       extra=w.extra)] if act else []
+        return out + [_Walker(cell=to, masks=masks, detonated=det, actions=w.actions + 1, extra=self._extra_on(w, to),
+                              entered=True) for to in dests]
 
     def costs(self, w: _Walker) -> FloatArray:
         """``(layouts,)``: actions so far, detonation costs, one act per target left and the walk through them."""
-        parts = []
-        start = np.asarray(w.cell, dtype=np.int64)
-        risky = self._passing(w)
-        for i, (g, m, d) in enumerate(zip(self.groups, w.masks, w.detonated, strict=True)):
-            cost = w.actions + self.detonation_cost * d + _popcount(m, g.table.k) + g.table.walk(start, m)
-            if risky:  # the person will walk on without acting: where a target is here, it goes off
-                cost = cost + self.pass_risk * self.detonation_cost * ((self._bit(g, w.cell) & m) != 0)
-            parts.append(cost + w.extra[i] if w.extra is not None else cost)
-        return np.concatenate(parts) if parts else np.zeros(0)
+        out: FloatArray = self.costs_of([w])[0]
+        return out
 
-    def _passing(self, w: _Walker) -> bool:
-        """Whether the walker just stepped onto a cell it will leave without acting (a target there in fewer
-        than ``1 / detonation_cost`` of the layouts left): the clairvoyant walk acts there only in the layouts
-        with a target, the person cannot tell which."""
+    def costs_of(self, walkers: Sequence[_Walker]) -> FloatArray:
+        """``(len(walkers), layouts)``: :meth:`costs` of walkers with the same masks and actions (those of one
+        :meth:`step`, or one walker), priced together."""
+        if not self.size:
+            return np.zeros((len(walkers), 0))
+        first = walkers[0]
+        cells = [w.cell for w in walkers]
+        # per group and walker: the layouts with a target still on the walker's cell
+        here = [[(self._bit(g, c) & m) != 0 for c in cells] for g, m in zip(self.groups, first.masks, strict=True)]
+        risky = [self._passing(w, sum(int(np.count_nonzero(h[row])) for h in here)) for row, w in enumerate(walkers)]
+        parts = []
+        for i, (g, m) in enumerate(zip(self.groups, first.masks, strict=True)):
+            pop = _popcount(m, g.table.k)
+            bases: dict[int, FloatArray] = {}
+            for w in walkers:  # the detonations differ between acting and moving on
+                d = w.detonated[i]
+                if id(d) not in bases:
+                    bases[id(d)] = first.actions + self.detonation_cost * d + pop
+            base = bases[id(first.detonated[i])] if len(bases) == 1 else np.stack(
+                [bases[id(w.detonated[i])] for w in walkers])
+            cost = base + g.table.walks(cells, m)
+            for row, w in enumerate(walkers):
+                if risky[row]:  # the person will walk on without acting: where a target is here, it goes off
+                    cost[row] = cost[row] + self.pass_risk * self.detonation_cost * here[i][row]
+                if w.extra is not None:
+                    cost[row] = cost[row] + w.extra[i]
+            parts.append(cost)
+        return np.concatenate(parts, axis=1)
+
+    def _passing(self, w: _Walker, hits: int) -> bool:
+        """Whether the walker just stepped onto a cell it will leave without acting (``hits``, the layouts with a
+        target left there, fewer than ``1 / detonation_cost`` of them): the clairvoyant walk acts there only in
+        the layouts with a target, the person cannot tell which."""
         if not self.pass_risk or not w.entered or self.detonation_cost <= 0:
             return False
-        s = self.share(w.cell, w)
-        return 0.0 < s < 1.0 / self.detonation_cost
+        return 0.0 < hits / self.size < 1.0 / self.detonation_cost
 
     def share(self, cell: Cell, w: _Walker | None = None) -> float:
         """The share of the layouts with a target still on ``cell`` (given the walker's progress)."""
@@ -244,25 +305,25 @@ def plan_route(layouts: Layouts, start: Cell, open_cells: BoolArray, *, max_step
         return Route(start=start, actions=(), path=(start,)), float(np.mean(layouts.costs(w))) if layouts.size else 0.0
     actions: list[str] = []
     path: list[Cell] = [start]
-    best_cost = float(np.mean(layouts.costs(w)))
+    best_cost: float | None = None  # the start's own cost, unless a step is taken
     for _ in range(max_steps):
-        options: list[tuple[str, _Walker]] = []
-        if open_cells[w.cell] and w.cell not in path[:-1] and layouts.share(w.cell, w) > 0:
-            options.append(("act", layouts.acted(w)))
-        for name, to in _moves_from(layouts.shape, w.cell, walls):
-            if to not in path:
-                options.append((name, layouts.moved(w, to)))
-        if not options:
+        act = bool(open_cells[w.cell]) and w.cell not in path[:-1] and layouts.share(w.cell, w) > 0
+        moves = [(name, to) for name, to in _moves_from(layouts.shape, w.cell, walls) if to not in path]
+        if not act and not moves:
             break
-        scored = [float(np.mean(layouts.costs(nw))) for _, nw in options]
+        names = (["act"] if act else []) + [name for name, _ in moves]
+        stepped = layouts.step(w, [to for _, to in moves], act=act)  # priced together
+        scored = [float(x) for x in layouts.costs_of(stepped).mean(axis=1)]
         lowest = min(scored)
         pick = next(i for i, sc in enumerate(scored) if sc <= lowest + 1e-9)
-        name, w = options[pick]
+        name, w = names[pick], stepped[pick]
         best_cost = scored[pick]
         actions.append(name)
         if name == "act":
             break
         path.append(w.cell)
+    if best_cost is None:
+        best_cost = float(np.mean(layouts.costs(w)))
     return Route(start=start, actions=tuple(actions), path=tuple(path)), best_cost
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -78,31 +79,71 @@ class TourTable:
                 # H[mask, j, m] = min_l D[j, l, m] + H[mask - j, l, m]
                 best = dist[js[:, :, None], ls] + self.h[prevs[:, :, None], ls]  # (C, L, L-1, M)
                 self.h[masks[:, None], js] = best.min(axis=2)
-            self.by_layout = np.ascontiguousarray(self.h.transpose(2, 0, 1))  # (M, 2^k, k) for walk()
+            # walk() reads H[mask_m, :, m] for each layout m: flat indices mask_m * k * M + (j * M + m)
+            self._flat = self.h.ravel()
+            self._within = np.arange(k)[:, None] * m + np.arange(m)[None, :]  # (k, M)
         else:
             origin = np.asarray(start if start is not None else (0, 0), dtype=np.int64)
             self.order = np.stack([heuristic_order(self.targets[i], origin) for i in range(m)])
+        self._by_target = np.ascontiguousarray(self.targets.transpose(2, 1, 0))  # (2, k, M)
+        self._to: dict[tuple[int, int], FloatArray] = {}
+        self._axis: dict[tuple[int, int], FloatArray] = {}
 
     @property
     def full(self) -> int:
         return (1 << self.k) - 1
 
+    def to(self, cell: tuple[int, int]) -> FloatArray:
+        """``(k, M)``: the distance from ``cell`` to target ``j`` of layout ``m`` (kept: a route prices the same
+        cells many times)."""
+        out = self._to.get(cell)
+        if out is None:
+            out = self._axis_distance(0, cell[0]) + self._axis_distance(1, cell[1])
+            out.setflags(write=False)
+            self._to[cell] = out
+        return out
+
+    def _axis_distance(self, axis: int, at: int) -> FloatArray:
+        """``(k, M)``: how far each layout's targets are from row (``axis`` 0) or column (1) ``at``."""
+        key = (axis, at)
+        out = self._axis.get(key)
+        if out is None:
+            out = np.abs(self._by_target[axis] - at).astype(np.float64)
+            self._axis[key] = out
+        return out
+
     def walk(self, start: IntArray, mask: IntArray) -> FloatArray:
         """``(M,)``: the shortest walk from ``start`` (``(2,)`` or ``(M, 2)``) through each layout's targets in
         ``mask`` (``(M,)`` bit masks over the ``k`` targets; 0 = nothing left, walk 0)."""
         m = int(self.targets.shape[0])
-        s = np.broadcast_to(np.asarray(start, dtype=np.int64), (m, 2))
         mask = np.broadcast_to(np.asarray(mask, dtype=np.int64), (m,))
         if self.k == 0:
             return np.zeros(m, dtype=np.float64)
-        to = manhattan(s[:, None, :], self.targets).astype(np.float64)  # (M, k)
+        s = np.asarray(start, dtype=np.int64)
+        if s.shape == (2,):
+            to = self.to((int(s[0]), int(s[1])))
+        else:
+            apart = manhattan(np.broadcast_to(s, (m, 2))[None, :, :], self._by_target.transpose(1, 2, 0))
+            to = apart.astype(np.float64)  # (k, M)
         if self.exact:
-            inside = (mask[:, None] >> np.arange(self.k)[None, :]) & 1
-            rest = self.by_layout[np.arange(m), mask, :self.k]  # (M, k)
-            cand = np.where(inside.astype(bool), to + rest, np.inf)
-            out = cand.min(axis=1)
-            return np.where(mask == 0, 0.0, out)
-        return np.array([_ordered_walk(self.targets[i], self.order[i], int(mask[i]), to[i]) for i in range(m)])
+            return self._exact_walks(to, mask)
+        return np.array([_ordered_walk(self.targets[i], self.order[i], int(mask[i]), to[:, i]) for i in range(m)])
+
+    def walks(self, starts: Sequence[tuple[int, int]], mask: IntArray) -> FloatArray:
+        """``(len(starts), M)``: :meth:`walk` from each of ``starts`` through the same ``mask`` ``(M,)``."""
+        m = int(self.targets.shape[0])
+        if self.k == 0:
+            return np.zeros((len(starts), m), dtype=np.float64)
+        if self.exact:
+            return self._exact_walks(np.stack([self.to(c) for c in starts]), np.asarray(mask, dtype=np.int64))
+        return np.stack([self.walk(np.asarray(c, dtype=np.int64), mask) for c in starts])
+
+    def _exact_walks(self, to: FloatArray, mask: IntArray) -> FloatArray:
+        """``min_j to[..., j, m] + H[mask_m, j, m]`` over the targets ``j`` in the mask (the table is infinite
+        elsewhere), 0 where the mask is empty; ``to`` ``(..., k, M)``."""
+        rest = self._flat[mask * (self.k * mask.shape[0]) + self._within]  # (k, M)
+        out = (to + rest).min(axis=-2)
+        return np.where(mask == 0, 0.0, out)
 
 
 def _ordered_walk(targets: IntArray, order: IntArray, mask: int, to: FloatArray) -> float:

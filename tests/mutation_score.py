@@ -100,8 +100,6 @@ _WARM = (
 _GUESS_WORK = "the work counters of a warm start (iterations, sweeps): never read"
 _NEVER_EMPTY = "a plan's grid has at least two cells, so the information gain is never empty"
 _NO_WALLS = "an all-open walls mask (a mission without an area) plans exactly as no walls"
-_STRICT = "zip(strict=...) of lists that always have one entry per group: the length check never fires"
-_LAYOUT_CACHE = "the per-cell bit cache: a bit computed again is the same array (speed, not behaviour)"
 _DEFAULT_INT = "numpy's default dtype for Python ints is int64 (and float64 for zeros): the same values"
 _F64_CALLER = (
     "np.asarray without dtype=float64: every caller passes float64 already (Layouts.draw, choose, mars_value)"
@@ -109,10 +107,6 @@ _F64_CALLER = (
 _BOOL_CALLER = "np.asarray without dtype=bool: resolved and walls are bool arrays (the belief's mask, the mission's walls)"
 _NEVER_NO_LAYOUT = (
     "at least one layout is always drawn (config.samples >= 1), so the paired difference is never empty"
-)
-_ONCE = (
-    "the walker's masks at the cell it stands on: a route enters each cell once (it never steps back onto its "
-    "cells), so no target there is resolved yet and the masks change nothing"
 )
 _UNREAD = "an entry or column never read"
 _TWO_OPT_NO_GAIN = (
@@ -406,11 +400,7 @@ EQUIVALENT: dict[str, str] = {
     "planner.tour.x_heuristic_order__mutmut_66": _TWO_OPT_NO_GAIN,
     "planner.tour.x_heuristic_order__mutmut_83": _DEFAULT_INT,
     "planner.tour.x_heuristic_order__mutmut_85": _DEFAULT_INT,
-    **{f"planner.hindsight.x\u01c1Layouts\u01c1acted__mutmut_{i}": _STRICT for i in (10, 13, 14)},
-    **{f"planner.hindsight.x\u01c1Layouts\u01c1moved__mutmut_{i}": _STRICT for i in (11, 15, 16)},
     **{f"planner.hindsight.x\u01c1Layouts\u01c1start__mutmut_{i}": _DEFAULT_INT for i in (9, 12, 15, 17)},
-    **{f"planner.hindsight.x\u01c1Layouts\u01c1_bit__mutmut_{i}": _LAYOUT_CACHE for i in (9, 10, 24)},
-    "planner.hindsight.x\u01c1Layouts\u01c1_bit__mutmut_19": _DEFAULT_INT,
     "planner.hindsight.x\u01c1Layouts\u01c1draw__mutmut_11": _F64_CALLER,
     "planner.hindsight.x\u01c1Layouts\u01c1draw__mutmut_13": _F64_CALLER,
     "planner.hindsight.x\u01c1Layouts\u01c1draw__mutmut_108": "reshape(None) keeps the shape: the PMF is (rows, cols)",
@@ -441,22 +431,12 @@ EQUIVALENT: dict[str, str] = {
     "planner.sampling.x_sample_exact__mutmut_5": _F64_CALLER,
     **{
         f"planner.tour.x\u01c1TourTable\u01c1__init____mutmut_{i}": _DEFAULT_INT
-        for i in (3, 5, 48, 52, 55, 87)
+        for i in (3, 5, 48, 52, 55)
     },
     "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_51": "NaN for inf where the table starts: those entries "
     "(a target outside its subset) are never read",
     "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_57": _UNREAD,
     "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_62": _UNREAD,
-    "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_89": _DEFAULT_INT,
-    **{
-        f"planner.tour.x\u01c1TourTable\u01c1walk__mutmut_{i}": _DEFAULT_INT
-        for i in (10, 12, 20, 22, 26, 28, 30)
-    },
-    "planner.tour.x\u01c1TourTable\u01c1walk__mutmut_36": "every target counted inside the mask: the table holds "
-    "inf for a target outside it, which the min never picks",
-    "planner.tour.x\u01c1TourTable\u01c1walk__mutmut_49": "astype(None) of the 0/1 mask: floats, read as truth values",
-    "planner.hindsight.x\u01c1Layouts\u01c1moved__mutmut_4": "enter_cost >= 0 for > 0: at 0 the charge is 0 times "
-    "the layouts",
     **{
         f"planner.lookahead.x_best_two_leg__mutmut_{i}": "np.asarray(walls) without dtype=bool: the mask is read "
         "only through np.where and truth values, which 0/1 give alike"
@@ -471,23 +451,10 @@ EQUIVALENT: dict[str, str] = {
     "with bool(), 0.0 is False",
     "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_27": "float zeros for the commits without a PMF: read "
     "with bool(), 0.0 is False",
-    "planner.hindsight.x\u01c1Layouts\u01c1_bit__mutmut_21": _DEFAULT_INT,
-    "planner.hindsight.x\u01c1Layouts\u01c1costs__mutmut_4": _DEFAULT_INT,
-    "planner.hindsight.x\u01c1Layouts\u01c1costs__mutmut_6": _DEFAULT_INT,
-    **{f"planner.hindsight.x\u01c1Layouts\u01c1costs__mutmut_{i}": _STRICT for i in (13, 17, 18)},
     **{
         f"planner.hindsight.x__moves_from__mutmut_{i}": "zip(strict=...) of MOVES and MOVE_DELTAS: both have four"
         for i in (4, 7, 8)
     },
-    "planner.hindsight.x\u01c1Layouts\u01c1_passing__mutmut_10": _ONCE,
-    "planner.hindsight.x\u01c1Layouts\u01c1_passing__mutmut_12": _ONCE,
-    "planner.hindsight.x\u01c1Layouts\u01c1_passing__mutmut_14": "a share of 0 made risky: the charge is times the "
-    "layouts with a target there, none",
-    "planner.hindsight.x_plan_route__mutmut_30": "the current cell is path[-1] and never earlier on the path",
-    "planner.hindsight.x_plan_route__mutmut_32": _ONCE,
-    "planner.hindsight.x_plan_route__mutmut_34": _ONCE,
-    "planner.hindsight.x_plan_route__mutmut_64": "sc < lowest + 1e-9 for <=: the lowest always passes (costs are far "
-    "below 1e7, where adding 1e-9 would be lost)",
     "planner.step.x_plan_arrays__mutmut_27": "np.where(resolved, None, pmf): None becomes NaN in float64, which "
     "condition_on_count leaves out (p > 0 is False) exactly as it does 0",
     # planner.evaluate, humans, oracle, reach, coverage, baselines, config (session 6)
