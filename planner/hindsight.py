@@ -137,7 +137,7 @@ class Layouts:
             local = local[:_budget(local.shape[0], k)]
             rc = np.stack([local // sub_cols + r0, local % sub_cols + c0], axis=-1)
             cells = rc[..., 0] * shape[1] + rc[..., 1]
-            groups.append(_Group(cells=cells, table=TourTable(rc, start=person)))
+            groups.append(_Group(cells=cells, table=TourTable(rc, start=person, grid=shape)))
         return cls(groups, shape, detonation_cost=detonation_cost, pmf=np.asarray(pmf).reshape(shape),
                    enter_cost=enter_cost, pass_risk=pass_risk)
 
@@ -210,9 +210,11 @@ class Layouts:
             return np.zeros((len(walkers), 0))
         first = walkers[0]
         cells = [w.cell for w in walkers]
-        # per group and walker: the layouts with a target still on the walker's cell
-        here = [[(self._bit(g, c) & m) != 0 for c in cells] for g, m in zip(self.groups, first.masks, strict=True)]
-        risky = [self._passing(w, sum(int(np.count_nonzero(h[row])) for h in here)) for row, w in enumerate(walkers)]
+        # per group, for each walker that may pass risky: the layouts with a target still on its cell
+        rows = [row for row, w in enumerate(walkers) if self._may_pass(w)]
+        here = [{row: (self._bit(g, cells[row]) & m) != 0 for row in rows}
+                for g, m in zip(self.groups, first.masks, strict=True)]
+        risky = {row for row in rows if self._passing(sum(int(np.count_nonzero(h[row])) for h in here))}
         parts = []
         for i, (g, m) in enumerate(zip(self.groups, first.masks, strict=True)):
             pop = _popcount(m, g.table.k)
@@ -225,19 +227,22 @@ class Layouts:
                 [bases[id(w.detonated[i])] for w in walkers])
             cost = base + g.table.walks(cells, m)
             for row, w in enumerate(walkers):
-                if risky[row]:  # the person will walk on without acting: where a target is here, it goes off
+                if row in risky:  # the person will walk on without acting: where a target is here, it goes off
                     cost[row] = cost[row] + self.pass_risk * self.detonation_cost * here[i][row]
                 if w.extra is not None:
                     cost[row] = cost[row] + w.extra[i]
             parts.append(cost)
-        return np.concatenate(parts, axis=1)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
-    def _passing(self, w: _Walker, hits: int) -> bool:
-        """Whether the walker just stepped onto a cell it will leave without acting (``hits``, the layouts with a
-        target left there, fewer than ``1 / detonation_cost`` of them): the clairvoyant walk acts there only in
-        the layouts with a target, the person cannot tell which."""
-        if not self.pass_risk or not w.entered or self.detonation_cost <= 0:
-            return False
+    def _may_pass(self, w: _Walker) -> bool:
+        """Whether a risky pass is priced at all for the walker: it just stepped onto its cell, and passing is
+        charged (``pass_risk`` and the detonation cost above 0)."""
+        return bool(self.pass_risk) and w.entered and self.detonation_cost > 0
+
+    def _passing(self, hits: int) -> bool:
+        """Whether a walker that just stepped onto a cell will leave it without acting (``hits``, the layouts
+        with a target left there, fewer than ``1 / detonation_cost`` of them): the clairvoyant walk acts there
+        only in the layouts with a target, the person cannot tell which."""
         return 0.0 < hits / self.size < 1.0 / self.detonation_cost
 
     def share(self, cell: Cell, w: _Walker | None = None) -> float:

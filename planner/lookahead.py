@@ -53,19 +53,19 @@ def cone_max(value: FloatArray, decay: float) -> FloatArray:
 @dataclass(frozen=True, eq=False)
 class _Pairs:
     """For legs of ``k`` cells, on a ``(6k + 1)``-square window centred on the drone (none of it depends on where
-    the drone is): flat window indices of the first legs ``idx1 (S, k)``, of every pair's second leg
-    ``idx2 (S, S, k)`` and of the legs from each cell within ``2k`` of the centre ``idx3 (E, E, S, k)``;
-    first-visit masks ``first (S, k)``, which second-leg cells count (first visit there, not read on the first
-    leg) ``counts (S, S, k)``; the offsets of the first legs ``offsets (S, k, 2)`` and of the pairs' ends
-    ``ends (S, S, 2)``."""
+    the drone is), flat window indices of the cells that count, one array per position ``j`` along a leg (a cell
+    that does not count is the extra zero entry after the window, :func:`_zero_padded`): of the first legs
+    ``first (S,)`` (first visits), of every pair's second leg ``second (S, S)`` (first visits not read on the
+    first leg) and of the single legs from each cell within ``2k`` of the centre ``third (D, S)`` (first
+    visits); the offsets of the first legs ``offsets (S, k, 2)``, of the pairs' ends ``ends (S, S, 2)`` and
+    where each end is among the ``D`` cells ``end_at (S, S)``."""
 
     offsets: IntArray
-    first: npt.NDArray[np.bool_]
-    counts: npt.NDArray[np.bool_]
-    idx1: IntArray
-    idx2: IntArray
-    idx3: IntArray
+    first: tuple[IntArray, ...]
+    second: tuple[IntArray, ...]
+    third: tuple[IntArray, ...]
     ends: IntArray
+    end_at: IntArray
 
 
 @functools.lru_cache(maxsize=8)
@@ -76,16 +76,32 @@ def _pairs(k: int) -> _Pairs:
     size, centre = 6 * k + 1, 3 * k
     span = np.arange(-2 * k, 2 * k + 1)
     er, ec = np.meshgrid(span, span, indexing="ij")
-    third = np.stack([er[..., None, None] + offsets[..., 0], ec[..., None, None] + offsets[..., 1]], axis=-1)
-    # only the cells a pair of legs can end on (within 2k of the centre) need their third leg
-    third = np.where((np.abs(er) + np.abs(ec) <= 2 * k)[..., None, None, None], third, 0)
+    near = np.abs(er) + np.abs(ec) <= 2 * k  # the cells a pair of legs can end on
+    third = np.stack([er[near][:, None, None] + offsets[..., 0], ec[near][:, None, None] + offsets[..., 1]], axis=-1)
+    at = np.full(near.shape, -1, dtype=np.int64)
+    at[near] = np.arange(int(near.sum()))
+    ends = second[:, :, -1, :]
 
-    def flat(rel: IntArray) -> IntArray:
-        out: IntArray = (centre + rel[..., 0]) * size + centre + rel[..., 1]
-        return out
+    def flat(rel: IntArray, counts: npt.NDArray[np.bool_]) -> tuple[IntArray, ...]:
+        index = np.where(counts, (centre + rel[..., 0]) * size + centre + rel[..., 1], size * size)
+        return tuple(np.ascontiguousarray(index[..., j]) for j in range(k))
 
-    return _Pairs(offsets=offsets, first=first, counts=first[None, :, :] & ~seen, idx1=flat(offsets),
-                  idx2=flat(second), idx3=flat(third), ends=second[:, :, -1, :])
+    return _Pairs(offsets=offsets, first=flat(offsets, first), second=flat(second, first[None, :, :] & ~seen),
+                  third=flat(third, np.broadcast_to(first, third.shape[:-1])), ends=ends,
+                  end_at=at[ends[..., 0] + 2 * k, ends[..., 1] + 2 * k])
+
+
+def _zero_padded(win: FloatArray) -> FloatArray:
+    """The window's cells, flat, then a 0 (where a leg's cell does not count)."""
+    return np.append(win.ravel(), 0.0)
+
+
+def _leg_sums(flat_win: FloatArray, cells: tuple[IntArray, ...]) -> FloatArray:
+    """The legs' values: their counted cells summed in order along the leg."""
+    out = flat_win[cells[0]]
+    for at in cells[1:]:
+        out = out + flat_win[at]
+    return out
 
 
 def best_two_leg(value: FloatArray, here: Cell, steps: int, gamma: float, *, tail_weight: float = 1.0,
@@ -113,15 +129,15 @@ def best_two_leg(value: FloatArray, here: Cell, steps: int, gamma: float, *, tai
     pr = _pairs(k)
     # a leg is valid when every cell it enters first is (a revisit is of a cell already entered): the sums over
     # first visits are -inf exactly for the legs that leave the grid or enter a wall
-    flat_win = win.ravel()
-    v1 = np.where(pr.first, flat_win[pr.idx1], 0.0).sum(axis=1)
+    flat_win = _zero_padded(win)
+    v1 = _leg_sums(flat_win, pr.first)
     if not np.isfinite(v1).any():
         return ()
-    v2 = np.where(pr.counts, flat_win[pr.idx2], 0.0).sum(axis=2)  # cells also on the first leg are valid with it
+    v2 = _leg_sums(flat_win, pr.second)  # cells also on the first leg are valid with it
     # B: the best single leg from every cell within 2k of the drone (a bound for a third leg)
-    legs3 = np.where(pr.first, flat_win[pr.idx3], 0.0).sum(axis=-1).max(axis=-1)
+    legs3 = _leg_sums(flat_win, pr.third).max(axis=-1)
     bound = np.where(np.isfinite(legs3), legs3, 0.0)
-    score = v1[:, None] + gamma * v2 + gamma ** 2 * bound[pr.ends[..., 0] + 2 * k, pr.ends[..., 1] + 2 * k]
+    score = v1[:, None] + gamma * v2 + gamma ** 2 * bound[pr.end_at]
     if tail_weight:
         t = tail if tail is not None else cone_max(val, gamma ** (1.0 / k))
         gr = np.clip(here[0] + pr.ends[..., 0], 0, rows - 1)

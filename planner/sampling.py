@@ -23,6 +23,8 @@ BoolArray = npt.NDArray[np.bool_]
 #: Up to this many cells the suffix polynomials come from the exact recursion; beyond, from Newton's identities
 #: on suffix power sums (vectorized over the cells).
 RECURSION_CELLS = 2048
+#: Up to this many cells x targets the recursion runs on Python floats (numpy's per-step overhead dominates).
+SCALAR_RECURSION = 4096
 
 
 def _split(p: FloatArray) -> tuple[IntArray, IntArray, FloatArray, float]:
@@ -59,6 +61,24 @@ def suffix_esp(w: FloatArray, k: int) -> FloatArray:
     # the polynomials of a suffix never grow as it shrinks: keep the table monotone (rounding)
     out[:, 1:] = np.minimum.accumulate(out[:, 1:], axis=0)
     return out
+
+
+def _suffix_table(w: FloatArray, k: int) -> FloatArray:
+    """:func:`suffix_esp`, on Python floats while the table is small (:data:`SCALAR_RECURSION`)."""
+    if 0 < w.shape[0] <= RECURSION_CELLS and w.shape[0] * k <= SCALAR_RECURSION:
+        return _suffix_esp_scalar(w, k)
+    return suffix_esp(w, k)
+
+
+def _suffix_esp_scalar(w: FloatArray, k: int) -> FloatArray:
+    """:func:`suffix_esp`'s recursion on Python floats (the same products and sums in the same order: the same
+    table), quicker than a numpy step per cell while the table is small."""
+    row = [1.0] + [0.0] * k
+    rows = [row]
+    for wi in reversed(w.tolist()):
+        row = [1.0] + [row[j] + wi * row[j - 1] for j in range(1, k + 1)]
+        rows.append(row)
+    return np.array(rows[::-1], dtype=np.float64)
 
 
 def _draw(table: FloatArray, need: int, n_samples: int, rng: np.random.Generator) -> IntArray:
@@ -99,7 +119,7 @@ def sample_exact(pmf: npt.ArrayLike, k: int, n_samples: int, rng: np.random.Gene
         raise PlanningError(f"{sure.size} cells are certain to hold a target, more than the {k} left")
     if live.size < need:
         raise PlanningError(f"cannot place {k} targets: only {live.size + sure.size} cells can hold one")
-    return _with_sure(sure, live, _draw(suffix_esp(w, need), need, n_samples, rng))
+    return _with_sure(sure, live, _draw(_suffix_table(w, need), need, n_samples, rng))
 
 
 #: Without a known count, layouts hold at most this many targets (the count's tail beyond is dropped).
@@ -118,7 +138,7 @@ def sample_any_count(pmf: npt.ArrayLike, n_samples: int, rng: np.random.Generato
     kmax = min(int(live.size), MAX_SAMPLED_COUNT - int(sure.size))
     if kmax <= 0:
         return {int(sure.size): _with_sure(sure, live, np.zeros((n_samples, 0), dtype=np.int64))}
-    table = suffix_esp(w, kmax)
+    table = _suffix_table(w, kmax)
     with np.errstate(divide="ignore"):
         logp = np.log(table[0]) + np.arange(kmax + 1) * np.log(scale)
     weights = np.exp(logp - logp.max())

@@ -23,6 +23,8 @@ import numpy.typing as npt
 IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
 EXACT_TARGETS = 12
+#: On a grid of at most this many cells x targets x layouts, the distances from every cell are tabled at once.
+GRID_TABLE_BUDGET = 1 << 18
 
 
 def manhattan(a: IntArray, b: IntArray) -> IntArray:
@@ -61,7 +63,7 @@ class TourTable:
     """
 
     def __init__(self, targets: IntArray, *, start: tuple[int, int] | None = None,
-                 exact: bool | None = None) -> None:
+                 exact: bool | None = None, grid: tuple[int, int] | None = None) -> None:
         self.targets = np.asarray(targets, dtype=np.int64)
         if self.targets.ndim != 3 or self.targets.shape[2] != 2:
             raise ValueError(f"targets must be (layouts, k, 2), got shape {self.targets.shape}")
@@ -88,6 +90,9 @@ class TourTable:
         self._by_target = np.ascontiguousarray(self.targets.transpose(2, 1, 0))  # (2, k, M)
         self._to: dict[tuple[int, int], FloatArray] = {}
         self._axis: dict[tuple[int, int], FloatArray] = {}
+        # on a small ``grid`` (rows, cols) every cell's distances are tabled at once, on first use
+        self._grid = grid if grid is not None and grid[0] * grid[1] * k * m <= GRID_TABLE_BUDGET else None
+        self._grid_to: FloatArray | None = None
 
     @property
     def full(self) -> int:
@@ -96,12 +101,25 @@ class TourTable:
     def to(self, cell: tuple[int, int]) -> FloatArray:
         """``(k, M)``: the distance from ``cell`` to target ``j`` of layout ``m`` (kept: a route prices the same
         cells many times)."""
+        grid = self._grid_table()
+        if grid is not None:
+            at: FloatArray = grid[cell[0], cell[1]]
+            return at
         out = self._to.get(cell)
         if out is None:
             out = self._axis_distance(0, cell[0]) + self._axis_distance(1, cell[1])
             out.setflags(write=False)
             self._to[cell] = out
         return out
+
+    def _grid_table(self) -> FloatArray | None:
+        """``(rows, cols, k, M)``: :meth:`to` of every cell of the grid (None: no grid, or too large)."""
+        if self._grid is not None and self._grid_to is None:
+            rows = np.abs(np.arange(self._grid[0])[:, None, None] - self._by_target[0]).astype(np.float64)
+            cols = np.abs(np.arange(self._grid[1])[:, None, None] - self._by_target[1]).astype(np.float64)
+            self._grid_to = rows[:, None] + cols[None, :]
+            self._grid_to.setflags(write=False)
+        return self._grid_to
 
     def _axis_distance(self, axis: int, at: int) -> FloatArray:
         """``(k, M)``: how far each layout's targets are from row (``axis`` 0) or column (1) ``at``."""
@@ -135,7 +153,10 @@ class TourTable:
         if self.k == 0:
             return np.zeros((len(starts), m), dtype=np.float64)
         if self.exact:
-            return self._exact_walks(np.stack([self.to(c) for c in starts]), np.asarray(mask, dtype=np.int64))
+            grid = self._grid_table()
+            to = np.stack([self.to(c) for c in starts]) if grid is None else \
+                grid[[r for r, _ in starts], [c for _, c in starts]]
+            return self._exact_walks(to, np.asarray(mask, dtype=np.int64))
         return np.stack([self.walk(np.asarray(c, dtype=np.int64), mask) for c in starts])
 
     def _exact_walks(self, to: FloatArray, mask: IntArray) -> FloatArray:
@@ -190,4 +211,4 @@ def heuristic_order(targets: IntArray, start: IntArray) -> IntArray:
     return np.array(order, dtype=np.int64)
 
 
-__all__ = ["EXACT_TARGETS", "TourTable", "heuristic_order", "manhattan"]
+__all__ = ["EXACT_TARGETS", "GRID_TABLE_BUDGET", "TourTable", "heuristic_order", "manhattan"]

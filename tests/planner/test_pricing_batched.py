@@ -158,3 +158,16 @@ def test_distances_and_walks_from_several_starts_equal_the_walk_from_each() -> N
             assert got[row].tolist() == table.walk(np.array(cell), mask).tolist()
             per_layout = table.walk(np.broadcast_to(np.array(cell), (mask.size, 2)), mask)
             assert per_layout.tolist() == got[row].tolist()
+
+
+def test_the_grid_table_of_distances_equals_the_cell_by_cell_ones() -> None:
+    rng = np.random.default_rng(8)
+    targets = rng.integers(0, 5, (6, 3, 2))
+    tabled, alone = TourTable(targets, grid=(5, 7)), TourTable(targets)
+    starts = [(r, c) for r in range(5) for c in range(7)]
+    mask = rng.integers(0, 8, 6)
+    assert tabled.walks(starts, mask).tolist() == alone.walks(starts, mask).tolist()
+    for cell in starts:
+        assert tabled.to(cell).tolist() == alone.to(cell).tolist()
+    assert tabled._grid_to is not None and alone._grid_to is None
+    assert TourTable(targets, grid=(600, 600))._grid is None  # too large: cell by cell

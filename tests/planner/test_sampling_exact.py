@@ -199,6 +199,18 @@ def test_the_recursion_serves_up_to_its_cell_limit_and_newtons_identities_beyond
         np.testing.assert_allclose(got, other, rtol=1e-6)
 
 
+def test_the_recursion_on_python_floats_gives_the_numpy_steps_table_bit_for_bit() -> None:
+    assert sampling.SCALAR_RECURSION == 4096
+    rng = np.random.default_rng(4)
+    for n, k in ((45, 4), (45, 24), (170, 24), (1, 1), (2048, 2), (1000, 4), (0, 3), (5, 0)):
+        w = rng.random(n) ** 3
+        table = sampling._suffix_table(w, k)
+        assert table.tolist() == suffix_esp(w, k).tolist()
+        assert table.shape == (n + 1, k + 1) and table[n].tolist() == [1.0] + [0.0] * k
+    w = rng.random(3000)  # beyond the recursion's cells: Newton's identities, as suffix_esp
+    assert sampling._suffix_table(w, 2).tolist() == suffix_esp(w, 2).tolist()
+
+
 def test_newtons_identities_against_brute_force_and_kept_monotone() -> None:
     w = np.array([0.9, 0.1, 0.5, 0.3, 0.7, 0.2])
     with pytest.MonkeyPatch.context() as mp:
