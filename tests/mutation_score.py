@@ -382,7 +382,9 @@ EQUIVALENT: dict[str, str] = {
         f"planner.windows.x_warm_guess__mutmut_{i}": _WARM
         for i in (20, 22, 23, 33, 35, 37, 38, 39, 44, 51, 53, 54, 55, 56, 57, 58, 62, 66, 71, 72)
     },
-    **{f"planner.legs.x_drone_legs__mutmut_{i}": _WARM for i in (23, 35, 47)},
+    **{f"planner.legs.x_drone_legs__mutmut_{i}": _WARM for i in (24, 36, 48)},
+    "planner.legs.x_drone_legs__mutmut_1": "count_known's default True for False: its one caller, plan_arrays, "
+    "always passes it",
     **{f"planner.legs.x_local_leg__mutmut_{i}": _WARM for i in (22, 23, 31, 35, 40)},
     **{f"planner.legs.x_mars_legs__mutmut_{i}": _WARM for i in (36, 37, 38, 39, 40, 41, 42, 56, 61)},
     **{f"planner.step.x__mdp_route__mutmut_{i}": _WARM for i in (34, 42, 48, 54, 56, 60, 63, 66)},

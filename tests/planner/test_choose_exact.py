@@ -4,6 +4,7 @@ likely, and every word of the headlines those paths write."""
 
 from __future__ import annotations
 
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -37,7 +38,7 @@ def _large() -> np.ndarray:
 
 def _walks(route: Route, walls: np.ndarray) -> bool:
     """Every step of ``route`` is to a neighbouring cell that is not a wall."""
-    steps = zip(route.path, route.path[1:], strict=False)
+    steps = pairwise(route.path)
     return all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 and not walls[b] for a, b in steps)
 
 

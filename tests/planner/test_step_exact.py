@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -815,6 +816,25 @@ def test_a_single_lawnmower_drone_goes_on_with_its_sweep_turn_after_turn() -> No
         here, memory = leg[-1], plan.memory
     # a restart from (1, 1) instead would have walked to the corner (0, 0) first
     assert _arrays(pmf, person=None, drones={1: (1, 1)}, config=cfg).robot_legs[1] == ((0, 1), (0, 0), (0, 1))
+
+
+def test_a_lawnmower_sweep_that_starts_over_inside_a_leg_still_flies_around_walls() -> None:
+    # 3 x 3 with the centre walled: a sweep is the 8 cells around it, so most turns' legs end one sweep and
+    # start the next; no leg of ten turns enters the wall, and every step is to a neighbouring cell
+    pmf = np.full((3, 3), 0.2)
+    walls = np.zeros((3, 3), bool)
+    walls[1, 1] = True
+    cfg = PlannerConfig(drone_planner="lawnmower")
+    here, memory, flown = (0, 0), None, [(0, 0)]
+    for _ in range(10):
+        plan = plan_arrays(pmf, np.zeros((3, 3), bool), person=None, drones={1: here}, goals_left=2.0, fp_rate=0.1,
+                           fn_rate=0.05, memory=memory, config=cfg, walls=walls)  # fmt: skip
+        leg = plan.robot_legs[1]
+        assert len(leg) == 3
+        flown += leg
+        here, memory = leg[-1], plan.memory
+    assert not any(walls[c] for c in flown)
+    assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in pairwise(flown))
 
 
 def test_lawnmower_drones_on_one_cell_bands_have_nowhere_to_go() -> None:
