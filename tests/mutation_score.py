@@ -464,8 +464,6 @@ EQUIVALENT: dict[str, str] = {
         f"planner.hindsight.x__moves_from__mutmut_{i}": "zip(strict=...) of MOVES and MOVE_DELTAS: both have four"
         for i in (4, 7, 8)
     },
-    "planner.step.x_plan_arrays__mutmut_27": "np.where(resolved, None, pmf): None becomes NaN in float64, which "
-    "condition_on_count leaves out (p > 0 is False) exactly as it does 0",
     # planner.evaluate, humans, oracle, reach, coverage, baselines, config (session 6)
     **{f"planner.evaluate.x__mean_ci__mutmut_{i}": _NAN_NAME for i in (13, 16)},
     "planner.evaluate.x\u01c1ResultRow\u01c1to_dict__mutmut_41": _NAN_NAME,
