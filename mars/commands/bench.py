@@ -69,7 +69,26 @@ def run(args: argparse.Namespace) -> int:
         _read_report(sub_args.report)
     if args.bench_name == "all":
         return run_all(sub_args)
-    return run_single(args.bench_name, sub_args, command=" ".join(["mars bench", args.bench_name, *args.bench_args]))
+    return run_single(args.bench_name, sub_args, command=_recorded_command(args.bench_name, args.bench_args))
+
+
+def _recorded_command(name: str, bench_args: list[str]) -> str:
+    """The command line the report names as what measured it: without ``--json`` (where a copy went, not what was
+    measured) and with an absolute ``--report`` path cut to the file's name (no machine's paths in the report)."""
+    words = ["mars bench", name]
+    rest = iter(bench_args)
+    for word in rest:
+        flag, eq, value = word.partition("=")
+        if flag == "--json":
+            if not eq:
+                next(rest, None)
+            continue
+        if flag == "--report":
+            value = value if eq else next(rest, "")
+            words.append(f"--report {Path(value).name if Path(value).is_absolute() else value}")
+            continue
+        words.append(word)
+    return " ".join(words)
 
 
 def _run_one(name: str, args: argparse.Namespace) -> dict[str, Any]:

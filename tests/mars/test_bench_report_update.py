@@ -76,10 +76,13 @@ def test_the_cli_refuses_a_bad_report_before_running(tmp_path: Path, capsys: pyt
 def test_the_cli_updates_the_benchmark_it_ran(tmp_path: Path) -> None:
     report = tmp_path / "benchmarks.md"
     report.write_text(render_report(OLD, command="make bench"), encoding="utf-8")
-    assert main(["bench", "core", "--quick", "--report", str(report)]) == 0
+    copy = tmp_path / "core.json"
+    assert main(["bench", "core", "--quick", "--json", str(copy), f"--report={report}"]) == 0
     text = report.read_text(encoding="utf-8")
     core = [line for line in _table(text) if line.startswith("| core |")]
-    assert len(core) == 2 and "Bayes reading updates/s" in core[0]
-    assert "Re-measured alone: **core** at" in text and "(`mars bench core --quick --report " in text
+    assert len(core) == 2 and "Bayes reading updates/s" in core[0] and copy.exists()
+    # the command that measured it, without where the copy went or this machine's paths
+    assert "Re-measured alone: **core** at" in text and "(`mars bench core --quick --report benchmarks.md`)" in text
+    assert str(tmp_path) not in text
     assert [line for line in _table(text) if not line.startswith("| core |")] == _table(
         render_report(OLD, command="make bench"))
