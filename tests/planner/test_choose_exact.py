@@ -73,6 +73,13 @@ def test_a_missed_last_target_raises_the_detonation_cost_by_the_mass_read_absent
     assert priced[-1]["detonation_cost"] == 20.0 and priced[-1]["enter_cost"] == 0.0
     _choose(pmf, (2, 0), None, config=config)  # the count unknown: nothing is known to be missing
     assert priced[-1]["detonation_cost"] == 20.0
+    # walls hold no target: the count's share is taken over the open cells only
+    walls = np.zeros(pmf.shape, bool)
+    walls[:, 5:] = True
+    open_odds = np.where(walls, 0.0, odds)
+    _choose(pmf, (2, 0), 1, config=config, walls=walls)
+    missing = 1.0 - float(open_odds[2, 1] / open_odds.sum())
+    assert priced[-1]["detonation_cost"] == pytest.approx(20.0 * (1.0 + scale * missing), rel=1e-9)
 
 
 def test_exploring_walks_around_walls_to_a_cell_it_can_reach() -> None:
