@@ -126,6 +126,13 @@ class PlannerConfig:
     #: with a known count, while it puts half a target or more on cells read absent, the look-ahead drones'
     #: ``near_person_scale`` (None: unchanged)
     lookahead_shortfall_scale: float | None = None
+    #: helper "fn" (session 9): like ``lookahead_risk_weight`` but only on the cells the route leaves that the
+    #: sensor read absent (own probability under :data:`planner.count.ABSENT_P`: where a missed target hides);
+    #: the unread cells on the route are left to the reading's value (0: none)
+    lookahead_recheck_weight: float = 0.0
+    #: the recheck value applies only while a known count puts at least this many of the targets left on cells
+    #: read absent (:func:`planner.count.missing_mass`; 0: always, also with an unknown count)
+    lookahead_recheck_missing: float = 0.0
     local_radius: int = 64
     local_above_cells: int = 128 * 128
     # -- guidance: hysteresis and alerts
@@ -161,7 +168,7 @@ class PlannerConfig:
         if not 1 <= self.samples <= 100_000:
             raise ConfigError("samples", f"must be in [1, 100000], got {self.samples}")
         for name in ("sample_detonation_cost", "sample_pass_risk", "sample_shortfall_detonation",
-                     "lookahead_risk_weight"):
+                     "lookahead_risk_weight", "lookahead_recheck_weight", "lookahead_recheck_missing"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
         if self.sample_explore_above_cells < 0:

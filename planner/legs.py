@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from planner.baselines import band, greedy_leg, lawnmower_path, random_leg
 from planner.config import PlannerConfig
-from planner.count import missing_mass
+from planner.count import ABSENT_P, missing_mass
 from planner.guidance import GuidanceMemory
 from planner.human import Route
 from planner.lookahead import lookahead_legs
@@ -98,7 +98,9 @@ def lookahead_value(pmf: FloatArray, plan_pmf: FloatArray, resolved: BoolArray |
                      goals_left: float | None, count_known: bool) -> FloatArray:
     """The ``"lookahead"`` drones' per-cell value ``(rows, cols)``: :func:`mars_value`, with the false-negative
     recovery knobs of helper "fnrecover" (off by default): a wider or narrower near-person scale while the count
-    puts half a target or more on cells read absent, and the detonation risk of the cells the route passes."""
+    puts half a target or more on cells read absent, and the detonation risk of the cells the route passes; and
+    helper "fn"'s recheck (off by default): that risk on the route's cells read absent only (:func:`recheck_risk`),
+    while the count's missing mass is at least ``lookahead_recheck_missing``."""
     look = config
     if config.lookahead_shortfall_scale is not None and count_known and resolved is not None \
             and missing_mass(pmf, plan_pmf, resolved) >= 0.5:
@@ -107,7 +109,20 @@ def lookahead_value(pmf: FloatArray, plan_pmf: FloatArray, resolved: BoolArray |
     if config.lookahead_risk_weight and route is not None and resolved is not None:
         value = value + config.lookahead_risk_weight * passing_risk(plan_pmf, resolved, route,
                                                                     config.sample_detonation_cost)
+    if config.lookahead_recheck_weight and route is not None and resolved is not None and (
+            not config.lookahead_recheck_missing
+            or (count_known and missing_mass(pmf, plan_pmf, resolved) >= config.lookahead_recheck_missing)):
+        value = value + config.lookahead_recheck_weight * recheck_risk(pmf, plan_pmf, resolved, route,
+                                                                       config.sample_detonation_cost)
     return value
+
+
+def recheck_risk(pmf: FloatArray, plan_pmf: FloatArray, resolved: BoolArray, route: Route,
+                 detonation_cost: float, absent_p: float = ABSENT_P) -> FloatArray:
+    """``(rows, cols)``: :func:`passing_risk` on the cells read absent only (``pmf``, the belief's own
+    probability, under ``absent_p``), 0 elsewhere: the cells the person will step off where a target the sensor
+    missed may hide. A re-reading there is the only way to catch it before it goes off."""
+    return np.where(np.asarray(pmf) < absent_p, passing_risk(plan_pmf, resolved, route, detonation_cost), 0.0)
 
 
 def passing_risk(plan_pmf: FloatArray, resolved: BoolArray, route: Route, detonation_cost: float) -> FloatArray:

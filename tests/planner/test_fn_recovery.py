@@ -1,6 +1,6 @@
 """The false-negative recovery knobs (all off by default): the count's mass on cells read absent, the
-person's detonation cost raised by it, the drones' value of reading the cells the person's route passes, and
-their near-person scale while a target seems missing."""
+person's detonation cost raised by it, the drones' value of reading the cells the person's route passes (all of
+them, or only those read absent: the recheck), and their near-person scale while a target seems missing."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from planner.errors import ConfigError
 from planner.hindsight import choose
 from planner.human import Route
 from planner.lookahead import lookahead_legs
-from planner.legs import mars_value, passing_risk
+from planner.legs import lookahead_value, mars_value, passing_risk, recheck_risk
 
 Cell = tuple[int, int]
 READ_ABSENT = 0.0011  # the study's prior 4 / 45 after one absent reading (fp 0.1, fn 0.01)
@@ -79,25 +79,35 @@ def _lookahead(pmf: np.ndarray, config: PlannerConfig, *, person: Cell, drone: C
     return plan.robot_legs[1], route
 
 
-def test_a_risk_weight_sends_the_drone_to_the_cells_the_person_will_step_off() -> None:
-    # one target left, likely on (2, 4); the person walks there over cells read present and absent once (2-3%
-    # held to the count); the drone starts in a corner beside three unread cells
+def _route_game() -> np.ndarray:
+    """One target left, likely on (2, 4); the person on (2, 0) walks there over cells read present and absent once
+    (2-3% held to the count); every other cell read absent but three unread ones in the corner of the drone, (4, 6)."""
     pmf = np.full((5, 9), READ_ABSENT)
     pmf[2, 0:4] = PRESENT_THEN_ABSENT
     pmf[2, 4] = 0.6
     pmf[4, 6:9] = UNREAD
-    base = PlannerConfig()
-    leg, route = _lookahead(pmf, base, person=(2, 0), drone=(4, 6), goals_left=1.0)
-    weighted = base.with_(lookahead_risk_weight=5.0)
-    risky_leg, risky_route = _lookahead(pmf, weighted, person=(2, 0), drone=(4, 6), goals_left=1.0)
-    assert risky_route == route and route.act_cell == (2, 4)  # the person's route is the same
+    return pmf
+
+
+def _heads_for_the_route(weighted: PlannerConfig) -> tuple[np.ndarray, Route, tuple[Cell, ...]]:
+    """The route game's pmf, the person's route (the same with ``weighted``) and the drone's leg with it; without
+    the weight the drone reads the unread cells beside it, with it the leg ends nearer the cells the route passes."""
+    pmf = _route_game()
+    leg, route = _lookahead(pmf, PlannerConfig(), person=(2, 0), drone=(4, 6), goals_left=1.0)
+    weighted_leg, weighted_route = _lookahead(pmf, weighted, person=(2, 0), drone=(4, 6), goals_left=1.0)
+    assert weighted_route == route and route.act_cell == (2, 4)  # the person's route is the same
     passed = [c for c in route.path if c != route.act_cell]
 
     def gap(cell: Cell) -> int:
         return min(abs(cell[0] - r) + abs(cell[1] - c) for r, c in passed)
 
-    # without the weight the drone reads the unread cells beside it; with it, it heads for the route
-    assert set(leg) & {(4, 7), (4, 8)} and gap(risky_leg[-1]) < gap(leg[-1])
+    assert set(leg) & {(4, 7), (4, 8)} and gap(weighted_leg[-1]) < gap(leg[-1])
+    return pmf, route, weighted_leg
+
+
+def test_a_risk_weight_sends_the_drone_to_the_cells_the_person_will_step_off() -> None:
+    weighted = PlannerConfig().with_(lookahead_risk_weight=5.0)
+    pmf, route, risky_leg = _heads_for_the_route(weighted)
     # exactly the look-ahead legs on the MARS value plus the weighted risk (p held to the count)
     held = condition_on_count(pmf, 1)
     value = mars_value(held, (2, 0), route, 0.1, 0.01, weighted, 1.0) + 5.0 * passing_risk(
@@ -151,7 +161,70 @@ def test_a_shortfall_detonation_cost_makes_the_person_act_where_a_missed_target_
             start=(2, 0), actions=("E", "act"), path=((2, 0), (2, 1)))
 
 
+def test_the_recheck_risk_is_the_passing_risk_on_the_cells_read_absent_only() -> None:
+    # the route passes an unread cell, a cell read absent, one read present and absent, a resolved one (read
+    # absent too) and one at exactly ABSENT_P, then acts on a likely cell
+    pmf = np.array([[UNREAD, READ_ABSENT, PRESENT_THEN_ABSENT, READ_ABSENT, ABSENT_P, 0.7],
+                    [READ_ABSENT, UNREAD, UNREAD, UNREAD, UNREAD, UNREAD]])
+    resolved = np.zeros(pmf.shape, dtype=bool)
+    resolved[0, 3] = True
+    held = np.arange(1, 13, dtype=float).reshape(2, 6) / 100
+    route = Route(start=(0, 0), actions=("E", "E", "E", "E", "E", "act"), path=tuple((0, c) for c in range(6)))
+    risk = recheck_risk(pmf, held, resolved, route, 20.0)
+    expected = np.zeros(pmf.shape)
+    for cell in [(0, 1), (0, 2)]:  # (0, 0) unread, (0, 3) resolved, (0, 4) not under ABSENT_P, (0, 5) acted on
+        expected[cell] = 20.0 * held[cell]
+    np.testing.assert_allclose(risk, expected)
+    # (1, 0) is read absent but off the route: nothing; and the same cells as the passing risk where it is read
+    assert risk[1, 0] == 0.0 and np.array_equal(risk[pmf < ABSENT_P], passing_risk(held, resolved, route, 20.0)[pmf < ABSENT_P])
+
+
+def test_a_recheck_weight_adds_its_risk_to_the_drones_value_and_sends_the_drone_to_the_route() -> None:
+    # the route game: the cells the route passes are read present and absent, the unread ones are off it
+    base = PlannerConfig()
+    weighted = base.with_(lookahead_recheck_weight=5.0)
+    pmf, route, recheck_leg = _heads_for_the_route(weighted)
+    passed = [c for c in route.path if c != route.act_cell]
+    held = condition_on_count(pmf, 1)
+    resolved = np.zeros(pmf.shape, bool)
+    value = lookahead_value(pmf, held, resolved, (2, 0), route, 0.1, 0.01, weighted, 1.0, True)
+    plain = lookahead_value(pmf, held, resolved, (2, 0), route, 0.1, 0.01, base, 1.0, True)
+    np.testing.assert_allclose(value - plain, 5.0 * recheck_risk(pmf, held, resolved, route, 20.0))
+    assert {1: recheck_leg} == lookahead_legs(value, {1: (4, 6)}, 3, weighted.lookahead_gamma)
+    # were a cell on that route unread, it would get no recheck value (the risk weight prices it)
+    unread = pmf.copy()
+    unread[2, 1] = UNREAD
+    held = condition_on_count(unread, 1)
+    assert (2, 1) in passed
+    assert recheck_risk(unread, held, resolved, route, 20.0)[2, 1] == 0.0 < passing_risk(held, resolved, route, 20.0)[2, 1]
+
+
+def test_the_recheck_waits_for_the_count_to_put_enough_on_the_cells_read_absent() -> None:
+    # the route game: the count puts a few hundredths of its one target on the cells read absent (most is on
+    # (2, 4), some on the unread)
+    pmf = _route_game()
+    resolved = np.zeros(pmf.shape, bool)
+    held = condition_on_count(pmf, 1)
+    missing = missing_mass(pmf, held, resolved)
+    assert 0.01 < missing < 0.5
+    _, route = _lookahead(pmf, PlannerConfig(), person=(2, 0), drone=(4, 6), goals_left=1.0)
+    plain = lookahead_value(pmf, held, resolved, (2, 0), route, 0.1, 0.01, PlannerConfig(), 1.0, True)
+
+    def extra(config: PlannerConfig, known: bool = True) -> np.ndarray:
+        return lookahead_value(pmf, held, resolved, (2, 0), route, 0.1, 0.01, config, 1.0, known) - plain
+
+    risk = 5.0 * recheck_risk(pmf, held, resolved, route, 20.0)
+    assert risk.any()
+    at = PlannerConfig(lookahead_recheck_weight=5.0, lookahead_recheck_missing=missing)
+    above = at.with_(lookahead_recheck_missing=missing + 1e-6)
+    np.testing.assert_allclose(extra(at), risk)  # the count's missing mass reaches the threshold: it applies
+    assert not extra(above).any()  # just above it: the drones fly for the plain value
+    assert not extra(at, known=False).any()  # an unknown count holds nothing to it: never
+    np.testing.assert_allclose(extra(at.with_(lookahead_recheck_missing=0.0), known=False), risk)  # 0: always
+
+
 @pytest.mark.parametrize("field, value", [("sample_shortfall_detonation", -0.5), ("lookahead_risk_weight", -1.0),
+                                          ("lookahead_recheck_weight", -1.0), ("lookahead_recheck_missing", -0.1),
                                           ("lookahead_shortfall_scale", 0.0)])
 def test_the_knobs_refuse_values_that_mean_nothing(field: str, value: float) -> None:
     with pytest.raises(ConfigError, match=field):
