@@ -402,10 +402,10 @@ EQUIVALENT: dict[str, str] = {
     "planner.tour.x_heuristic_order__mutmut_66": _TWO_OPT_NO_GAIN,
     "planner.tour.x_heuristic_order__mutmut_83": _DEFAULT_INT,
     "planner.tour.x_heuristic_order__mutmut_85": _DEFAULT_INT,
-    **{f"planner.hindsight.x\u01c1Layouts\u01c1start__mutmut_{i}": _DEFAULT_INT for i in (9, 12, 15, 17)},
-    "planner.hindsight.x\u01c1Layouts\u01c1draw__mutmut_11": _F64_CALLER,
-    "planner.hindsight.x\u01c1Layouts\u01c1draw__mutmut_13": _F64_CALLER,
-    "planner.hindsight.x\u01c1Layouts\u01c1draw__mutmut_108": "reshape(None) keeps the shape: the PMF is (rows, cols)",
+    **{f"planner.layouts.x\u01c1Layouts\u01c1start__mutmut_{i}": _DEFAULT_INT for i in (9, 12, 15, 17)},
+    "planner.layouts.x\u01c1Layouts\u01c1draw__mutmut_11": _F64_CALLER,
+    "planner.layouts.x\u01c1Layouts\u01c1draw__mutmut_13": _F64_CALLER,
+    "planner.layouts.x\u01c1Layouts\u01c1draw__mutmut_108": "reshape(None) keeps the shape: the PMF is (rows, cols)",
     "planner.hindsight.x_next_act__mutmut_10": "None for False in a bool array is False",
     "planner.hindsight.x_next_act__mutmut_11": "the act cell left open: the walker has acted there, so no layout has "
     "a target left on it and the route does not act there again",
@@ -453,12 +453,12 @@ EQUIVALENT: dict[str, str] = {
     },
     **{f"planner.lookahead.x_best_two_leg__mutmut_{i}": _F64_CALLER for i in (25, 27)},
     **{f"planner.lookahead.x_cone_max__mutmut_{i}": _F64_CALLER for i in (11, 13)},
-    "planner.hindsight.x__popcount__mutmut_1": "k == 12 through the general branch: the same counts",
-    "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_15": _F64_CALLER,
-    "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_17": _F64_CALLER,
-    "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_25": "float zeros for the commits without a PMF: read "
+    "planner.layouts.x__popcount__mutmut_1": "k == 12 through the general branch: the same counts",
+    "planner.layouts.x\u01c1Layouts\u01c1__init____mutmut_15": _F64_CALLER,
+    "planner.layouts.x\u01c1Layouts\u01c1__init____mutmut_17": _F64_CALLER,
+    "planner.layouts.x\u01c1Layouts\u01c1__init____mutmut_25": "float zeros for the commits without a PMF: read "
     "with bool(), 0.0 is False",
-    "planner.hindsight.x\u01c1Layouts\u01c1__init____mutmut_27": "float zeros for the commits without a PMF: read "
+    "planner.layouts.x\u01c1Layouts\u01c1__init____mutmut_27": "float zeros for the commits without a PMF: read "
     "with bool(), 0.0 is False",
     **{
         f"planner.hindsight.x__moves_from__mutmut_{i}": "zip(strict=...) of MOVES and MOVE_DELTAS: both have four"

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from planner import PlannerConfig
-from planner.hindsight import Choice, Layouts, choose
+from planner.hindsight import Choice, choose
+from planner.layouts import Layouts
 from planner.human import Route
 
 Cell = tuple[int, int]

@@ -8,18 +8,15 @@ import numpy as np
 import pytest
 
 from planner import PlannerConfig
-from planner.hindsight import (
+from planner.hindsight import choose, next_act, plan_route, route_costs
+from planner.layouts import (
     HEURISTIC_LAYOUTS,
     TABLE_BUDGET,
+    Group,
     Layouts,
     _budget,
-    _Group,
     _popcount,
     _sampling_window,
-    choose,
-    next_act,
-    plan_route,
-    route_costs,
 )
 from planner.human import Route
 from planner.tour import TourTable, heuristic_order
@@ -35,7 +32,7 @@ def _layouts(per_layout: list[list[Cell]], shape: tuple[int, int] = (3, 3), **kw
     out = []
     for k in sorted(groups):
         rc = np.array(groups[k], dtype=np.int64).reshape(len(groups[k]), k, 2)
-        out.append(_Group(cells=rc[..., 0] * shape[1] + rc[..., 1], table=TourTable(rc)))
+        out.append(Group(cells=rc[..., 0] * shape[1] + rc[..., 1], table=TourTable(rc)))
     kw.setdefault("detonation_cost", 20.0)
     return Layouts(out, shape, **kw)  # type: ignore[arg-type]
 

@@ -11,8 +11,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner import hindsight
-from planner.hindsight import Layouts, _moves_from, _Walker, plan_route
+from planner import layouts
+from planner.hindsight import _moves_from, plan_route
+from planner.layouts import Layouts, Walker
 from planner.tour import TourTable, manhattan
 from tests.planner.test_hindsight_exact import _layouts as hand_made
 from tests.planner.test_tour import brute_walk
@@ -90,7 +91,7 @@ def test_a_step_priced_together_equals_each_action_alone_and_the_definition(
 def _route_one_by_one(lay: Layouts, start: Cell, open_cells: np.ndarray, max_steps: int) -> tuple[tuple[str, ...],
                                                                                                  tuple[Cell, ...]]:
     """The route picked option by option, each priced alone (exact ties: act, N, S, E, W)."""
-    w: _Walker = lay.start(start)
+    w: Walker = lay.start(start)
     actions: list[str] = []
     path = [start]
     if not lay.anything_left(w):
@@ -133,7 +134,7 @@ def test_the_bit_table_equals_the_cell_by_cell_bits_and_belongs_to_its_layouts(
     got = [tabled._bit(tabled.groups[0], c).tolist() for c in every]
     got_other = [other._bit(other.groups[0], c).tolist() for c in every]
     assert tabled._bit_tables
-    monkeypatch.setattr(hindsight, "BIT_TABLE_BUDGET", 0)  # cell by cell
+    monkeypatch.setattr(layouts, "BIT_TABLE_BUDGET", 0)  # cell by cell
     direct = _layouts(per, detonation_cost=20.0)
     for i, (r, c) in enumerate(every):
         flat = r * SHAPE[1] + c
