@@ -111,6 +111,13 @@ class PlannerConfig:
     #: then say so; the route is kept while its cell scores within one step's discount of the best
     sample_explore_above_cells: int = 0
     sample_explore_discount: float = 0.9
+    #: on grids of more than this many cells (0: never), the look-ahead drones weigh the cells of the person's
+    #: recommended route by ``lookahead_route_weight_large`` instead of ``route_weight``: on a large grid the
+    #: near-person weight (``near_person_scale`` cells) covers only the route's first steps, and a reading further
+    #: along it tells the person whether the walk there is worth it before they make it (docs/planner.md,
+    #: "Results at scale")
+    lookahead_route_above_cells: int = 0
+    lookahead_route_weight_large: float = 2.0
     #: the look-ahead drone's discount of its second leg (squared for the third)
     lookahead_gamma: float = 0.8
     #: weight of the discounted best cell anywhere at the end of the second leg
@@ -169,6 +176,9 @@ class PlannerConfig:
             raise ConfigError("samples", f"must be in [1, 100000], got {self.samples}")
         for name in ("sample_detonation_cost", "sample_pass_risk", "sample_shortfall_detonation",
                      "lookahead_risk_weight", "lookahead_recheck_weight", "lookahead_recheck_missing"):
+            if getattr(self, name) < 0:
+                raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
+        for name in ("lookahead_route_above_cells", "lookahead_route_weight_large"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
         if self.sample_explore_above_cells < 0:

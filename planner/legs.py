@@ -96,15 +96,18 @@ def drone_legs(pmf: FloatArray, plan_pmf: FloatArray, drones: dict[int, Cell], p
 def lookahead_value(pmf: FloatArray, plan_pmf: FloatArray, resolved: BoolArray | None, person: Cell | None,
                      route: Route | None, fp_rate: float, fn_rate: float, config: PlannerConfig,
                      goals_left: float | None, count_known: bool) -> FloatArray:
-    """The ``"lookahead"`` drones' per-cell value ``(rows, cols)``: :func:`mars_value`, with the false-negative
-    recovery knobs of helper "fnrecover" (off by default): a wider or narrower near-person scale while the count
-    puts half a target or more on cells read absent, and the detonation risk of the cells the route passes; and
-    helper "fn"'s recheck (off by default): that risk on the route's cells read absent only (:func:`recheck_risk`),
-    while the count's missing mass is at least ``lookahead_recheck_missing``."""
+    """The ``"lookahead"`` drones' per-cell value ``(rows, cols)``: :func:`mars_value`, with the route weighed by
+    ``lookahead_route_weight_large`` on grids of more than ``lookahead_route_above_cells`` cells, and the
+    false-negative recovery knobs of helper "fnrecover" (off by default): a wider or narrower near-person scale
+    while the count puts half a target or more on cells read absent, and the detonation risk of the cells the
+    route passes; and helper "fn"'s recheck (off by default): that risk on the route's cells read absent only
+    (:func:`recheck_risk`), while the count's missing mass is at least ``lookahead_recheck_missing``."""
     look = config
+    if config.lookahead_route_above_cells and plan_pmf.size > config.lookahead_route_above_cells:
+        look = config.with_(route_weight=config.lookahead_route_weight_large)  # a large grid: read ahead on the route
     if config.lookahead_shortfall_scale is not None and count_known and resolved is not None \
             and missing_mass(pmf, plan_pmf, resolved) >= 0.5:
-        look = config.with_(near_person_scale=config.lookahead_shortfall_scale)
+        look = look.with_(near_person_scale=config.lookahead_shortfall_scale)
     value = mars_value(plan_pmf, person, route, fp_rate, fn_rate, look, goals_left)
     if config.lookahead_risk_weight and route is not None and resolved is not None:
         value = value + config.lookahead_risk_weight * passing_risk(plan_pmf, resolved, route,

@@ -1,6 +1,8 @@
-"""The ``hindsight`` person exploring a large grid (``PlannerConfig.sample_explore_above_cells``): while no act cell
+"""Large grids. The ``hindsight`` person exploring (``PlannerConfig.sample_explore_above_cells``): while no act cell
 is likely, the route walks to the likeliest cell nearby (the greedy person's rule) instead of a faint cell the
-layouts' walks pass first; on small grids and near a likely cell nothing changes."""
+layouts' walks pass first; on small grids and near a likely cell nothing changes. The look-ahead drones reading
+ahead on the person's route (``PlannerConfig.lookahead_route_above_cells``): the route's cells weigh
+``lookahead_route_weight_large`` instead of ``route_weight``; on small grids nothing changes."""
 
 from __future__ import annotations
 
@@ -12,6 +14,8 @@ from hypothesis import strategies as st
 from planner import GuidanceMemory, PlannerConfig, plan_arrays
 from planner.errors import ConfigError
 from planner.explore import explore_goal, walk_route
+from planner.human import Route
+from planner.legs import lookahead_value, mars_value
 from planner.reach import reachable
 from planner.step import Plan
 
@@ -145,6 +149,8 @@ def test_exploring_keeps_a_route_within_one_step_of_the_best_and_leaves_a_worse_
     ("sample_explore_above_cells", -1, "must be >= 0, got -1"),
     ("sample_explore_discount", 1.0, "must be in (0, 1), got 1.0"),
     ("sample_explore_discount", 0.0, "must be in (0, 1), got 0.0"),
+    ("lookahead_route_above_cells", -1, "must be >= 0, got -1"),
+    ("lookahead_route_weight_large", -0.5, "must be >= 0, got -0.5"),
 ])
 def test_bad_explore_settings_are_refused_by_name(field: str, value: float, message: str) -> None:
     with pytest.raises(ConfigError) as exc:
@@ -160,3 +166,62 @@ def test_the_goal_weighs_the_row_and_the_column_distance_each_from_the_persons_o
     # from (3, 0): (0, 1) at 4 steps, 0.45 x 0.9^4 = 0.2952, still beats (3, 3) at 3, 0.2916; at 0.8 it does not
     assert explore_goal(live, (3, 0), discount=0.9) == (0, 1)
     assert explore_goal(live, (3, 0), discount=0.8) == (3, 3)  # 0.4 x 0.512 = 0.2048 > 0.45 x 0.4096 = 0.1843
+
+
+READ_AHEAD = PlannerConfig(variant="hindsight", lookahead_route_above_cells=16 * 16)
+
+
+@pytest.mark.parametrize(("shape", "engaged"), [((32, 32), True), ((16, 16), False), ((5, 9), False)])
+def test_on_a_large_grid_the_drones_weigh_the_route_by_the_large_weight(shape: tuple[int, int], engaged: bool) -> None:
+    rng = np.random.default_rng(3)
+    pmf = rng.choice([0.0001, 0.0078, 0.07, 0.4], size=shape)
+    resolved = np.zeros(shape, dtype=bool)
+    resolved[0, 0] = True
+    pmf[0, 0] = 0.0
+    route = Route(start=(1, 1), actions=("E", "E", "S", "act"), path=((1, 1), (1, 2), (1, 3), (2, 3)))
+    args = (pmf, pmf, resolved, (1, 1), route, 0.1, 0.01)
+    value = lookahead_value(*args, READ_AHEAD.with_(lookahead_route_weight_large=3.0), 4.0, True)
+    plain = lookahead_value(*args, PLAIN, 4.0, True)
+    assert np.array_equal(plain, mars_value(pmf, (1, 1), route, 0.1, 0.01, PLAIN, 4.0))
+    if not engaged:  # 256 cells or fewer: exactly as before
+        assert np.array_equal(value, plain)
+        return
+    np.testing.assert_allclose(value, mars_value(pmf, (1, 1), route, 0.1, 0.01, PLAIN.with_(route_weight=3.0), 4.0),
+                               rtol=1e-12)
+    on_route = np.zeros(shape, dtype=bool)
+    for cell in route.path[1:]:
+        on_route[cell] = True
+    assert np.array_equal(value[~on_route], plain[~on_route])  # only the route's cells (not the person's own)
+    assert np.all(value[on_route] > plain[on_route])
+
+
+def test_on_a_large_grid_a_drone_reads_ahead_on_the_route_instead_of_nearer_unread_cells() -> None:
+    # 32 x 32, one target left, very likely 15 steps east of the person; the drone sits at the edge of a large
+    # unread band (rows 0-5) and 5 rows north of the route's unread cells (row 10, the rest read absent)
+    pmf = np.full((32, 32), 0.0001)
+    pmf[0:6, :] = 0.0078
+    pmf[10, 11:25] = 0.0078
+    pmf[10, 25] = 0.9
+
+    def plan(config: PlannerConfig) -> Plan:
+        return plan_arrays(pmf, pmf == 0, person=(10, 10), drones={1: (5, 17)}, goals_left=1, fp_rate=0.1,
+                           fn_rate=0.01, memory=None, config=config, targets_known=True)
+
+    plain, ahead = plan(PLAIN), plan(READ_AHEAD)
+    assert plain.guidance.actions == ahead.guidance.actions == ("E",) * 15 + ("act",)  # the same route
+    assert all(r == 5 for r, _ in plain.robot_legs[1])  # stays in the band
+    assert ahead.robot_legs[1] == ((6, 17), (7, 17), (8, 17))  # heads for the route's cells
+    small = plan(READ_AHEAD.with_(lookahead_route_above_cells=32 * 32))  # the grid is not above it: as before
+    assert small.robot_legs == plain.robot_legs
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), person=st.tuples(st.integers(0, 4), st.integers(0, 8)))
+def test_on_the_study_grid_the_drones_plan_as_before(seed: int, person: Cell) -> None:
+    rng = np.random.default_rng(seed)
+    pmf = rng.choice([0.0001, 0.002, 0.02, 0.09, 0.4], size=(5, 9))
+    a = plan_arrays(pmf, pmf == 0, person=person, drones={1: (0, 0)}, goals_left=4, fp_rate=0.1, fn_rate=0.01,
+                    memory=None, config=PLAIN, targets_known=True)
+    b = plan_arrays(pmf, pmf == 0, person=person, drones={1: (0, 0)}, goals_left=4, fp_rate=0.1, fn_rate=0.01,
+                    memory=None, config=READ_AHEAD.with_(lookahead_route_weight_large=50.0), targets_known=True)
+    assert a.robot_legs == b.robot_legs and a.guidance.actions == b.guidance.actions
