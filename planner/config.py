@@ -118,6 +118,13 @@ class PlannerConfig:
     #: "Results at scale")
     lookahead_route_above_cells: int = 0
     lookahead_route_weight_large: float = 2.0
+    #: on grids of more cells than this (0: never), while a cell has a target in ``sample_bank_share`` of the
+    #: layouts or more and the layouts' route walks on to act on a less likely one, the route walks to the likely
+    #: cell with the best ``share * sample_explore_discount ** distance`` and acts there first (banks a found
+    #: target): the layouts' clairvoyant walks put a found target wherever their order through the sampled ones
+    #: passes it, and on a large grid those are mostly faint cells nobody has read
+    sample_bank_above_cells: int = 0
+    sample_bank_share: float = 0.5
     #: the look-ahead drone's discount of its second leg (squared for the third)
     lookahead_gamma: float = 0.8
     #: weight of the discounted best cell anywhere at the end of the second leg
@@ -178,7 +185,9 @@ class PlannerConfig:
                      "lookahead_risk_weight", "lookahead_recheck_weight", "lookahead_recheck_missing"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
-        for name in ("lookahead_route_above_cells", "lookahead_route_weight_large"):
+        if not 0.0 < self.sample_bank_share <= 1.0:
+            raise ConfigError("sample_bank_share", f"must be in (0, 1], got {self.sample_bank_share}")
+        for name in ("lookahead_route_above_cells", "lookahead_route_weight_large", "sample_bank_above_cells"):
             if getattr(self, name) < 0:
                 raise ConfigError(name, f"must be >= 0, got {getattr(self, name)}")
         if self.sample_explore_above_cells < 0:

@@ -122,6 +122,21 @@ def _exploring(layouts: Layouts, route: Route, config: PlannerConfig) -> bool:
     return route.act_cell is None or layouts.share(route.act_cell) < config.sample_unlikely_share
 
 
+def _bank_goal(layouts: Layouts, route: Route, person: Cell, open_cells: BoolArray, config: PlannerConfig,
+               walls: BoolArray | None, heading: str | None) -> Cell | None:
+    """The likely cell to act on first (see ``PlannerConfig.sample_bank_above_cells``), or None: on a large grid,
+    when ``route`` walks on to act on a cell with a target in fewer than ``sample_bank_share`` of the layouts and
+    another open cell has one in that share or more, the best of those by ``share * discount ** distance``."""
+    above = config.sample_bank_above_cells
+    if not above or layouts.shape[0] * layouts.shape[1] <= above or not route.actions or route.actions[0] == "act":
+        return None
+    if route.act_cell is not None and layouts.share(route.act_cell) >= config.sample_bank_share:
+        return None
+    shares = layouts.shares()
+    likely = np.where(open_cells & (shares >= config.sample_bank_share), shares, 0.0)
+    return explore_goal(likely, person, discount=config.sample_explore_discount, walls=walls, heading=heading)
+
+
 @dataclass(frozen=True)
 class Choice:
     """The ``hindsight`` recommendation: ``route``; ``kept`` when it is the previous route's remainder, kept by
@@ -164,7 +179,10 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
                            pass_risk=config.sample_pass_risk,
                            whole_grid_cells=config.local_above_cells)
     new, _ = plan_route(layouts, person, open_cells, max_steps=max_steps, walls=walls)
-    explore = _exploring(layouts, new, config)
+    bank = _bank_goal(layouts, new, person, open_cells, config, walls, heading)
+    if bank is not None:
+        new = walk_route(person, bank, walls)
+    explore = bank is None and _exploring(layouts, new, config)
     if explore:
         goal = explore_goal(live, person, discount=config.sample_explore_discount, walls=walls, heading=heading)
         if goal is None:
@@ -179,7 +197,9 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
                             or not old.actions):
         old = None
     route, kept, kept_line = new, False, None
-    if explore and old is not None and old.actions != new.actions:
+    if bank is not None:
+        pass  # a found target first: no hysteresis toward a fainter cell
+    elif explore and old is not None and old.actions != new.actions:
         # exploring: the old route is kept while its cell is within one step's discount of the best
         d = config.sample_explore_discount
         old_cell = old.act_cell

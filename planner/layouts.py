@@ -242,6 +242,13 @@ class Layouts:
             hits += int(np.count_nonzero(bit))
         return hits / self.size
 
+    def shares(self) -> FloatArray:
+        """``(rows, cols)``: the share of the layouts with a target on each cell."""
+        counts = np.zeros(self.shape[0] * self.shape[1], dtype=np.float64)
+        for g in self.groups:
+            counts += np.bincount(g.cells.ravel(), minlength=counts.size)
+        return (counts / max(self.size, 1)).reshape(self.shape)
+
     def anything_left(self, w: Walker) -> bool:
         return any(bool(np.any(m)) for m in w.masks)
 

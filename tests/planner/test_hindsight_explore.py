@@ -2,7 +2,9 @@
 is likely, the route walks to the likeliest cell nearby (the greedy person's rule) instead of a faint cell the
 layouts' walks pass first; on small grids and near a likely cell nothing changes. The look-ahead drones reading
 ahead on the person's route (``PlannerConfig.lookahead_route_above_cells``): the route's cells weigh
-``lookahead_route_weight_large`` instead of ``route_weight``; on small grids nothing changes."""
+``lookahead_route_weight_large`` instead of ``route_weight``; on small grids nothing changes. A found target first
+(``PlannerConfig.sample_bank_above_cells``): while a cell is likely, the route acts there before walking on to a
+faint one; on small grids nothing changes."""
 
 from __future__ import annotations
 
@@ -151,6 +153,9 @@ def test_exploring_keeps_a_route_within_one_step_of_the_best_and_leaves_a_worse_
     ("sample_explore_discount", 0.0, "must be in (0, 1), got 0.0"),
     ("lookahead_route_above_cells", -1, "must be >= 0, got -1"),
     ("lookahead_route_weight_large", -0.5, "must be >= 0, got -0.5"),
+    ("sample_bank_above_cells", -1, "must be >= 0, got -1"),
+    ("sample_bank_share", 0.0, "must be in (0, 1], got 0.0"),
+    ("sample_bank_share", 1.5, "must be in (0, 1], got 1.5"),
 ])
 def test_bad_explore_settings_are_refused_by_name(field: str, value: float, message: str) -> None:
     with pytest.raises(ConfigError) as exc:
@@ -225,3 +230,72 @@ def test_on_the_study_grid_the_drones_plan_as_before(seed: int, person: Cell) ->
     b = plan_arrays(pmf, pmf == 0, person=person, drones={1: (0, 0)}, goals_left=4, fp_rate=0.1, fn_rate=0.01,
                     memory=None, config=READ_AHEAD.with_(lookahead_route_weight_large=50.0), targets_known=True)
     assert a.robot_legs == b.robot_legs and a.guidance.actions == b.guidance.actions
+
+
+BANK = PlannerConfig(variant="hindsight", sample_bank_above_cells=16 * 16)
+
+
+def _found(cell: Cell = (13, 23), p: float = 0.99) -> np.ndarray:
+    """32 x 32, 8 targets: the 12 x 12 corner read absent, the rest unread, and one cell read present often."""
+    pmf = np.full((32, 32), 0.0078)
+    pmf[:12, :12] = 0.0001
+    pmf[cell] = p
+    return pmf
+
+
+def test_on_a_large_grid_a_found_target_is_acted_on_before_faint_cells() -> None:
+    pmf = _found()
+    plain = _plan(pmf, (8, 5), 8, PLAIN).guidance
+    assert plain.act_cell != (13, 23) and plain.explanation[0].endswith("(p = 0.01); then (20, 5).")  # a faint cell
+    g = _plan(pmf, (8, 5), 8, BANK).guidance
+    assert g.act_cell == (13, 23) and len(g.actions) == 5 + 18 + 1  # straight there (rows first), then act
+    assert g.actions[:5] == ("S",) * 5 and g.explanation[0].startswith(
+        "Act at (13, 23) (in 23 steps): a target there in 99% of the likely layouts (p = 0.99)")
+    small = _plan(pmf, (8, 5), 8, BANK.with_(sample_bank_above_cells=32 * 32)).guidance  # not above: as before
+    assert (small.actions, small.explanation) == (plain.actions, plain.explanation)
+
+
+def test_a_found_target_is_banked_only_above_the_share() -> None:
+    pmf = _found(p=0.3)  # read present once or twice: in fewer than half of the layouts
+    share = BANK.with_(sample_bank_share=0.2)
+    plain = _plan(pmf, (8, 5), 8, PLAIN).guidance
+    assert _plan(pmf, (8, 5), 8, BANK).guidance.actions == plain.actions  # under 0.5: the layouts' route
+    assert _plan(pmf, (8, 5), 8, share).guidance.act_cell == (13, 23)  # over 0.2: banked
+
+
+def test_the_best_found_target_by_share_and_distance_is_first() -> None:
+    pmf = _found((13, 23), 0.99)
+    pmf[20, 5] = 0.8  # 12 + 0 steps from (8, 5) against 5 + 18: nearer, a little less likely
+    g = _plan(pmf, (8, 5), 8, BANK).guidance
+    assert g.act_cell == (20, 5)
+    pmf[20, 5] = 0.2  # no longer likely: the far one
+    assert _plan(pmf, (8, 5), 8, BANK).guidance.act_cell == (13, 23)
+
+
+def test_standing_on_a_found_target_the_person_acts_and_a_likely_route_is_left_alone() -> None:
+    pmf = _found()
+    assert _plan(pmf, (13, 23), 8, BANK).guidance.actions == ("act",)
+    near = _found((9, 5), 0.99)  # the layouts' own route already goes for it
+    plain = _plan(near, (8, 5), 8, PLAIN).guidance
+    assert plain.act_cell == (9, 5)
+    assert _plan(near, (8, 5), 8, BANK).guidance.actions == plain.actions
+
+
+def test_a_kept_route_to_a_faint_cell_gives_way_to_a_found_target() -> None:
+    pmf = _found()
+    pmf[13, 23] = 0.0078  # nothing found yet: the layouts' route to a faint cell
+    first = _plan(pmf, (8, 5), 8, BANK)
+    assert first.guidance.act_cell != (13, 23)
+    pmf[13, 23] = 0.99  # the drones found it since
+    g = _plan(pmf, (8, 5), 8, BANK, memory=first.memory).guidance
+    assert g.act_cell == (13, 23) and g.changed
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), person=st.tuples(st.integers(0, 4), st.integers(0, 8)))
+def test_on_the_study_grid_found_targets_are_left_to_the_layouts(seed: int, person: Cell) -> None:
+    rng = np.random.default_rng(seed)
+    pmf = rng.choice([0.0001, 0.002, 0.02, 0.09, 0.4, 0.9], size=(5, 9))
+    a = _plan(pmf, person, 4, PLAIN).guidance
+    b = _plan(pmf, person, 4, BANK).guidance
+    assert (a.actions, a.explanation) == (b.actions, b.explanation)
