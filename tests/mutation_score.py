@@ -105,9 +105,6 @@ _F64_CALLER = (
     "np.asarray without dtype=float64: every caller passes float64 already (Layouts.draw, choose, mars_value)"
 )
 _BOOL_CALLER = "np.asarray without dtype=bool: resolved and walls are bool arrays (the belief's mask, the mission's walls)"
-_NEVER_NO_LAYOUT = (
-    "at least one layout is always drawn (config.samples >= 1), so the paired difference is never empty"
-)
 _UNREAD = "an entry or column never read"
 _TWO_OPT_NO_GAIN = (
     "a 2-opt candidate with j <= i walks the same order (j = i) or repeats cells (j < i), never shorter by the "
@@ -414,15 +411,10 @@ EQUIVALENT: dict[str, str] = {
     "planner.hindsight.x_choose__mutmut_23": "np.asarray without dtype=float64: the values reach Layouts.draw, which "
     "converts them to float64 the same",
     **{f"planner.hindsight.x_choose__mutmut_{i}": _BOOL_CALLER for i in (29, 31, 35, 37)},
-    "planner.hindsight.x_choose__mutmut_222": _NEVER_NO_LAYOUT,
-    "planner.hindsight.x_choose__mutmut_224": _NEVER_NO_LAYOUT,
     "planner.hindsight.x_choose__mutmut_58": "count >= 0 for > 0: with no target left every layout is empty, so "
     "the detonation cost (charged per target) prices nothing",
     "planner.hindsight.x_choose__mutmut_63": "missing_mass(..., None) for the resolved mask: the count puts no mass "
     "on a resolved or walled cell (live is 0 there), so counting those cells adds nothing",
-    "planner.hindsight.x_choose__mutmut_126": "explore = None for False: read only as a truth value",
-    "planner.hindsight.x_choose__mutmut_240": "sample_hysteresis_unlikely >= margin for >: when they are equal the "
-    "margin is set to the value it already has",
     **{f"planner.sampling.x_suffix_esp__mutmut_{i}": _ZEROS_F64 for i in (6, 8, 47, 49, 77, 79)},
     "planner.sampling.x_suffix_esp__mutmut_16": "k == 0 and n == 0: with k = 0 or n = 0 the loops that follow set "
     "nothing, the table stays (1, 0, ...)",
