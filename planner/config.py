@@ -114,16 +114,16 @@ class PlannerConfig:
     #: on grids of more than this many cells (0: never), the look-ahead drones weigh the cells of the person's
     #: recommended route by ``lookahead_route_weight_large`` instead of ``route_weight``: on a large grid the
     #: near-person weight (``near_person_scale`` cells) covers only the route's first steps, and a reading further
-    #: along it tells the person whether the walk there is worth it before they make it (docs/planner.md,
-    #: "Results at scale")
-    lookahead_route_above_cells: int = 0
+    #: along it tells the person whether the walk there is worth it before they make it. With
+    #: ``sample_bank_above_cells`` the default since session 9 (32 x 32: docs/planner.md, "Results at scale")
+    lookahead_route_above_cells: int = 16 * 16
     lookahead_route_weight_large: float = 2.0
     #: on grids of more cells than this (0: never), while a cell has a target in ``sample_bank_share`` of the
     #: layouts or more and the layouts' route walks on to act on a less likely one, the route walks to the likely
     #: cell with the best ``share * sample_explore_discount ** distance`` and acts there first (banks a found
     #: target): the layouts' clairvoyant walks put a found target wherever their order through the sampled ones
     #: passes it, and on a large grid those are mostly faint cells nobody has read
-    sample_bank_above_cells: int = 0
+    sample_bank_above_cells: int = 16 * 16
     sample_bank_share: float = 0.5
     #: the look-ahead drone's discount of its second leg (squared for the third)
     lookahead_gamma: float = 0.8

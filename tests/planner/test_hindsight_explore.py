@@ -22,8 +22,10 @@ from planner.reach import reachable
 from planner.step import Plan
 
 Cell = tuple[int, int]
-EXPLORE = PlannerConfig(variant="hindsight", sample_explore_above_cells=16 * 16)
-PLAIN = PlannerConfig(variant="hindsight")
+#: the planner without its large-grid settings (found targets first and the route read ahead are the defaults)
+PLAIN = PlannerConfig(variant="hindsight", sample_bank_above_cells=0, lookahead_route_above_cells=0)
+EXPLORE = PLAIN.with_(sample_explore_above_cells=16 * 16)
+DEFAULT = PlannerConfig(variant="hindsight")
 
 
 def _plan(pmf: np.ndarray, person: Cell, goals: int, config: PlannerConfig, *,
@@ -173,7 +175,7 @@ def test_the_goal_weighs_the_row_and_the_column_distance_each_from_the_persons_o
     assert explore_goal(live, (3, 0), discount=0.8) == (3, 3)  # 0.4 x 0.512 = 0.2048 > 0.45 x 0.4096 = 0.1843
 
 
-READ_AHEAD = PlannerConfig(variant="hindsight", lookahead_route_above_cells=16 * 16)
+READ_AHEAD = PLAIN.with_(lookahead_route_above_cells=16 * 16)
 
 
 @pytest.mark.parametrize(("shape", "engaged"), [((32, 32), True), ((16, 16), False), ((5, 9), False)])
@@ -218,6 +220,7 @@ def test_on_a_large_grid_a_drone_reads_ahead_on_the_route_instead_of_nearer_unre
     assert ahead.robot_legs[1] == ((6, 17), (7, 17), (8, 17))  # heads for the route's cells
     small = plan(READ_AHEAD.with_(lookahead_route_above_cells=32 * 32))  # the grid is not above it: as before
     assert small.robot_legs == plain.robot_legs
+    assert plan(DEFAULT).robot_legs == ahead.robot_legs  # the default reads ahead on grids above 256 cells
 
 
 @settings(max_examples=15, deadline=None)
@@ -232,7 +235,7 @@ def test_on_the_study_grid_the_drones_plan_as_before(seed: int, person: Cell) ->
     assert a.robot_legs == b.robot_legs and a.guidance.actions == b.guidance.actions
 
 
-BANK = PlannerConfig(variant="hindsight", sample_bank_above_cells=16 * 16)
+BANK = PLAIN.with_(sample_bank_above_cells=16 * 16)
 
 
 def _found(cell: Cell = (13, 23), p: float = 0.99) -> np.ndarray:
@@ -253,6 +256,8 @@ def test_on_a_large_grid_a_found_target_is_acted_on_before_faint_cells() -> None
         "Act at (13, 23) (in 23 steps): a target there in 99% of the likely layouts (p = 0.99)")
     small = _plan(pmf, (8, 5), 8, BANK.with_(sample_bank_above_cells=32 * 32)).guidance  # not above: as before
     assert (small.actions, small.explanation) == (plain.actions, plain.explanation)
+    default = _plan(pmf, (8, 5), 8, DEFAULT).guidance  # the default banks found targets on grids above 256 cells
+    assert (default.actions, default.explanation) == (g.actions, g.explanation)
 
 
 def test_a_found_target_is_banked_only_above_the_share() -> None:
