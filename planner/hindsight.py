@@ -228,17 +228,18 @@ def choose(pmf: FloatArray, resolved: BoolArray, person: Cell, *, count: int | N
     elif old is not None:
         route = old
     a = route.act_cell
+    p_a = float(np.clip(pmf[a], 0.0, 1.0)) if a is not None else 0.0  # as planned (a value outside [0, 1] clipped)
     if explore and a is not None and a != person and layouts.share(a) < config.sample_unlikely_share:
         steps = sum(1 for x in route.actions if x != "act")
         headline = (f"Explore toward {_fmt(a)} (in {steps} step{'s' if steps != 1 else ''}): the likeliest cell "
-                    f"nearby (p = {pmf[a]:.2f}); no cell has a target in {config.sample_unlikely_share:.0%} of the "
+                    f"nearby (p = {p_a:.2f}); no cell has a target in {config.sample_unlikely_share:.0%} of the "
                     f"likely layouts yet.")
     elif a is not None:
         steps = sum(1 for x in route.actions if x != "act")
         where = "here" if steps == 0 else f"in {steps} step{'s' if steps != 1 else ''}"
         then = next_act(layouts, route, open_cells, max_steps, walls)
         headline = (f"Act at {_fmt(a)} ({where}): a target there in {layouts.share(a):.0%} of the likely layouts"
-                    f" (p = {pmf[a]:.2f})" + (f"; then {_fmt(then)}." if then is not None else "."))
+                    f" (p = {p_a:.2f})" + (f"; then {_fmt(then)}." if then is not None else "."))
     elif route.actions:
         headline = f"Move {' '.join(route.actions[:6])}: no cell is worth acting on yet."
     else:
