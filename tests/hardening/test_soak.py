@@ -118,11 +118,11 @@ def test_one_hour_of_flight_with_4_vehicles_and_50_clients_keeps_memory_flat(loo
     proc = psutil.Process(serve.proc.pid)
     samples: list[tuple[float, float, int]] = []  # (wall s, sim s, rss bytes)
     try:
-        # the tuned MDP planner, as when this soak was calibrated: it measures memory and streams, not the planner
-        # (the default belief-sampling planner spends about 7x its CPU per plan with 4 drones and an unknown count,
-        # docs/planner.md; at load 10 the streams' keepalive pings then timed out)
+        # the default planner (belief sampling), what a field service runs: before session 9's speed-up it cost
+        # about 7x the tuned MDP's CPU per plan with 4 drones and an unknown count and this soak named "mars"
+        # (at load 10 the streams' keepalive pings timed out); now 1.4x (docs/planner.md, "Speed")
         r = serve.http.post("/api/v1/missions", json={
-            "mission_id": MID, "pacing": "live", "drones": VEHICLES, "targets_known": False, "guidance": "mars",
+            "mission_id": MID, "pacing": "live", "drones": VEHICLES, "targets_known": False,
             "simulation": {"scenario": scenario.to_dict()}})
         assert r.status_code == 201, r.text
         loop.run(streams.start(), timeout_s=240)  # a hang bound: 50 handshakes took ~120 s at load 12
