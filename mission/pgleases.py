@@ -97,6 +97,13 @@ def hold_identity(conn: psycopg.Connection[Any], server_id: str, where: str) -> 
                              "--server-id")
 
 
+def drop_identity(conn: psycopg.Connection[Any], server_id: str) -> None:
+    """Give ``server_id``'s session lock back now. Closing the connection drops it too, but only once the server
+    has noticed the session end, a moment later: a successor opening right after a clean close would be told the
+    store is busy."""
+    conn.execute("SELECT pg_advisory_unlock(hashtextextended(%s, 0))", (identity_key(server_id),))
+
+
 def claim_free(conn: psycopg.Connection[Any], server_id: str, lease_s: float) -> None:
     """Own every mission without an owner (no lease row, or released)."""
     conn.execute(f"INSERT INTO leases SELECT mission_id, %(me)s, {_INTERVAL} FROM missions "

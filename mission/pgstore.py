@@ -157,7 +157,10 @@ class PgStore:
                 self._closed = True
                 if self._conn is not None:
                     with contextlib.suppress(psycopg.Error):
-                        self._conn.close()  # closing the session drops the writer's lock
+                        if self.writer:  # at once: the session's end drops it too, but only a moment later
+                            pgleases.drop_identity(self._conn, self.server_id)
+                    with contextlib.suppress(psycopg.Error):
+                        self._conn.close()
                     self._conn = None
 
     def __enter__(self) -> Self:

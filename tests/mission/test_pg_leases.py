@@ -175,3 +175,19 @@ def test_a_listener_whose_connection_is_cut_reconnects_and_says_so(two: tuple[Pg
     finally:
         stop.set()
         listener.join(10)
+
+
+def test_a_closed_writer_gives_its_server_id_back_at_once(url: str) -> None:
+    # the server id's session lock is given back by close() itself, not left for PostgreSQL to drop once it
+    # notices the session ended: a successor opening right after a clean close must not be told it is busy.
+    # Checked without the race: the unlock is what frees it, the watching session still open
+    from mission import pgleases
+
+    with psycopg.connect(url, autocommit=True) as holder, psycopg.connect(url, autocommit=True) as other:
+        pgleases.hold_identity(holder, "s1", "here")
+        with pytest.raises(StoreBusyError):
+            pgleases.hold_identity(other, "s1", "here")
+        pgleases.drop_identity(holder, "s1")
+        pgleases.hold_identity(other, "s1", "here")  # free while the first session is still open
+    for _ in range(20):  # and through the store: open, close, open again, at once
+        PgStore(url, server_id="s2").close()
