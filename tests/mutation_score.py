@@ -110,6 +110,17 @@ _TWO_OPT_NO_GAIN = (
     "a 2-opt candidate with j <= i walks the same order (j = i) or repeats cells (j < i), never shorter by the "
     "triangle inequality, so it is never taken"
 )
+_STRICT = "zip(strict=...) of lists that always have one entry per group: the length check never fires"
+_CACHED = (
+    "a cached bit or distance array looked up under another key, or not kept: it is computed again, the same array "
+    "(speed, not behaviour)"
+)
+_TABLED = (
+    "which way the bits or distances are computed, a whole-grid table or cell by cell: the same values "
+    "(test_pricing_batched compares the two); the table's size cap is pinned on large grids, not its exact edge"
+)
+_ASTYPE_NONE = "astype(None) converts to float64, numpy's default dtype: the same values"
+_READ_ONLY = "the read-only flag of a cached table: nothing writes to it, so every read is the same"
 
 # planner.evaluate, planner.humans, planner.oracle, planner.reach, planner.coverage, planner.baselines,
 # planner.config (session 6, docs/hardening.md)
@@ -402,7 +413,6 @@ EQUIVALENT: dict[str, str] = {
     **{f"planner.layouts.x\u01c1Layouts\u01c1start__mutmut_{i}": _DEFAULT_INT for i in (9, 12, 15, 17)},
     "planner.layouts.x\u01c1Layouts\u01c1draw__mutmut_11": _F64_CALLER,
     "planner.layouts.x\u01c1Layouts\u01c1draw__mutmut_13": _F64_CALLER,
-    "planner.layouts.x\u01c1Layouts\u01c1draw__mutmut_108": "reshape(None) keeps the shape: the PMF is (rows, cols)",
     "planner.hindsight.x_next_act__mutmut_10": "None for False in a bool array is False",
     "planner.hindsight.x_next_act__mutmut_11": "the act cell left open: the walker has acted there, so no layout has "
     "a target left on it and the route does not act there again",
@@ -603,6 +613,57 @@ EQUIVALENT: dict[str, str] = {
         f"planner.explore.x_walk_route__mutmut_{i}": "zip(strict=...) of MOVE_DELTAS and MOVES: both have four"
         for i in (12, 15, 16)
     },
+    # session 9 (mut9h): the functions the speed-up rewrote or added (Layouts.step/costs_of/_bit/_left/_extra_on,
+    # _bit_table, TourTable.to/walks/_grid_table/_axis_distance, ...)
+    **{f"planner.layouts.x\u01c1Layouts\u01c1_bit__mutmut_{i}": _CACHED for i in (9, 10, 12, 13, 14, 24, 46)},
+    **{f"planner.layouts.x\u01c1Layouts\u01c1_bit__mutmut_{i}": _TABLED for i in (22, 23)},
+    **{f"planner.layouts.x\u01c1Layouts\u01c1_bit__mutmut_{i}": _DEFAULT_INT for i in (41, 43)},
+    **{f"planner.layouts.x__bit_table__mutmut_{i}": _READ_ONLY for i in (18, 19)},
+    **{f"planner.layouts.x\u01c1Layouts\u01c1_left__mutmut_{i}": _STRICT for i in (5, 9, 10)},
+    **{f"planner.layouts.x\u01c1Layouts\u01c1_extra_on__mutmut_{i}": _STRICT for i in (22, 25, 26)},
+    **{f"planner.layouts.x\u01c1Layouts\u01c1costs_of__mutmut_{i}": _STRICT for i in (20, 23, 24, 34, 37, 38)},
+    "planner.layouts.x\u01c1Layouts\u01c1_extra_on__mutmut_3": "enter_cost >= 0 for > 0: at 0 the extra charge is 0 times the layouts, "
+    "which adds 0.0 to every cost",
+    "planner.layouts.x\u01c1Layouts\u01c1_passing__mutmut_2": "a share of 0 made risky: the charge is times the layouts with a target there, none",
+    "planner.layouts.x\u01c1Layouts\u01c1costs_of__mutmut_46": "each walker's base computed again under its own detonations (the check looks up "
+    "id(None)): the same values, stored under the same key",
+    "planner.layouts.x\u01c1Layouts\u01c1costs_of__mutmut_54": "the walkers' bases stacked even when they are one array: broadcasting adds the same "
+    "base to every walker's walks",
+    "planner.layouts.x\u01c1Layouts\u01c1costs_of__mutmut_77": "np.concatenate of one group's costs: a copy of the same array",
+    "planner.layouts.x\u01c1Layouts\u01c1moved__mutmut_3": _FALSY,
+    "planner.layouts.x\u01c1Layouts\u01c1draw__mutmut_110": "reshape(None) keeps the shape: the PMF is (rows, cols)",
+    **{f"planner.layouts.x\u01c1Layouts\u01c1draw__mutmut_{i}": _TABLED for i in (94, 97)},
+    **{f"planner.tour.x\u01c1TourTable\u01c1_axis_distance__mutmut_{i}": _CACHED for i in (2, 3, 9)},
+    **{f"planner.tour.x\u01c1TourTable\u01c1to__mutmut_{i}": _CACHED for i in (6, 7, 25)},
+    **{f"planner.tour.x\u01c1TourTable\u01c1to__mutmut_{i}": _READ_ONLY for i in (23, 24)},
+    **{f"planner.tour.x\u01c1TourTable\u01c1_grid_table__mutmut_{i}": _READ_ONLY for i in (20, 21)},
+    "planner.tour.x\u01c1TourTable\u01c1_axis_distance__mutmut_6": _ASTYPE_NONE,
+    "planner.tour.x\u01c1TourTable\u01c1walk__mutmut_52": _ASTYPE_NONE,
+    "planner.lookahead.x_best_two_leg__mutmut_124": "max(axis=+1) of the (D, S) single legs: axis 1 is the last",
+    "planner.lookahead.x_best_two_leg__mutmut_134": "1.0 for the bound where no single leg from a pair's end is "
+    "valid: a valid pair's end has the leg back along the pair, so that happens only under pairs that are -inf "
+    "already",
+    **{f"planner.lookahead.x_lookahead_legs__mutmut_{i}": "the values' copy without dtype=float64: best_two_leg "
+       "converts them to float64 itself, and 0.0 written into a read cell is exact in any dtype" for i in (4, 6)},
+    "planner.hindsight.x_plan_route__mutmut_28": "path[:-2] for path[:-1]: the current cell is path[-1] and never "
+    "earlier on the path (moves only enter cells not on it)",
+    **{
+        f"planner.hindsight.x_plan_route__mutmut_{i}": "the share on the current cell without the walker's masks: a "
+        "route enters each cell once, so no target there is resolved yet, and where a route starts from a walker "
+        "that acted (next_act) its cell is closed in open_cells, so no act is offered either way"
+        for i in (30, 32)
+    },
+    "planner.hindsight.x_plan_route__mutmut_70": "sc < lowest + 1e-9 for <=: the lowest always passes (costs are far "
+    "below 1e7, where adding 1e-9 would be lost)",
+    "planner.hindsight.x_plan_route__mutmut_74": "the route's mean cost left to the end, from its last walker: "
+    "costs_of prices a step's walkers exactly as each alone (test_pricing_batched), so the same float",
+    **{f"planner.tour.x\u01c1TourTable\u01c1_grid_table__mutmut_{i}": _ASTYPE_NONE for i in (5, 12)},
+    "planner.tour.x\u01c1TourTable\u01c1to__mutmut_1": _TABLED,
+    **{f"planner.tour.x\u01c1TourTable\u01c1walks__mutmut_{i}": _TABLED for i in (10, 13)},
+    "planner.tour.x\u01c1TourTable\u01c1walk__mutmut_25": "a (2,) start through the per-layout branch: the same distances broadcast to every layout "
+    "(test_pricing_batched compares the two)",
+    **{f"planner.tour.x\u01c1TourTable\u01c1walk__mutmut_{i}": _DEFAULT_INT for i in (10, 12, 16, 18, 21, 23)},
+    **{f"planner.tour.x\u01c1TourTable\u01c1walks__mutmut_{i}": _DEFAULT_INT for i in (7, 9, 22, 24, 31, 33)},
 }
 
 KILLED = {"killed", "timeout", "caught by type check", "segfault"}

@@ -145,3 +145,71 @@ def test_several_drones_plan_in_id_order_and_leave_the_input_alone() -> None:
     walls = np.zeros((1, 9), bool)
     walls[0, 3] = True
     assert lookahead_legs(value, {1: (0, 2)}, 1, 0.8, walls=walls) == {1: ((0, 1),)}
+
+
+@pytest.mark.parametrize(("here", "k"), [((8, 1), 1), ((8, 1), 2), ((1, 7), 2), ((10, 0), 1), ((5, 4), 2)])
+def test_away_from_the_top_left_corner_the_leg_is_still_the_brute_force_best(here: Cell, k: int) -> None:
+    """The legs' window is cut where the grid ends on every side; on a 12 x 9 grid the drone's window reaches
+    past the bottom or the right edge only here and there."""
+    rng = np.random.default_rng(sum(here) + 7 * k)
+    value = rng.random((12, 9)) ** 3
+    leg = best_two_leg(value, here, k, 0.7)
+    assert leg in _best(value, here, k, 0.7, 1.0, np.zeros((12, 9), bool))
+
+
+def test_a_cell_two_rows_down_is_within_the_legs_reach() -> None:
+    value = np.zeros((10, 4))
+    value[6, 0] = 1.0  # two cells south of the drone
+    value[4, 2] = 0.6  # two cells east
+    walls = np.zeros((10, 4), bool)
+    assert _best(value, (4, 0), 1, 0.9, 1.0, walls) == {((5, 0),)}
+    assert best_two_leg(value, (4, 0), 1, 0.9) == ((5, 0),)
+
+
+def test_walls_are_worth_nothing_to_the_tail_either() -> None:
+    """A drone with nothing worth reading near heads for the nearest value, not for a no-go cell."""
+    value = np.zeros((1, 15))
+    value[0, 14] = 0.2  # 7 cells east
+    walls = np.zeros((1, 15), bool)
+    walls[0, 0] = True  # 7 cells west: worth nothing, like any wall
+    assert _best(value, (0, 7), 1, 0.8, 1.0, walls) == {((0, 8),)}
+    assert best_two_leg(value, (0, 7), 1, 0.8, walls=walls) == ((0, 8),)
+
+
+def test_several_drones_weigh_the_tail_as_one_drone_does_by_default() -> None:
+    """lookahead_legs' default is the module text's score (the tail at weight 1), as best_two_leg's is."""
+    value = np.zeros((1, 15))
+    value[0, 6] = 0.05  # next to the drone, west
+    value[0, 14] = 1.0  # 7 cells east
+    none = np.zeros((1, 15), bool)
+    assert _best(value, (0, 7), 1, 0.8, 1.0, none) == {((0, 6),)}
+    assert _best(value, (0, 7), 1, 0.8, 2.0, none) == {((0, 8),)}  # a heavier tail would go east
+    assert lookahead_legs(value, {1: (0, 7)}, 1, 0.8) == {1: ((0, 6),)}
+
+
+def test_the_tail_is_read_where_each_pair_of_legs_ends() -> None:
+    value = np.zeros((15, 5))
+    value[4, 2] = 0.2  # 6 rows north of the drone: outside the window, only the tail sees it
+    none = np.zeros((15, 5), bool)
+    assert _best(value, (10, 2), 1, 0.8, 1.0, none) == {((9, 2),)}
+    assert best_two_leg(value, (10, 2), 1, 0.8) == ((9, 2),)
+
+
+def test_the_tail_is_discounted_three_legs_on() -> None:
+    """The tail counts g^3 (after the second leg and the bound): a little value next to the drone loses to a
+    far one at that discount, and would win at g^4."""
+    value = np.zeros((1, 15))
+    value[0, 6] = 0.033  # next to the drone, west
+    value[0, 14] = 1.0  # 7 cells east
+    none = np.zeros((1, 15), bool)
+    assert _best(value, (0, 7), 1, 0.8, 1.0, none) == {((0, 8),)}
+    assert _best(value, (0, 7), 1, 0.8, 0.8, none) == {((0, 6),)}  # the tail at g^4
+    assert best_two_leg(value, (0, 7), 1, 0.8) == ((0, 8),)
+
+
+def test_the_greedy_part_does_not_step_back_onto_a_cell_the_leg_read() -> None:
+    value = np.zeros((6, 2))
+    value[1:4, 0] = 1.0  # the exhaustive part reads these three, going south
+    value[4, 0] = 0.5  # then south (north of (3, 0) is read: worth 0 now)
+    value[3, 1] = 0.4
+    assert best_two_leg(value, (0, 0), 4, 0.8) == ((1, 0), (2, 0), (3, 0), (4, 0))

@@ -5,6 +5,7 @@ computation and belong to their own layouts, and the route equals the one picked
 from __future__ import annotations
 
 import itertools
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -172,3 +173,31 @@ def test_the_grid_table_of_distances_equals_the_cell_by_cell_ones() -> None:
         assert tabled.to(cell).tolist() == alone.to(cell).tolist()
     assert tabled._grid_to is not None and alone._grid_to is None
     assert TourTable(targets, grid=(600, 600))._grid is None  # too large: cell by cell
+
+
+@pytest.mark.parametrize("shape", [(512, 512), (65536, 4), (4, 65536)])
+def test_pricing_on_a_grid_too_large_to_table_stays_small_in_memory(shape: tuple[int, int]) -> None:
+    """A 512 x 512 grid (or a long strip of as many cells) has too many cells x layouts for the bit table: its
+    steps are priced cell by cell, in memory of the order of one table at the budget, not of the whole grid x the
+    layouts (64 of one target here: 128 MiB as a table)."""
+    rng = np.random.default_rng(5)
+    pmf = np.full(shape, 1.0 / (shape[0] * shape[1]))
+    person = (shape[0] // 2, shape[1] // 2)
+    lay = Layouts.draw(pmf, count=1, n_samples=64, rng=rng, person=person, detonation_cost=20.0,
+                       whole_grid_cells=1 << 20)
+    assert [g.cells.shape for g in lay.groups] == [(64, 1)]
+    assert person not in {divmod(int(c), shape[1]) for c in lay.groups[0].cells[:, 0]}  # stepping off is free
+    w = lay.start(person)
+    dests = [to for _, to in _moves_from(shape, person, None)]
+    tracemalloc.start()
+    try:
+        costs = lay.costs_of(lay.step(w, dests, act=True))
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 8 << 20  # 8 MiB: four tables at the budget (2 MiB each)
+    cells = lay.groups[0].cells[:, 0]
+    rc = np.stack([cells // shape[1], cells % shape[1]], axis=-1)
+    for row, cell in enumerate([person, *dests]):  # one action, one act left and the walk there
+        expected = 1 + 1 + manhattan(np.array(cell), rc)
+        assert costs[row].tolist() == expected.astype(float).tolist()

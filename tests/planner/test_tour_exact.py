@@ -82,6 +82,13 @@ def test_the_heuristic_order_is_nearest_neighbour_then_two_opt() -> None:
     assert order == [3, 1, 0, 2]
 
 
+def test_no_targets_have_the_empty_order() -> None:
+    none = np.zeros((0, 2), dtype=np.int64)
+    order = heuristic_order(none, np.array([2, 3]))
+    assert order.tolist() == []
+    assert none[order].shape == (0, 2)  # an order indexes the targets it orders (a float array could not)
+
+
 def test_the_heuristic_walk_follows_its_order_from_the_nearer_end() -> None:
     targets = np.array([[(0, 0), (0, 4), (0, 8), (4, 8)]])
     table = TourTable(targets, start=(0, 0), exact=False)
