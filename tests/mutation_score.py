@@ -120,6 +120,10 @@ _TABLED = (
     "(test_pricing_batched compares the two); the table's size cap is pinned on large grids, not its exact edge"
 )
 _ASTYPE_NONE = "astype(None) converts to float64, numpy's default dtype: the same values"
+_RECURSION = (
+    "which recursion fills the suffix table, the scalar or numpy's (or its n = 0 table): the same table bit for bit "
+    "(test_sampling_exact compares them)"
+)
 _READ_ONLY = "the read-only flag of a cached table: nothing writes to it, so every read is the same"
 
 # planner.evaluate, planner.humans, planner.oracle, planner.reach, planner.coverage, planner.baselines,
@@ -444,10 +448,7 @@ EQUIVALENT: dict[str, str] = {
         f"planner.tour.x\u01c1TourTable\u01c1__init____mutmut_{i}": _DEFAULT_INT
         for i in (3, 5, 48, 52, 55)
     },
-    "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_51": "NaN for inf where the table starts: those entries "
-    "(a target outside its subset) are never read",
     "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_57": _UNREAD,
-    "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_62": _UNREAD,
     **{
         f"planner.lookahead.x_best_two_leg__mutmut_{i}": "np.asarray(walls) without dtype=bool: the mask is read "
         "only through np.where and truth values, which 0/1 give alike"
@@ -639,6 +640,16 @@ EQUIVALENT: dict[str, str] = {
     **{f"planner.tour.x\u01c1TourTable\u01c1_grid_table__mutmut_{i}": _READ_ONLY for i in (20, 21)},
     "planner.tour.x\u01c1TourTable\u01c1_axis_distance__mutmut_6": _ASTYPE_NONE,
     "planner.tour.x\u01c1TourTable\u01c1walk__mutmut_52": _ASTYPE_NONE,
+    **{f"planner.tour.x\u01c1TourTable\u01c1__init____mutmut_{i}": _DEFAULT_INT for i in (82, 84)},
+    "planner.tour.x\u01c1TourTable\u01c1__init____mutmut_120": _TABLED,
+    **{f"planner.sampling.x__suffix_esp_scalar__mutmut_{i}": _DEFAULT_INT for i in (24, 26)},
+    **{f"planner.sampling.x__suffix_table__mutmut_{i}": _RECURSION for i in (2, 3, 5, 8)},
+    "planner.sampling.x__suffix_table__mutmut_1": _RECURSION + "; beyond RECURSION_CELLS (with or) only k = 1 "
+    "fits SCALAR_RECURSION, where Newton's identities give the suffix sums, added in the same order as the scalar "
+    "recursion adds them: the same table",
+    "planner.lookahead.x_best_two_leg__mutmut_233": "return for break where the greedy part finds no open "
+    "neighbour: it runs only for legs of more than 3 cells, so the last cell always has the one before it on the "
+    "leg (entered, so open) as a neighbour, and that branch is never reached",
     "planner.lookahead.x_best_two_leg__mutmut_124": "max(axis=+1) of the (D, S) single legs: axis 1 is the last",
     "planner.lookahead.x_best_two_leg__mutmut_134": "1.0 for the bound where no single leg from a pair's end is "
     "valid: a valid pair's end has the leg back along the pair, so that happens only under pairs that are -inf "

@@ -208,8 +208,15 @@ def test_the_tail_is_discounted_three_legs_on() -> None:
 
 
 def test_the_greedy_part_does_not_step_back_onto_a_cell_the_leg_read() -> None:
-    value = np.zeros((6, 2))
+    value = np.zeros((8, 2))
     value[1:4, 0] = 1.0  # the exhaustive part reads these three, going south
-    value[4, 0] = 0.5  # then south (north of (3, 0) is read: worth 0 now)
+    value[4:6, 0] = 0.5  # then south twice (north of each is read: worth 0 now)
     value[3, 1] = 0.4
-    assert best_two_leg(value, (0, 0), 4, 0.8) == ((1, 0), (2, 0), (3, 0), (4, 0))
+    value[6, 0] = 0.3  # and south again, not back north onto (4, 0)
+    assert best_two_leg(value, (0, 0), 6, 0.8) == ((1, 0), (2, 0), (3, 0), (4, 0), (5, 0), (6, 0))
+
+
+def test_longer_legs_along_the_bottom_row_stay_on_the_grid() -> None:
+    value = np.zeros((3, 6))
+    value[2, 1:] = 1.0
+    assert best_two_leg(value, (2, 0), 5, 0.8) == ((2, 1), (2, 2), (2, 3), (2, 4), (2, 5))

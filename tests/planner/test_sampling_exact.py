@@ -273,3 +273,14 @@ def test_huge_odds_are_scaled_before_the_polynomials() -> None:
 def test_a_random_number_of_exactly_zero_still_places_every_target() -> None:
     got = sample_exact(np.array([0.3, 0.6, 0.2, 0.5]), 2, 1, Grid([np.zeros(1), np.zeros(1)]))  # type: ignore[arg-type]
     assert got.tolist() == [[2, 3]]  # the last cells that can still hold the targets left
+
+
+def test_near_certain_cells_are_drawn_alike_where_their_odds_would_overflow() -> None:
+    """60 cells at p = 1 - 1e-8 (odds 1e8, just short of certain) with 40 targets: e_40 of the raw odds is about
+    1e320, beyond float64, so the odds are scaled by the largest before the polynomials; every cell is then in
+    2/3 of the layouts (by symmetry), not the same 40 in all."""
+    rng = np.random.default_rng(0)
+    layouts = sample_exact(np.full(60, 1 - 1e-8), 40, 2000, rng)
+    assert all(len(set(row)) == 40 for row in layouts.tolist())
+    counts = np.bincount(layouts.ravel(), minlength=60)
+    assert counts.min() > 2000 * 2 / 3 - 150 and counts.max() < 2000 * 2 / 3 + 150  # sd about 21
