@@ -105,6 +105,9 @@ _F64_CALLER = (
     "np.asarray without dtype=float64: every caller passes float64 already (Layouts.draw, choose, mars_value)"
 )
 _BOOL_CALLER = "np.asarray without dtype=bool: resolved and walls are bool arrays (the belief's mask, the mission's walls)"
+_NEVER_NO_LAYOUT = (
+    "at least one layout is always drawn (config.samples >= 1), so the paired difference is never empty"
+)
 _UNREAD = "an entry or column never read"
 _TWO_OPT_NO_GAIN = (
     "a 2-opt candidate with j <= i walks the same order (j = i) or repeats cells (j < i), never shorter by the "
@@ -427,6 +430,13 @@ EQUIVALENT: dict[str, str] = {
     **{f"planner.hindsight.x_choose__mutmut_{i}": _BOOL_CALLER for i in (29, 31, 35, 37)},
     "planner.hindsight.x_choose__mutmut_58": "count >= 0 for > 0: with no target left every layout is empty, so "
     "the detonation cost (charged per target) prices nothing",
+    # choose renumbered after the found-target lines (session 9, mut9h: was 126, 222, 224, 240)
+    "planner.hindsight.x_choose__mutmut_151": "explore = None for False: read only as a truth value",
+    **{f"planner.hindsight.x_choose__mutmut_{i}": _NEVER_NO_LAYOUT for i in (248, 250)},
+    "planner.hindsight.x_choose__mutmut_266": "sample_hysteresis_unlikely >= margin for >: when they are equal the "
+    "margin is set to the value it already has",
+    "planner.hindsight.x_choose__mutmut_311": "the headline's p without an act cell: read only when there is one",
+    **{f"planner.layouts.x\u01c1Layouts\u01c1shares__mutmut_{i}": _ZEROS_F64 for i in (3, 5)},
     "planner.hindsight.x_choose__mutmut_63": "missing_mass(..., None) for the resolved mask: the count puts no mass "
     "on a resolved or walled cell (live is 0 there), so counting those cells adds nothing",
     **{f"planner.sampling.x_suffix_esp__mutmut_{i}": _ZEROS_F64 for i in (6, 8, 47, 49, 77, 79)},

@@ -304,3 +304,63 @@ def test_on_the_study_grid_found_targets_are_left_to_the_layouts(seed: int, pers
     a = _plan(pmf, person, 4, PLAIN).guidance
     b = _plan(pmf, person, 4, BANK).guidance
     assert (a.actions, a.explanation) == (b.actions, b.explanation)
+
+
+def test_a_found_target_walled_in_is_not_banked_and_the_walk_goes_around_walls() -> None:
+    """(8, 9), 4 cells east of the person, is walled in: the person cannot reach it, so they bank (30, 0), as
+    likely, 27 cells away, and walk there around the wall across row 20 (open only at column 6)."""
+    pmf = _found((13, 23), 0.0078)
+    pmf[8, 9] = pmf[30, 0] = 0.99
+    walls = np.zeros((32, 32), bool)
+    walls[7, 9] = walls[9, 9] = walls[8, 8] = walls[8, 10] = True
+    walls[20, :6] = True
+    pmf[walls] = 0.0
+    plan = plan_arrays(pmf, pmf == 0, person=(8, 5), drones={1: (0, 0)}, goals_left=8, fp_rate=0.1, fn_rate=0.01,
+                       memory=None, config=BANK, targets_known=True, walls=walls)
+    g = plan.guidance
+    assert g.act_cell == (30, 0) and len(g.actions) == 29 + 1  # one step east to (20, 6) and one back: 27 + 2
+    assert (20, 6) in g.path and not any(walls[c] for c in g.path)
+    free = plan_arrays(pmf, pmf == 0, person=(8, 5), drones={1: (0, 0)}, goals_left=8, fp_rate=0.1, fn_rate=0.01,
+                       memory=None, config=BANK, targets_known=True)
+    assert free.guidance.act_cell == (8, 9)  # without the walls: the nearer one
+
+
+def test_the_layouts_shares_are_each_cells_share_of_the_layouts() -> None:
+    from tests.planner.test_hindsight_exact import _layouts
+
+    shape = (3, 4)  # not square
+    one = _layouts([[(0, 1), (2, 3)]], shape)
+    assert one.shares().tolist() == [[1.0 if (r, c) in {(0, 1), (2, 3)} else 0.0 for c in range(4)]
+                                     for r in range(3)]
+    groups = _layouts([[(0, 1)], [(2, 3), (0, 1)], [(1, 0), (2, 2)]], shape)  # two groups (one and two targets)
+    assert len(groups.groups) == 2
+    assert groups.shares().tolist() == [[groups.share((r, c)) for c in range(4)] for r in range(3)]
+    assert groups.shares()[0, 1] == 2 / 3
+
+
+def test_the_found_target_first_from_hand_made_layouts() -> None:
+    """_bank_goal on two hand-made layouts of a 30 x 10 grid (300 cells: above 256, and not square): (5, 5) and
+    (10, 0) hold a target in both, (20, 2) and (25, 8) in one each (a share of exactly 0.5)."""
+    from planner.hindsight import _bank_goal
+    from tests.planner.test_hindsight_exact import _layouts
+
+    shape = (30, 10)
+    lay = _layouts([[(5, 5), (10, 0), (20, 2)], [(5, 5), (10, 0), (25, 8)]], shape)
+    open_cells = np.ones(shape, bool)
+    config = PLAIN.with_(sample_bank_above_cells=256)
+
+    def bank(actions: tuple[str, ...], path: tuple[Cell, ...], heading: str | None = None,
+             cfg: PlannerConfig = config) -> Cell | None:
+        return _bank_goal(lay, Route(start=(0, 0), actions=actions, path=path), (0, 0), open_cells, cfg, None,
+                          heading)
+
+    faint = (("S", "act"), ((0, 0), (1, 0)))  # acts on a cell no layout has a target on
+    assert bank(*faint) == (5, 5)  # 1.0 * 0.9 ** 10 ties (10, 0): the first in row-major order
+    assert bank(*faint, heading="S") == (10, 0)  # the tie goes to the cell furthest along the heading
+    assert bank(*faint, cfg=config.with_(sample_bank_above_cells=300)) is None  # not above
+    assert bank(*faint, cfg=config.with_(sample_bank_share=1.0)) == (5, 5)  # a share of 1.0 is in 1.0
+    assert bank(("S", "S"), ((0, 0), (1, 0), (2, 0))) == (5, 5)  # no act yet: banked too
+    assert bank(("act",), ((0, 0),)) is None  # an act here first: left alone
+    assert bank((), ((0, 0),)) is None  # nothing to do
+    on_half = (("S",) * 20 + ("E", "E", "act"), ((0, 0), *((r, 0) for r in range(1, 21)), (20, 1), (20, 2)))
+    assert bank(*on_half) is None  # the route acts on a cell with a target in 0.5 of the layouts: likely enough
