@@ -364,3 +364,21 @@ def test_the_found_target_first_from_hand_made_layouts() -> None:
     assert bank((), ((0, 0),)) is None  # nothing to do
     on_half = (("S",) * 20 + ("E", "E", "act"), ((0, 0), *((r, 0) for r in range(1, 21)), (20, 1), (20, 2)))
     assert bank(*on_half) is None  # the route acts on a cell with a target in 0.5 of the layouts: likely enough
+
+
+@pytest.mark.parametrize(("heading", "act"), [(None, (8, 25)), ("S", (28, 5)), ("E", (8, 25))])
+def test_between_equally_good_found_targets_the_person_walks_on(heading: str | None, act: Cell) -> None:
+    """Two certain cells 20 steps away, south and east: the tie goes to the one along the person's last move
+    (none: the first in row-major order)."""
+    from planner.hindsight import choose
+
+    pmf = _found((13, 23), 0.0078)
+    pmf[28, 5] = pmf[8, 25] = 1.0
+    resolved = np.zeros(pmf.shape, bool)
+
+    def act_cell(config: PlannerConfig) -> Cell | None:
+        return choose(pmf, resolved, (8, 5), count=8, old=None, config=config, rng=np.random.default_rng(0),
+                      heading=heading).route.act_cell
+
+    assert act_cell(PLAIN) not in {(28, 5), (8, 25)}  # the layouts' route acts on a faint cell first
+    assert act_cell(BANK) == act
